@@ -1,0 +1,46 @@
+"""The library's own error classes.
+
+Every error dualarm raises on purpose derives from :class:`DualArmError`. Each subclass also
+derives from the builtin that fits (``ValueError`` for bad input, ``RuntimeError`` for things
+that go wrong while running), so callers may catch either.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "ConfigError",
+    "DualArmError",
+    "InfeasibleTrajectory",
+    "LimitsError",
+    "ModelError",
+    "SimulationDiverged",
+    "UnreachablePose",
+]
+
+
+class DualArmError(Exception):
+    """Base class of every error raised by dualarm."""
+
+
+class ModelError(DualArmError, ValueError):
+    """A robot description cannot be loaded or does not fit what was asked of it."""
+
+
+class LimitsError(DualArmError, ValueError):
+    """Joint limits are malformed (inverted, non-positive, NaN or of the wrong length)."""
+
+
+class InfeasibleTrajectory(DualArmError, ValueError):
+    """A requested motion cannot be met within the joint limits."""
+
+
+class UnreachablePose(DualArmError, ValueError):
+    """Inverse kinematics cannot reach a requested pose."""
+
+
+class ConfigError(DualArmError, ValueError):
+    """A scenario, controller or run configuration is invalid."""
+
+
+class SimulationDiverged(DualArmError, RuntimeError):
+    """The physics simulation blew up (NaN, or a joint velocity far beyond its limit)."""
