@@ -1,0 +1,96 @@
+"""Finding a dual-arm robot's structure: left/right groups, pairs, mirror signs, tool frames."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm.errors import ModelError
+
+if TYPE_CHECKING:
+    import pinocchio
+
+__all__ = ["SIDE_PREFIXES", "find_groups", "find_tool_frame", "mirror_signs", "pair_joints"]
+
+#: (left prefix, right prefix) pairs tried, in this order, when no groups are given.
+SIDE_PREFIXES = (("arm_left_", "arm_right_"), ("left_", "right_"), ("l_", "r_"))
+TORSO_WORDS = ("torso", "waist", "chest", "trunk")
+
+
+def find_groups(joint_names: Sequence[str]) -> dict[str, list[str]]:
+    """Left/right/torso groups from common name prefixes.
+
+    The prefix pair that matches the most joints (equally many on each side) wins; torso joints
+    are those with "torso", "waist", "chest" or "trunk" in their name.
+
+    Raises:
+        ModelError: no prefix pair finds a left and a right arm; the message lists the joints.
+    """
+    best: tuple[int, list[str], list[str]] | None = None
+    for left_prefix, right_prefix in SIDE_PREFIXES:
+        left = [n for n in joint_names if n.startswith(left_prefix)]
+        right = [n for n in joint_names if n.startswith(right_prefix)]
+        if left and len(left) == len(right) and (best is None or len(left) > best[0]):
+            best = (len(left), left, right)
+    if best is None:
+        raise ModelError(
+            "no left/right arm found: no joint-name prefix pair among "
+            f"{', '.join(f'{a}*/{b}*' for a, b in SIDE_PREFIXES)} matches equally many joints "
+            f"on both sides; joints seen: {', '.join(joint_names) or '(none)'}; "
+            "pass groups={'left': [...], 'right': [...]} to name them"
+        )
+    torso = [n for n in joint_names if any(w in n.lower() for w in TORSO_WORDS)]
+    return {"left": best[1], "right": best[2], "torso": [t for t in torso if t not in best[1]]}
+
+
+def pair_joints(left: Sequence[int], right: Sequence[int]) -> tuple[tuple[int, int], ...]:
+    """Pair the k-th left joint with the k-th right joint (both in chain order)."""
+    if len(left) != len(right):
+        raise ModelError(f"left and right arms differ in size: {len(left)} vs {len(right)} joints")
+    return tuple(zip(left, right))
+
+
+def mirror_signs(
+    model: pinocchio.Model, pairs: Sequence[tuple[int, int]], tools: tuple[str, str]
+) -> NDArray[np.float64]:
+    """Per pair, the sign s with q_left = s * q_right for mirror-image motion.
+
+    At q = 0 (a mirror-symmetric pose for a symmetric robot), reflecting the right tool's
+    spatial Jacobian column of joint k through the base's x-z plane (linear part S v, angular
+    part -S w, with S = diag(1, -1, 1)) gives +-1 times the left column; s is that sign.
+    """
+    import pinocchio as pin
+
+    data = model.createData()
+    q0 = pin.neutral(model)
+    pin.computeJointJacobians(model, data, q0)
+    pin.updateFramePlacements(model, data)
+    ref = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    jac_l = pin.getFrameJacobian(model, data, model.getFrameId(tools[0]), ref)
+    jac_r = pin.getFrameJacobian(model, data, model.getFrameId(tools[1]), ref)
+    reflect = np.diag([1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+    signs = np.ones(len(pairs))
+    for k, (i, j) in enumerate(pairs):
+        dot = float(jac_l[:, i] @ (reflect @ jac_r[:, j]))
+        signs[k] = -1.0 if dot < 0 else 1.0
+    return signs
+
+
+def find_tool_frame(model: pinocchio.Model, last_joint: str) -> str:
+    """The deepest frame fixed to the last joint of an arm (its tool, if it has one)."""
+    joint_id = model.getJointId(last_joint)
+    depth: dict[int, int] = {}
+    best, best_depth = None, -1
+    for fid, frame in enumerate(model.frames):
+        if frame.parentJoint != joint_id or fid == 0:
+            continue
+        d = 0 if frame.parentFrame >= len(model.frames) else depth.get(frame.parentFrame, 0) + 1
+        depth[fid] = d
+        if d >= best_depth and "joint" not in frame.name:
+            best, best_depth = frame.name, d
+    if best is None:
+        raise ModelError(f"no frame is attached to {last_joint!r} to serve as its tool frame")
+    return str(best)
