@@ -1,5 +1,9 @@
-"""dualarm: cooperative control of dual-arm robots under joint angle, velocity and acceleration limits."""
+"""dualarm: cooperative control of dual-arm robots under joint angle, velocity and acceleration limits.
 
+    model -> plan -> control -> simulate -> measure -> report
+"""
+
+from dualarm.dynamics import Dynamics
 from dualarm.errors import (
     ConfigError,
     DualArmError,
@@ -9,18 +13,22 @@ from dualarm.errors import (
     SimulationDiverged,
     UnreachablePose,
 )
-from dualarm.robot.limits import JointLimits
+from dualarm.robot import BUILTIN_ROBOTS, JointLimits, RobotModel, load_robot
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "BUILTIN_ROBOTS",
     "ConfigError",
     "DualArmError",
+    "Dynamics",
     "InfeasibleTrajectory",
     "JointLimits",
     "LimitsError",
     "ModelError",
+    "RobotModel",
     "SimulationDiverged",
     "UnreachablePose",
     "__version__",
+    "load_robot",
 ]

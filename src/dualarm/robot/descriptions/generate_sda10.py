@@ -162,8 +162,8 @@ def _joint(
     if limit is not None:
         lo, hi, effort, velocity = limit
         out.append(
-            f'    <limit lower="{lo:.9g}" upper="{hi:.9g}" effort="{effort:.9g}" '
-            f'velocity="{velocity:.9g}"/>\n'
+            f'    <limit lower="{lo:.17g}" upper="{hi:.17g}" effort="{effort:.17g}" '
+            f'velocity="{velocity:.17g}"/>\n'
         )
     out.append("  </joint>\n")
     return "".join(out)

@@ -21,7 +21,7 @@
     <child link="torso_link_b1"/>
     <origin xyz="0 0 1.2" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.96705973" upper="2.96705973" effort="600" velocity="2.26892803"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" effort="600" velocity="2.2689280275926285"/>
   </joint>
   <link name="torso_link_b1">
     <inertial>
@@ -43,7 +43,7 @@
     <child link="arm_left_link_1_s"/>
     <origin xyz="0.10000000000000001 0.26500000000000001 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-3.14159265" upper="3.14159265" effort="300" velocity="2.96705973"/>
+    <limit lower="-3.1415926535897931" upper="3.1415926535897931" effort="300" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_left_link_1_s">
     <inertial>
@@ -65,7 +65,7 @@
     <child link="arm_left_link_2_l"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-1.91986218" upper="1.91986218" effort="300" velocity="2.96705973"/>
+    <limit lower="-1.9198621771937625" upper="1.9198621771937625" effort="300" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_left_link_2_l">
     <inertial>
@@ -87,7 +87,7 @@
     <child link="arm_left_link_3_e"/>
     <origin xyz="0 0.35999999999999999 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-2.96705973" upper="2.96705973" effort="150" velocity="2.96705973"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" effort="150" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_left_link_3_e">
     <inertial>
@@ -109,7 +109,7 @@
     <child link="arm_left_link_4_u"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.35619449" upper="2.35619449" effort="150" velocity="2.96705973"/>
+    <limit lower="-2.3561944901923448" upper="2.3561944901923448" effort="150" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_left_link_4_u">
     <inertial>
@@ -131,7 +131,7 @@
     <child link="arm_left_link_5_r"/>
     <origin xyz="0 0.35999999999999999 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159265" upper="3.14159265" effort="60" velocity="3.4906585"/>
+    <limit lower="-3.1415926535897931" upper="3.1415926535897931" effort="60" velocity="3.4906585039886591"/>
   </joint>
   <link name="arm_left_link_5_r">
     <inertial>
@@ -153,7 +153,7 @@
     <child link="arm_left_link_6_b"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.91986218" upper="1.91986218" effort="60" velocity="3.4906585"/>
+    <limit lower="-1.9198621771937625" upper="1.9198621771937625" effort="60" velocity="3.4906585039886591"/>
   </joint>
   <link name="arm_left_link_6_b">
     <inertial>
@@ -175,7 +175,7 @@
     <child link="arm_left_link_7_t"/>
     <origin xyz="0 0.155 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-3.14159265" upper="3.14159265" effort="31.4" velocity="6.98131701"/>
+    <limit lower="-3.1415926535897931" upper="3.1415926535897931" effort="31.399999999999999" velocity="6.9813170079773181"/>
   </joint>
   <link name="arm_left_link_7_t">
     <inertial>
@@ -231,7 +231,7 @@
     <child link="arm_right_link_1_s"/>
     <origin xyz="0.10000000000000001 -0.26500000000000001 0" rpy="1.5707963267948966 0 -3.1415926535897931"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159265" upper="3.14159265" effort="300" velocity="2.96705973"/>
+    <limit lower="-3.1415926535897931" upper="3.1415926535897931" effort="300" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_right_link_1_s">
     <inertial>
@@ -253,7 +253,7 @@
     <child link="arm_right_link_2_l"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.91986218" upper="1.91986218" effort="300" velocity="2.96705973"/>
+    <limit lower="-1.9198621771937625" upper="1.9198621771937625" effort="300" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_right_link_2_l">
     <inertial>
@@ -275,7 +275,7 @@
     <child link="arm_right_link_3_e"/>
     <origin xyz="0 0.35999999999999999 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.96705973" upper="2.96705973" effort="150" velocity="2.96705973"/>
+    <limit lower="-2.9670597283903604" upper="2.9670597283903604" effort="150" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_right_link_3_e">
     <inertial>
@@ -297,7 +297,7 @@
     <child link="arm_right_link_4_u"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-2.35619449" upper="2.35619449" effort="150" velocity="2.96705973"/>
+    <limit lower="-2.3561944901923448" upper="2.3561944901923448" effort="150" velocity="2.9670597283903604"/>
   </joint>
   <link name="arm_right_link_4_u">
     <inertial>
@@ -319,7 +319,7 @@
     <child link="arm_right_link_5_r"/>
     <origin xyz="0 0.35999999999999999 0" rpy="1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-3.14159265" upper="3.14159265" effort="60" velocity="3.4906585"/>
+    <limit lower="-3.1415926535897931" upper="3.1415926535897931" effort="60" velocity="3.4906585039886591"/>
   </joint>
   <link name="arm_right_link_5_r">
     <inertial>
@@ -341,7 +341,7 @@
     <child link="arm_right_link_6_b"/>
     <origin xyz="0 0 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 -1"/>
-    <limit lower="-1.91986218" upper="1.91986218" effort="60" velocity="3.4906585"/>
+    <limit lower="-1.9198621771937625" upper="1.9198621771937625" effort="60" velocity="3.4906585039886591"/>
   </joint>
   <link name="arm_right_link_6_b">
     <inertial>
@@ -363,7 +363,7 @@
     <child link="arm_right_link_7_t"/>
     <origin xyz="0 0.155 0" rpy="-1.5707963267948966 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159265" upper="3.14159265" effort="31.4" velocity="6.98131701"/>
+    <limit lower="-3.1415926535897931" upper="3.1415926535897931" effort="31.399999999999999" velocity="6.9813170079773181"/>
   </joint>
   <link name="arm_right_link_7_t">
     <inertial>

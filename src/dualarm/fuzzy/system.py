@@ -1,0 +1,438 @@
+"""Zero-order Takagi-Sugeno-Kang fuzzy systems (paper eq. 9-10, 13, 15, 25-26).
+
+A zero-order TSK system with ``n_in`` inputs has one :class:`~dualarm.fuzzy.GaussianGrid` per
+input and a set of rules; rule ``k`` picks one membership index ``r_kj`` of every input ``j``.
+With the product t-norm its firing strength is ``w_k(x) = prod_j eta_j^{r_kj}(x_j)``, the
+normalised basis (paper eq. 10) is
+
+    zeta_k(x) = w_k(x) / sum_l w_l(x)
+
+and the output (paper eq. 9) is ``Y(x) = zeta(x)^T Theta``, linear in the rule consequents
+``Theta`` (shape (n_rules,) or (n_rules, n_out)). Hence ``basis(x)`` is also the gradient of
+``Y`` with respect to ``Theta``: ``dY / dTheta_k = zeta_k(x)``, which is what adaptive laws such
+as ``Theta' = Gamma zeta(x) s`` (paper section 3) and least-squares fits use.
+
+Rules are either the *full grid* (every combination, ``n_rules = prod_j n_j``, ordered like
+``numpy.ndindex``: the last input's membership index varies fastest) or a *pruned* rule set given
+as an integer array (n_rules, n_in) of per-input membership indices (the paper keeps 33 rules).
+:meth:`FuzzySystem.prune` builds such a set from sample data.
+
+Numerics: the full grid is separable, ``sum_k w_k = prod_j sum_r eta_j^r``, so the basis is the
+outer product of per-input normalised memberships, each computed in the log domain (max
+exponent subtracted). A pruned set is normalised in the log domain over its rules. Either way the
+basis is finite, non-negative and sums to 1 for every finite input, however far from the centres.
+
+:class:`FuzzyBank` evaluates many systems with the same structure at once (one per joint in the
+adaptive compensator of paper eq. 25-26: ``n_systems`` 2-input systems on ``(e_i, e'_i)``), in a
+handful of numpy operations, a few microseconds for 15 systems of 25 rules.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm.errors import ConfigError
+from dualarm.fuzzy.membership import Z_CLIP, GaussianGrid
+
+__all__ = ["FuzzyBank", "FuzzySystem"]
+
+
+def _check_grids(grids: Any, name: str) -> tuple[GaussianGrid, ...]:
+    """``grids`` as a non-empty tuple of GaussianGrid, or ConfigError naming ``name``."""
+    if isinstance(grids, GaussianGrid):
+        grids = (grids,)
+    try:
+        out = tuple(grids)
+    except TypeError as exc:
+        raise ConfigError(f"{name} must be a sequence of GaussianGrid, got {grids!r}") from exc
+    if not out:
+        raise ConfigError(f"{name} must hold at least one GaussianGrid (one per input), got 0")
+    for j, g in enumerate(out):
+        if not isinstance(g, GaussianGrid):
+            raise ConfigError(f"{name}[{j}] must be a GaussianGrid, got {type(g).__name__}")
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FuzzySystem:
+    """A zero-order TSK fuzzy system ``Y(x) = zeta(x)^T Theta`` (paper eq. 9-10).
+
+    Attributes:
+        grids: one GaussianGrid per input, in input order.
+        rules: None for the full grid, or an integer array (n_rules, n_in) whose row ``k`` holds
+            the membership index of each input used by rule ``k``; rows must be distinct. After
+            construction this always holds the rule array (the full grid in ``ndindex`` order).
+        theta: rule consequents ``Theta``, shape (n_rules,) or (n_rules, n_out), in the unit of
+            the output; None means zeros of shape (n_rules,).
+        full_grid: True when the rules are the full grid (set on construction).
+    """
+
+    grids: tuple[GaussianGrid, ...]
+    rules: NDArray[np.intp] | None = None
+    theta: NDArray[np.float64] | None = None
+    full_grid: bool = field(init=False, default=True)
+
+    def __post_init__(self) -> None:
+        grids = _check_grids(self.grids, "grids")
+        sizes = tuple(g.size for g in grids)
+        full = self.rules is None
+        if full:
+            rules = np.indices(sizes).reshape(len(sizes), -1).T.copy()
+        else:
+            rules = _check_rules(self.rules, sizes)
+        n_rules = rules.shape[0]
+        if self.theta is None:
+            theta = np.zeros(n_rules)
+        else:
+            theta = np.array(self.theta, dtype=float)
+            if theta.ndim not in (1, 2) or theta.shape[0] != n_rules:
+                raise ConfigError(
+                    f"theta must have shape ({n_rules},) or ({n_rules}, n_out) for {n_rules} "
+                    f"rules, got shape {theta.shape}"
+                )
+            if not np.all(np.isfinite(theta)):
+                raise ConfigError("theta must be finite")
+        rules.setflags(write=False)
+        theta.setflags(write=False)
+        object.__setattr__(self, "grids", grids)
+        object.__setattr__(self, "rules", rules)
+        object.__setattr__(self, "theta", theta)
+        object.__setattr__(self, "full_grid", full)
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs ``n_in``."""
+        return len(self.grids)
+
+    @property
+    def n_rules(self) -> int:
+        """Number of rules (length of the basis)."""
+        assert self.rules is not None
+        return int(self.rules.shape[0])
+
+    @property
+    def n_outputs(self) -> int:
+        """Number of outputs: 1 for a vector ``theta``, else ``theta.shape[1]``."""
+        assert self.theta is not None
+        return 1 if self.theta.ndim == 1 else int(self.theta.shape[1])
+
+    def _inputs(self, x: Any) -> tuple[NDArray[np.float64], bool]:
+        """``x`` as a finite (B, n_in) array and whether it was a single input."""
+        try:
+            xa = np.asarray(x, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"x must be an array of numbers, got {x!r}") from exc
+        single = xa.ndim <= 1
+        xa = xa.reshape(1, -1) if single else xa
+        if xa.ndim != 2 or xa.shape[1] != self.n_inputs:
+            raise ConfigError(
+                f"x must have shape ({self.n_inputs},) or (B, {self.n_inputs}), "
+                f"got shape {np.shape(x)}"
+            )
+        if not np.all(np.isfinite(xa)):
+            raise ConfigError("x must be finite; got NaN or inf")
+        return xa, single
+
+    def basis(self, x: Any) -> NDArray[np.float64]:
+        """Normalised basis ``zeta(x)`` (paper eq. 10), equal to ``dY / dTheta``.
+
+        Args:
+            x: one input, shape (n_in,), or a batch, shape (B, n_in), in the inputs' units.
+
+        Returns:
+            ``zeta``, shape (n_rules,) or (B, n_rules): non-negative, each row sums to 1.
+        """
+        xa, single = self._inputs(x)
+        zeta = self._basis(xa)
+        return zeta[0] if single else zeta
+
+    def _basis(self, xa: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Basis of a checked (B, n_in) batch."""
+        batch = xa.shape[0]
+        if self.full_grid:
+            zeta = self.grids[0].normalized(xa[:, 0])
+            for j in range(1, self.n_inputs):
+                mu = self.grids[j].normalized(xa[:, j])
+                zeta = (zeta[:, :, None] * mu[:, None, :]).reshape(batch, -1)
+            return zeta
+        assert self.rules is not None
+        ell = np.zeros((batch, self.n_rules))
+        for j, grid in enumerate(self.grids):
+            ell += grid.log_membership(xa[:, j])[:, self.rules[:, j]]
+        ell -= ell.max(axis=1, keepdims=True)
+        w = np.exp(ell, out=ell)
+        w /= w.sum(axis=1, keepdims=True)
+        return w
+
+    def output(self, x: Any) -> NDArray[np.float64]:
+        """Output ``Y(x) = zeta(x)^T Theta`` (paper eq. 9).
+
+        Args:
+            x: one input (n_in,) or a batch (B, n_in).
+
+        Returns:
+            Shape (), (n_out,), (B,) or (B, n_out), following ``x`` and ``theta``.
+        """
+        return self.basis(x) @ self.theta
+
+    __call__ = output
+
+    def with_theta(self, theta: Any) -> FuzzySystem:
+        """The same rules with consequents ``theta`` (shape (n_rules,) or (n_rules, n_out))."""
+        return dataclasses.replace(self, rules=None if self.full_grid else self.rules, theta=theta)
+
+    def fit(self, x: Any, y: Any, ridge: float = 0.0) -> FuzzySystem:
+        """Least-squares consequents: ``argmin ||zeta(X) Theta - Y||^2 + ridge ||Theta||^2``.
+
+        Args:
+            x: sample inputs, shape (B, n_in).
+            y: sample outputs, shape (B,) or (B, n_out).
+            ridge: Tikhonov weight >= 0 (0: minimum-norm least squares).
+
+        Returns:
+            A new system with the fitted ``theta``.
+        """
+        xa, _ = self._inputs(x)
+        ya = np.asarray(y, dtype=float)
+        if ya.ndim not in (1, 2) or ya.shape[0] != xa.shape[0] or not np.all(np.isfinite(ya)):
+            raise ConfigError(
+                f"y must be finite with shape ({xa.shape[0]},) or ({xa.shape[0]}, n_out), "
+                f"got shape {ya.shape}"
+            )
+        if not (np.isfinite(ridge) and ridge >= 0.0):
+            raise ConfigError(f"ridge must be finite and >= 0, got {ridge!r}")
+        zeta = self._basis(xa)
+        if ridge > 0.0:
+            zeta = np.vstack([zeta, np.sqrt(ridge) * np.eye(self.n_rules)])
+            pad = np.zeros((self.n_rules,) + ya.shape[1:])
+            ya = np.concatenate([ya, pad])
+        theta = np.linalg.lstsq(zeta, ya, rcond=None)[0]
+        return self.with_theta(theta)
+
+    def firing_totals(self, x: Any) -> NDArray[np.float64]:
+        """Total normalised firing ``sum_b zeta_k(x_b)`` of each rule over sample inputs ``x``."""
+        xa, _ = self._inputs(x)
+        return self._basis(xa).sum(axis=0)
+
+    def prune(self, x: Any, n_keep: int) -> FuzzySystem:
+        """Keep the ``n_keep`` rules that fire most over the sample inputs ``x``.
+
+        A rule's score is its total normalised firing ``sum_b zeta_k(x_b)`` over the samples
+        (:meth:`firing_totals`): the rules the data never reaches are dropped. The kept rules stay
+        in their original order and keep their ``theta`` rows; the basis is renormalised over the
+        kept rules. Ties are broken towards the lower rule index.
+
+        Args:
+            x: representative inputs, shape (B, n_in).
+            n_keep: number of rules to keep, 1 <= n_keep <= n_rules (the paper keeps 33).
+        """
+        if isinstance(n_keep, bool) or not isinstance(n_keep, (int, np.integer)):
+            raise ConfigError(f"n_keep must be an integer, got {n_keep!r}")
+        if not 1 <= n_keep <= self.n_rules:
+            raise ConfigError(f"n_keep must be in [1, {self.n_rules}], got {n_keep}")
+        totals = self.firing_totals(x)
+        keep = np.sort(np.argsort(-totals, kind="stable")[: int(n_keep)])
+        assert self.rules is not None and self.theta is not None
+        return FuzzySystem(self.grids, rules=self.rules[keep], theta=self.theta[keep])
+
+
+def _check_rules(rules: Any, sizes: tuple[int, ...]) -> NDArray[np.intp]:
+    """Validated copy of a pruned rule array, shape (n_rules, n_in)."""
+    arr = np.array(rules)
+    n_in = len(sizes)
+    if arr.ndim != 2 or arr.shape[1] != n_in or arr.shape[0] == 0:
+        raise ConfigError(
+            f"rules must be an integer array of shape (n_rules >= 1, {n_in}), got shape {arr.shape}"
+        )
+    if arr.dtype.kind not in "iu":
+        raise ConfigError(f"rules must hold integer membership indices, got dtype {arr.dtype}")
+    arr = arr.astype(np.intp)
+    for j, n in enumerate(sizes):
+        bad = np.flatnonzero((arr[:, j] < 0) | (arr[:, j] >= n))
+        if bad.size:
+            k = int(bad[0])
+            raise ConfigError(
+                f"rules[{k}, {j}] is {arr[k, j]}; input {j} has {n} memberships, valid 0..{n - 1}"
+            )
+    if np.unique(arr, axis=0).shape[0] != arr.shape[0]:
+        raise ConfigError("rules must be distinct; rules has repeated rows")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class FuzzyBank:
+    """``n_systems`` zero-order TSK systems with full grids of one shape, evaluated at once.
+
+    System ``i`` sees input row ``x[i]`` (shape (n_in,)) and has its own consequents
+    ``theta[i]`` (shape (n_rules,)); its basis is the outer product of its per-input normalised
+    memberships (rule order as in :class:`FuzzySystem`: last input fastest), and its output is
+    ``y_i = zeta_i(x_i)^T theta_i``. System ``i`` equals
+    ``FuzzySystem(system_grids(i), theta=theta[i])``.
+
+    The consequents are passed to each call rather than stored, because an adaptive controller
+    owns and updates them every step (paper section 3: ``Theta_i' = Gamma_i zeta(x_i) s_i``).
+
+    Build with :meth:`shared` (every system uses the same grids, e.g. 15 joints on
+    ``(e_i, e'_i)``) or :meth:`per_system` (each system its own grids, same sizes).
+
+    Attributes:
+        centres: membership centres per input, a tuple of n_in arrays of shape
+            (n_systems, n_j), in the inputs' units.
+        widths: membership widths, same shapes as ``centres``, > 0.
+    """
+
+    centres: tuple[NDArray[np.float64], ...]
+    widths: tuple[NDArray[np.float64], ...]
+    _stack_c: NDArray[np.float64] | None = field(init=False, repr=False, default=None)
+    _stack_iw: NDArray[np.float64] | None = field(init=False, repr=False, default=None)
+    _inv_w: tuple[NDArray[np.float64], ...] = field(init=False, repr=False, default=())
+
+    def __post_init__(self) -> None:
+        centres = tuple(np.array(c, dtype=float) for c in self.centres)
+        widths = tuple(np.array(w, dtype=float) for w in self.widths)
+        if not centres or len(widths) != len(centres):
+            raise ConfigError(
+                f"centres and widths must be non-empty tuples of equal length (one per input), "
+                f"got {len(centres)} and {len(widths)}"
+            )
+        n_sys = centres[0].shape[0] if centres[0].ndim == 2 else -1
+        for j, (c, w) in enumerate(zip(centres, widths)):
+            if c.ndim != 2 or c.shape[0] != n_sys or n_sys < 1 or w.shape != c.shape:
+                raise ConfigError(
+                    f"centres[{j}] and widths[{j}] must both have shape (n_systems, n_{j}) with "
+                    f"the same n_systems >= 1, got {c.shape} and {w.shape}"
+                )
+            for i in range(n_sys):
+                GaussianGrid(c[i], w[i])  # validates: finite, widths > 0, centres increasing
+            c.setflags(write=False)
+            w.setflags(write=False)
+        inv_w = tuple(1.0 / w for w in widths)
+        object.__setattr__(self, "centres", centres)
+        object.__setattr__(self, "widths", widths)
+        object.__setattr__(self, "_inv_w", inv_w)
+        if len({c.shape[1] for c in centres}) == 1:
+            object.__setattr__(self, "_stack_c", np.stack(centres, axis=1))
+            object.__setattr__(self, "_stack_iw", np.stack(inv_w, axis=1))
+
+    @classmethod
+    def shared(cls, grids: Sequence[GaussianGrid], n_systems: int) -> FuzzyBank:
+        """``n_systems`` systems that all use ``grids`` (one GaussianGrid per input)."""
+        gs = _check_grids(grids, "grids")
+        if isinstance(n_systems, bool) or not isinstance(n_systems, (int, np.integer)):
+            raise ConfigError(f"n_systems must be an integer >= 1, got {n_systems!r}")
+        if n_systems < 1:
+            raise ConfigError(f"n_systems must be an integer >= 1, got {n_systems}")
+        return cls(
+            tuple(np.tile(g.centres, (int(n_systems), 1)) for g in gs),
+            tuple(np.tile(g.widths, (int(n_systems), 1)) for g in gs),
+        )
+
+    @classmethod
+    def per_system(cls, grids: Sequence[Sequence[GaussianGrid]]) -> FuzzyBank:
+        """One tuple of per-input grids per system; all systems need the same grid sizes."""
+        per = [_check_grids(g, f"grids[{i}]") for i, g in enumerate(grids)]
+        if not per:
+            raise ConfigError("grids must describe at least one system, got 0")
+        shape = tuple(g.size for g in per[0])
+        for i, gs in enumerate(per):
+            if tuple(g.size for g in gs) != shape:
+                raise ConfigError(
+                    f"grids[{i}] has sizes {tuple(g.size for g in gs)}; every system needs the "
+                    f"sizes of grids[0], {shape}"
+                )
+        n_in = len(shape)
+        return cls(
+            tuple(np.stack([gs[j].centres for gs in per]) for j in range(n_in)),
+            tuple(np.stack([gs[j].widths for gs in per]) for j in range(n_in)),
+        )
+
+    @property
+    def n_systems(self) -> int:
+        """Number of systems (rows of ``x`` and ``theta``)."""
+        return int(self.centres[0].shape[0])
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs per system."""
+        return len(self.centres)
+
+    @property
+    def n_rules(self) -> int:
+        """Rules per system, the product of the grid sizes."""
+        return int(np.prod([c.shape[1] for c in self.centres]))
+
+    def system_grids(self, i: int) -> tuple[GaussianGrid, ...]:
+        """The per-input grids of system ``i``."""
+        return tuple(GaussianGrid(c[i], w[i]) for c, w in zip(self.centres, self.widths))
+
+    def basis(self, x: Any) -> NDArray[np.float64]:
+        """Normalised bases ``zeta_i(x_i)``, shape (n_systems, n_rules); ``dy_i / dtheta_i``.
+
+        Args:
+            x: inputs, shape (n_systems, n_in), one row per system, in the inputs' units.
+                Not checked for NaN (this is the 1 kHz inner loop): NaN in gives NaN out.
+        """
+        xa = np.asarray(x, dtype=float)
+        n_sys = self.n_systems
+        if xa.shape != (n_sys, self.n_inputs):
+            raise ConfigError(
+                f"x must have shape ({n_sys}, {self.n_inputs}) (n_systems, n_inputs), "
+                f"got shape {xa.shape}"
+            )
+        if self._stack_c is not None:
+            mus = _normalized_inplace((xa[:, :, None] - self._stack_c) * self._stack_iw)
+            zeta = mus[:, 0, :]
+            for j in range(1, self.n_inputs):
+                zeta = (zeta[:, :, None] * mus[:, j, None, :]).reshape(n_sys, -1)
+            return zeta if self.n_inputs > 1 else zeta.copy()
+        zeta = _normalized_inplace((xa[:, 0, None] - self.centres[0]) * self._inv_w[0])
+        for j in range(1, self.n_inputs):
+            mu = _normalized_inplace((xa[:, j, None] - self.centres[j]) * self._inv_w[j])
+            zeta = (zeta[:, :, None] * mu[:, None, :]).reshape(n_sys, -1)
+        return zeta
+
+    def output(self, x: Any, theta: Any) -> NDArray[np.float64]:
+        """Outputs ``y_i = zeta_i(x_i)^T theta_i``, shape (n_systems,).
+
+        Args:
+            x: inputs, shape (n_systems, n_in).
+            theta: consequents, shape (n_systems, n_rules), in the outputs' unit.
+        """
+        return self.basis_and_output(x, theta)[1]
+
+    def basis_and_output(
+        self, x: Any, theta: Any
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Bases (n_systems, n_rules) and outputs (n_systems,) in one pass.
+
+        The adaptive compensator needs both each step: the outputs for the torque and the bases
+        for the update ``theta_i += dt Gamma_i zeta_i s_i``.
+        """
+        zeta = self.basis(x)
+        th = np.asarray(theta, dtype=float)
+        if th.shape != zeta.shape:
+            raise ConfigError(
+                f"theta must have shape {zeta.shape} (n_systems, n_rules), got shape {th.shape}"
+            )
+        return zeta, np.einsum("ij,ij->i", zeta, th)
+
+
+def _normalized_inplace(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Turn scaled distances ``z`` (..., n) into normalised memberships along the last axis.
+
+    ``ln eta = -z^2 / 2``; subtracting the largest exponent (the smallest ``z^2``) before
+    ``exp`` keeps the largest weight at exactly 1, so the normalisation is never 0/0.
+    """
+    np.clip(z, -Z_CLIP, Z_CLIP, out=z)
+    np.square(z, out=z)
+    z -= z.min(axis=-1, keepdims=True)
+    z *= -0.5
+    np.exp(z, out=z)
+    z /= z.sum(axis=-1, keepdims=True)
+    return z

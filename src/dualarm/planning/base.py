@@ -1,0 +1,133 @@
+"""The trajectory interface shared by every planner: a sampled reference ``(q, v, a)`` in time.
+
+A planner builds a trajectory once (``plan_synchronized``, ``plan_path``) and the controller or
+simulator samples it as often as it likes. ``sample`` is vectorised over time: a float gives
+arrays of shape ``(nv,)``, an array of times of shape ``(T,)`` gives arrays of shape ``(T, nv)``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from dualarm.planning.three_phase import ThreePhaseProfile
+
+__all__ = ["Trajectory", "TrajectoryBase", "TrajectorySample"]
+
+
+class TrajectorySample(NamedTuple):
+    """Reference state at one or more times.
+
+    Attributes:
+        q: position [rad or m], shape ``t.shape + (nv,)``.
+        v: velocity [rad/s or m/s], same shape.
+        a: acceleration [rad/s^2 or m/s^2], same shape.
+    """
+
+    q: NDArray[np.float64]
+    v: NDArray[np.float64]
+    a: NDArray[np.float64]
+
+
+class TrajectoryBase(ABC):
+    """What every planned trajectory offers: a duration and vectorised sampling."""
+
+    @property
+    @abstractmethod
+    def duration(self) -> float:
+        """Total duration [s]."""
+
+    @property
+    @abstractmethod
+    def names(self) -> tuple[str, ...]:
+        """Joint names, in column order of the sampled arrays."""
+
+    @abstractmethod
+    def sample(self, t: ArrayLike) -> TrajectorySample:
+        """Reference ``(q, v, a)`` at time(s) ``t`` [s]; shape ``t.shape + (nv,)``."""
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        return len(self.names)
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory(TrajectoryBase):
+    """A synchronised multi-joint three-phase trajectory (paper Fig. 1, eq. 4-8).
+
+    Every joint follows its own three-phase profile (acceleration ``+phi`` on ``[0, t1]``,
+    cruise on ``[t1, t2]``, ``-phi`` on ``[t2, tm]``) and all joints end at the same time
+    ``tm = duration``. Build it with :func:`dualarm.planning.plan_synchronized`.
+
+    Sampling convention: times before 0 give the start state (the same as ``t = 0``); times
+    after ``duration`` continue with the goal velocity, ``q = q_goal + v_goal (t - tm)``,
+    ``v = v_goal``, ``a = 0`` (for a rest-to-rest move: hold the goal). At a switch time the
+    acceleration takes the value of the phase that starts there.
+
+    Attributes:
+        profile: the per-joint closed-form profiles, arrays of shape ``(nv,)``.
+        names: joint names, length nv.
+        mode: ``"min_accel"`` or ``"fixed_accel"``, how the profiles were solved.
+        accel_scale: fraction of ``a_max`` the plan was allowed to use, in (0, 1].
+        q_goal: requested goal position [rad or m], shape (nv,).
+        v_goal: requested goal velocity [rad/s or m/s], shape (nv,).
+    """
+
+    profile: ThreePhaseProfile
+    names: tuple[str, ...]
+    mode: str
+    accel_scale: float
+    q_goal: NDArray[np.float64]
+    v_goal: NDArray[np.float64]
+
+    @property
+    def duration(self) -> float:
+        """Common arrival time ``tm`` [s]."""
+        tm = self.profile.tm
+        return float(tm.flat[0]) if tm.size else 0.0
+
+    @property
+    def q_start(self) -> NDArray[np.float64]:
+        """Start position [rad or m], shape (nv,)."""
+        return self.profile.phi_0
+
+    @property
+    def v_start(self) -> NDArray[np.float64]:
+        """Start velocity [rad/s or m/s], shape (nv,)."""
+        return self.profile.delta_0
+
+    @property
+    def phi(self) -> NDArray[np.float64]:
+        """Signed acceleration of the first phase per joint [rad/s^2]; 0 for a pure cruise."""
+        return self.profile.phi
+
+    @property
+    def switch_times(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(t1, t2)`` [s], each of shape (nv,): end of phase 1 and start of phase 3."""
+        return self.profile.t1, self.profile.t2
+
+    @property
+    def cruise_velocity(self) -> NDArray[np.float64]:
+        """Velocity on ``[t1, t2]`` [rad/s], shape (nv,)."""
+        return self.profile.cruise_velocity
+
+    def position_extrema(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Exact lowest and highest position [rad] per joint over ``[0, duration]``."""
+        return self.profile.position_extrema()
+
+    def sample(self, t: ArrayLike) -> TrajectorySample:
+        """Reference ``(q, v, a)`` at time(s) ``t`` [s].
+
+        Args:
+            t: a float, or an array of times of any shape (typically ``(T,)``).
+
+        Returns:
+            ``TrajectorySample`` with arrays of shape ``t.shape + (nv,)``.
+        """
+        return self.profile.sample(t)
