@@ -1,6 +1,6 @@
-"""dualarm: cooperative control of dual-arm robots under joint angle, velocity and acceleration limits.
+"""dualarm: cooperative dual-arm control under joint angle, velocity and acceleration limits.
 
-    model -> plan -> control -> simulate -> measure -> report
+model -> plan -> control -> simulate -> measure -> report
 """
 
 from dualarm.dynamics import Dynamics

@@ -25,6 +25,7 @@ def as_finite_vector(
         name: the field name used in the error message.
         size: the required length, or None for any length.
         error: the DualArmError subclass to raise.
+
     """
     try:
         arr = np.asarray(value, dtype=float)

@@ -33,6 +33,7 @@ class Dynamics:
     Args:
         robot: the robot whose description is built.
         gravity: gravity vector in the world frame [m/s^2]; default (0, 0, -9.81).
+
     """
 
     def __init__(self, robot: RobotModel, gravity: ArrayLike | None = None) -> None:
@@ -67,7 +68,9 @@ class Dynamics:
     def coriolis_matrix(self, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
         """Coriolis matrix C(q, v) with dM/dt - 2C skew-symmetric [kg m^2/s]."""
         return np.array(
-            pin.computeCoriolisMatrix(self.model, self.data, self._check(q, "q"), self._check(v, "v"))
+            pin.computeCoriolisMatrix(
+                self.model, self.data, self._check(q, "q"), self._check(v, "v")
+            )
         )
 
     def gravity(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -81,7 +84,7 @@ class Dynamics:
         )
 
     def inverse_dynamics(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
-        """tau = M(q) a + C(q, v) v + g(q) [N m] (recursive Newton-Euler)."""
+        """Tau = M(q) a + C(q, v) v + g(q) [N m] (recursive Newton-Euler)."""
         return np.array(
             pin.rnea(
                 self.model,
@@ -93,7 +96,7 @@ class Dynamics:
         )
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
-        """q'' = M(q)^-1 (tau - C(q, v) v - g(q)) [rad/s^2] (articulated-body algorithm)."""
+        """Q'' = M(q)^-1 (tau - C(q, v) v - g(q)) [rad/s^2] (articulated-body algorithm)."""
         return np.array(
             pin.aba(
                 self.model,
@@ -179,6 +182,7 @@ class Dynamics:
             frame: "left"/"right" tool or a frame name; the payload is rigidly attached there.
             com_offset_m: the payload's centre of mass in that frame [m].
             inertia_kgm2: 3x3 rotational inertia about the centre of mass [kg m^2]; default 0.
+
         """
         if not np.isfinite(mass_kg) or mass_kg <= 0:
             raise ConfigError(f"payload mass_kg must be a finite number > 0, got {mass_kg}")

@@ -25,6 +25,7 @@ class JointLimits:
         a_max: symmetric acceleration limit [rad/s^2 or m/s^2], > 0.
         tau_max: symmetric effort limit [N m or N], > 0.
         names: optional joint names, used in error messages.
+
     """
 
     q_min: NDArray[np.float64]

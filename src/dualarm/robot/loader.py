@@ -54,6 +54,7 @@ def load_robot(
     Raises:
         ModelError: unknown name, missing or malformed file, no left/right arm found.
         LimitsError: limits in the description are inverted, non-positive or NaN.
+
     """
     if carrier is not None and carrier not in CARRIERS:
         raise ModelError(f"unknown carrier {carrier!r}; valid: None, {', '.join(CARRIERS)}")

@@ -44,6 +44,7 @@ class RobotModel:
         tool_frames: {"left": frame name, "right": frame name}, the tool centre points.
         locked_joints: names of the joints locked at zero.
         carrier: None or "planar".
+
     """
 
     name: str
@@ -99,9 +100,7 @@ class RobotModel:
         else:
             full = pin.buildModelFromMJCF(str(self.description_path))
             locked = [full.getJointId(n) for n in self.locked_joints]
-            model = (
-                pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
-            )
+            model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
         names = tuple(model.names[1:])
         if names != self.joint_names:
             raise RuntimeError(f"joint order changed: {names} != {self.joint_names}")

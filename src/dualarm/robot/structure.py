@@ -28,6 +28,7 @@ def find_groups(joint_names: Sequence[str]) -> dict[str, list[str]]:
 
     Raises:
         ModelError: no prefix pair finds a left and a right arm; the message lists the joints.
+
     """
     best: tuple[int, list[str], list[str]] | None = None
     for left_prefix, right_prefix in SIDE_PREFIXES:

@@ -39,6 +39,7 @@ class CarrierSpec:
         v_max_xy: [m/s]; a_max_xy: [m/s^2]; force_max_n: [N].
         v_max_yaw: [rad/s]; a_max_yaw: [rad/s^2]; torque_max_nm: [N m].
         platform_mass_kg: mass of the carrier platform that moves with the yaw joint [kg].
+
     """
 
     xy_range_m: float = 5.0
@@ -115,15 +116,13 @@ def add_planar_carrier(root: ET.Element, spec: CarrierSpec) -> None:
     old_root = root_link(root)
     tiny = 'ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"'
     m = spec.platform_mass_kg
-    platform_i = m * 0.6**2 / 4.0
+    platform_i = m * 0.6**2 / 4.0  # disc of radius 0.6 m: I_xx = I_yy = m r^2/4, I_zz = m r^2/2
+    platform = f'ixx="{platform_i}" ixy="0" ixz="0" iyy="{platform_i}" iyz="0"'
     links = [
         ("carrier_world", None),
         ("carrier_x_link", (0.5, tiny)),
         ("carrier_y_link", (0.5, tiny)),
-        (
-            "carrier_platform",
-            (m, f'ixx="{platform_i}" ixy="0" ixz="0" iyy="{platform_i}" iyz="0" izz="{2 * platform_i}"'),
-        ),
+        ("carrier_platform", (m, f'{platform} izz="{2 * platform_i}"')),
     ]
     for name, inertial in links:
         link = ET.Element("link", name=name)

@@ -227,16 +227,16 @@ def render_urdf() -> str:
         parts.append(_link(tool0, 0.0, None))
         gripper = f"arm_{side}_gripper"
         parts.append(
-            _joint(
-                f"arm_{side}_joint_gripper", "fixed", tool0, gripper, (0.0, 0.0, 0.0), (0, 0, 0)
-            )
+            _joint(f"arm_{side}_joint_gripper", "fixed", tool0, gripper, (0.0, 0.0, 0.0), (0, 0, 0))
         )
         parts.append(
             _link(gripper, GRIPPER_MASS_KG, ((0.0, 0.0, 0.0), (0.0, 0.0, GRIPPER_LENGTH_M), 0.05))
         )
         tcp = f"arm_{side}_tcp"
         parts.append(
-            _joint(f"arm_{side}_joint_tcp", "fixed", gripper, tcp, (0.0, 0.0, TCP_OFFSET_M), (0, 0, 0))
+            _joint(
+                f"arm_{side}_joint_tcp", "fixed", gripper, tcp, (0.0, 0.0, TCP_OFFSET_M), (0, 0, 0)
+            )
         )
         parts.append(_link(tcp, 0.0, None))
     parts.append("</robot>\n")
