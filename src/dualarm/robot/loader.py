@@ -282,6 +282,15 @@ def _assemble(
             if not model.existFrame(frame):
                 raise ModelError(f"tools[{side!r}] = {frame!r} is not a frame of {path.name}")
     mirror = structure.mirror_signs(model, pairs, (tool_frames["left"], tool_frames["right"]))
+    poses = {}
+    for pose_name, values in dict(sidecar.get("poses", {})).items():
+        pose = np.asarray(values, dtype=float)
+        n_robot = nv - len(found.get("carrier", ()))
+        if pose.shape != (n_robot,):
+            raise ModelError(
+                f"sidecar pose {pose_name!r} has {pose.size} values; expected {n_robot}"
+            )
+        poses[pose_name] = np.concatenate([np.zeros(nv - n_robot), pose])
     return RobotModel(
         name=name,
         description_path=path,
@@ -296,4 +305,5 @@ def _assemble(
         tool_frames=tool_frames,
         locked_joints=tuple(locked),
         carrier=carrier,
+        poses=poses,
     )

@@ -60,11 +60,17 @@ class RobotModel:
     tool_frames: Mapping[str, str]
     locked_joints: tuple[str, ...] = ()
     carrier: str | None = None
-    _extra: Mapping[str, Any] = field(default_factory=dict, repr=False)
+    poses: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "groups", MappingProxyType(dict(self.groups)))
         object.__setattr__(self, "tool_frames", MappingProxyType(dict(self.tool_frames)))
+        poses = {"home": np.zeros(len(self.joint_names))}
+        for key, value in self.poses.items():
+            pose = np.array(value, dtype=float)
+            pose.setflags(write=False)
+            poses[key] = pose
+        object.__setattr__(self, "poses", MappingProxyType(poses))
         for key in ("mirror", "armature"):
             arr = np.array(getattr(self, key), dtype=float)
             arr.setflags(write=False)
@@ -90,6 +96,14 @@ class RobotModel:
             raise ModelError(
                 f"unknown joint {joint_name!r}; valid: {', '.join(self.joint_names)}"
             ) from None
+
+    def pose(self, name: str) -> NDArray[np.float64]:
+        """A named joint configuration, shape (nv,)."""
+        if name not in self.poses:
+            from dualarm.errors import ModelError
+
+            raise ModelError(f"unknown pose {name!r}; valid: {', '.join(self.poses)}")
+        return np.array(self.poses[name])
 
     def build_pinocchio(self) -> pinocchio.Model:
         """A fresh Pinocchio model of the controlled joints, armature included."""
@@ -151,4 +165,5 @@ class RobotModel:
             "locked_joints": list(self.locked_joints),
             "limits": self.limits.to_dict(),
             "armature": self.armature.tolist(),
+            "poses": {k: v.tolist() for k, v in self.poses.items()},
         }

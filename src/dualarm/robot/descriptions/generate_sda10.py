@@ -75,6 +75,13 @@ ARM_JOINTS = (
 )
 TORSO_JOINT = ("torso_joint_b1", 170.0, 130.0, 1.5, 600.0, 3.0)  # range, vmax, amax, tau, arm
 
+# Named poses [rad], in joint order torso, left S..T, right S..T. "ready" holds a box between
+# the grippers 0.9 m in front of the torso axis at 0.9 m height, gripper axes pointing forward,
+# 0.4 m apart; found by dual-arm IK (mink) from scattered mirror-symmetric seeds, keeping the
+# solution farthest from every joint limit, then rounded. Left and right are mirror images.
+READY_ARM_RAD = (0.8495, 1.1028, -0.4999, -1.2963, -0.913, 0.7107, 1.8235)
+NAMED_POSES = {"home": (0.0,) * 15, "ready": (0.0,) + READY_ARM_RAD + READY_ARM_RAD}
+
 # Link geometry: (segment start xyz, segment end xyz, radius [m]) in the link's own frame.
 # Frames: 1_s z is the S axis; 2_l y runs along the upper arm; 3_e z runs back up the upper
 # arm (toward the shoulder); 4_u y runs along the forearm; 5_r z runs back up the forearm;
@@ -261,6 +268,9 @@ def render_sidecar() -> str:
         'torso = ["torso_joint_b1"]',
         "left = [" + ", ".join(f'"arm_left_joint_{j[0]}"' for j in ARM_JOINTS) + "]",
         "right = [" + ", ".join(f'"arm_right_joint_{j[0]}"' for j in ARM_JOINTS) + "]",
+        "",
+        "[poses]",
+        *(f"{k} = [{', '.join(f'{x:g}' for x in v)}]" for k, v in NAMED_POSES.items()),
         "",
         "[joints]",
     ]
