@@ -35,17 +35,18 @@ class TrajectorySample(NamedTuple):
 
 
 class TrajectoryBase(ABC):
-    """What every planned trajectory offers: a duration and vectorised sampling."""
+    """What every planned trajectory offers: a duration and vectorised sampling.
+
+    Subclasses also carry ``names``, the joint names in column order of the sampled arrays
+    (a dataclass field, so it is not declared here).
+    """
+
+    names: tuple[str, ...]
 
     @property
     @abstractmethod
     def duration(self) -> float:
         """Total duration [s]."""
-
-    @property
-    @abstractmethod
-    def names(self) -> tuple[str, ...]:
-        """Joint names, in column order of the sampled arrays."""
 
     @abstractmethod
     def sample(self, t: ArrayLike) -> TrajectorySample:

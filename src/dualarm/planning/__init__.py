@@ -1,0 +1,29 @@
+"""Planning: three-phase closed forms, multi-joint synchronisation, waypoint paths."""
+
+from dualarm.planning.base import Trajectory, TrajectoryBase, TrajectorySample
+from dualarm.planning.path import PathTrajectory, plan_path
+from dualarm.planning.sync import MODES, plan_synchronized
+from dualarm.planning.three_phase import (
+    DurationBounds,
+    ThreePhaseProfile,
+    duration_bounds,
+    min_duration,
+    solve_fixed_accel,
+    solve_min_accel,
+)
+
+__all__ = [
+    "MODES",
+    "DurationBounds",
+    "PathTrajectory",
+    "ThreePhaseProfile",
+    "Trajectory",
+    "TrajectoryBase",
+    "TrajectorySample",
+    "duration_bounds",
+    "min_duration",
+    "plan_path",
+    "plan_synchronized",
+    "solve_fixed_accel",
+    "solve_min_accel",
+]
