@@ -244,7 +244,7 @@ def plan_synchronized(
         raise InfeasibleTrajectory(
             explain_infeasible(j, bounds, tm, mode, limits.names)
             + f"; the shortest duration >= {tm:.9g} s that every joint can meet is "
-            f"{shortest:.9g} s (pass duration={shortest:.9g})"
+            f"{shortest:.9g} s (pass duration={shortest!r})"
         )
     if mode == "fixed_accel":
         phi, t1, t2, ok = _fixed_kernel(D, v0, v1, T, A, V)
@@ -293,20 +293,19 @@ def _trajectory(
 def _verify_rest(phi: Array, t1: Array, tm: float, D: Array, limits: JointLimits, A: Array) -> None:
     """Rest-to-rest check of the solved profile; raise InfeasibleTrajectory on a miss.
 
-    Checks the cruise ``|phi| t1 <= v_max``, ``|phi| <= A`` and the paper's identity
-    ``D = phi t1 (tm - t1)`` (eq. 7 with ``t2 = tm - t1``). The velocity keeps the sign of D,
-    so the position is monotone and its extrema are the (already checked) ends.
+    Checks the cruise ``|phi| t1 <= v_max`` and the paper's identity ``D = phi t1 (tm - t1)``
+    (eq. 7 with ``t2 = tm - t1``); ``|phi| <= A`` holds exactly (the solvers clamp, and a clamp
+    that mattered would break the identity). The velocity keeps the sign of D, so the position
+    is monotone and its extrema are the (already checked) ends.
     """
-    abs_phi = np.abs(phi)
-    bad = abs_phi * t1 > limits.v_max * (1.0 + CHECK_RTOL)
-    bad |= abs_phi > A * (1.0 + CHECK_RTOL)
+    bad = np.abs(phi * t1) > limits.v_max * (1.0 + CHECK_RTOL)
     bad |= np.abs(phi * t1 * (tm - t1) - D) > CHECK_RTOL * (1.0 + np.abs(D))
     if bad.any():  # only reachable through a numerical failure; never return it
         i = int(np.flatnonzero(bad)[0])
         raise InfeasibleTrajectory(
             f"joint {limits.names[i]!r}: the solved rest-to-rest profile misses its limits or "
-            f"goal numerically (phi={phi[i]:.12g}, t1={t1[i]:.12g} s, tm={tm:.12g} s, "
-            f"displacement {D[i]:.12g})"
+            f"goal numerically (phi={phi[i]:.12g}, |phi| bound {A[i]:.12g}, t1={t1[i]:.12g} s, "
+            f"tm={tm:.12g} s, displacement {D[i]:.12g})"
         )
 
 

@@ -482,7 +482,7 @@ def _rest_fixed(D: Array, d_abs: Array, tm: float, A: Array, V: Array) -> tuple[
     """
     root = np.sqrt(np.maximum(tm * tm - 4.0 * d_abs / A, 0.0))
     t1 = np.minimum(2.0 * d_abs / (A * (tm + root)), V / A)
-    return np.copysign(A, D) * (d_abs > 0.0), t1
+    return np.copysign(A, D) * (d_abs > 0.0), t1  # phi = 0 for a joint that stays put
 
 
 def _rest_min(D: Array, d_abs: Array, tm: float, A: Array, V: Array) -> tuple[Array, Array]:
@@ -494,7 +494,7 @@ def _rest_min(D: Array, d_abs: Array, tm: float, A: Array, V: Array) -> tuple[Ar
     the limiting joint (the caller checks the end position, which a real excess would miss).
     """
     phi = D * (4.0 / (tm * tm))
-    t1 = np.where(d_abs > 0.0, 0.5 * tm, 0.0)
+    t1 = (d_abs > 0.0) * (0.5 * tm)  # a joint that stays put: phi = 0, t1 = 0, t2 = tm
     cap = d_abs > (0.5 * tm) * V
     if cap.any():
         phi = np.where(cap, np.copysign(V * V, D) / np.where(cap, V * tm - d_abs, 1.0), phi)
