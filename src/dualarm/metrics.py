@@ -1,0 +1,387 @@
+"""Metrics: pure functions of a :class:`~dualarm.sim.result.SimResult` (DESIGN.md section 8).
+
+Every metric has the signature ``metric(res, joints=None) -> float`` (``accel_limit_violations``
+returns an int) and reads nothing but ``res``. ``joints`` selects the joints a metric looks at:
+
+- ``None`` (default): the arm joints, left then right (``res.arm_joints``);
+- a group name: ``"arm"`` (left + right), ``"all"`` (every joint), or any key of
+  ``res.groups`` (``"left"``, ``"right"``, ``"torso"``, maybe ``"carrier"``);
+- a joint name, a joint index, or a sequence of joint names and/or indices.
+
+Unknown names raise :class:`~dualarm.errors.ConfigError` listing the valid ones.
+
+Pair-based metrics (``lr_*``) use the pairs ``(left_i, right_i)`` with at least one joint in
+the selection, so ``"left"``, ``"right"``, ``"arm"`` and ``None`` all give every pair and a
+subset of left joints (or of right joints) gives the matching subset of pairs. When no pair
+is selected (e.g. ``"torso"``) they return NaN ("does not apply").
+
+Task-level metrics (internal force, final box errors, compute time) do not depend on joints;
+they accept ``joints`` for a uniform signature and still check it.
+
+A metric over an empty record (T = 0; T < 2 for ``chattering_index``) returns NaN, except the
+violation count, which is 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm.errors import ConfigError
+
+if TYPE_CHECKING:
+    from dualarm.sim.result import SimResult
+
+__all__ = [
+    "METRICS",
+    "METRIC_NAMES",
+    "JointSelection",
+    "accel_limit_violations",
+    "accel_peak_ratio",
+    "chattering_index",
+    "compute_all",
+    "control_compute_us_p50",
+    "control_compute_us_p99",
+    "internal_force_max_n",
+    "internal_force_rms_n",
+    "internal_force_series_n",
+    "lr_accel_mismatch_rms",
+    "lr_sync_error_rms_rad",
+    "object_orientation_error_final_deg",
+    "object_position_error_final_m",
+    "select_joints",
+    "select_pairs",
+    "torque_rms_nm",
+    "torque_saturation_fraction",
+    "tracking_error_max_rad",
+    "tracking_error_mean_rad",
+    "tracking_error_rms_rad",
+]
+
+JointSelection = str | int | Sequence[str | int] | None
+"""What ``joints`` may be: None, a group name, a joint name or index, or a sequence of them."""
+
+_NAN = float("nan")
+
+
+# ---------------------------------------------------------------------- selection
+
+
+def select_joints(res: SimResult, joints: JointSelection = None) -> tuple[int, ...]:
+    """Joint indices picked by ``joints`` (see the module docstring), in the order given.
+
+    Raises:
+        ConfigError: unknown group or joint name, index out of range, or an empty selection.
+
+    """
+    if joints is None:
+        selected = res.arm_joints
+        what = "the arm joints"
+    elif isinstance(joints, str):
+        selected = _group_or_joint(res, joints)
+        what = f"joints={joints!r}"
+    elif isinstance(joints, (int, np.integer)) and not isinstance(joints, bool):
+        selected = (_index(res, joints),)
+        what = f"joints={joints!r}"
+    elif isinstance(joints, Sequence) or isinstance(joints, np.ndarray):
+        selected = tuple(_one_joint(res, item) for item in joints)
+        what = f"joints={list(joints)!r}"
+    else:
+        raise ConfigError(
+            f"joints must be None, a group name, a joint name or index, or a sequence of "
+            f"names/indices; got {joints!r}"
+        )
+    if not selected:
+        raise ConfigError(f"{what} selects no joints; groups: {_group_text(res)}")
+    return tuple(selected)
+
+
+def select_pairs(res: SimResult, joints: JointSelection = None) -> tuple[int, ...]:
+    """Indices into ``res.pairs`` of the pairs with at least one joint in the selection."""
+    chosen = set(select_joints(res, joints))
+    return tuple(k for k, (li, ri) in enumerate(res.pairs) if li in chosen or ri in chosen)
+
+
+def _group_names(res: SimResult) -> list[str]:
+    return ["arm", "all", *[g for g in res.groups if g not in ("arm", "all")]]
+
+
+def _group_text(res: SimResult) -> str:
+    return ", ".join(_group_names(res))
+
+
+def _group_or_joint(res: SimResult, name: str) -> tuple[int, ...]:
+    if name == "arm":
+        return res.arm_joints
+    if name == "all":
+        return tuple(range(res.nv))
+    if name in res.groups:
+        return tuple(res.groups[name])
+    if name in res.joint_names:
+        return (res.joint_names.index(name),)
+    raise ConfigError(
+        f"unknown joint selection {name!r}; valid groups: {_group_text(res)}; "
+        f"valid joints: {', '.join(res.joint_names)}"
+    )
+
+
+def _index(res: SimResult, value: int | np.integer) -> int:
+    if not 0 <= int(value) < res.nv:
+        raise ConfigError(f"joint index must be in [0, {res.nv - 1}], got {int(value)}")
+    return int(value)
+
+
+def _one_joint(res: SimResult, item: object) -> int:
+    if isinstance(item, str):
+        if item not in res.joint_names:
+            raise ConfigError(f"unknown joint {item!r}; valid joints: {', '.join(res.joint_names)}")
+        return res.joint_names.index(item)
+    if isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+        return _index(res, item)
+    raise ConfigError(f"joint must be a name (str) or an index (int), got {item!r}")
+
+
+def _rms(x: NDArray[np.float64]) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else _NAN
+
+
+# ---------------------------------------------------------------------- tracking
+
+
+def _abs_error(res: SimResult, joints: JointSelection) -> NDArray[np.float64]:
+    idx = list(select_joints(res, joints))
+    return np.abs(res.q[:, idx] - res.q_ref[:, idx])
+
+
+def tracking_error_mean_rad(res: SimResult, joints: JointSelection = None) -> float:
+    """Mean of ``|q - q_ref|`` over time and the selected joints [rad] (m for prismatic)."""
+    err = _abs_error(res, joints)
+    return float(np.mean(err)) if err.size else _NAN
+
+
+def tracking_error_max_rad(res: SimResult, joints: JointSelection = None) -> float:
+    """Largest ``|q - q_ref|`` over time and the selected joints [rad]."""
+    err = _abs_error(res, joints)
+    return float(np.max(err)) if err.size else _NAN
+
+
+def tracking_error_rms_rad(res: SimResult, joints: JointSelection = None) -> float:
+    """RMS of ``q - q_ref`` over time and the selected joints [rad]."""
+    return _rms(_abs_error(res, joints))
+
+
+# ---------------------------------------------------------------------- acceleration limits
+
+
+def _accel_ratio(res: SimResult, joints: JointSelection) -> NDArray[np.float64]:
+    idx = list(select_joints(res, joints))
+    return np.abs(res.a[:, idx]) / res.a_max[idx]
+
+
+def accel_limit_violations(res: SimResult, joints: JointSelection = None) -> int:
+    """Count of joint-samples with measured ``|a| > a_max`` (strict), over time and joints."""
+    idx = list(select_joints(res, joints))
+    return int(np.count_nonzero(np.abs(res.a[:, idx]) > res.a_max[idx]))
+
+
+def accel_peak_ratio(res: SimResult, joints: JointSelection = None) -> float:
+    """``max |a| / a_max`` over time and the selected joints (dimensionless; > 1: violated)."""
+    ratio = _accel_ratio(res, joints)
+    return float(np.max(ratio)) if ratio.size else _NAN
+
+
+# ---------------------------------------------------------------------- left/right balance
+
+
+def _pair_columns(
+    res: SimResult, joints: JointSelection
+) -> tuple[list[int], list[int], NDArray[np.float64]]:
+    chosen = select_pairs(res, joints)
+    left = [res.pairs[k][0] for k in chosen]
+    right = [res.pairs[k][1] for k in chosen]
+    return left, right, res.mirror[list(chosen)]
+
+
+def lr_accel_mismatch_rms(res: SimResult, joints: JointSelection = None) -> float:
+    """RMS over time and pairs of ``(a_left - mirror * a_right) / a_max_left`` (dimensionless).
+
+    Zero when the right arm's measured acceleration is the exact mirror image of the left's.
+    NaN when the selection contains no pair.
+    """
+    left, right, mirror = _pair_columns(res, joints)
+    if not left:
+        return _NAN
+    diff = (res.a[:, left] - mirror * res.a[:, right]) / res.a_max[left]
+    return _rms(diff)
+
+
+def lr_sync_error_rms_rad(res: SimResult, joints: JointSelection = None) -> float:
+    """RMS over time and pairs of ``e_left - mirror * e_right``, ``e = q - q_ref`` [rad].
+
+    Zero when both arms deviate from their references as mirror images (synchronised).
+    NaN when the selection contains no pair.
+    """
+    left, right, mirror = _pair_columns(res, joints)
+    if not left:
+        return _NAN
+    err = res.q - res.q_ref
+    return _rms(err[:, left] - mirror * err[:, right])
+
+
+# ---------------------------------------------------------------------- grasp
+
+
+def internal_force_series_n(res: SimResult) -> NDArray[np.float64]:
+    """Squeeze force through the box at each step [N], shape (T,).
+
+    With ``u = (p_L - p_R) / |p_L - p_R|`` the unit vector from the right grasp point to the
+    left one and ``f_L``, ``f_R`` the forces the grippers exert ON THE BOX,
+    ``f_int = 0.5 (f_R - f_L) . u``: positive when the grippers push into the box (squeeze),
+    negative when they pull it apart. (For two contacts, ``0.5 (f_L - f_R)`` is the part of the
+    grasp force that does not change the net force on the box.) Steps where the two grasp
+    points coincide have no grasp axis and give NaN.
+    """
+    axis = res.tool_pos_left - res.tool_pos_right
+    dist = np.linalg.norm(axis, axis=1)
+    ok = dist > 0.0
+    u = np.zeros_like(axis)
+    u[ok] = axis[ok] / dist[ok, None]
+    f_int = 0.5 * np.einsum("ij,ij->i", res.wrench_right[:, :3] - res.wrench_left[:, :3], u)
+    f_int[~ok] = _NAN
+    return f_int
+
+
+def internal_force_rms_n(res: SimResult, joints: JointSelection = None) -> float:
+    """RMS over time of the squeeze force ``f_int`` (see :func:`internal_force_series_n`) [N]."""
+    select_joints(res, joints)
+    return _rms(internal_force_series_n(res))
+
+
+def internal_force_max_n(res: SimResult, joints: JointSelection = None) -> float:
+    """Largest ``|f_int|`` over time (see :func:`internal_force_series_n`) [N]."""
+    select_joints(res, joints)
+    f_int = internal_force_series_n(res)
+    return float(np.max(np.abs(f_int))) if f_int.size else _NAN
+
+
+# ---------------------------------------------------------------------- torque
+
+
+def torque_rms_nm(res: SimResult, joints: JointSelection = None) -> float:
+    """RMS of the commanded torque over time and the selected joints [N m] (N for prismatic)."""
+    idx = list(select_joints(res, joints))
+    return _rms(res.tau[:, idx])
+
+
+def torque_saturation_fraction(res: SimResult, joints: JointSelection = None) -> float:
+    """Fraction of joint-samples (time x selected joints) whose command was clipped, in [0, 1]."""
+    idx = list(select_joints(res, joints))
+    sat = res.tau_saturated[:, idx]
+    return float(np.mean(sat)) if sat.size else _NAN
+
+
+def chattering_index(res: SimResult, joints: JointSelection = None) -> float:
+    """Mean over steps and selected joints of ``|tau[k+1] - tau[k]| / tau_max`` (dimensionless).
+
+    The average per-step torque change as a fraction of the torque limit; NaN for T < 2.
+    """
+    idx = list(select_joints(res, joints))
+    if res.n_steps < 2:
+        return _NAN
+    return float(np.mean(np.abs(np.diff(res.tau[:, idx], axis=0)) / res.tau_max[idx]))
+
+
+# ---------------------------------------------------------------------- object placement
+
+
+def object_position_error_final_m(res: SimResult, joints: JointSelection = None) -> float:
+    """Distance between the final box position and the target position [m]."""
+    select_joints(res, joints)
+    if res.n_steps == 0:
+        return _NAN
+    return float(np.linalg.norm(res.box_pose[-1, :3] - res.box_target[:3]))
+
+
+def _quat_angle_rad(q1: NDArray[np.float64], q2: NDArray[np.float64]) -> float:
+    """Angle of the rotation taking unit quaternion ``q2`` to ``q1`` (w, x, y, z), in [0, pi]."""
+    n1, n2 = np.linalg.norm(q1), np.linalg.norm(q2)
+    if not (n1 > 0.0 and n2 > 0.0):
+        return _NAN
+    a, b = q1 / n1, q2 / n2
+    w = abs(float(np.dot(a, b)))  # |w| of conj(b) * a; q and -q are the same rotation
+    vec = b[0] * a[1:] - a[0] * b[1:] - np.cross(b[1:], a[1:])  # vector part of conj(b) * a
+    return 2.0 * float(np.arctan2(np.linalg.norm(vec), w))
+
+
+def object_orientation_error_final_deg(res: SimResult, joints: JointSelection = None) -> float:
+    """Rotation angle between the final box orientation and the target's [deg], in [0, 180]."""
+    select_joints(res, joints)
+    if res.n_steps == 0:
+        return _NAN
+    return float(np.degrees(_quat_angle_rad(res.box_pose[-1, 3:], res.box_target[3:])))
+
+
+# ---------------------------------------------------------------------- compute time
+
+
+def _compute_percentile_us(res: SimResult, percent: float) -> float:
+    if res.n_steps == 0:
+        return _NAN
+    return float(np.percentile(res.compute_time_s, percent) * 1e6)
+
+
+def control_compute_us_p50(res: SimResult, joints: JointSelection = None) -> float:
+    """Median wall time of a controller call [us] (numpy's linear-interpolation percentile)."""
+    select_joints(res, joints)
+    return _compute_percentile_us(res, 50.0)
+
+
+def control_compute_us_p99(res: SimResult, joints: JointSelection = None) -> float:
+    """99th percentile of the controller call wall time [us] (linear interpolation)."""
+    select_joints(res, joints)
+    return _compute_percentile_us(res, 99.0)
+
+
+# ---------------------------------------------------------------------- registry
+
+MetricFunction = Callable[["SimResult", JointSelection], float]
+
+METRICS: Mapping[str, MetricFunction] = MappingProxyType(
+    {
+        "tracking_error_mean_rad": tracking_error_mean_rad,
+        "tracking_error_max_rad": tracking_error_max_rad,
+        "tracking_error_rms_rad": tracking_error_rms_rad,
+        "accel_limit_violations": accel_limit_violations,
+        "accel_peak_ratio": accel_peak_ratio,
+        "lr_accel_mismatch_rms": lr_accel_mismatch_rms,
+        "lr_sync_error_rms_rad": lr_sync_error_rms_rad,
+        "internal_force_rms_n": internal_force_rms_n,
+        "internal_force_max_n": internal_force_max_n,
+        "torque_rms_nm": torque_rms_nm,
+        "torque_saturation_fraction": torque_saturation_fraction,
+        "chattering_index": chattering_index,
+        "object_position_error_final_m": object_position_error_final_m,
+        "object_orientation_error_final_deg": object_orientation_error_final_deg,
+        "control_compute_us_p50": control_compute_us_p50,
+        "control_compute_us_p99": control_compute_us_p99,
+    }
+)
+"""Every metric, by name, in the order of DESIGN.md section 8 (read-only)."""
+
+METRIC_NAMES: tuple[str, ...] = tuple(METRICS)
+"""The metric names, in :data:`METRICS` order."""
+
+
+def compute_all(res: SimResult, joints: JointSelection = None) -> dict[str, float]:
+    """Every metric of :data:`METRICS` on ``res``, as floats (the violation count stays whole).
+
+    Raises:
+        ConfigError: ``joints`` is not a valid selection (checked once, up front).
+
+    """
+    select_joints(res, joints)
+    return {name: float(fn(res, joints)) for name, fn in METRICS.items()}
