@@ -136,6 +136,10 @@ def test_shape_validation_names_field(field, value, expected):
         ({"groups": {"left": (0, 1), "right": (2, 9)}}, "groups['right'] entry"),
         ({"pairs": ((0, 2), (1, 5))}, "pairs right index must be a joint index in [0, 4]"),
         ({"pairs": ((0, 2, 3), (1, 3))}, "pairs entries"),
+        ({"pairs": (0, 2)}, "pairs entries must be (left_i, right_i), got 0"),
+        ({"pairs": 3}, "pairs must be a sequence"),
+        ({"groups": {"left": 0, "right": (2, 3)}}, "groups['left'] must be joint indices"),
+        ({"groups": [(0, 1)]}, "groups must be a mapping"),
         ({"joint_names": ("l1", "l1", "r1", "r2", "t1")}, "repeated: l1"),
         ({"joint_names": ()}, "joint_names"),
         ({"tau_saturated": np.full((50, 5), 0.5)}, "tau_saturated"),
@@ -151,7 +155,7 @@ def test_shape_validation_names_field(field, value, expected):
     ],
 )
 def test_bad_fields_raise_config_error(overrides, needle):
-    with pytest.raises(ConfigError, match=None) as exc:
+    with pytest.raises(ConfigError) as exc:
         make_result(**overrides)
     assert needle in str(exc.value)
 

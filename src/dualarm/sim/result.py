@@ -25,7 +25,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
@@ -252,6 +252,8 @@ class SimResult:
         for name, indices in value.items():
             if not isinstance(name, str):
                 raise ConfigError(f"groups keys must be str, got {name!r}")
+            if isinstance(indices, (str, bytes)) or not isinstance(indices, Iterable):
+                raise ConfigError(f"groups[{name!r}] must be joint indices, got {indices!r}")
             groups[name] = tuple(
                 cls._check_index(i, f"groups[{name!r}] entry", nv) for i in indices
             )
@@ -265,9 +267,11 @@ class SimResult:
 
     @classmethod
     def _check_pairs(cls, value: Any, nv: int) -> tuple[tuple[int, int], ...]:
+        if not isinstance(value, Iterable):
+            raise ConfigError(f"pairs must be a sequence of (left_i, right_i), got {value!r}")
         pairs = []
         for pair in value:
-            items = tuple(pair)
+            items = tuple(pair) if isinstance(pair, Iterable) else ()
             if len(items) != 2:
                 raise ConfigError(f"pairs entries must be (left_i, right_i), got {pair!r}")
             pairs.append(
