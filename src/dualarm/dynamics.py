@@ -95,6 +95,18 @@ class Dynamics:
             )
         )
 
+    def rnea(
+        self, q: NDArray[np.float64], v: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """M a + C v + g without input checks: the 1 kHz path for already-validated arrays."""
+        return pin.rnea(self.model, self.data, q, v, a).copy()
+
+    def aba(
+        self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """M^-1 (tau - C v - g) without input checks (see :meth:`rnea`)."""
+        return pin.aba(self.model, self.data, q, v, tau).copy()
+
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
         """Q'' = M(q)^-1 (tau - C(q, v) v - g(q)) [rad/s^2] (articulated-body algorithm)."""
         return np.array(

@@ -1,0 +1,32 @@
+"""Controllers: PID, computed torque, sliding mode, the paper's composite, Slotine-Li."""
+
+from dualarm.control.base import Controller, ControllerParams, per_joint
+from dualarm.control.compensation import AdaptiveFuzzyCompensator
+from dualarm.control.composite import Composite, CompositeParams
+from dualarm.control.computed_torque import ComputedTorque, ComputedTorqueParams
+from dualarm.control.governor import AccelerationGovernor
+from dualarm.control.pid import PID, PIDParams
+from dualarm.control.registry import CONTROLLERS, make_controller
+from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, SlidingSurface
+from dualarm.control.slotine_li import SlotineLi, SlotineLiParams
+
+__all__ = [
+    "CONTROLLERS",
+    "PID",
+    "AccelerationGovernor",
+    "AdaptiveFuzzyCompensator",
+    "Composite",
+    "CompositeParams",
+    "ComputedTorque",
+    "ComputedTorqueParams",
+    "Controller",
+    "ControllerParams",
+    "PIDParams",
+    "SlidingMode",
+    "SlidingModeParams",
+    "SlidingSurface",
+    "SlotineLi",
+    "SlotineLiParams",
+    "make_controller",
+    "per_joint",
+]

@@ -1,0 +1,95 @@
+"""Adaptive fuzzy compensation (paper eq. 25-26 and the adaptive law of section 3).
+
+One zero-order TSK system per joint on ``x_i = (e_i, e'_i)`` estimates the lumped uncertainty
+theta_i (in joint acceleration units) that the nominal model misses:
+
+    theta_hat_i = zeta(x_i)^T Theta_i,      Theta_i' = Gamma_i zeta(x_i) s_i
+
+with ``Theta_i`` projected back onto the ball ``||Theta_i|| <= rho_i`` after each step (and an
+optional sigma-modification leak ``- sigma Gamma_i Theta_i``), so the parameters stay bounded
+under persistent disturbance; the paper's proof assumes none. Because the basis sums to one,
+``|theta_hat_i| <= rho_i``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm.fuzzy import FuzzyBank, GaussianGrid
+
+__all__ = ["AdaptiveFuzzyCompensator"]
+
+
+class AdaptiveFuzzyCompensator:
+    """Per-joint adaptive fuzzy estimate of the uncertainty, in [rad/s^2].
+
+    Args:
+        nv: number of joints.
+        e_range: the error grid spans [-e_range, e_range] [rad].
+        de_range: the error-rate grid spans [-de_range, de_range] [rad/s].
+        n_sets: memberships per input (n_sets^2 rules per joint).
+        gamma: adaptation gain Gamma_i per joint [1/s^2 per rad... see module docstring].
+        rho: projection radius per joint [rad/s^2].
+        sigma: sigma-modification leak [1/(rad/s)^... dimensionless rate], 0 turns it off.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        e_range: float,
+        de_range: float,
+        n_sets: int,
+        gamma: NDArray[np.float64],
+        rho: NDArray[np.float64],
+        sigma: float = 0.0,
+    ) -> None:
+        grids = (
+            GaussianGrid.uniform(-e_range, e_range, n_sets),
+            GaussianGrid.uniform(-de_range, de_range, n_sets),
+        )
+        self.bank = FuzzyBank.shared(grids, nv)
+        self.gamma = gamma
+        self.rho = rho
+        self.sigma = float(sigma)
+        self.theta = np.zeros((nv, self.bank.n_rules))
+        self._x = np.zeros((nv, 2))
+
+    def reset(self) -> None:
+        """Parameters back to zero."""
+        self.theta = np.zeros_like(self.theta)
+
+    def estimate(
+        self, e: NDArray[np.float64], de: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(theta_hat, zeta)``: the estimate per joint (nv,) and the bases (nv, n_rules)."""
+        self._x[:, 0] = e
+        self._x[:, 1] = de
+        zeta, theta_hat = self.bank.basis_and_output(self._x, self.theta)
+        return theta_hat, zeta
+
+    def adapt(
+        self,
+        zeta: NDArray[np.float64],
+        s: NDArray[np.float64],
+        dt: float,
+        active: NDArray[np.bool_] | None = None,
+    ) -> None:
+        """One explicit-Euler step of ``Theta_i' = Gamma_i zeta_i s_i`` plus projection.
+
+        Args:
+            zeta: bases from :meth:`estimate`, shape (nv, n_rules).
+            s: sliding variable per joint [rad/s].
+            dt: step [s].
+            active: joints allowed to adapt this step (None: all).
+        """
+        rate = (self.gamma * s)[:, None] * zeta
+        if self.sigma > 0.0:
+            rate -= self.sigma * self.gamma[:, None] * self.theta
+        if active is not None:
+            rate[~active] = 0.0
+        self.theta += dt * rate
+        norms = np.sqrt(np.einsum("ij,ij->i", self.theta, self.theta))
+        over = norms > self.rho
+        if over.any():
+            self.theta[over] *= (self.rho[over] / norms[over])[:, None]

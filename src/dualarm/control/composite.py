@@ -1,0 +1,153 @@
+"""The paper's composite controller: sliding mode plus adaptive fuzzy compensation (eq. 29).
+
+    e = q - q_d,   s = e' + Lambda e (+ sync coupling),
+    a_nom   = a_d - Lambda e' - K sat(s / Phi)                   (eq. 20, the sliding law)
+    a_gov   = governor(a_nom)                  |a_gov| <= a_max  (section 2.2, last paragraph)
+    theta_i = zeta(e_i, e'_i)^T Theta_i                          (eq. 25-26, the compensation)
+    tau     = M_hat(q) (a_gov - theta) + C_hat(q, v) v + g_hat(q),  clipped to +-tau_max
+    Theta_i' = Gamma_i zeta(e_i, e'_i) s_i, projected onto ||Theta_i|| <= rho_i
+
+``theta`` estimates, in joint-acceleration units, what the model misses (``M^-1`` times the
+unmodelled torques); subtracting it makes the plant's real acceleration approach ``a_gov``.
+The governor therefore limits the sliding law's acceleration *before* the compensation: that
+is the acceleration the joints will actually perform once the uncertainty is compensated,
+while the compensation itself may need more model acceleration than a_max (holding an
+unknown 12 kg box needs it). Adaptation is frozen on joints that the governor or the torque
+limit held back in that step, since their s then grows for a reason no estimate can fix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dualarm.control.base import DynamicsModel, model_torque, per_joint
+from dualarm.control.compensation import AdaptiveFuzzyCompensator
+from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
+from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams
+from dualarm.errors import ConfigError
+from dualarm.robot.model import RobotModel
+
+__all__ = ["Composite", "CompositeParams"]
+
+
+@dataclass(frozen=True)
+class CompositeParams(SlidingModeParams):
+    """The sliding-mode parameters plus compensation, governor and model.
+
+    Attributes:
+        gamma: adaptation gain Gamma_i [1/s^2] per unit of (rad/s) sliding variable.
+        rho: projection radius of each Theta_i [rad/s^2]; bounds |theta_i|.
+        sigma: sigma-modification leak (0: projection only).
+        e_range: error span of the fuzzy grid [rad]; de_range: error-rate span [rad/s].
+        n_sets: memberships per input (n_sets^2 rules per joint; 5 gives 25).
+        compensation: turn the adaptive fuzzy compensation on or off.
+        governor: "clip", "scale" or "off".
+        freeze_when_limited: stop adapting joints held back by the governor or tau_max.
+    """
+
+    gamma: float | ArrayLike = 200.0
+    rho: float | ArrayLike = 30.0
+    sigma: float = 0.0
+    e_range: float = 0.02
+    de_range: float = 0.2
+    n_sets: int = 5
+    compensation: bool = True
+    governor: str = "clip"
+    freeze_when_limited: bool = True
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.governor not in (*GOVERNOR_MODES, "off"):
+            raise ConfigError(
+                f"governor must be one of {', '.join((*GOVERNOR_MODES, 'off'))}; "
+                f"got {self.governor!r}"
+            )
+        for key in ("e_range", "de_range"):
+            value = getattr(self, key)
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigError(f"{key} must be > 0, got {value!r}")
+        if not (isinstance(self.n_sets, int) and self.n_sets >= 2):
+            raise ConfigError(f"n_sets must be an integer >= 2, got {self.n_sets!r}")
+        if not (np.isfinite(self.sigma) and self.sigma >= 0):
+            raise ConfigError(f"sigma must be >= 0, got {self.sigma!r}")
+
+
+class Composite(SlidingMode):
+    """Sliding mode + adaptive fuzzy compensation + acceleration governor (the paper's method).
+
+    See the module docstring for the control law.
+    """
+
+    name = "composite"
+    Params = CompositeParams
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        dt: float,
+        model: DynamicsModel | None,
+        params: CompositeParams,
+    ) -> None:
+        nv = robot.nv
+        self.compensator = AdaptiveFuzzyCompensator(
+            nv,
+            e_range=params.e_range,
+            de_range=params.de_range,
+            n_sets=params.n_sets,
+            gamma=per_joint(params.gamma, "gamma", nv, allow_zero=True),
+            rho=per_joint(params.rho, "rho", nv),
+            sigma=params.sigma,
+        )
+        self.use_compensation = bool(params.compensation)
+        self.governor = (
+            None
+            if params.governor == "off"
+            else AccelerationGovernor(robot.limits.a_max, params.governor)
+        )
+        self.freeze_when_limited = bool(params.freeze_when_limited)
+        self.theta_hat = np.zeros(nv)
+        self.limited = np.zeros(nv, dtype=bool)
+        self.xi = np.zeros(nv)
+        super().__init__(robot, dt, model, params)
+        self._k_over_phi = np.maximum(self.k, 1e-9) / self.phi
+
+    def _reset(self) -> None:
+        super()._reset()
+        self.compensator.reset()
+        self.theta_hat = np.zeros(self.nv)
+        self.limited = np.zeros(self.nv, dtype=bool)
+        self.xi = np.zeros(self.nv)
+
+    @property
+    def theta(self) -> NDArray[np.float64]:
+        """The adapted fuzzy parameters, shape (nv, n_rules)."""
+        return self.compensator.theta
+
+    def _compute(
+        self,
+        t: float,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        assert self.model is not None
+        a_nom = self.nominal_acceleration(q, v, q_d, v_d, a_d)
+        if self.governor is not None:
+            a_gov, self.limited = self.governor.apply(a_nom)
+        else:
+            a_gov = a_nom
+        if not self.use_compensation:
+            return model_torque(self.model, q, v, a_gov)
+        theta_hat, zeta = self.compensator.estimate(q - q_d, v - v_d)
+        self.theta_hat = theta_hat
+        tau = model_torque(self.model, q, v, a_gov - theta_hat)
+        # hedge: the part of s the governor caused, xi' = -(K / Phi) xi + (a_gov - a_nom)
+        self.xi += self.dt * (-self._k_over_phi * self.xi + (a_gov - a_nom))
+        active = ~(np.abs(tau) > self.tau_max) if self.freeze_when_limited else None
+        self.compensator.adapt(zeta, self.s - self.xi, self.dt, active)
+        return tau
