@@ -1,4 +1,4 @@
-"""A Pinocchio forward-dynamics plant for controller tests (the MuJoCo plant is in dualarm.sim)."""
+"""A Pinocchio forward-dynamics plant for controller tests (the MuJoCo plant: dualarm.sim)."""
 
 import numpy as np
 

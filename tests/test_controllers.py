@@ -1,13 +1,13 @@
-"""Controllers on a Pinocchio forward-dynamics plant: contract, convergence, Lyapunov, adaptation."""
+"""Controllers on a Pinocchio plant: contract, convergence, Lyapunov, adaptation, governor."""
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from pin_plant import PinPlant, run
 
 import dualarm as da
 from dualarm.control import CONTROLLERS, make_controller
+from pin_plant import PinPlant, run
 
 DT = 1e-3
 

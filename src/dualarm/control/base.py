@@ -144,8 +144,11 @@ class Controller(ABC):
 
         Args:
             t: time [s].
-            q, v: measured joint positions [rad] and velocities [rad/s], shape (nv,).
-            q_d, v_d, a_d: reference position, velocity, acceleration, shape (nv,).
+            q: measured joint positions [rad], shape (nv,).
+            v: measured joint velocities [rad/s], shape (nv,).
+            q_d: reference positions [rad], shape (nv,).
+            v_d: reference velocities [rad/s], shape (nv,).
+            a_d: reference accelerations [rad/s^2], shape (nv,).
 
         Raises:
             ConfigError: an input has the wrong shape or is not finite.

@@ -21,7 +21,9 @@ __all__ = ["ComputedTorque", "ComputedTorqueParams"]
 
 @dataclass(frozen=True)
 class ComputedTorqueParams(ControllerParams):
-    """Attributes:
+    """Computed-torque gains.
+
+    Attributes:
     omega_n: error-dynamics natural frequency [rad/s] (scalar or per joint).
     zeta: error-dynamics damping ratio (scalar or per joint).
     """

@@ -79,7 +79,9 @@ class SlidingSurface:
 
 @dataclass(frozen=True)
 class SlidingModeParams(ControllerParams):
-    """Attributes:
+    """Sliding-mode parameters.
+
+    Attributes:
     lam: surface slope Lambda [1/s] (scalar or per joint).
     k: switching gain K [rad/s^2] (scalar or per joint).
     phi: boundary-layer half-width Phi [rad/s] (used by sat and tanh).

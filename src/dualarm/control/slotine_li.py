@@ -33,7 +33,9 @@ __all__ = ["SlotineLi", "SlotineLiParams"]
 
 @dataclass(frozen=True)
 class SlotineLiParams(ControllerParams):
-    """Attributes:
+    """Slotine-Li parameters.
+
+    Attributes:
     lam: surface slope Lambda [1/s].
     kd: damping K_D on s [N m s/rad] (scalar, per joint, or None: from the diagonal inertia
         at the ready pose times ``kd_omega``).
