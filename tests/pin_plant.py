@@ -4,7 +4,7 @@ import numpy as np
 
 
 class PinPlant:
-    """Semi-implicit Euler on q'' = ABA(q, v, tau + d(t, q, v)), n_sub sub-steps per control step."""
+    """Semi-implicit Euler on q'' = ABA(q, v, tau + d(t, q, v)), n_sub steps per control step."""
 
     def __init__(self, dyn, q0, dt_control=1e-3, n_sub=4, disturbance=None):
         self.dyn = dyn
