@@ -45,7 +45,9 @@ def check_trajectory(tr, limits, q0, q1, v0, v1, scale, dt=1e-3):
     assert np.all(s.q >= limits.q_min - qtol) and np.all(s.q <= limits.q_max + qtol)
     lo, hi = tr.position_extrema()
     assert np.all(lo >= limits.q_min - qtol) and np.all(hi <= limits.q_max + qtol)
-    assert np.all(lo <= s.q.min(axis=0) + 1e-12) and np.all(hi >= s.q.max(axis=0) - 1e-12)
+    # eq. 4-7 in absolute time round to ~1e-16 |phi| tm^2
+    etol = 1e-12 * (1 + np.abs(tr.phi) * T * T)
+    assert np.all(lo <= s.q.min(axis=0) + etol) and np.all(hi >= s.q.max(axis=0) - etol)
     assert np.all(np.abs(tr.phi) <= a_lim)
     assert np.all(tr.profile.peak_velocity <= v_lim)
     start, end = tr.sample(0.0), tr.sample(T)

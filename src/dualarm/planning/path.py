@@ -61,14 +61,15 @@ class PathTrajectory(TrajectoryBase):
 
     def __post_init__(self) -> None:
         profiles = [seg.profile for seg in self.segments]
-        fields = ("phi_0", "delta_0", "phi", "t1", "t2", "tm")
+        phi_0, delta_0, phi, t1, t2, tm = (
+            np.stack([getattr(p, key) for p in profiles])
+            for key in ("phi_0", "delta_0", "phi", "t1", "t2", "tm")
+        )
         ends = (
             np.stack([seg.q_goal for seg in self.segments]),
             np.stack([seg.v_goal for seg in self.segments]),
         )
-        stacked = ThreePhaseProfile._unchecked(
-            *(np.stack([getattr(p, key) for p in profiles]) for key in fields), end=ends
-        )
+        stacked = ThreePhaseProfile._unchecked(phi_0, delta_0, phi, t1, t2, tm, end=ends)
         object.__setattr__(self, "_stacked", stacked)
 
     @property

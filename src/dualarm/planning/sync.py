@@ -27,12 +27,12 @@ from dualarm.planning.three_phase import (
     DurationBounds,
     ThreePhaseProfile,
     _bounds_kernel,
+    _explain_infeasible,
     _fixed_kernel,
     _rest_fixed,
     _rest_min,
     _rest_t_min,
     _solve_min,
-    explain_infeasible,
 )
 from dualarm.robot.limits import JointLimits
 
@@ -210,7 +210,7 @@ def plan_synchronized(
     t_req = float(t_min[j_lim])
     if requested is None:
         tm = t_req
-    elif requested < t_req * (1.0 - 1e-12) - 1e-12:
+    elif requested < t_req * (1.0 - 1e-12):
         shortest = t_req if bounds is None else _shortest_common(bounds, t_req)
         raise InfeasibleTrajectory(
             f"duration={requested:.9g} s is too short: joint {limits.names[j_lim]!r} needs at "
@@ -242,7 +242,7 @@ def plan_synchronized(
         j = int(np.flatnonzero(blocked)[0])
         shortest = _shortest_common(bounds, tm)
         raise InfeasibleTrajectory(
-            explain_infeasible(j, bounds, tm, mode, limits.names)
+            _explain_infeasible(j, bounds, tm, mode, limits.names)
             + f"; the shortest duration >= {tm:.9g} s that every joint can meet is "
             f"{shortest:.9g} s (pass duration={shortest!r})"
         )
@@ -252,7 +252,7 @@ def plan_synchronized(
         phi, t1, t2, ok = _solve_min(D, v0, v1, T, A, V)
     if not ok.all():
         j = int(np.flatnonzero(~ok)[0])
-        raise InfeasibleTrajectory(explain_infeasible(j, bounds, tm, mode, limits.names))
+        raise InfeasibleTrajectory(_explain_infeasible(j, bounds, tm, mode, limits.names))
     profile = ThreePhaseProfile._unchecked(p0, v0, phi, t1, t2, T, (p1, v1))
     _verify(profile, p1, v1, limits, A)
     return _trajectory(profile, limits, mode, scale, p1, v1)

@@ -50,6 +50,7 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+Mask = NDArray[np.bool_]
 
 
 def _signs(ndim: int) -> Array:
@@ -154,8 +155,10 @@ class ThreePhaseProfile:
     per joint); :meth:`sample` returns arrays of shape ``t.shape + shape``.
 
     Sampling convention: ``t < 0`` gives the state at ``t = 0``; ``t >= tm`` continues with the
-    end velocity, ``q = phi_m + delta_m (t - tm)``, ``v = delta_m``, ``a = 0``. At a switch time
-    the acceleration is that of the phase starting there (right-continuous).
+    end velocity, ``q = phi_m + delta_m (t - tm)``, ``v = delta_m``, ``a = 0`` (profiles made
+    by the planners continue from the requested goal state itself, which eq. 7-8 meet to
+    rounding, so a held goal never drifts). At a switch time the acceleration is that of the
+    phase starting there (right-continuous).
 
     Attributes:
         phi_0: start position [rad or m].
@@ -285,15 +288,16 @@ class ThreePhaseProfile:
     @cached_property
     def _table(self) -> tuple[Array, Array, Array, Array, Array, Array]:
         """Flat switch times ``(t1, t2, tm)`` and flat coefficient tables ``(c0, c1, c2)``."""
-        flat = [np.ravel(a) for a in (self.phi_0, self.delta_0, self.phi, self.t1, self.t2)]
-        tm = np.ravel(self.tm)
-        c0, c1, c2 = _coefficients(*flat, tm)
+        phi_0, delta_0, phi, t1, t2, tm = (
+            np.ravel(a) for a in (self.phi_0, self.delta_0, self.phi, self.t1, self.t2, self.tm)
+        )
+        c0, c1, c2 = _coefficients(phi_0, delta_0, phi, t1, t2, tm)
         end = getattr(self, "_end", None)
         if end is not None:  # continue after tm from the exact requested goal state
             q_end, v_end = (np.ravel(x) for x in end)
             c0[..., 3] = q_end - v_end * tm
             c1[..., 3] = v_end
-        return flat[3], flat[4], tm, np.ravel(c0), np.ravel(c1), np.ravel(c2)
+        return t1, t2, tm, np.ravel(c0), np.ravel(c1), np.ravel(c2)
 
     def sample(self, t: ArrayLike) -> TrajectorySample:
         """Position, velocity, acceleration at time(s) ``t`` [s].
@@ -331,7 +335,7 @@ class ThreePhaseProfile:
 
 def _fixed_kernel(
     D: Array, v0: Array, v1: Array, tm: Array, A: Array, V: Array
-) -> tuple[Array, Array, Array, Array]:
+) -> tuple[Array, Array, Array, Mask]:
     """``|phi| = A``: solve ``t1, t2`` for displacement ``D`` in time ``tm`` (arrays, no checks).
 
     In the frame where ``phi = +A`` (the other sign mirrors D and the velocities), the cruise
@@ -369,7 +373,7 @@ def _fixed_kernel(
 
 def _min_kernel(
     D: Array, v0: Array, v1: Array, tm: Array, V: Array
-) -> tuple[Array, Array, Array, Array]:
+) -> tuple[Array, Array, Array, Mask]:
     """Least ``|phi|`` reaching displacement ``D`` at ``tm`` with ``|v| <= V`` (arrays, no checks).
 
     Without a cruise (``t1 = t2 = tau``) eq. 7-8 give
@@ -403,8 +407,7 @@ def _min_kernel(
     t1 = np.minimum(np.maximum(t1, 0.0), T)
     t2 = np.minimum(np.maximum(t2, t1), T)
     # tm == 0: only a zero move (no displacement, no velocity change) is possible.
-    still = np.abs(D) + np.abs(dv) * T <= _EPS * (1.0 + V)
-    ok = np.where(moving, ok, still)
+    ok = np.where(moving, ok, (D == 0.0) & (dv == 0.0))
     zero = np.zeros_like(phi)
     return (
         np.where(moving, phi, zero),
@@ -416,7 +419,7 @@ def _min_kernel(
 
 def _solve_min(
     D: Array, v0: Array, v1: Array, tm: Array, A: Array, V: Array
-) -> tuple[Array, Array, Array, Array]:
+) -> tuple[Array, Array, Array, Mask]:
     """Least-|phi| solution with ``ok`` also requiring ``|phi| <= A``.
 
     At the limiting joint the least ``|phi|`` equals ``A`` up to rounding; it is clamped to
@@ -424,8 +427,9 @@ def _solve_min(
     check would catch any clamp that mattered).
     """
     phi, t1, t2, ok = _min_kernel(D, v0, v1, tm, V)
-    ok &= np.abs(phi) <= A * (1.0 + 1e-10)
-    return np.minimum(np.maximum(phi, -A), A), t1, t2, ok
+    ok = ok & (np.abs(phi) <= A * (1.0 + 1e-10))
+    clamped: Array = np.minimum(np.maximum(phi, -A), A)
+    return clamped, t1, t2, ok
 
 
 def _bounds_kernel(
@@ -443,19 +447,28 @@ def _bounds_kernel(
     Dp = s * D
     v0p = s * v0
     v1p = s * v1
-    r2 = A * Dp + 0.5 * (v0p * v0p + v1p * v1p)
-    real = r2 >= -_EPS * (np.abs(A * Dp) + V * V)
+    ad = A * Dp
+    w = 0.5 * (v0p * v0p + v1p * v1p)
+    r2 = ad + w
+    real = r2 >= -1e-15 * (np.abs(ad) + w)  # rounding of the two terms only
     r = np.sqrt(np.maximum(r2, 0.0))
-    vlow = np.maximum(v0p, v1p)
-    vtol = _EPS * V
+    # vp = +-r must be >= vl = max(v0, v1). Compare squares through
+    # g = r^2 - vl^2 = A D + (vo - vl)(vo + vl)/2 (vo = min(v0, v1)), free of cancellation,
+    # so that a root just past vl is told apart from one exactly at it.
+    vl = np.maximum(v0p, v1p)
+    vo = np.minimum(v0p, v1p)
+    prod = 0.5 * (vo - vl) * (vo + vl)
+    g = ad + prod
+    gtol = 1e-15 * (np.abs(ad) + np.abs(prod))
+    nonpos = vl <= 0.0
     inf = np.inf
-    ok_p = real & (r >= vlow - vtol)
+    ok_p = real & (nonpos | (g >= -gtol))
     t_p = np.where(
         r <= V,
         (2.0 * r - v0p - v1p) / A,
         (2.0 * V - v0p - v1p) / A + (r2 - V * V) / (A * V),
     )
-    ok_m = real & (-r >= vlow - vtol)
+    ok_m = real & nonpos & (g <= gtol)
     t_m = (-2.0 * r - v0p - v1p) / A
     times = np.concatenate(
         [np.where(ok_p, np.maximum(t_p, 0.0), inf), np.where(ok_m, np.maximum(t_m, 0.0), inf)]
@@ -465,7 +478,7 @@ def _bounds_kernel(
     lo, hi = times[1], times[2]
     finite = np.isfinite(hi)
     hi_f = np.where(finite, hi, 0.0)
-    blocked = finite & (hi_f - np.where(finite, lo, 0.0) > _EPS * (1.0 + hi_f))
+    blocked = finite & (hi_f - np.where(finite, lo, 0.0) > _EPS * hi_f)
     return t_min, np.where(blocked, lo, np.nan), np.where(blocked, hi, np.nan)
 
 
@@ -494,12 +507,13 @@ def _rest_min(D: Array, d_abs: Array, tm: float, A: Array, V: Array) -> tuple[Ar
     the limiting joint (the caller checks the end position, which a real excess would miss).
     """
     phi = D * (4.0 / (tm * tm))
-    t1 = (d_abs > 0.0) * (0.5 * tm)  # a joint that stays put: phi = 0, t1 = 0, t2 = tm
+    t1 = np.where(d_abs > 0.0, 0.5 * tm, 0.0)  # a joint that stays put: phi = 0, t2 = tm
     cap = d_abs > (0.5 * tm) * V
     if cap.any():
         phi = np.where(cap, np.copysign(V * V, D) / np.where(cap, V * tm - d_abs, 1.0), phi)
         t1 = np.where(cap, tm - d_abs / V, t1)
-    return np.minimum(np.maximum(phi, -A), A), t1
+    clamped: Array = np.minimum(np.maximum(phi, -A), A)
+    return clamped, t1
 
 
 # --------------------------------------------------------------------------- public API
@@ -521,9 +535,9 @@ class DurationBounds(NamedTuple):
     def feasible(self, tm: ArrayLike) -> NDArray[np.bool_]:
         """Whether a duration ``tm`` [s] can be met (limits on ``a`` and ``v`` only)."""
         tm = np.asarray(tm, dtype=float)
-        scale = _EPS * (1.0 + tm)
-        ok = tm >= self.t_min - scale
-        inside = (tm > self.blocked_from + scale) & (tm < self.blocked_until - scale)
+        slack = _EPS * tm  # relative: durations may be tiny
+        ok = tm >= self.t_min - slack
+        inside = (tm > self.blocked_from + slack) & (tm < self.blocked_until - slack)
         return ok & ~inside
 
 
@@ -587,7 +601,7 @@ def _joint_label(index: int, names: tuple[str, ...] | None) -> str:
     return f"joint {index}"
 
 
-def explain_infeasible(
+def _explain_infeasible(
     index: int,
     bounds: DurationBounds,
     tm: float,
@@ -607,7 +621,7 @@ def explain_infeasible(
     t_min = float(np.ravel(bounds.t_min)[index])
     lo = float(np.ravel(bounds.blocked_from)[index])
     hi = float(np.ravel(bounds.blocked_until)[index])
-    if tm < t_min * (1.0 - _EPS) - _EPS:
+    if tm < t_min * (1.0 - _EPS):
         return f"{label} needs at least {t_min:.9g} s, more than tm={tm:.9g} s"
     if np.isfinite(lo) and lo < tm < hi:
         return (
@@ -668,7 +682,7 @@ def min_duration(
 
 
 def _raise_first(
-    ok: NDArray[np.bool_],
+    ok: Mask,
     D: Array,
     v0: Array,
     v1: Array,
@@ -682,7 +696,7 @@ def _raise_first(
     if bad.size:
         i = int(bad[0])
         bounds = DurationBounds(*_bounds_kernel(D, v0, v1, A, V))
-        raise InfeasibleTrajectory(explain_infeasible(i, bounds, float(tm.flat[i]), mode, names))
+        raise InfeasibleTrajectory(_explain_infeasible(i, bounds, float(tm.flat[i]), mode, names))
 
 
 def solve_fixed_accel(
