@@ -1,6 +1,16 @@
 """Fuzzy systems: Gaussian memberships, zero-order TSK systems, fuzzy robot dynamics."""
 
+from dualarm.fuzzy.dynamics import DynamicsModel, DynamicsTerms, FitReport, FuzzyDynamics
 from dualarm.fuzzy.membership import GaussianGrid, gaussian
 from dualarm.fuzzy.system import FuzzyBank, FuzzySystem
 
-__all__ = ["FuzzyBank", "FuzzySystem", "GaussianGrid", "gaussian"]
+__all__ = [
+    "DynamicsModel",
+    "DynamicsTerms",
+    "FitReport",
+    "FuzzyBank",
+    "FuzzyDynamics",
+    "FuzzySystem",
+    "GaussianGrid",
+    "gaussian",
+]

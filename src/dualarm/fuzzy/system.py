@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.errors import ConfigError
-from dualarm.fuzzy.membership import Z_CLIP, GaussianGrid
+from dualarm.fuzzy.membership import Z_CLIP, GaussianGrid, relative_log_from_scaled
 
 __all__ = ["FuzzyBank", "FuzzySystem"]
 
@@ -164,7 +164,7 @@ class FuzzySystem:
         assert self.rules is not None
         ell = np.zeros((batch, self.n_rules))
         for j, grid in enumerate(self.grids):
-            ell += grid.log_membership(xa[:, j])[:, self.rules[:, j]]
+            ell += grid.relative_log_membership(xa[:, j])[:, self.rules[:, j]]
         ell -= ell.max(axis=1, keepdims=True)
         w = np.exp(ell, out=ell)
         w /= w.sum(axis=1, keepdims=True)
@@ -292,6 +292,9 @@ class FuzzyBank:
     _stack_c: NDArray[np.float64] | None = field(init=False, repr=False, default=None)
     _stack_iw: NDArray[np.float64] | None = field(init=False, repr=False, default=None)
     _inv_w: tuple[NDArray[np.float64], ...] = field(init=False, repr=False, default=())
+    _fast: tuple[NDArray[np.float64], ...] | None = field(init=False, repr=False, default=None)
+    _sat: tuple[NDArray[np.float64], ...] = field(init=False, repr=False, default=())
+    _ones: NDArray[np.float64] = field(init=False, repr=False, default_factory=lambda: np.ones(1))
 
     def __post_init__(self) -> None:
         centres = tuple(np.array(c, dtype=float) for c in self.centres)
@@ -302,14 +305,17 @@ class FuzzyBank:
                 f"got {len(centres)} and {len(widths)}"
             )
         n_sys = centres[0].shape[0] if centres[0].ndim == 2 else -1
+        sat_lo: list[NDArray[np.float64]] = []
+        sat_hi: list[NDArray[np.float64]] = []
         for j, (c, w) in enumerate(zip(centres, widths)):
             if c.ndim != 2 or c.shape[0] != n_sys or n_sys < 1 or w.shape != c.shape:
                 raise ConfigError(
                     f"centres[{j}] and widths[{j}] must both have shape (n_systems, n_{j}) with "
                     f"the same n_systems >= 1, got {c.shape} and {w.shape}"
                 )
-            for i in range(n_sys):
-                GaussianGrid(c[i], w[i])  # validates: finite, widths > 0, centres increasing
+            sat = np.array([GaussianGrid(c[i], w[i]).saturation for i in range(n_sys)])
+            sat_lo.append(sat[:, 0])
+            sat_hi.append(sat[:, 1])
             c.setflags(write=False)
             w.setflags(write=False)
         inv_w = tuple(1.0 / w for w in widths)
@@ -319,6 +325,9 @@ class FuzzyBank:
         if len({c.shape[1] for c in centres}) == 1:
             object.__setattr__(self, "_stack_c", np.stack(centres, axis=1))
             object.__setattr__(self, "_stack_iw", np.stack(inv_w, axis=1))
+        object.__setattr__(self, "_sat", (np.stack(sat_lo, axis=1), np.stack(sat_hi, axis=1)))
+        object.__setattr__(self, "_fast", _linear_form(centres, widths, self._sat))
+        object.__setattr__(self, "_ones", np.ones(int(np.prod([c.shape[1] for c in centres]))))
 
     @classmethod
     def shared(cls, grids: Sequence[GaussianGrid], n_systems: int) -> FuzzyBank:
@@ -385,6 +394,14 @@ class FuzzyBank:
                 f"x must have shape ({n_sys}, {self.n_inputs}) (n_systems, n_inputs), "
                 f"got shape {xa.shape}"
             )
+        if self._fast is not None:
+            lo, hi, k_mat, gamma = self._fast
+            log_w = np.dot(np.minimum(np.maximum(xa, lo), hi), k_mat)
+            log_w += gamma
+            w = np.exp(log_w, out=log_w)
+            w /= np.dot(w, self._ones)[:, None]
+            return w
+        xa = np.minimum(np.maximum(xa, self._sat[0]), self._sat[1])
         if self._stack_c is not None:
             mus = _normalized_inplace((xa[:, :, None] - self._stack_c) * self._stack_iw)
             zeta = mus[:, 0, :]
@@ -420,19 +437,74 @@ class FuzzyBank:
             raise ConfigError(
                 f"theta must have shape {zeta.shape} (n_systems, n_rules), got shape {th.shape}"
             )
-        return zeta, np.einsum("ij,ij->i", zeta, th)
+        return zeta, _rowdot(zeta, th)
+
+
+def _einsum_rowdot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.einsum("ij,ij->i", a, b)
+
+
+#: Row-wise dot product: numpy >= 2 has the faster ``vecdot`` ufunc.
+_rowdot = getattr(np, "vecdot", _einsum_rowdot)
 
 
 def _normalized_inplace(z: NDArray[np.float64]) -> NDArray[np.float64]:
     """Turn scaled distances ``z`` (..., n) into normalised memberships along the last axis.
 
-    ``ln eta = -z^2 / 2``; subtracting the largest exponent (the smallest ``z^2``) before
-    ``exp`` keeps the largest weight at exactly 1, so the normalisation is never 0/0.
+    The log-memberships are taken relative to the largest one (exactly 0), so the largest weight
+    is exactly 1 and the normalisation is never 0/0, however far out the input is.
     """
     np.clip(z, -Z_CLIP, Z_CLIP, out=z)
-    np.square(z, out=z)
-    z -= z.min(axis=-1, keepdims=True)
-    z *= -0.5
-    np.exp(z, out=z)
-    z /= z.sum(axis=-1, keepdims=True)
-    return z
+    w = np.exp(relative_log_from_scaled(z))
+    w /= w.sum(axis=-1, keepdims=True)
+    return w
+
+
+#: Largest summed |log-weight| the fast path accepts (exp(600) is far from overflow).
+_MAX_LOG_WEIGHT = 600.0
+#: Largest |slope * input| the fast path accepts, bounding cancellation to ~1e-12.
+_MAX_SLOPE_INPUT = 1.0e4
+
+
+def _linear_form(
+    centres: tuple[NDArray[np.float64], ...],
+    widths: tuple[NDArray[np.float64], ...],
+    saturation: tuple[NDArray[np.float64], ...],
+) -> tuple[NDArray[np.float64], ...] | None:
+    """Precomputed fast path for shared grids with equal widths per input, or None.
+
+    With equal widths ``sigma_j`` the rule log-weights are ``-sum_j (x_j - c_j)^2 / (2 sigma_j^2)``;
+    the ``x_j^2`` parts are common to all rules and cancel in the normalisation, leaving the
+    linear form ``L(x) = x K + gamma``: one matrix product gives every rule's log-weight. Inputs
+    are clipped to the grids' saturation points, which keeps ``|L|`` bounded, so ``exp`` needs
+    no max subtraction. Returns ``(lo, hi, K, gamma)`` or None when the grids do not qualify.
+    """
+    n_in = len(centres)
+    slopes, offsets, bound = [], [], 0.0
+    for j, (c_all, w_all) in enumerate(zip(centres, widths)):
+        c, w = c_all[0], w_all[0]
+        if np.any(c_all != c) or np.any(w_all != w) or np.any(w != w[0]):
+            return None  # per-system grids or unequal widths: general path
+        sigma2 = float(w[0]) ** 2
+        lo, hi = float(saturation[0][0, j]), float(saturation[1][0, j])
+        if c.shape[0] == 1:
+            slopes.append(np.zeros(1))
+            offsets.append(np.zeros(1))
+            continue
+        mid = 0.5 * (c[0] + c[-1])
+        cc = c - mid
+        slope = cc / sigma2
+        offset = -0.5 * cc * cc / sigma2
+        ends = np.abs(np.outer([lo - mid, hi - mid], slope) + offset)
+        bound += float(ends.max())
+        if float(np.max(np.abs(slope))) * max(abs(lo), abs(hi)) > _MAX_SLOPE_INPUT:
+            return None
+        slopes.append(slope)
+        offsets.append(offset - slope * mid)
+    if bound > _MAX_LOG_WEIGHT:
+        return None
+    sizes = tuple(sl.shape[0] for sl in slopes)
+    rules = np.indices(sizes).reshape(n_in, -1)
+    k_mat = np.stack([slopes[j][rules[j]] for j in range(n_in)])
+    gamma = np.sum([offsets[j][rules[j]] for j in range(n_in)], axis=0)
+    return (saturation[0][0].copy(), saturation[1][0].copy(), k_mat, gamma)
