@@ -1,0 +1,107 @@
+"""``simulate``: scenario -> plant and controller -> closed loop -> SimResult with metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from dualarm.control.registry import make_controller
+from dualarm.metrics import compute_all
+from dualarm.sim.loop import SafetyLimits, n_substeps, run_closed_loop
+from dualarm.sim.plant import Plant, Vibration
+from dualarm.sim.result import SimResult
+from dualarm.sim.sensing import Sensor
+
+if TYPE_CHECKING:
+    from dualarm.tasks.handling import HandlingTask
+    from dualarm.tasks.scenario import Scenario
+
+__all__ = ["build_plant", "simulate"]
+
+
+def _scenario(scenario: Scenario | str | Path) -> Scenario:
+    from dualarm.tasks.scenario import Scenario, load_scenario
+
+    return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+def build_plant(scenario: Scenario, task: HandlingTask, rng: np.random.Generator) -> Plant:
+    """The MuJoCo plant a scenario describes (mass factors drawn from ``rng``)."""
+    vib = scenario.disturbance.vibration
+    mismatch = scenario.mismatch
+    return Plant(
+        task.robot,
+        task.box,
+        task.grasp_left,
+        task.grasp_right,
+        task.q0,
+        physics_dt_s=scenario.timing.physics_dt_s,
+        viscous_damping_nms=mismatch.viscous_damping_nms,
+        coulomb_friction_nm=mismatch.coulomb_friction_nm,
+        mass_scale_range=tuple(mismatch.mass_scale_range),
+        seed=rng,
+        vibration=Vibration(vib.amplitude_mps2, vib.frequency_hz, tuple(vib.direction)),
+    )
+
+
+def simulate(
+    scenario: Scenario | str | Path,
+    controller: str = "composite",
+    seed: int = 0,
+    controller_params: Mapping[str, Any] | None = None,
+    task: HandlingTask | None = None,
+    stop_on_safety: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> SimResult:
+    """Run one scenario with one controller and return the result with its metrics.
+
+    Args:
+        scenario: a :class:`Scenario`, a shipped scenario name or a TOML path.
+        controller: a registered controller name.
+        seed: seeds the plant's mass factors and the encoder noise.
+        controller_params: parameters on top of the scenario's ``[controllers.NAME]`` table.
+        task: a prebuilt :class:`HandlingTask` for this scenario (skips IK and planning).
+        stop_on_safety: end the run at the first safety-stop condition.
+        progress: called as progress(step, n_steps).
+    """
+    from dualarm.tasks.handling import build_handling_task, controller_model
+
+    scn = _scenario(scenario)
+    task = task or build_handling_task(scn)
+    timing = scn.timing
+    n_substeps(timing.control_dt_s, timing.physics_dt_s)
+    plant_seq, noise_seq = np.random.SeedSequence(int(seed)).spawn(2)
+    plant = build_plant(scn, task, np.random.default_rng(plant_seq))
+    params = dict(scn.controller_params(controller))
+    params.update(controller_params or {})
+    model = controller_model(task, scn.mismatch.payload_known)
+    ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=model, **params)
+    sensing = scn.sensing
+    sensor = Sensor(
+        task.robot.nv,
+        timing.control_dt_s,
+        sensing.encoder_noise_rad,
+        sensing.velocity_filter_hz,
+        sensing.delay_steps,
+        np.random.default_rng(noise_seq),
+    )
+    sf = scn.safety
+    safety = SafetyLimits(sf.accel_stop_ratio, sf.torque_saturation_stop_s,
+                          sf.grip_force_limit_n, stop=stop_on_safety)  # fmt: skip
+    res = run_closed_loop(
+        plant,
+        ctrl,
+        task.trajectory,
+        sensor,
+        timing.control_dt_s,
+        timing.physics_dt_s,
+        safety=safety,
+        box_target=task.box_target,
+        scenario=scn.to_dict(),
+        seed=seed,
+        progress=progress,
+    )
+    return res.with_metrics(compute_all(res))

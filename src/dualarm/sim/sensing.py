@@ -1,0 +1,77 @@
+"""What the controller measures: noisy encoders, a filtered-difference velocity, a delay.
+
+q_m[k]  = q[k] + n_k,             n_k ~ N(0, sigma^2)        (encoder noise)
+v_raw   = (q_m[k] - q_m[k-1]) / dt
+v_m[k]  = alpha v_m[k-1] + (1 - alpha) v_raw,   alpha = exp(-2 pi f_c dt)
+the controller sees (q_m, v_m) from ``delay_steps`` control periods ago.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm.errors import ConfigError
+
+__all__ = ["Sensor"]
+
+
+class Sensor:
+    """Encoder noise, filtered-difference velocity and an optional delay of k periods.
+
+    Args:
+        nv: number of joints.
+        dt_s: control period [s].
+        encoder_noise_rad: standard deviation of the encoder noise [rad], >= 0.
+        velocity_filter_hz: cutoff of the first-order low-pass on the difference [Hz], > 0.
+        delay_steps: measurement delay in control periods, >= 0.
+        rng: the noise generator.
+    """
+
+    def __init__(
+        self,
+        nv: int,
+        dt_s: float,
+        encoder_noise_rad: float,
+        velocity_filter_hz: float,
+        delay_steps: int,
+        rng: np.random.Generator,
+    ) -> None:
+        if encoder_noise_rad < 0 or not np.isfinite(encoder_noise_rad):
+            raise ConfigError(f"encoder_noise_rad must be >= 0, got {encoder_noise_rad!r}")
+        if velocity_filter_hz <= 0 or not np.isfinite(velocity_filter_hz):
+            raise ConfigError(f"velocity_filter_hz must be > 0, got {velocity_filter_hz!r}")
+        if delay_steps < 0 or int(delay_steps) != delay_steps:
+            raise ConfigError(f"delay_steps must be an integer >= 0, got {delay_steps!r}")
+        self.nv = nv
+        self.dt_s = float(dt_s)
+        self.sigma = float(encoder_noise_rad)
+        self.alpha = float(np.exp(-2.0 * np.pi * velocity_filter_hz * dt_s))
+        self.delay_steps = int(delay_steps)
+        self.rng = rng
+        self._q_prev: NDArray[np.float64] | None = None
+        self._v = np.zeros(nv)
+        self._queue: deque[tuple[NDArray[np.float64], NDArray[np.float64]]] = deque()
+
+    def reset(self, q0: NDArray[np.float64], v0: NDArray[np.float64] | None = None) -> None:
+        """Start from a known state (the filter at v0, the delay line full of it)."""
+        self._q_prev = np.array(q0, dtype=float)
+        self._v = np.zeros(self.nv) if v0 is None else np.array(v0, dtype=float)
+        self._queue = deque([(self._q_prev.copy(), self._v.copy())] * self.delay_steps)
+
+    def measure(
+        self, q_true: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """One control period's measurement ``(q_m, v_m)`` of the true joint positions."""
+        q_m = q_true + (self.rng.normal(0.0, self.sigma, self.nv) if self.sigma > 0 else 0.0)
+        if self._q_prev is None:
+            self.reset(q_m)
+        v_raw = (q_m - self._q_prev) / self.dt_s
+        self._v = self.alpha * self._v + (1.0 - self.alpha) * v_raw
+        self._q_prev = q_m
+        if self.delay_steps == 0:
+            return q_m, self._v.copy()
+        self._queue.append((q_m, self._v.copy()))
+        return self._queue.popleft()
