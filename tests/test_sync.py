@@ -97,7 +97,7 @@ def test_rest_to_rest_always_meets_limits_and_goal(problem):
     limits, q0, q1, v0, v1, mode, scale, factor = problem
     t_req = float(np.max(min_duration(q0, q1, scale * limits.a_max, limits.v_max)))
     duration = None if factor is None else factor * t_req
-    if duration is not None and factor < 1.0 - 1e-9:
+    if duration is not None and factor < 1.0 - 1e-9 and t_req > 0.0:
         with pytest.raises(InfeasibleTrajectory, match="too short"):
             plan_synchronized(q0, q1, limits, mode=mode, accel_scale=scale, duration=duration)
         return

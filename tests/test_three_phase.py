@@ -238,11 +238,17 @@ def test_min_accel_never_exceeds_fixed_accel():
         args = (q0[i], q1[i], tm[i], a[i], v[i])
         kw = {"delta_0": v0[i], "delta_m": v1[i]}
         low = solve_min_accel(*args, **kw)
+        # The |phi| = a family misses the open gap between "cruise at min(v0, v1), then ramp"
+        # and "ramp, then cruise at max(v0, v1)": D in (min tm + dv^2/2a, max tm - dv^2/2a).
+        dv2 = (v1[i] - v0[i]) ** 2 / (2 * a[i])
+        gap = (min(v0[i], v1[i]) * tm[i] + dv2, max(v0[i], v1[i]) * tm[i] - dv2)
+        in_gap = gap[0] < q1[i] - q0[i] < gap[1]
         try:
             fixed = solve_fixed_accel(*args, **kw)
-        except InfeasibleTrajectory as exc:  # the gap of the fixed family: v0 != v1 only
-            assert v0[i] != v1[i] and "min_accel" in str(exc)
+        except InfeasibleTrajectory as exc:
+            assert in_gap and v0[i] != v1[i] and "min_accel" in str(exc)
             continue
+        assert not in_gap
         assert low.peak_acceleration <= fixed.peak_acceleration * (1 + 1e-9)
         checked += 1
     assert checked > 200
