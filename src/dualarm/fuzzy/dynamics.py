@@ -415,7 +415,8 @@ class FuzzyDynamics:
     def _values_of(self, cache: list[Any]) -> NDArray[np.float64]:
         if cache[2] is None:
             cache[2] = self._values.matvec(cache[1]) + self._bias
-        return cache[2]  # type: ignore[no-any-return]
+        values: NDArray[np.float64] = cache[2]
+        return values
 
     def _mass_from(self, values: NDArray[np.float64]) -> NDArray[np.float64]:
         n_el = self._elements.shape[0]
@@ -555,14 +556,14 @@ class FuzzyDynamics:
         step = np.zeros(n_par)
         if gain_g > 0.0:
             sl = slice(self._n_mv, None)
-            grad = np.bincount(
+            grad_g = np.bincount(
                 vt.params[sl], sa[vt.rows[sl] - n_el] * o[vt.cols[sl]], minlength=n_par
-            )
-            grad[self._bias_index[n_el:]] += sa
-            step += gain_g * grad
+            ).astype(float)
+            grad_g[self._bias_index[n_el:]] += sa
+            step += gain_g * grad_g
         if gain_m > 0.0 and n_el:
             j, k = self._elements[:, 0], self._elements[:, 1]
-            grad = np.zeros(n_par)
+            grad: NDArray[np.float64] = np.zeros(n_par)
             if a_ref is not None:
                 ar = self._vector(a_ref, "a_ref")
                 # s^T M_hat a_ref: element (j, k) enters as s_j a_k + s_k a_j (once if j == k).

@@ -179,6 +179,7 @@ class FuzzySystem:
         Returns:
             Shape (), (n_out,), (B,) or (B, n_out), following ``x`` and ``theta``.
         """
+        assert self.theta is not None
         return self.basis(x) @ self.theta
 
     __call__ = output
