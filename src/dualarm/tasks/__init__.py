@@ -1,0 +1,39 @@
+"""Tasks: scenarios (validated TOML files) and the cooperative handling task."""
+
+from dualarm.tasks.scenario import (
+    SCENARIO_DIR,
+    DisturbanceSection,
+    MismatchSection,
+    Override,
+    PlannerSection,
+    RobotSection,
+    SafetySection,
+    Scenario,
+    SensingSection,
+    SuccessSection,
+    TaskSection,
+    TimingSection,
+    VibrationSection,
+    list_scenarios,
+    load_scenario,
+    parse_override,
+)
+
+__all__ = [
+    "SCENARIO_DIR",
+    "DisturbanceSection",
+    "MismatchSection",
+    "Override",
+    "PlannerSection",
+    "RobotSection",
+    "SafetySection",
+    "Scenario",
+    "SensingSection",
+    "SuccessSection",
+    "TaskSection",
+    "TimingSection",
+    "VibrationSection",
+    "list_scenarios",
+    "load_scenario",
+    "parse_override",
+]
