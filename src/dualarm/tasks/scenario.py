@@ -27,9 +27,10 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal, NamedTuple
+from typing import TYPE_CHECKING, Annotated, Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,10 +50,13 @@ from pydantic import (
 from dualarm.errors import ConfigError
 from dualarm.robot.loader import BUILTIN_ROBOTS
 
-try:
+if TYPE_CHECKING:
+    from dualarm.robot.model import RobotModel
+
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
+else:  # Python 3.10
+    import tomli as tomllib
 
 __all__ = [
     "SCENARIO_DIR",
@@ -135,7 +139,7 @@ class RobotSection(_Section):
             raise ValueError(f"robot description file not found: {path.resolve()}")
         return str(path.resolve())
 
-    def load(self) -> Any:
+    def load(self) -> RobotModel:
         """The :class:`~dualarm.robot.RobotModel` this section names, with its carrier."""
         from dualarm.robot import load_robot
 
@@ -243,7 +247,7 @@ class TaskSection(_Section):
             return None
         return float(sum(self.segment_duration_s) + sum(self.dwell_per_waypoint_s))
 
-    def start_configuration(self, robot: Any) -> NDArray[np.float64]:
+    def start_configuration(self, robot: RobotModel) -> NDArray[np.float64]:
         """The joint configuration ``start_pose`` names for ``robot``, shape (nv,).
 
         Raises:
@@ -571,7 +575,7 @@ class Scenario(_Section):
             raise ConfigError(f"unknown controller {name!r}; valid: {', '.join(registry)}")
         return _deep_copy(self.controllers.get(name, {}))
 
-    def load_robot(self) -> Any:
+    def load_robot(self) -> RobotModel:
         """The :class:`~dualarm.robot.RobotModel` of ``[robot]``, with its carrier."""
         return self.robot.load()
 
