@@ -39,7 +39,9 @@ class CompositeParams(SlidingModeParams):
 
     Attributes:
         gamma: adaptation gain Gamma_i [1/s^2] per unit of (rad/s) sliding variable.
-        rho: projection radius of each Theta_i [rad/s^2]; bounds |theta_i|.
+        rho: projection radius of each Theta_i [rad/s^2]; bounds |theta_i|. "auto":
+            ``tau_max_i / M_ii`` at the robot's ready (else home) pose, the largest
+            acceleration-equivalent disturbance the joint's torque could fight.
         sigma: sigma-modification leak (0: projection only).
         e_range: error span of the fuzzy grid [rad]; de_range: error-rate span [rad/s].
         n_sets: memberships per input (n_sets^2 rules per joint; 5 gives 25).
@@ -48,8 +50,8 @@ class CompositeParams(SlidingModeParams):
         freeze_when_limited: stop adapting joints held back by the governor or tau_max.
     """
 
-    gamma: float | ArrayLike = 200.0
-    rho: float | ArrayLike = 30.0
+    gamma: float | ArrayLike = 1500.0
+    rho: float | ArrayLike | str = "auto"
     sigma: float = 0.0
     e_range: float = 0.02
     de_range: float = 0.2
@@ -92,13 +94,23 @@ class Composite(SlidingMode):
         params: CompositeParams,
     ) -> None:
         nv = robot.nv
+        rho: float | ArrayLike
+        if isinstance(params.rho, str):
+            if params.rho != "auto" or model is None:
+                raise ConfigError(
+                    f"rho must be a number, per-joint numbers or 'auto'; got {params.rho!r}"
+                )
+            pose = robot.poses.get("ready", robot.poses["home"])
+            rho = np.asarray(robot.limits.tau_max) / np.diag(model.mass_matrix(pose))
+        else:
+            rho = params.rho
         self.compensator = AdaptiveFuzzyCompensator(
             nv,
             e_range=params.e_range,
             de_range=params.de_range,
             n_sets=params.n_sets,
             gamma=per_joint(params.gamma, "gamma", nv, allow_zero=True),
-            rho=per_joint(params.rho, "rho", nv),
+            rho=per_joint(rho, "rho", nv),
             sigma=params.sigma,
         )
         self.use_compensation = bool(params.compensation)

@@ -70,6 +70,7 @@ def run_closed_loop(
     scenario: dict[str, Any] | None = None,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    settle_s: float = 0.0,
 ) -> SimResult:
     """Simulate the closed loop and record a :class:`SimResult`.
 
@@ -86,6 +87,10 @@ def run_closed_loop(
         scenario: the resolved scenario (JSON-able), stored in the result.
         seed: the run's seed, stored in the result.
         progress: called as progress(step, n_steps) every 100 steps.
+        settle_s: before t = 0 the controller holds the reference's start for this long [s],
+            simulated but not recorded, so that the run starts from the static equilibrium of
+            the robot holding the box (as the paper's task starts) rather than from the
+            instant the box's weight appears.
 
     Raises:
         ConfigError: the control period is not a multiple of the physics step.
@@ -117,6 +122,13 @@ def run_closed_loop(
 
     controller.reset()
     sensor.reset(plant.q, plant.v)
+    if settle_s < 0 or not np.isfinite(settle_s):
+        raise ConfigError(f"settle_s must be >= 0, got {settle_s!r}")
+    for k in range(int(round(settle_s / control_dt_s))):
+        t = (k - round(settle_s / control_dt_s)) * control_dt_s
+        q_m, v_m = sensor.measure(plant.q)
+        tau = controller.compute(t, q_m, v_m, ref.q[0], ref.v[0], ref.a[0])
+        plant.step(tau, n_sub)
     sat_run = np.zeros(nv, dtype=int)
     safety_event: dict[str, Any] | None = None
     last = n_steps
@@ -180,6 +192,7 @@ def run_closed_loop(
             "safety_stop": safety_event,
             "completed": last == n_steps,
             "physics_dt_s": float(physics_dt_s),
+            "settle_s": float(settle_s),
             "mass_factors": plant.mass_factors,
             "controller": controller.describe(),
         },

@@ -2,7 +2,10 @@
 
 Both grippers hold one box. The scenario gives box poses (pick, lift, carry, lower, place);
 the dual-arm IK turns each into a joint configuration in which both tool frames hold the same
-box, each seeded from the previous one; ``plan_path`` then synchronises all joints per segment.
+box, each seeded from the previous one. Between waypoints the box moves on a straight line
+(slerp in orientation) with IK on every knot, timed by the three-phase profile of the path
+parameter (``plan_box_path``), so the closed chain is respected along the whole motion and all
+joints arrive together (see :mod:`dualarm.planning.task_path` for why not ``plan_path``).
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.planning.ik import DualArmIK, pose_from_xyzrpy
-from dualarm.planning.path import PathTrajectory, plan_path
+from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot.loader import load_robot
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import BoxSpec
@@ -54,7 +57,7 @@ class HandlingTask:
     grasp_right: NDArray[np.float64]
     box_waypoints: NDArray[np.float64]
     joint_waypoints: NDArray[np.float64]
-    trajectory: PathTrajectory
+    trajectory: BoxPathTrajectory
     box_target: NDArray[np.float64]
 
     @property
@@ -82,13 +85,13 @@ def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> 
     grasp_right = None if task.grasp_right is None else pose_from_xyzrpy(task.grasp_right)
     ik = DualArmIK(robot, grasp_left, grasp_right)
     seed = robot.pose(task.start_pose) if isinstance(task.start_pose, str) else task.start_pose
-    solution = ik.solve([list(w) for w in task.waypoints], np.asarray(seed, dtype=float))
     planner = scenario.planner
-    trajectory = plan_path(
-        solution.q,
+    trajectory = plan_box_path(
+        ik,
+        [list(w) for w in task.waypoints],
+        np.asarray(seed, dtype=float),
         robot.limits,
         dwell=task.dwell_s if isinstance(task.dwell_s, (int, float)) else list(task.dwell_s),
-        mode=planner.mode,
         accel_scale=planner.accel_scale,
         durations=None if task.segment_duration_s is None else list(task.segment_duration_s),
     )
@@ -99,7 +102,7 @@ def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> 
         grasp_left=ik.grasp["left"],
         grasp_right=ik.grasp["right"],
         box_waypoints=box_poses,
-        joint_waypoints=solution.q,
+        joint_waypoints=trajectory.waypoints,
         trajectory=trajectory,
         box_target=box_pose_vector(box_poses[-1]),
     )

@@ -1,0 +1,238 @@
+"""Box paths for a closed chain: both grippers stay on the box along the whole motion.
+
+Interpolating each joint on its own between two IK solutions (``plan_path``) keeps every joint
+synchronised but not the grasp: in between waypoints the two tool frames follow different
+Cartesian curves. On the SDA10's 0.25 m lift the hands drift 34 mm and 5.9 deg apart, which
+the welds of a held box turn into large internal forces. ``plan_box_path`` therefore
+interpolates the *box* (straight line in position, slerp in orientation), solves the dual-arm
+IK on ``n_knots`` poses per segment (each seeded from the previous one), fits a cubic spline
+``Q(u)`` through the joint solutions, and times the path parameter u in [0, 1] with the
+paper's three-phase profile (rest to rest, ``t1 = t2``, the least acceleration for the segment
+duration: ``u'' = +-4/T^2``):
+
+    q(t) = Q(u(t)),   q' = Q'(u) u',   q'' = Q''(u) u'^2 + Q'(u) u''
+
+All joints share u(t), so both arms arrive together by construction. Because velocities scale
+with 1/T and accelerations with 1/T^2, the least duration that keeps
+``|q'| <= v_max`` and ``|q''| <= accel_scale a_max`` is exact from one evaluation at T = 1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, Slerp
+
+from dualarm.errors import ConfigError, InfeasibleTrajectory
+from dualarm.planning.base import TrajectoryBase, TrajectorySample
+from dualarm.planning.ik import DualArmIK
+from dualarm.robot.limits import JointLimits
+
+__all__ = ["BoxPathSegment", "BoxPathTrajectory", "plan_box_path"]
+
+_PEAK_SAMPLES = 2001  # samples of u in [0, 1] for the exact 1/T scaling of the limits
+
+
+@dataclass(frozen=True, eq=False)
+class BoxPathSegment:
+    """One rest-to-rest segment: ``q = Q(u(t - t_start))`` with a triangular u'' profile.
+
+    Attributes:
+        t_start: when the motion starts [s]; duration: T [s].
+        spline: Q(u), u in [0, 1], vector-valued (nv).
+        u_knots: the knots of the spline; q_knots: the IK solutions there, shape (n, nv).
+    """
+
+    t_start: float
+    duration: float
+    spline: CubicSpline
+    u_knots: NDArray[np.float64]
+    q_knots: NDArray[np.float64]
+
+    def path_parameter(
+        self, tau: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """u, u', u'' at local times tau in [0, T] (triangle: +4/T^2 then -4/T^2)."""
+        big_t = self.duration
+        h = 0.5 * big_t
+        acc = 4.0 / big_t**2
+        first = tau < h
+        u = np.where(first, 0.5 * acc * tau**2, 1.0 - 0.5 * acc * (big_t - tau) ** 2)
+        du = np.where(first, acc * tau, acc * (big_t - tau))
+        ddu = np.where(first, acc, -acc)
+        return u, du, ddu
+
+
+@dataclass(frozen=True, eq=False)
+class BoxPathTrajectory(TrajectoryBase):
+    """A joint reference that holds the box: segments of :class:`BoxPathSegment` and dwells.
+
+    Attributes:
+        segments: the moving segments in time order.
+        waypoints: joint configuration at each box waypoint, shape (K, nv).
+        total_duration: motion plus dwells [s].
+        names: joint names.
+        accel_scale: the fraction of a_max the plan may use.
+    """
+
+    segments: tuple[BoxPathSegment, ...]
+    waypoints: NDArray[np.float64]
+    total_duration: float
+    names: tuple[str, ...]
+    accel_scale: float
+
+    @property
+    def duration(self) -> float:
+        """Total duration [s]."""
+        return self.total_duration
+
+    @property
+    def segment_start_times(self) -> NDArray[np.float64]:
+        """Start of each moving segment [s]."""
+        return np.array([s.t_start for s in self.segments])
+
+    @property
+    def segment_durations(self) -> NDArray[np.float64]:
+        """Duration of each moving segment [s]."""
+        return np.array([s.duration for s in self.segments])
+
+    def segment_at(self, t: ArrayLike) -> NDArray[np.int_]:
+        """Index of the segment that is moving at, or last ended before, time t (-1 before)."""
+        starts = self.segment_start_times
+        return np.searchsorted(starts, np.asarray(t, dtype=float), side="right") - 1
+
+    def sample(self, t: ArrayLike) -> TrajectorySample:
+        """Reference ``(q, v, a)`` at time(s) t [s]; holds the waypoints while dwelling."""
+        tt = np.asarray(t, dtype=float)
+        flat = np.atleast_1d(tt).ravel()
+        nv = len(self.names)
+        q = np.repeat(self.waypoints[:1], flat.size, axis=0)
+        v = np.zeros((flat.size, nv))
+        a = np.zeros((flat.size, nv))
+        for k, seg in enumerate(self.segments):
+            after = flat >= seg.t_start + seg.duration
+            q[after] = self.waypoints[k + 1]
+            moving = (flat >= seg.t_start) & ~after
+            if moving.any():
+                u, du, ddu = seg.path_parameter(flat[moving] - seg.t_start)
+                dq, ddq = seg.spline(u, 1), seg.spline(u, 2)
+                q[moving] = seg.spline(u)
+                v[moving] = dq * du[:, None]
+                a[moving] = ddq * (du**2)[:, None] + dq * ddu[:, None]
+        shape = tt.shape + (nv,)
+        return TrajectorySample(q.reshape(shape), v.reshape(shape), a.reshape(shape))
+
+
+def _interpolate_box(
+    start: NDArray[np.float64], goal: NDArray[np.float64], u: NDArray[np.float64]
+) -> list[NDArray[np.float64]]:
+    rots = Rotation.from_matrix(np.stack([start[:3, :3], goal[:3, :3]]))
+    slerp = Slerp([0.0, 1.0], rots)
+    poses = []
+    for ui, rot in zip(u, slerp(u).as_matrix()):
+        pose = np.eye(4)
+        pose[:3, :3] = rot
+        pose[:3, 3] = (1.0 - ui) * start[:3, 3] + ui * goal[:3, 3]
+        poses.append(pose)
+    return poses
+
+
+def plan_box_path(
+    ik: DualArmIK,
+    box_waypoints: Sequence[ArrayLike],
+    q_seed: ArrayLike,
+    limits: JointLimits,
+    *,
+    dwell: float | Sequence[float] = 0.5,
+    accel_scale: float = 0.8,
+    durations: Sequence[float | None] | None = None,
+    n_knots: int = 21,
+) -> BoxPathTrajectory:
+    """Plan a box path through box waypoints, the closed chain kept along the way.
+
+    Args:
+        ik: the dual-arm IK (it carries the robot and the grasps).
+        box_waypoints: K >= 2 box poses, 4x4 or [x, y, z, roll, pitch, yaw] [m, rad].
+        q_seed: IK seed for the first waypoint, shape (nv,).
+        limits: joint limits.
+        dwell: rest at each waypoint [s]: a scalar at the intermediate waypoints, or one entry
+            per waypoint (entry 0 waits before the first move, the last holds the goal).
+        accel_scale: fraction of a_max the reference may use, in (0, 1].
+        durations: per-segment durations [s] (None entries: the least feasible).
+        n_knots: IK solutions per segment (>= 4).
+
+    Raises:
+        UnreachablePose: a pose along the path cannot be held.
+        InfeasibleTrajectory: a given duration is shorter than the limits allow (the message
+            names the segment, the limiting joint and the shortest duration).
+        ConfigError: malformed arguments.
+    """
+    poses = [
+        ik._pose(np.asarray(w, float), f"box_waypoints[{i}]") for i, w in enumerate(box_waypoints)
+    ]
+    k = len(poses)
+    if k < 2:
+        raise ConfigError(f"box_waypoints needs at least 2 poses, got {k}")
+    if not (0.0 < accel_scale <= 1.0):
+        raise ConfigError(f"accel_scale must be in (0, 1], got {accel_scale!r}")
+    if n_knots < 4:
+        raise ConfigError(f"n_knots must be >= 4, got {n_knots}")
+    if isinstance(dwell, (int, float)):
+        dwells = np.array([0.0] + [float(dwell)] * (k - 2) + [0.0]) if k > 2 else np.zeros(2)
+    else:
+        dwells = np.asarray(dwell, dtype=float)
+        if dwells.shape != (k,):
+            raise ConfigError(f"dwell must be a scalar or have {k} entries, got {dwells.shape}")
+    if np.any(dwells < 0) or not np.all(np.isfinite(dwells)):
+        raise ConfigError(f"dwell must be finite and >= 0, got {dwells.tolist()}")
+    if durations is not None and len(durations) != k - 1:
+        raise ConfigError(f"durations must have {k - 1} entries, got {len(durations)}")
+    u_knots = np.linspace(0.0, 1.0, n_knots)
+    a_lim = accel_scale * np.asarray(limits.a_max)
+    v_lim = np.asarray(limits.v_max)
+    u_fine = np.linspace(0.0, 1.0, _PEAK_SAMPLES)
+    unit = BoxPathSegment(0.0, 1.0, None, u_knots, np.empty(0))  # type: ignore[arg-type]
+    tu, du1, ddu1 = unit.path_parameter(u_fine)  # the T = 1 profile, sampled in time
+    segments, waypoints = [], []
+    q = np.asarray(q_seed, dtype=float)
+    t = float(dwells[0])
+    for i in range(k - 1):
+        path = _interpolate_box(poses[i], poses[i + 1], u_knots)
+        q_knots = ik.solve(path, q).q
+        q = q_knots[-1]
+        if i == 0:
+            waypoints.append(q_knots[0])
+        waypoints.append(q_knots[-1])
+        spline = CubicSpline(u_knots, q_knots, axis=0)
+        dq, ddq = spline(tu, 1), spline(tu, 2)
+        vel1 = np.abs(dq * du1[:, None]).max(axis=0) / v_lim
+        acc1 = np.abs(ddq * (du1**2)[:, None] + dq * ddu1[:, None]).max(axis=0) / a_lim
+        need = np.maximum(vel1, np.sqrt(acc1))
+        t_min = float(need.max())
+        given = None if durations is None else durations[i]
+        if given is None:
+            seg_t = max(t_min, 1e-3)
+        else:
+            seg_t = float(given)
+            if not (np.isfinite(seg_t) and seg_t > 0):
+                raise ConfigError(f"durations[{i}] must be > 0, got {given!r}")
+            if seg_t < t_min * (1.0 - 1e-9):
+                j = int(need.argmax())
+                raise InfeasibleTrajectory(
+                    f"segment {i} (box waypoint {i} -> {i + 1}): duration {seg_t:.4g} s is too "
+                    f"short for joint {limits.names[j]!r}; the shortest feasible duration is "
+                    f"{t_min:.4g} s at accel_scale {accel_scale}"
+                )
+        segments.append(BoxPathSegment(t, seg_t, spline, u_knots, q_knots))
+        t += seg_t + float(dwells[i + 1])
+    return BoxPathTrajectory(
+        segments=tuple(segments),
+        waypoints=np.array(waypoints),
+        total_duration=t,
+        names=tuple(limits.names),
+        accel_scale=float(accel_scale),
+    )
