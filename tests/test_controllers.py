@@ -197,24 +197,28 @@ def test_governor_limits_the_acceleration_asked_of_the_joints(sda10, sda10_dyn, 
     rng = np.random.default_rng(seed)
     lim = sda10.limits
     q_d = rng.uniform(lim.q_min, lim.q_max)
-    q = q_d + rng.normal(0.0, scale * 0.1, sda10.nv)
+    q = np.clip(q_d + rng.normal(0.0, scale * 0.1, sda10.nv), lim.q_min, lim.q_max)
     v = rng.uniform(-0.5, 0.5, sda10.nv) * lim.v_max
     v_d = v + rng.normal(0.0, scale, sda10.nv)
     a_d = rng.uniform(-1.0, 1.0, sda10.nv) * lim.a_max
+    # a clipped torque changes every joint's acceleration through M^-1, so the model
+    # acceleration is checked on unsaturated steps (the governor's own output always)
     for mode in ("clip", "scale"):
         ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, governor=mode,
                                compensation=False)  # fmt: skip
         tau = ctrl.compute(0.0, q, v, q_d, v_d, a_d)
-        a_model = sda10_dyn.forward_dynamics(q, v, tau)
-        ok = ~ctrl.saturated
-        assert np.all(np.abs(a_model[ok]) <= lim.a_max[ok] * (1 + 1e-9) + 1e-9)
+        if not ctrl.saturated.any():
+            a_model = sda10_dyn.forward_dynamics(q, v, tau)
+            assert np.all(np.abs(a_model) <= lim.a_max * (1 + 1e-9) + 1e-9)
+        a_gov, _ = ctrl.governor.apply(ctrl.nominal_acceleration(q, v, q_d, v_d, a_d))
+        assert np.all(np.abs(a_gov) <= lim.a_max * (1 + 1e-12))
     # with the compensation on, the governed part is bounded and theta_hat rides on top
     ctrl = make_controller("composite", sda10, DT, model=sda10_dyn)
     for _ in range(5):
         tau = ctrl.compute(0.0, q, v, q_d, v_d, a_d)
-    a_model = sda10_dyn.forward_dynamics(q, v, tau)
-    ok = ~ctrl.saturated
-    assert np.all(np.abs(a_model + ctrl.theta_hat)[ok] <= lim.a_max[ok] * (1 + 1e-9) + 1e-9)
+    if not ctrl.saturated.any():
+        a_model = sda10_dyn.forward_dynamics(q, v, tau)
+        assert np.all(np.abs(a_model + ctrl.theta_hat) <= lim.a_max * (1 + 1e-9) + 1e-9)
 
 
 # ------------------------------------------------------------------------------ Slotine-Li

@@ -3,6 +3,7 @@
 model -> plan -> control -> simulate -> measure -> report
 """
 
+from dualarm.control import CONTROLLERS, Controller, make_controller
 from dualarm.dynamics import Dynamics
 from dualarm.errors import (
     ConfigError,
@@ -13,22 +14,47 @@ from dualarm.errors import (
     SimulationDiverged,
     UnreachablePose,
 )
+from dualarm.planning import (
+    PathTrajectory,
+    Trajectory,
+    TrajectorySample,
+    plan_path,
+    plan_synchronized,
+)
+from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot import BUILTIN_ROBOTS, JointLimits, RobotModel, load_robot
+from dualarm.sim import SimResult, simulate
+from dualarm.tasks import Scenario, list_scenarios, load_scenario
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BUILTIN_ROBOTS",
+    "CONTROLLERS",
+    "BoxPathTrajectory",
     "ConfigError",
+    "Controller",
     "DualArmError",
     "Dynamics",
     "InfeasibleTrajectory",
     "JointLimits",
     "LimitsError",
     "ModelError",
+    "PathTrajectory",
     "RobotModel",
+    "Scenario",
+    "SimResult",
     "SimulationDiverged",
+    "Trajectory",
+    "TrajectorySample",
     "UnreachablePose",
     "__version__",
+    "list_scenarios",
     "load_robot",
+    "load_scenario",
+    "make_controller",
+    "plan_box_path",
+    "plan_path",
+    "plan_synchronized",
+    "simulate",
 ]

@@ -50,7 +50,7 @@ class RobotModel:
     name: str
     description_path: Path
     source_format: str
-    description: str
+    description: str = field(repr=False)
     joint_names: tuple[str, ...]
     groups: Mapping[str, tuple[int, ...]]
     pairs: tuple[tuple[int, int], ...]

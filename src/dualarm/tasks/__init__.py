@@ -1,5 +1,6 @@
 """Tasks: scenarios (validated TOML files) and the cooperative handling task."""
 
+from dualarm.tasks.handling import HandlingTask, build_handling_task, controller_model
 from dualarm.tasks.scenario import (
     SCENARIO_DIR,
     DisturbanceSection,
@@ -22,6 +23,7 @@ from dualarm.tasks.scenario import (
 __all__ = [
     "SCENARIO_DIR",
     "DisturbanceSection",
+    "HandlingTask",
     "MismatchSection",
     "Override",
     "PlannerSection",
@@ -33,6 +35,8 @@ __all__ = [
     "TaskSection",
     "TimingSection",
     "VibrationSection",
+    "build_handling_task",
+    "controller_model",
     "list_scenarios",
     "load_scenario",
     "parse_override",

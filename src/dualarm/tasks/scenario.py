@@ -349,7 +349,7 @@ class SensingSection(_Section):
     """
 
     encoder_noise_rad: NonNegativeReal = 1e-5
-    velocity_filter_hz: PositiveReal = 200.0
+    velocity_filter_hz: PositiveReal = 50.0
     delay_steps: Annotated[StrictInt, Field(ge=0)] = 0
 
 
@@ -359,10 +359,14 @@ class TimingSection(_Section):
     Attributes:
         physics_dt_s: MuJoCo time step [s] > 0.
         control_dt_s: control period [s] > 0, an integer multiple of ``physics_dt_s``.
+        settle_s: the controller holds the start pose this long before t = 0 [s] >= 0,
+            simulated but not recorded: the run starts from the robot holding the box at
+            rest, as the paper's task does, not from the instant its weight appears.
     """
 
     physics_dt_s: PositiveReal = 0.0005
     control_dt_s: PositiveReal = 0.001
+    settle_s: NonNegativeReal = 1.0
 
     @model_validator(mode="after")
     def _control_spans_whole_steps(self) -> TimingSection:
