@@ -47,12 +47,18 @@ Accuracy, and what to fit over
 The fit is ridge least squares of every element on ``n_samples`` states drawn uniformly in the
 box ``[q_min, q_max]``; :attr:`FuzzyDynamics.fit_report` gives errors on held-out states. A
 second-order additive form cannot represent the many-joint products of sines and cosines that
-``M`` and ``g`` of a 7-axis arm contain over its *whole* joint range: on a 15-joint dual-arm
-model fitted over the full limits the held-out error is of the order of 30 % for ``M`` and
-50 % for ``g``, whereas over a box of +-0.5 rad around a working pose it is about 2 % for both.
+``M`` and ``g`` of a 7-axis arm contain over its *whole* joint range. Measured on the project's
+SDA10 (15 joints, defaults, 200 held-out states; median / max):
+
+* fitted over the full joint limits: ``M`` 23 % / 58 %, ``g`` 56 % / 99 % (relative to the
+  RMS of ``||g||``), ``C v`` 54 %, and ``M_hat`` not positive definite at 10 % of the states;
+* fitted over a box of +-0.5 rad around mid-range: ``M`` 0.5 % / 1.6 %, ``g`` 3.4 % / 15 %,
+  ``C v`` 7.6 % / 33 %, ``M_hat`` positive definite everywhere; about 9 100 parameters,
+  1.5 s to fit.
+
 So fit over the task's operating box (the joint range of the planned motion plus a margin),
 not over the joint limits; joints that do not affect ``M`` or ``g`` (a vertical torso axis)
-may keep their full range at no cost.
+cost nothing whatever their range.
 
 Evaluation
 ----------
@@ -60,7 +66,9 @@ All term bases are read from one outer product of the stacked per-joint membersh
 derivatives; the elements, and their derivatives for ``C_hat``, are then one sparse
 matrix-vector product each. The last state's features are cached, so ``mass_matrix(q)``,
 ``coriolis_matrix(q, v)`` and ``gravity(q)`` called on the same ``q`` cost little more than
-:meth:`FuzzyDynamics.evaluate` (see ``benchmarks/bench_fuzzy.py``).
+:meth:`FuzzyDynamics.evaluate`: about 0.12 ms together for the SDA10 on the development machine,
+some 25 Pinocchio ``rnea`` calls (see ``benchmarks/bench_fuzzy.py``). An :meth:`adapt` step
+costs about 0.1 ms for ``g_hat`` alone and 0.3 ms with ``M_hat``.
 
 Online adaptation
 -----------------
@@ -295,12 +303,17 @@ class FuzzyDynamics:
         self._n_mv = m_ent["el"].shape[0]  # value entries of M (the rest, after sorting, are g)
         self._refresh()
 
-    def _refresh(self) -> None:
-        """Copy the parameters into the sparse matrices and the bias vector; drop the cache."""
-        self._values.set_data(self._params)
-        self._derivs.set_data(self._params)
+    def _refresh(self, mass: bool = True, gravity: bool = True) -> None:
+        """Copy parameters into the sparse matrices and the bias vector; drop cached values."""
+        n_mv = self._n_mv
+        if mass:
+            self._values.set_data(self._params, slice(None, n_mv))
+            self._derivs.set_data(self._params)
+        if gravity:
+            self._values.set_data(self._params, slice(n_mv, None))
         self._bias = self._params[self._bias_index]
-        self._cache = None
+        if self._cache is not None:
+            self._cache[2] = None  # the features stay valid, the values do not
 
     # -- public properties ----------------------------------------------------------------
 
@@ -551,44 +564,44 @@ class FuzzyDynamics:
             raise ConfigError("gain_m > 0 needs a_ref, or v and v_ref, to form the M_hat regressor")
         o = self._features(q)[1]
         n_el = self._elements.shape[0]
-        n_par = self._params.shape[0]
+        n_m = self._n_m_params
         vt = self._values
-        step = np.zeros(n_par)
         if gain_g > 0.0:
-            sl = slice(self._n_mv, None)
+            sl = slice(self._n_mv, None)  # the gravity entries of the value table
             grad_g = np.bincount(
-                vt.params[sl], sa[vt.rows[sl] - n_el] * o[vt.cols[sl]], minlength=n_par
+                vt.params[sl] - n_m,
+                sa[vt.rows[sl] - n_el] * o[vt.cols[sl]],
+                minlength=self._params.shape[0] - n_m,
             ).astype(float)
-            grad_g[self._bias_index[n_el:]] += sa
-            step += gain_g * grad_g
+            grad_g[self._bias_index[n_el:] - n_m] += sa
+            self._params[n_m:] -= (dt * gain_g) * grad_g
+            self._project(slice(n_m, None), radius_g)
         if gain_m > 0.0 and n_el:
             j, k = self._elements[:, 0], self._elements[:, 1]
-            grad: NDArray[np.float64] = np.zeros(n_par)
+            grad: NDArray[np.float64] = np.zeros(n_m)
             if a_ref is not None:
                 ar = self._vector(a_ref, "a_ref")
                 # s^T M_hat a_ref: element (j, k) enters as s_j a_k + s_k a_j (once if j == k).
                 w = sa[j] * ar[k] + np.where(j != k, sa[k] * ar[j], 0.0)
                 sl = slice(None, self._n_mv)
-                grad += np.bincount(vt.params[sl], w[vt.rows[sl]] * o[vt.cols[sl]], minlength=n_par)
+                grad += np.bincount(vt.params[sl], w[vt.rows[sl]] * o[vt.cols[sl]], minlength=n_m)
                 grad[self._bias_index[:n_el]] += w
             if use_c:
                 va = self._vector(v, "v")
                 vr = self._vector(v_ref, "v_ref")
                 # s^T C_hat v_ref = sum_{p,a,b} coef[p, a, b] dM_ab/dq_p, with
-                # coef = 1/2 (s_a v_p vr_b + s_a v_b vr_p - s_p v_b vr_a).
-                coef = np.einsum("a,p,b->pab", sa, va, vr)
-                coef += np.einsum("a,b,p->pab", sa, va, vr)
-                coef -= np.einsum("p,b,a->pab", sa, va, vr)
-                coef *= 0.5
-                both = coef + coef.transpose(0, 2, 1)  # M_ab and M_ba share their parameters
-                wd = np.where(j != k, both[:, j, k], coef[:, j, k]).T.ravel()  # (n_el * n,)
+                # coef = 1/2 (s_a v_p vr_b + s_a v_b vr_p - s_p v_b vr_a); element (j, k) gets
+                # coef[p, j, k] + coef[p, k, j] (M_jk and M_kj share parameters; once if j == k).
+                half = np.where(j != k, 0.5, 0.25)
+                wd = np.multiply.outer(half * (sa[j] * vr[k] + sa[k] * vr[j]), va)
+                wd += np.multiply.outer(half * (sa[j] * va[k] + sa[k] * va[j]), vr)
+                wd -= np.multiply.outer(half * (va[k] * vr[j] + va[j] * vr[k]), sa)
+                wd = wd.ravel()  # (n_el * n,): row e*n + p
                 dtab = self._derivs
-                grad += np.bincount(dtab.params, wd[dtab.rows] * o[dtab.cols], minlength=n_par)
-            step += gain_m * grad
-        self._params -= dt * step
-        self._project(slice(None, self._n_m_params), radius_m)
-        self._project(slice(self._n_m_params, None), radius_g)
-        self._refresh()
+                grad += np.bincount(dtab.params, wd[dtab.rows] * o[dtab.cols], minlength=n_m)
+            self._params[:n_m] -= (dt * gain_m) * grad
+            self._project(slice(None, n_m), radius_m)
+        self._refresh(mass=gain_m > 0.0, gravity=gain_g > 0.0)
 
     def _project(self, sl: slice, radius: float) -> None:
         dev = self._params[sl] - self._reference[sl]
@@ -860,8 +873,9 @@ class _CsrTable:
             shape=(n_rows, n_cols),
         )
 
-    def set_data(self, parameters: NDArray[np.float64]) -> None:
-        self.matrix.data[:] = parameters[self.params]
+    def set_data(self, parameters: NDArray[np.float64], sl: slice = slice(None)) -> None:
+        """Copy ``parameters`` into the non-zeros (those in ``sl`` only)."""
+        self.matrix.data[sl] = parameters[self.params[sl]]
 
     def matvec(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(self.matrix @ x)

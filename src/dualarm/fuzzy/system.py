@@ -23,8 +23,11 @@ exponent subtracted). A pruned set is normalised in the log domain over its rule
 basis is finite, non-negative and sums to 1 for every finite input, however far from the centres.
 
 :class:`FuzzyBank` evaluates many systems with the same structure at once (one per joint in the
-adaptive compensator of paper eq. 25-26: ``n_systems`` 2-input systems on ``(e_i, e'_i)``), in a
-handful of numpy operations, a few microseconds for 15 systems of 25 rules.
+adaptive compensator of paper eq. 25-26: ``n_systems`` 2-input systems on ``(e_i, e'_i)``). With
+shared grids of equal widths per input it uses a linear form of the log-weights (one matrix
+product for all rules of all systems) and needs about eight numpy calls: basis and output for
+15 joints of 25 rules take about 15 us on the development machine, some 16 bare numpy ufunc
+calls (``benchmarks/bench_fuzzy.py``).
 """
 
 from __future__ import annotations
@@ -280,7 +283,11 @@ class FuzzyBank:
     owns and updates them every step (paper section 3: ``Theta_i' = Gamma_i zeta(x_i) s_i``).
 
     Build with :meth:`shared` (every system uses the same grids, e.g. 15 joints on
-    ``(e_i, e'_i)``) or :meth:`per_system` (each system its own grids, same sizes).
+    ``(e_i, e'_i)``) or :meth:`per_system` (each system its own grids, same sizes). Shared grids
+    with equal widths per input take the fast path: inputs are clipped to the grids'
+    saturation points and the log-weights are ``x K + gamma`` (the squared terms cancel in the
+    normalisation), so no max subtraction is needed; other grids take a general path with
+    log-domain normalisation. Both agree with :class:`FuzzySystem` to rounding.
 
     Attributes:
         centres: membership centres per input, a tuple of n_in arrays of shape
