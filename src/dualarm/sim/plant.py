@@ -320,6 +320,15 @@ class Plant:
             if vib.amplitude_mps2 > 0.0:
                 self.model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(self.data.time)
             mujoco.mj_step(self.model, self.data)
+        warnings = self.data.warning
+        for kind in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
+                     mujoco.mjtWarning.mjWARN_BADQPOS):  # fmt: skip
+            if warnings[int(kind)].number > 0:
+                raise SimulationDiverged(
+                    f"simulation diverged at t = {self.data.time:.4f} s: MuJoCo reported "
+                    f"{kind.name} (state reset by MuJoCo), in the step after joint torques "
+                    f"{np.round(tau, 3).tolist()}"
+                )
         v = self.data.qvel[self._dofadr]
         bad = ~np.isfinite(v) | (np.abs(v) > self._v_limit)
         if bad.any() or not np.isfinite(self.data.qpos).all():
