@@ -89,6 +89,120 @@ def models(
         console.print(table)
 
 
+def _parse_joint_target(robot: da.RobotModel, text: str) -> np.ndarray:
+    """A named pose or comma-separated joint values [rad]."""
+    if text in robot.poses:
+        return robot.pose(text)
+    try:
+        values = np.array([float(x) for x in text.replace(" ", "").split(",") if x], dtype=float)
+    except ValueError:
+        raise da.ConfigError(
+            f"--to must be a named pose ({', '.join(robot.poses)}) or {robot.nv} comma-separated "
+            f"joint values [rad], got {text!r}"
+        ) from None
+    if values.shape != (robot.nv,):
+        raise da.ConfigError(f"--to needs {robot.nv} joint values, got {values.size}")
+    return values
+
+
+@app.command()
+def plan(
+    to: Annotated[
+        str, typer.Option(help="Goal: a named pose or comma-separated joint values [rad].")
+    ],
+    robot: Annotated[str, typer.Option(help="Robot name or description path.")] = "sda10",
+    start: Annotated[
+        str, typer.Option("--from", help="Start: a named pose or joint values.")
+    ] = "home",
+    mode: Annotated[str, typer.Option(help="min_accel or fixed_accel.")] = "min_accel",
+    accel_scale: Annotated[float, typer.Option(help="Fraction of a_max the plan may use.")] = 0.8,
+    duration: Annotated[float | None, typer.Option(help="Duration [s]; default the least.")] = None,
+    plot: Annotated[str | None, typer.Option(help="Write a q/v/a plot to this PNG.")] = None,
+) -> None:
+    """Plan a synchronised three-phase move and print its phases per joint."""
+    try:
+        rob = da.load_robot(robot)
+        q0, q1 = _parse_joint_target(rob, start), _parse_joint_target(rob, to)
+        traj = da.plan_synchronized(q0, q1, rob.limits, mode=mode, duration=duration,
+                                    accel_scale=accel_scale)  # fmt: skip
+    except da.DualArmError as exc:
+        _fail(str(exc))
+        return
+    t1, t2 = traj.switch_times
+    table = Table(title=f"{rob.name}: {mode} plan, tm = {traj.duration:.4f} s")
+    for col in ("joint", "dq [rad]", "phi [rad/s^2]", "t1 [s]", "t2 [s]", "cruise [rad/s]",
+                "|phi|/a_max"):  # fmt: skip
+        table.add_column(col, justify="left" if col == "joint" else "right")
+    for i, name in enumerate(rob.joint_names):
+        table.add_row(
+            name,
+            f"{q1[i] - q0[i]:+.4f}",
+            f"{traj.phi[i]:+.4f}",
+            f"{t1[i]:.4f}",
+            f"{t2[i]:.4f}",
+            f"{traj.cruise_velocity[i]:+.4f}",
+            f"{abs(traj.phi[i]) / rob.limits.a_max[i]:.3f}",
+        )
+    _console().print(table)
+    if plot:
+        from dualarm.report.figures import plot_trajectory, save
+
+        path = save(plot_trajectory(traj, rob.limits), plot)
+        _console().print(f"wrote {path}")
+
+
+@app.command()
+def simulate(
+    scenario: Annotated[str, typer.Argument(help="A shipped scenario name or a TOML path.")],
+    controller: Annotated[str, typer.Option(help="Controller name.")] = "composite",
+    seed: Annotated[int, typer.Option(help="Seed of the mass factors and sensor noise.")] = 0,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Scenario override key=value (repeatable), e.g. "
+            "disturbance.vibration.amplitude_mps2=0.8 or controllers.pid.omega_n=30.",
+        ),
+    ] = None,  # fmt: skip
+    out: Annotated[
+        str | None, typer.Option(help="Write timeseries, metrics and scenario here.")
+    ] = None,
+) -> None:
+    """Simulate one scenario with one controller; print the metrics and write the results."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from dualarm.tasks import parse_override
+
+    try:
+        overrides = dict(parse_override(text) for text in (set_ or []))
+        scn = da.load_scenario(scenario, overrides=overrides)
+        console = _console()
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                      TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
+                      console=console, transient=True) as bar:  # fmt: skip
+            job = bar.add_task(f"{scn.name} / {controller}", total=1.0)
+            res = da.simulate(scn, controller, seed=seed,
+                              progress=lambda k, n: bar.update(job, completed=k / n))  # fmt: skip
+    except da.DualArmError as exc:
+        _fail(str(exc))
+        return
+    table = Table(title=f"{scn.name}, {controller}, seed {seed}")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    for key, value in res.metrics.items():
+        table.add_row(key, f"{value:.6g}")
+    console.print(table)
+    if res.info.get("safety_stop"):
+        console.print(f"[yellow]safety condition:[/yellow] {res.info['safety_stop']}")
+    if out:
+        from pathlib import Path
+
+        folder = Path(out)
+        files = res.write(folder)
+        (folder / "scenario.json").write_text(json.dumps(scn.to_dict(), indent=2) + "\n")
+        console.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}")
+
+
 def main() -> None:
     """Entry point for ``python -m dualarm``."""
     app()

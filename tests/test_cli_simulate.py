@@ -1,0 +1,51 @@
+import json
+
+import pandas as pd
+from typer.testing import CliRunner
+
+from dualarm.cli import app
+
+runner = CliRunner()
+
+
+def test_plan_prints_phases_and_plots(tmp_path):
+    png = tmp_path / "plan.png"
+    result = runner.invoke(app, ["plan", "--to", "ready", "--plot", str(png)],
+                           env={"COLUMNS": "200"})  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "tm = " in result.output and "arm_left_joint_2_l" in result.output
+    # the limiting joint uses 0.8 of its acceleration limit
+    assert "0.800" in result.output
+    assert png.stat().st_size > 10_000
+
+
+def test_plan_bad_target():
+    result = runner.invoke(app, ["plan", "--to", "1,2,3"])
+    assert result.exit_code == 2
+    assert "--to needs 15 joint values, got 3" in result.output
+
+
+def test_simulate_writes_results(tmp_path):
+    out = tmp_path / "run"
+    result = runner.invoke(
+        app,
+        ["simulate", "paper-nominal", "--controller", "pid", "--seed", "3",
+         "--set", "task.segment_duration_s=[2.0, 3.0, 2.0]", "--set", "task.dwell_s=0.2",
+         "--out", str(out)],
+        env={"COLUMNS": "200"},
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "tracking_error_mean_rad" in result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["accel_limit_violations"] >= 0
+    scenario = json.loads((out / "scenario.json").read_text())
+    assert scenario["task"]["segment_duration_s"] == [2.0, 3.0, 2.0]
+    frame = pd.read_parquet(out / "timeseries.parquet")
+    assert frame["t"].iloc[-1] == 7.4  # 2 + 3 + 2 s of motion and two 0.2 s dwells
+    assert "q__arm_left_joint_2_l" in frame.columns
+
+
+def test_simulate_bad_override():
+    result = runner.invoke(app, ["simulate", "paper-nominal", "--set", "task.box_mass_kg=-1"])
+    assert result.exit_code == 2
+    assert "task.box_mass_kg" in result.output
