@@ -119,6 +119,7 @@ class Controller(ABC):
         self.model = model
         self.params = params
         self.tau_max = np.array(robot.limits.tau_max)
+        self._neg_tau_max = -self.tau_max
         self.a_max = np.array(robot.limits.a_max)
         self.saturated = np.zeros(self.nv, dtype=bool)
         self.reset()
@@ -166,8 +167,8 @@ class Controller(ABC):
             k, i = (int(x[0]) for x in np.nonzero(~np.isfinite(stack)))
             name = ("q", "v", "q_d", "v_d", "a_d")[k]
             raise ConfigError(f"{name} must be finite; entry {i} is {stack[k, i]}")
-        arrays = stack
-        tau = self._compute(float(t), *arrays)
+        self._stack = stack
+        tau = self._compute(float(t), *stack)
         return self._clip(tau)
 
     @abstractmethod
@@ -184,7 +185,7 @@ class Controller(ABC):
 
     def _clip(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
         self.saturated = np.abs(tau) > self.tau_max
-        return np.clip(tau, -self.tau_max, self.tau_max)
+        return np.minimum(np.maximum(tau, self._neg_tau_max), self.tau_max)
 
     def describe(self) -> dict[str, Any]:
         """Name, control period and parameters, for logs and reports."""

@@ -51,6 +51,7 @@ class AdaptiveFuzzyCompensator:
         self.bank = FuzzyBank.shared(grids, nv)
         self.gamma = gamma
         self.rho = rho
+        self._rho2 = rho * rho
         self.sigma = float(sigma)
         self.theta = np.zeros((nv, self.bank.n_rules))
         self._x = np.zeros((nv, 2))
@@ -65,8 +66,12 @@ class AdaptiveFuzzyCompensator:
         """``(theta_hat, zeta)``: the estimate per joint (nv,) and the bases (nv, n_rules)."""
         self._x[:, 0] = e
         self._x[:, 1] = de
-        zeta, theta_hat = self.bank.basis_and_output(self._x, self.theta)
-        return theta_hat, zeta
+        return self.estimate_x(self._x)
+
+    def estimate_x(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """As :meth:`estimate`, with the inputs as one (nv, 2) array of rows ``(e_i, e'_i)``."""
+        zeta = self.bank.basis(x)
+        return (zeta * self.theta).sum(axis=1), zeta
 
     def adapt(
         self,
@@ -83,13 +88,13 @@ class AdaptiveFuzzyCompensator:
             dt: step [s].
             active: joints allowed to adapt this step (None: all).
         """
-        rate = (self.gamma * s)[:, None] * zeta
-        if self.sigma > 0.0:
-            rate -= self.sigma * self.gamma[:, None] * self.theta
+        gain = dt * self.gamma * s
         if active is not None:
-            rate[~active] = 0.0
-        self.theta += dt * rate
-        norms = np.sqrt(np.einsum("ij,ij->i", self.theta, self.theta))
-        over = norms > self.rho
+            gain = gain * active
+        if self.sigma > 0.0:
+            self.theta -= (dt * self.sigma * self.gamma)[:, None] * self.theta
+        self.theta += gain[:, None] * zeta
+        norms2 = (self.theta * self.theta).sum(axis=1)
+        over = norms2 > self._rho2
         if over.any():
-            self.theta[over] *= (self.rho[over] / norms[over])[:, None]
+            self.theta[over] *= (self.rho[over] / np.sqrt(norms2[over]))[:, None]

@@ -123,6 +123,7 @@ class Composite(SlidingMode):
         self.theta_hat = np.zeros(nv)
         self.limited = np.zeros(nv, dtype=bool)
         self.xi = np.zeros(nv)
+        self._xi_active = False
         super().__init__(robot, dt, model, params)
         self._k_over_phi = np.maximum(self.k, 1e-9) / self.phi
 
@@ -132,6 +133,7 @@ class Composite(SlidingMode):
         self.theta_hat = np.zeros(self.nv)
         self.limited = np.zeros(self.nv, dtype=bool)
         self.xi = np.zeros(self.nv)
+        self._xi_active = False
 
     @property
     def theta(self) -> NDArray[np.float64]:
@@ -148,18 +150,24 @@ class Composite(SlidingMode):
         a_d: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         assert self.model is not None
-        a_nom = self.nominal_acceleration(q, v, q_d, v_d, a_d)
+        errors = self._stack[:2] - self._stack[2:4]  # rows e = q - q_d, e' = v - v_d
+        a_nom = self._sliding_law(errors[0], errors[1], a_d)
         if self.governor is not None:
             a_gov, self.limited = self.governor.apply(a_nom)
         else:
             a_gov = a_nom
         if not self.use_compensation:
             return model_torque(self.model, q, v, a_gov)
-        theta_hat, zeta = self.compensator.estimate(q - q_d, v - v_d)
+        theta_hat, zeta = self.compensator.estimate_x(errors.T)
         self.theta_hat = theta_hat
         tau = model_torque(self.model, q, v, a_gov - theta_hat)
         # hedge: the part of s the governor caused, xi' = -(K / Phi) xi + (a_gov - a_nom)
-        self.xi += self.dt * (-self._k_over_phi * self.xi + (a_gov - a_nom))
-        active = ~(np.abs(tau) > self.tau_max) if self.freeze_when_limited else None
-        self.compensator.adapt(zeta, self.s - self.xi, self.dt, active)
+        if a_gov is not a_nom or self._xi_active:
+            self.xi += self.dt * (self._k_over_phi * -self.xi + (a_gov - a_nom))
+            self._xi_active = bool(np.abs(self.xi).max() > 1e-12)
+            s_adapt = self.s - self.xi
+        else:
+            s_adapt = self.s
+        active = np.abs(tau) <= self.tau_max if self.freeze_when_limited else None
+        self.compensator.adapt(zeta, s_adapt, self.dt, active)
         return tau

@@ -36,10 +36,10 @@ class AccelerationGovernor:
 
     def apply(self, a: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """``(a_limited, limited)``: the limited accelerations and which joints were limited."""
-        ratio = np.abs(a) / self.a_max
-        limited = ratio > 1.0
+        magnitude = np.abs(a)
+        limited = magnitude > self.a_max
         if not limited.any():
             return a, limited
         if self.mode == "clip":
-            return np.clip(a, -self.a_max, self.a_max), limited
-        return a / ratio.max(), np.ones_like(limited)
+            return np.minimum(np.maximum(a, -self.a_max), self.a_max), limited
+        return a / (magnitude / self.a_max).max(), np.ones_like(limited)

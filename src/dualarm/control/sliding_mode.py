@@ -32,7 +32,7 @@ SWITCHING = ("sign", "sat", "tanh")
 def switch(kind: str, s: NDArray[np.float64], phi: NDArray[np.float64]) -> NDArray[np.float64]:
     """The switching function sw(s / Phi): sign, saturation or tanh, element-wise."""
     if kind == "sat":
-        return np.clip(s / phi, -1.0, 1.0)
+        return np.minimum(np.maximum(s / phi, -1.0), 1.0)
     if kind == "tanh":
         return np.tanh(s / phi)
     return np.sign(s)
@@ -144,8 +144,11 @@ class SlidingMode(Controller):
         a_d: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """``a_d - r - K sw(s / Phi)``: the acceleration the sliding law asks of the joints."""
-        e = q - q_d
-        de = v - v_d
+        return self._sliding_law(q - q_d, v - v_d, a_d)
+
+    def _sliding_law(
+        self, e: NDArray[np.float64], de: NDArray[np.float64], a_d: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         s, r = self.surface.compute(e, de)
         self.s = s
         return a_d - r - self.k * switch(self.switching, s, self.phi)

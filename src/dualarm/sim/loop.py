@@ -219,7 +219,8 @@ def _check_safety(
         i = int(np.flatnonzero(long)[0])
         return {"reason": "torque_saturation", "t": t, "joint": names[i], "value": 0.0}
     for side, wrench in (("left", state.wrench_left), ("right", state.wrench_right)):
-        force = float(np.linalg.norm(wrench[:3]))
+        f = wrench[:3]
+        force = float(np.sqrt(f @ f))
         if force > grip_limit_n:
             return {"reason": "grip_force", "t": t, "joint": side, "value": force}
     return None

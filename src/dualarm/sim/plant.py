@@ -30,6 +30,11 @@ __all__ = ["STANDARD_GRAVITY", "BoxSpec", "Plant", "PlantState", "Vibration"]
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])
 BOX_BODY = "box"
+_BLOWUP_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
 
 
 @dataclass(frozen=True)
@@ -321,8 +326,7 @@ class Plant:
                 self.model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(self.data.time)
             mujoco.mj_step(self.model, self.data)
         warnings = self.data.warning
-        for kind in (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL,
-                     mujoco.mjtWarning.mjWARN_BADQPOS):  # fmt: skip
+        for kind in _BLOWUP_WARNINGS:
             if warnings[int(kind)].number > 0:
                 raise SimulationDiverged(
                     f"simulation diverged at t = {self.data.time:.4f} s: MuJoCo reported "
@@ -339,17 +343,34 @@ class Plant:
                 f"{self._v_limit[i]:.4g})"
             )
 
-    def weld_wrenches(self) -> dict[str, NDArray[np.float64]]:
-        """Wrench each weld exerts on the box, world frame, about the box origin [N, N m]."""
+    def _weld_rows(self) -> dict[str, NDArray[np.int_]]:
+        """Constraint rows of each weld (recomputed only when the row layout changes)."""
         d = self.data
-        out = {}
+        key = (int(d.nefc), d.efc_id[: d.nefc].tobytes(), d.efc_type[: d.nefc].tobytes())
+        if getattr(self, "_rows_key", None) != key:
+            eq_rows = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+            self._rows = {
+                side: np.flatnonzero(eq_rows & (d.efc_id[: d.nefc] == eq))
+                for side, eq in self._eq_ids.items()
+            }
+            self._rows_key = key
+        return self._rows
+
+    def weld_wrenches(self) -> dict[str, NDArray[np.float64]]:
+        """Wrench each weld exerts on the box, world frame, about the box origin [N, N m].
+
+        The weld's constraint forces mapped through its Jacobian onto the box's free joint:
+        linear part in the world frame, angular part (MuJoCo: box frame) rotated to the world.
+        """
+        d = self.data
+        nv = self.model.nv
         rot = d.xmat[self._box_id].reshape(3, 3)
-        rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-        box = slice(self._box_dof, self._box_dof + 6)
-        jac = d.efc_J[: d.nefc * self.model.nv].reshape(d.nefc, self.model.nv)
-        for side, eq in self._eq_ids.items():
-            sel = rows[d.efc_id[rows] == eq]
-            gen = jac[sel][:, box].T @ d.efc_force[sel]
+        out = {}
+        for side, rows in self._weld_rows().items():
+            jac = d.efc_J[: d.nefc * nv].reshape(d.nefc, nv)[
+                rows, self._box_dof : self._box_dof + 6
+            ]
+            gen = jac.T @ d.efc_force[rows]
             out[side] = np.concatenate([gen[:3], rot @ gen[3:]])
         return out
 
