@@ -13,7 +13,7 @@ from dualarm.control.slotine_li import SlotineLi
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
-__all__ = ["CONTROLLERS", "make_controller"]
+__all__ = ["CONTROLLERS", "fit_fuzzy_model", "make_controller", "resolve_model"]
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls for cls in (PID, ComputedTorque, SlidingMode, Composite, SlotineLi)
@@ -52,6 +52,34 @@ def make_controller(
     return cls(robot, dt, resolve_model(robot, model), parsed)
 
 
+FUZZY_BOX_RAD = 0.6  # half-width of the default fitting box around the ready pose [rad]
+
+
+def fit_fuzzy_model(
+    robot: RobotModel,
+    nominal: DynamicsModel,
+    q_lo: Any = None,
+    q_hi: Any = None,
+    seed: int = 0,
+) -> DynamicsModel:
+    """A :class:`FuzzyDynamics` fitted to ``nominal`` over a joint box.
+
+    The fuzzy model is accurate only over the box it is fitted on (over the SDA10's full joint
+    ranges its M has ~23 % error; over +-0.5 rad, 0.5 %), so the default box is the robot's
+    ready (else home) pose +- 0.6 rad, clipped to the limits; a task passes its own range.
+    """
+    import numpy as np
+
+    from dualarm.fuzzy import FuzzyDynamics
+
+    lim = robot.limits
+    centre = robot.poses.get("ready", robot.poses["home"])
+    lo = centre - FUZZY_BOX_RAD if q_lo is None else np.asarray(q_lo, dtype=float)
+    hi = centre + FUZZY_BOX_RAD if q_hi is None else np.asarray(q_hi, dtype=float)
+    lo, hi = np.maximum(lo, lim.q_min), np.minimum(hi, lim.q_max)
+    return FuzzyDynamics.fit(nominal, lo, hi, lim.v_max, seed=seed)
+
+
 def resolve_model(robot: RobotModel, model: DynamicsModel | str | None) -> DynamicsModel:
     """Turn the ``model`` argument of :func:`make_controller` into a dynamics object."""
     from dualarm.dynamics import Dynamics
@@ -59,11 +87,7 @@ def resolve_model(robot: RobotModel, model: DynamicsModel | str | None) -> Dynam
     if model is None or model == "nominal":
         return Dynamics(robot)
     if model == "fuzzy":
-        from dualarm.fuzzy import FuzzyDynamics
-
-        nominal = Dynamics(robot)
-        lim = robot.limits
-        return FuzzyDynamics.fit(nominal, lim.q_min, lim.q_max, lim.v_max, seed=0)
+        return fit_fuzzy_model(robot, Dynamics(robot))
     if isinstance(model, str):
         raise ConfigError(
             f"unknown model {model!r}; valid: a Dynamics object, {', '.join(MODEL_CHOICES)}"

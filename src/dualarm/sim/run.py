@@ -55,6 +55,7 @@ def simulate(
     task: HandlingTask | None = None,
     stop_on_safety: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    model: str = "nominal",
 ) -> SimResult:
     """Run one scenario with one controller and return the result with its metrics.
 
@@ -66,6 +67,8 @@ def simulate(
         task: a prebuilt :class:`HandlingTask` for this scenario (skips IK and planning).
         stop_on_safety: end the run at the first safety-stop condition.
         progress: called as progress(step, n_steps).
+        model: the controller's dynamics: "nominal" (Pinocchio) or "fuzzy" (a
+            FuzzyDynamics fitted to it over the task's joint range +- 0.2 rad).
     """
     from dualarm.tasks.handling import build_handling_task, controller_model
 
@@ -77,8 +80,17 @@ def simulate(
     plant = build_plant(scn, task, np.random.default_rng(plant_seq))
     params = dict(scn.controller_params(controller))
     params.update(controller_params or {})
-    model = controller_model(task, scn.mismatch.payload_known)
-    ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=model, **params)
+    belief = controller_model(task, scn.mismatch.payload_known)
+    if model == "fuzzy":
+        from dualarm.control.registry import fit_fuzzy_model
+
+        span = task.trajectory.sample(np.linspace(0.0, task.trajectory.duration, 400)).q
+        belief = fit_fuzzy_model(task.robot, belief, span.min(axis=0) - 0.2, span.max(axis=0) + 0.2)
+    elif model != "nominal":
+        from dualarm.errors import ConfigError
+
+        raise ConfigError(f"unknown model {model!r}; valid: nominal, fuzzy")
+    ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=belief, **params)
     sensing = scn.sensing
     sensor = Sensor(
         task.robot.nv,
