@@ -212,7 +212,7 @@ def test_defaults_of_each_section():
     assert minimal.sensing == SensingSection(
         encoder_noise_rad=1e-5, velocity_filter_hz=50.0, delay_steps=0
     )
-    assert minimal.timing == TimingSection(physics_dt_s=0.0005, control_dt_s=0.001, settle_s=1.0)
+    assert minimal.timing == TimingSection(physics_dt_s=0.0005, control_dt_s=0.001, settle_s=2.0)
     assert minimal.planner == PlannerSection(mode="min_accel", accel_scale=0.8)
 
 

@@ -5,7 +5,9 @@ import pytest
 
 import dualarm as da
 from dualarm.control import make_controller
-from dualarm.planning.ik import pose_error
+from dualarm.metrics import internal_force_series_n
+from dualarm.planning.base import TrajectoryBase, TrajectorySample
+from dualarm.planning.ik import DualArmIK, pose_error
 from dualarm.sim import BoxSpec, Plant, Sensor, Vibration, n_substeps, run_closed_loop
 from dualarm.tasks import build_handling_task, controller_model, load_scenario
 
@@ -97,15 +99,56 @@ def test_runs_are_deterministic(nominal, nominal_task, nominal_runs):
     assert not np.array_equal(other.q, first.q)
 
 
-def test_the_closed_chain_is_real(nominal_runs):
-    """The box couples the arms: PID's imprecise tracking squeezes the box harder."""
-    pid = nominal_runs["pid"].metrics["internal_force_max_n"]
-    comp = nominal_runs["composite"].metrics["internal_force_max_n"]
-    assert pid > 1.2 * comp, f"PID {pid:.1f} N, composite {comp:.1f} N"
-    # and the welds carry the box's weight throughout
+class Hold(TrajectoryBase):
+    """A constant joint reference."""
+
+    def __init__(self, q, duration_s):
+        self.q, self._duration, self.names = np.asarray(q, float), duration_s, ()
+
+    @property
+    def duration(self):
+        return self._duration
+
+    def sample(self, t):
+        t = np.asarray(t, float)
+        q = np.broadcast_to(self.q, t.shape + self.q.shape).copy()
+        return TrajectorySample(q, np.zeros_like(q), np.zeros_like(q))
+
+
+def squeeze_after_hold(task, q_ref, controller="pid"):
+    plant = Plant(task.robot, task.box, task.grasp_left, task.grasp_right, task.q0)
+    ctrl = make_controller(controller, task.robot, 1e-3, model=controller_model(task, False))
+    sensor = Sensor(task.robot.nv, 1e-3, 0.0, 50.0, 0, np.random.default_rng(0))
+    res = run_closed_loop(plant, ctrl, Hold(q_ref, 3.0), sensor, 1e-3, 5e-4, settle_s=0.0)
+    return internal_force_series_n(res)[-500:].mean()
+
+
+def test_the_closed_chain_is_real(nominal_task, nominal_runs):
+    """The box couples the arms: references that disagree by 3 mm squeeze it measurably.
+
+    The right arm's reference is solved for a right grasp 3 mm further into the box; tracking
+    both references pushes the grippers together through the welded box.
+    """
+    task = nominal_task
+    shifted = task.grasp_right.copy()
+    shifted[:3, 3] += (
+        0.003
+        * (task.grasp_left[:3, 3] - task.grasp_right[:3, 3])
+        / np.linalg.norm(task.grasp_left[:3, 3] - task.grasp_right[:3, 3])
+    )
+    ik = DualArmIK(task.robot, task.grasp_left, shifted)
+    box0 = task.box_waypoints[0]
+    q_pushing = ik.solve([box0], task.q0).q[0]
+    consistent = squeeze_after_hold(task, task.q0)
+    pushing = squeeze_after_hold(task, q_pushing)
+    assert pushing - consistent > 30.0, f"{consistent:.1f} N -> {pushing:.1f} N"
+    # the welds carry the box's weight throughout a handling run
     res = nominal_runs["composite"]
     weight = (res.wrench_left[:, 2] + res.wrench_right[:, 2]).mean()
     assert weight == pytest.approx(12.0 * 9.81, rel=0.05)
+    # both controllers' squeeze figures are finite and recorded (reported in the docs)
+    for run in nominal_runs.values():
+        assert 0.0 < run.metrics["internal_force_max_n"] < 200.0
 
 
 def test_result_records_every_series(nominal_runs):

@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from dualarm.control.base import DynamicsModel, model_torque, per_joint
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
-from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams
+from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, switch
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
@@ -47,18 +47,26 @@ class CompositeParams(SlidingModeParams):
         n_sets: memberships per input (n_sets^2 rules per joint; 5 gives 25).
         compensation: turn the adaptive fuzzy compensation on or off.
         governor: "clip", "scale" or "off".
-        freeze_when_limited: stop adapting joints held back by the governor or tau_max.
+        freeze_when_limited: stop adapting joints whose torque hit tau_max.
+        limited_adaptation: what adaptation does on joints the governor holds back:
+            "freeze" (stop adapting them) or "hedge" (adapt on s minus the part of s the
+            governor caused).
+        learn_limit: the adaptation sees s clipped to +-learn_limit * Phi, so a large start-up
+            or reaching error (which says nothing about the uncertainty) cannot teach the
+            compensator a bias; inf turns it off.
     """
 
-    gamma: float | ArrayLike = 1500.0
+    gamma: float | ArrayLike = 5000.0
     rho: float | ArrayLike | str = "auto"
     sigma: float = 0.0
-    e_range: float = 0.02
-    de_range: float = 0.2
+    e_range: float = 0.1
+    de_range: float = 1.0
     n_sets: int = 5
     compensation: bool = True
     governor: str = "clip"
     freeze_when_limited: bool = True
+    learn_limit: float = 1.0
+    limited_adaptation: str = "hedge"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -73,6 +81,12 @@ class CompositeParams(SlidingModeParams):
                 raise ConfigError(f"{key} must be > 0, got {value!r}")
         if not (isinstance(self.n_sets, int) and self.n_sets >= 2):
             raise ConfigError(f"n_sets must be an integer >= 2, got {self.n_sets!r}")
+        if self.limited_adaptation not in ("freeze", "hedge"):
+            raise ConfigError(
+                f"limited_adaptation must be one of freeze, hedge; got {self.limited_adaptation!r}"
+            )
+        if not (self.learn_limit > 0):
+            raise ConfigError(f"learn_limit must be > 0 (inf: off), got {self.learn_limit!r}")
         if not (np.isfinite(self.sigma) and self.sigma >= 0):
             raise ConfigError(f"sigma must be >= 0, got {self.sigma!r}")
 
@@ -120,12 +134,13 @@ class Composite(SlidingMode):
             else AccelerationGovernor(robot.limits.a_max, params.governor)
         )
         self.freeze_when_limited = bool(params.freeze_when_limited)
+        self.limited_adaptation = params.limited_adaptation
         self.theta_hat = np.zeros(nv)
         self.limited = np.zeros(nv, dtype=bool)
         self.xi = np.zeros(nv)
         self._xi_active = False
         super().__init__(robot, dt, model, params)
-        self._k_over_phi = np.maximum(self.k, 1e-9) / self.phi
+        self._s_learn_max = params.learn_limit * self.phi
 
     def _reset(self) -> None:
         super()._reset()
@@ -161,13 +176,23 @@ class Composite(SlidingMode):
         theta_hat, zeta = self.compensator.estimate_x(errors.T)
         self.theta_hat = theta_hat
         tau = model_torque(self.model, q, v, a_gov - theta_hat)
-        # hedge: the part of s the governor caused, xi' = -(K / Phi) xi + (a_gov - a_nom)
-        if a_gov is not a_nom or self._xi_active:
-            self.xi += self.dt * (self._k_over_phi * -self.xi + (a_gov - a_nom))
+        if self.limited_adaptation == "hedge" and (a_gov is not a_nom or self._xi_active):
+            # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
+            # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
+            # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi))
+            sw_s = switch(self.switching, self.s, self.phi)
+            sw_t = switch(self.switching, self.s - self.xi, self.phi)
+            self.xi += self.dt * ((a_gov - a_nom) - self.k * (sw_s - sw_t))
             self._xi_active = bool(np.abs(self.xi).max() > 1e-12)
             s_adapt = self.s - self.xi
         else:
             s_adapt = self.s
+        # learn at most at the boundary layer's rate: a large s (a start-up error or a
+        # reaching phase) says nothing about the uncertainty, and learning from it would leave
+        # a bias behind
+        s_adapt = np.minimum(np.maximum(s_adapt, -self._s_learn_max), self._s_learn_max)
         active = np.abs(tau) <= self.tau_max if self.freeze_when_limited else None
+        if self.limited_adaptation == "freeze" and a_gov is not a_nom:
+            active = ~self.limited if active is None else active & ~self.limited
         self.compensator.adapt(zeta, s_adapt, self.dt, active)
         return tau

@@ -36,7 +36,7 @@ class PIDParams(ControllerParams):
     kp: float | ArrayLike | None = None
     ki: float | ArrayLike | None = None
     kd: float | ArrayLike | None = None
-    omega_n: float = 20.0
+    omega_n: float = 30.0
     zeta: float = 1.0
     t_i: float = 0.5
     integral_limit: float = 0.5

@@ -115,6 +115,6 @@ def simulate(
         scenario=scn.to_dict(),
         seed=seed,
         progress=progress,
-        settle_s=float(getattr(timing, "settle_s", 1.0)),
+        settle_s=float(getattr(timing, "settle_s", 2.0)),
     )
     return res.with_metrics(compute_all(res))

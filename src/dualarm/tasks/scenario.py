@@ -366,7 +366,7 @@ class TimingSection(_Section):
 
     physics_dt_s: PositiveReal = 0.0005
     control_dt_s: PositiveReal = 0.001
-    settle_s: NonNegativeReal = 1.0
+    settle_s: NonNegativeReal = 2.0
 
     @model_validator(mode="after")
     def _control_spans_whole_steps(self) -> TimingSection:
