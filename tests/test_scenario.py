@@ -91,7 +91,12 @@ def test_every_shipped_scenario_loads(name):
     assert scn.timing.substeps == 2
     assert scn.planner.mode == "min_accel"
     assert scn.planner.accel_scale == 0.8
-    assert scn.controllers == {}  # gains are not tuned yet: each controller's defaults
+    if scn.robot.name == "sda10":  # one tuned set of gains for every SDA10 scenario
+        assert set(scn.controllers) == {"composite", "smc", "pid", "computed_torque"}
+        assert scn.controller_params("composite")["gamma"] == 5000.0
+        assert scn.controller_params("pid")["omega_n"] == 30.0
+    else:
+        assert scn.controllers == {}
     assert scn.task.grasp_right is None
     assert len(scn.task.waypoints) == 4
 
@@ -323,14 +328,17 @@ def test_overrides_change_exactly_the_field_asked():
     )
     assert scn.disturbance.vibration.amplitude_mps2 == 0.8
     assert scn.task.box_mass_kg == 5.0 and isinstance(scn.task.box_mass_kg, float)
-    assert scn.controller_params("composite") == {"gamma": 500.0}
+    assert scn.controller_params("composite") == {
+        **base.controller_params("composite"),
+        "gamma": 500.0,
+    }
     got, want = scn.to_dict(), base.to_dict()
     assert got["disturbance"]["vibration"].pop("amplitude_mps2") == 0.8
     assert want["disturbance"]["vibration"].pop("amplitude_mps2") == 0.0
     assert got["task"].pop("box_mass_kg") == 5.0
     assert want["task"].pop("box_mass_kg") == 12.0
-    assert got.pop("controllers") == {"composite": {"gamma": 500.0}}
-    assert want.pop("controllers") == {}
+    assert got["controllers"]["composite"].pop("gamma") == 500.0
+    assert want["controllers"]["composite"].pop("gamma") == 5000.0
     assert got == want
 
 
