@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -201,6 +201,77 @@ def simulate(
         files = res.write(folder)
         (folder / "scenario.json").write_text(json.dumps(scn.to_dict(), indent=2) + "\n")
         console.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}")
+
+
+_SHORT = {
+    "tracking_error_mean_rad": "e mean [rad]",
+    "tracking_error_max_rad": "e max [rad]",
+    "accel_limit_violations": "|a|>a_max",
+    "accel_peak_ratio": "peak |a|/a_max",
+    "lr_accel_mismatch_rms": "L/R accel",
+    "internal_force_max_n": "squeeze max [N]",
+    "torque_saturation_fraction": "tau sat",
+    "chattering_index": "chatter",
+    "object_position_error_final_m": "box err [m]",
+}
+
+
+def _print_frame(console: Console, title: str, frame: Any) -> None:
+    """A DataFrame as a rich table (long metric names shortened)."""
+    table = Table(title=title)
+    for col in frame.columns:
+        name = _SHORT.get(str(col), str(col)).replace("_pct", " %").replace("_rad", " [rad]")
+        table.add_column(name, justify="left" if frame[col].dtype == object else "right")
+    for row in frame.itertuples(index=False):
+        table.add_row(*[f"{x:.4g}" if isinstance(x, float) else str(x) for x in row])
+    console.print(table)
+
+
+@app.command()
+def reproduce(
+    quick: Annotated[
+        bool, typer.Option(help="20 E4 trials instead of 200 (about 2-4 min).")
+    ] = False,
+    out: Annotated[str, typer.Option(help="Output folder.")] = "results/reproduce",
+    jobs: Annotated[int | None, typer.Option(help="Worker processes (default: CPUs).")] = None,
+    trials: Annotated[int | None, typer.Option(help="Number of E4 trials.")] = None,
+    seed: Annotated[int, typer.Option(help="Seed of the runs and the E4 trials.")] = 0,
+) -> None:
+    """Run the paper's experiments E1-E4 and the ablation; print and write every table."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from dualarm.experiments import run_paper_experiments
+    from dualarm.report.outputs import write_reproduction
+
+    console = _console()
+    try:
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                      console=console, transient=True) as bar:  # fmt: skip
+            tasks: dict[str, Any] = {}
+
+            def progress(stage: str, done: int, total: int) -> None:
+                if stage not in tasks:
+                    tasks[stage] = bar.add_task(stage, total=total)
+                bar.update(tasks[stage], completed=done)
+
+            rep = run_paper_experiments(quick=quick, trials=trials, jobs=jobs, seed=seed,
+                                        progress=progress)  # fmt: skip
+        paths = write_reproduction(rep, out)
+    except da.DualArmError as exc:
+        _fail(str(exc))
+        return
+    for exp in rep.experiments:
+        for name, frame in exp.tables.items():
+            if "scenario" in frame.columns:  # one table per scenario keeps it readable
+                for scenario, part in frame.groupby("scenario", sort=False):
+                    _print_frame(console, f"{exp.name}: {name}, {scenario}",
+                                 part.drop(columns="scenario"))  # fmt: skip
+            else:
+                _print_frame(console, f"{exp.name}: {name}", frame)
+        for note in exp.notes:
+            console.print(f"[yellow]{exp.name}:[/yellow] {note}")
+    console.print(f"wrote {paths['report.html']} and {len(paths) - 1} more files "
+                  f"in {rep.wall_time_s:.0f} s")  # fmt: skip
 
 
 def main() -> None:

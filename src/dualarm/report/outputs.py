@@ -1,0 +1,87 @@
+"""Write what ``dualarm reproduce`` produced: report, figures, tables, results, metrics."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from dualarm.experiments.paper import Reproduction
+from dualarm.report.html import figure_png, render_report, software_versions
+
+__all__ = ["FIGURES", "TABLES", "write_reproduction"]
+
+FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "ablation")
+TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "ablation")
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if hasattr(value, "item"):
+        return _jsonable(value.item())
+    return value
+
+
+def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path]:
+    """Write report.html, figures/, tables/, results.parquet and metrics.json into out_dir."""
+    out = Path(out_dir)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    paths: dict[str, Path] = {}
+    sections = []
+    for exp in rep.experiments:
+        pngs = {}
+        for stem, fig in exp.figures.items():
+            png = figure_png(fig)
+            pngs[stem] = png
+            path = out / "figures" / f"{stem}.png"
+            _atomic_write(path, png)
+            paths[f"figures/{stem}.png"] = path
+        for name, frame in exp.tables.items():
+            if name in TABLES:
+                path = out / "tables" / f"{name}.csv"
+                _atomic_write(path, frame.to_csv(index=False).encode())
+                paths[f"tables/{name}.csv"] = path
+        sections.append({"name": exp.name, "figures": pngs, "tables": exp.tables,
+                         "notes": exp.notes})  # fmt: skip
+    from dualarm.tasks import load_scenario
+
+    scenarios = {name: load_scenario(name).to_dict() for name in rep.config["scenarios"]}
+    parameters = {"run": rep.config, "scenarios": scenarios}
+    report = render_report(
+        "dualarm: the paper's experiments reproduced on the Motoman SDA10",
+        sections, parameters, software_versions(), rep.wall_time_s,
+    )  # fmt: skip
+    paths["report.html"] = out / "report.html"
+    _atomic_write(paths["report.html"], report.encode())
+    frame = rep.results_frame()
+    tmp = out / ".results.parquet.tmp"
+    frame.to_parquet(tmp, index=False)
+    os.replace(tmp, out / "results.parquet")
+    paths["results.parquet"] = out / "results.parquet"
+    summary = {exp.name: exp.summary for exp in rep.experiments if exp.summary}
+    summary["config"] = rep.config
+    summary["wall_time_s"] = rep.wall_time_s
+    paths["metrics.json"] = out / "metrics.json"
+    _atomic_write(paths["metrics.json"],
+                  (json.dumps(_jsonable(summary), indent=2) + "\n").encode())  # fmt: skip
+    return paths

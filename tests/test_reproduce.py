@@ -1,0 +1,94 @@
+"""`dualarm reproduce`: the paper's experiments end to end, their files, and E4's counting."""
+
+import json
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from dualarm.cli import app
+from dualarm.experiments import TrialOutcome, count_outcomes, make_trials
+from dualarm.report.outputs import FIGURES, TABLES
+
+runner = CliRunner()
+
+
+def _reproduce(out):
+    result = runner.invoke(app, ["reproduce", "--quick", "--out", str(out), "--seed", "0"],
+                           env={"COLUMNS": "160"})  # fmt: skip
+    assert result.exit_code == 0, result.output
+    return result
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    result = _reproduce(out)
+    return out, result.output
+
+
+@pytest.mark.slow
+def test_quick_reproduce_writes_everything(quick_run):
+    out, output = quick_run
+    for stem in FIGURES:
+        assert (out / "figures" / f"{stem}.png").stat().st_size > 20_000, stem
+    html = (out / "report.html").read_text()
+    for number in ("0.062", "0.078", "96.4"):
+        assert number in html
+    assert html.count('src="data:image/png;base64,') == len(FIGURES)
+    assert "mujoco" in html and "Run time" in html
+    table2 = pd.read_csv(out / "tables" / "table2_vibration_errors.csv")
+    assert list(table2["time_s"]) == [2, 4, 6, 8, 10, 12, 14, 16, 18]
+    assert {"paper_left_upper_rad", "ours_left_upper_rad", "ours_right_lower_rad"} <= set(table2)
+    table3 = pd.read_csv(out / "tables" / "table3_handling_accuracy.csv")
+    assert list(table3.columns) == ["measure", "paper_composite_pct", "ours_composite_pct",
+                                    "paper_pid_pct", "ours_pid_pct"]  # fmt: skip
+    assert table3["paper_composite_pct"].tolist() == [96.4, 95.8, 96.1]
+    ablation = pd.read_csv(out / "tables" / "ablation.csv")
+    assert len(ablation) == 12 and set(ablation["scenario"]) == {"paper-nominal", "paper-vibration"}
+    results = pd.read_parquet(out / "results.parquet")
+    assert (results["experiment"] == "E4").sum() == 40  # 20 trials x 2 controllers
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["E4"]["composite"]["n"] == 20
+    # the terminal shows the paper's figure beside ours
+    assert "paper" in output and "96.4" in output
+
+
+@pytest.mark.slow
+def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
+    first, _ = quick_run
+    _reproduce(tmp_path)
+    for name in TABLES:
+        a = (first / "tables" / f"{name}.csv").read_text()
+        b = (tmp_path / "tables" / f"{name}.csv").read_text()
+        assert a == b, name
+
+
+def outcome(trial, controller, placed, correct):
+    return TrialOutcome(trial, controller, placed, correct, 0.0, 0.0, "", {})
+
+
+def test_e4_counting_on_known_outcomes():
+    # composite: 10 trials, 8 placed, 6 of them correct; pid: 4 trials, all placed, 1 correct
+    outcomes = [outcome(k, "composite", k < 8, k < 6) for k in range(10)]
+    outcomes += [outcome(k, "pid", True, k == 0) for k in range(4)]
+    table = count_outcomes(outcomes).set_index("controller")
+    comp = table.loc["composite"]
+    assert (comp["n"], comp["placed"], comp["correct"]) == (10, 8, 6)
+    assert comp["precision_pct"] == pytest.approx(75.0)  # 6 / 8
+    assert comp["recall_pct"] == pytest.approx(60.0)  # 6 / 10
+    assert comp["f1_pct"] == pytest.approx(100 * 2 * 0.75 * 0.6 / 1.35)
+    pid = table.loc["pid"]
+    assert pid["precision_pct"] == pytest.approx(25.0) and pid["recall_pct"] == pytest.approx(25.0)
+    # nothing placed: precision and F1 are 0, not a division error
+    none = count_outcomes([outcome(0, "x", False, False)]).iloc[0]
+    assert none["precision_pct"] == 0.0 and none["f1_pct"] == 0.0
+
+
+def test_trials_are_seeded_and_within_the_protocol():
+    a, b, c = make_trials(50, seed=3), make_trials(50, seed=3), make_trials(50, seed=4)
+    assert a == b and a != c
+    for t in a:
+        assert 2.0 <= t["box_mass_kg"] <= 18.0
+        assert sum(x * x for x in t["box_com_offset_m"]) ** 0.5 <= 0.1
+    assert sum(t["vibration"] for t in a) == 25
