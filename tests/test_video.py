@@ -1,0 +1,104 @@
+import sys
+
+import numpy as np
+import pytest
+
+import dualarm as da
+
+imageio = pytest.importorskip("imageio.v2")
+pytest.importorskip("imageio_ffmpeg")
+
+from dualarm.report.video import VideoInfo, render_frame, render_video, task_camera  # noqa: E402
+
+WIDTH, HEIGHT, FPS, DURATION_S = 160, 128, 10, 1.0
+
+
+@pytest.fixture(scope="module")
+def short_scenario():
+    return da.load_scenario("paper-nominal", overrides={"timing.settle_s": 0.2})
+
+
+@pytest.fixture(scope="module")
+def clip(short_scenario, tmp_path_factory):
+    out = tmp_path_factory.mktemp("video") / "clip.mp4"
+    steps = []
+    info = render_video(
+        short_scenario,
+        "pid",
+        out,
+        fps=FPS,
+        width=WIDTH,
+        height=HEIGHT,
+        duration_s=DURATION_S,
+        progress=lambda k, n: steps.append((k, n)),
+    )
+    return info, steps
+
+
+def _decode(path):
+    """(frame count, (width, height), first frame).
+
+    Only the first frame is read: imageio-ffmpeg leaves its pipes open (a ResourceWarning, an
+    error here) when a reader is iterated to the end of the file.
+    """
+    with imageio.get_reader(str(path)) as reader:
+        return reader.count_frames(), reader.get_meta_data()["size"], np.asarray(reader.get_data(0))
+
+
+def test_clip_has_the_requested_frames_and_size(clip):
+    info, _ = clip
+    assert isinstance(info, VideoInfo)
+    assert info.path.exists() and info.path.stat().st_size > 0
+    assert (info.n_frames, info.width, info.height, info.fps) == (10, WIDTH, HEIGHT, 10.0)
+    n_frames, size, first = _decode(info.path)
+    assert n_frames == info.n_frames
+    assert tuple(size) == (WIDTH, HEIGHT)
+    assert first.shape == (HEIGHT, WIDTH, 3)
+
+
+def test_first_frame_is_a_picture(clip):
+    first = _decode(clip[0].path)[2].astype(float)
+    assert first.std() > 10.0
+    colours = np.unique(first.reshape(-1, 3).round(-1), axis=0)
+    assert len(colours) > 20
+
+
+def test_progress_reaches_the_end(clip):
+    _, steps = clip
+    assert steps and steps[-1][0] == steps[-1][1]
+
+
+def test_render_frame_of_a_plant(short_scenario):
+    from dualarm.sim import build_plant
+    from dualarm.tasks import build_handling_task
+
+    task = build_handling_task(short_scenario)
+    plant = build_plant(short_scenario, task, np.random.default_rng(0))
+    image = render_frame(plant, task_camera(task), 96, 64)
+    assert image.shape == (64, 96, 3) and image.dtype == np.uint8
+    assert image.std() > 10.0
+
+
+@pytest.mark.parametrize("name", ["run.avi", "run", "run.mp4.gif"])
+def test_bad_suffix_is_a_config_error(tmp_path, name):
+    with pytest.raises(da.ConfigError, match=r"\.mp4"):
+        render_video("paper-nominal", "pid", tmp_path / name)
+    assert not (tmp_path / name).exists()
+
+
+@pytest.mark.parametrize(("width", "height"), [(161, 128), (160, 8), (160.0, 128)])
+def test_bad_size_is_a_config_error(tmp_path, width, height):
+    with pytest.raises(da.ConfigError, match="width|height"):
+        render_video("paper-nominal", "pid", tmp_path / "a.mp4", width=width, height=height)
+
+
+@pytest.mark.parametrize("kwargs", [{"fps": 0}, {"fps": 5000}, {"duration_s": -1.0}])
+def test_bad_fps_or_duration_is_a_config_error(tmp_path, kwargs):
+    with pytest.raises(da.ConfigError, match="fps|duration_s"):
+        render_video("paper-nominal", "pid", tmp_path / "a.mp4", **kwargs)
+
+
+def test_missing_ffmpeg_says_how_to_install(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    with pytest.raises(da.ConfigError, match=r'pip install "dualarm\[video\]"'):
+        render_video("paper-nominal", "pid", tmp_path / "a.mp4")
