@@ -92,3 +92,62 @@ def test_trials_are_seeded_and_within_the_protocol():
         assert 2.0 <= t["box_mass_kg"] <= 18.0
         assert sum(x * x for x in t["box_com_offset_m"]) ** 0.5 <= 0.1
     assert sum(t["vibration"] for t in a) == 25
+
+
+def _chrome():
+    import os
+    import shutil
+
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    if not (browser and driver):
+        if os.environ.get("CI"):
+            pytest.fail("CI must provide Debian's chromium and chromium-driver (see .ci/run)")
+        pytest.skip("needs Debian's chromium and chromium-driver: apt-get install chromium "
+                    "chromium-driver")  # fmt: skip
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = browser
+    for flag in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--window-size=1280,2000",
+    ):
+        options.add_argument(flag)  # fmt: skip
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(driver), options=options)
+
+
+@pytest.mark.slow
+def test_report_opens_in_a_real_browser(quick_run):
+    out, _ = quick_run
+    from pathlib import Path
+
+    shots = Path(__file__).resolve().parent.parent / "test-output"
+    shots.mkdir(exist_ok=True)
+    browser = _chrome()
+    try:
+        browser.get((out / "report.html").resolve().as_uri())
+        widths = browser.execute_script(
+            "return Array.from(document.images).map(i => i.complete ? i.naturalWidth : 0)"
+        )
+        assert len(widths) == len(FIGURES) and all(w > 0 for w in widths), widths
+        n_tables = browser.execute_script("return document.querySelectorAll('table').length")
+        assert n_tables >= 8
+        text = browser.execute_script("return document.body.innerText")
+        assert "table3_handling_accuracy" in text and "96.4" in text
+        errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+        assert errors == [], errors
+        assert browser.save_screenshot(str(shots / "report.png"))
+    finally:
+        browser.quit()
+    assert (shots / "report.png").stat().st_size > 10_000

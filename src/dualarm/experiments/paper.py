@@ -191,7 +191,7 @@ def _accel_table(runs: dict[str, SimResult]) -> pd.DataFrame:
 
 def experiment_e1(pid: SimResult, ours: SimResult) -> ExperimentOutput:
     """E1 (Fig. 4): lower-joint accelerations, nominal handling, PID vs composite."""
-    out = ExperimentOutput("E1")
+    out = ExperimentOutput("E1: lower-joint accelerations, nominal (Fig. 4)")
     out.figures["fig4_accel_nominal"] = _accel_figure(
         pid, ours, "Fig. 4: lower-joint acceleration, nominal handling"
     )
@@ -241,7 +241,7 @@ def _trajectory_figure(ours: SimResult, title: str) -> Figure:
 
 def experiment_e2(ours: SimResult) -> ExperimentOutput:
     """E2 (Fig. 5): desired vs actual trajectories; mean and max tracking error."""
-    out = ExperimentOutput("E2")
+    out = ExperimentOutput("E2: trajectories and tracking error, nominal (Fig. 5)")
     out.figures["fig5_trajectories"] = _trajectory_figure(
         ours, "Fig. 5: desired and actual trajectories, nominal handling (composite)"
     )
@@ -259,7 +259,7 @@ def experiment_e2(ours: SimResult) -> ExperimentOutput:
 
 def experiment_e3(pid: SimResult, ours: SimResult) -> ExperimentOutput:
     """E3 (Fig. 6, Table 2): accelerations and tracking errors under base vibration."""
-    out = ExperimentOutput("E3")
+    out = ExperimentOutput("E3: base vibration (Fig. 6, Table 2)")
     out.figures["fig6_accel_vibration"] = _accel_figure(
         pid, ours, "Fig. 6: lower-joint acceleration under 0.5 m/s$^2$, 5 Hz base vibration"
     )
@@ -475,7 +475,7 @@ def run_trial(job: tuple[dict[str, Any], tuple[str, ...], int]) -> list[TrialOut
 
 def experiment_e4(outcomes: Sequence[TrialOutcome]) -> ExperimentOutput:
     """E4 (Table 3): handling accuracy over the randomised trials."""
-    out = ExperimentOutput("E4")
+    out = ExperimentOutput("E4: randomised handling trials (Table 3)")
     counts = count_outcomes(outcomes).set_index("controller")
     rows = []
     for measure, column, k in (("precision (accuracy rate)", "precision_pct", 0),
