@@ -403,26 +403,18 @@ class Sweep:
             scn = load_scenario(self.scenario)
         except ConfigError as exc:
             raise fail(f"scenario {self.scenario!r}", exc) from None
-        try:
-            scn.with_overrides(self.base)
-        except ConfigError as exc:
-            raise fail("[base]", exc) from None
-        for key, values in self.grid.items():  # one key at a time: the precise message
-            for value in values:
-                try:
-                    scn.with_overrides({**self.base, key: value})
-                except ConfigError as exc:
-                    raise fail(f"[grid] {key!r} = {_short(value)}", exc) from None
         trials: list[Trial] = []
         owner: dict[str, str] = {}
         keys = list(self.grid)
+        # [base] is checked together with each grid point: alone it may be incomplete (e.g.
+        # segment durations that fit the grid's waypoints, not the scenario's)
         for point in itertools.product(*self.grid.values()):
             overrides = {**self.base, **dict(zip(keys, point))}
             text = ", ".join(f"{k} = {_short(v, 30)}" for k, v in zip(keys, point))
             try:
                 resolved = scn.with_overrides(overrides)
             except ConfigError as exc:
-                raise fail(f"grid point ({text})", exc) from None
+                raise fail(f"[grid] point ({text})" if keys else "[base]", exc) from None
             for controller in self.controllers:
                 for seed in self.seeds:
                     trial_id = _trial_id(controller, seed, resolved)
@@ -901,7 +893,8 @@ def sweep_main(
     console.print(
         f"sweep [bold]{sweep.name}[/bold]: {len(sweep.controllers)} controllers x "
         f"{n // (len(sweep.controllers) * len(sweep.seeds))} grid points x "
-        f"{len(sweep.seeds)} seeds = {n} trials on {backend} ({where}) -> {out_dir}"
+        f"{len(sweep.seeds)} seeds = {n} trials on {backend} ({where}) -> {out_dir}",
+        highlight=False,
     )
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), TimeRemainingColumn(), console=console) as bar:  # fmt: skip
@@ -911,14 +904,17 @@ def sweep_main(
                             progress=lambda done, total: bar.update(job, completed=done,
                                                                     total=total))  # fmt: skip
     table = Table(title=f"{sweep.name}: mean +- std over seeds")
-    columns = ["controller", *sweep.grid]
-    for col in columns:
-        table.add_column(col)
+    table.add_column("controller")
+    tails = [key.rsplit(".", 1)[-1] for key in sweep.grid]
+    for key, tail in zip(sweep.grid, tails):
+        table.add_column(tail if tails.count(tail) == 1 else key)
     table.add_column("ok", justify="right")
-    shown = [m for m in ("tracking_error_max_rad", "accel_peak_ratio", "accel_limit_violations")
-             if f"{m}_mean" in summary.table.columns]  # fmt: skip
+    headers = {"tracking_error_max_rad": "track err max [rad]",
+               "accel_peak_ratio": "accel peak / a_max",
+               "accel_limit_violations": "accel violations"}  # fmt: skip
+    shown = [m for m in headers if f"{m}_mean" in summary.table.columns]
     for metric in shown:
-        table.add_column(metric, justify="right")
+        table.add_column(headers[metric], justify="right")
     for _, row in summary.table.iterrows():
         cells = [str(row["controller"]), *(_short(row[k], 24) for k in sweep.grid)]
         cells.append(f"{row['n_ok']}/{row['n_trials']}")
