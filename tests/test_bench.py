@@ -1,0 +1,129 @@
+"""The benchmark suite runs and reports every section; no timing is asserted."""
+
+import importlib.util
+import json
+import math
+
+import pytest
+from rich.console import Console
+
+import dualarm as da
+from dualarm import bench
+
+SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "ratios", "targets")
+
+
+@pytest.fixture(scope="module")
+def results():
+    seen = []
+    out = bench.run_benchmarks(quick=True, progress=seen.append)
+    assert seen == ["controllers", "planner", "simulation", "sweep"]
+    return out
+
+
+def _positive(value):
+    return isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+
+
+def test_every_section_is_there_and_json_safe(results):
+    for key in SECTIONS:
+        assert key in results
+    assert results["quick"] is True
+    json.dumps(results, allow_nan=False)
+
+
+def test_machine_is_recorded(results):
+    machine = results["machine"]
+    assert machine["cpu_count"] >= 1 and machine["python"] and machine["numpy"]
+    assert machine["mujoco"] and machine["pinocchio"]
+    assert machine["platform"]
+
+
+def test_controllers_have_times_and_rnea_ratios(results):
+    rows = results["controllers"]["rows"]
+    assert rows[0]["case"] == "pinocchio.rnea" and rows[0]["ratio_to_rnea"] == 1.0
+    cases = {row["case"] for row in rows}
+    assert {"pid (nominal)", "composite (nominal)"} <= cases
+    for row in rows:
+        assert all(_positive(row[k]) for k in ("median_us", "p99_us", "ratio_to_rnea"))
+        assert row["p99_us"] >= row["median_us"]
+
+
+def test_planner_has_times_and_the_ruckig_ratio(results):
+    planner = results["planner"]
+    assert _positive(planner[bench.PLAN_CASE]["median_us"])
+    assert _positive(planner["Trajectory.sample (20000 times x 15 joints)"]["median_us"])
+    for case, row in planner.items():
+        assert all(_positive(v) for v in row.values()), case
+    if importlib.util.find_spec("ruckig") is not None:
+        assert _positive(planner[bench.RUCKIG_CASE]["median_us"])
+        assert _positive(planner[bench.RUCKIG_RATIO]["ratio"])
+
+
+def test_simulation_has_rtf_and_the_mj_step_ratio(results):
+    sim = results["simulation"]
+    assert _positive(sim["mj_step"]["median_us"]) and sim["substeps"] == 2
+    assert len(sim["rows"]) == 2
+    for row in sim["rows"]:
+        for key in ("rtf", "rtf_end_to_end", "step_us", "ratio_to_mj_step", "run_s",
+                    "controller_median_us", "wall_s"):  # fmt: skip
+            assert _positive(row[key]), key
+        assert row["completed"]
+        # a control step holds two physics steps and more
+        assert row["step_us"] > sim["mj_step"]["median_us"]
+
+
+def test_sweep_has_throughput_for_one_and_two_workers(results):
+    rows = results["sweep"]["rows"]
+    assert [r["workers"] for r in rows] == [1, 2]
+    assert rows[0]["ratio_to_1_worker"] == 1.0
+    for row in rows:
+        assert row["trials"] == 2
+        for key in ("trials_per_s", "pool_s", "wall_s", "mean_trial_s", "ratio_to_1_worker"):
+            assert _positive(row[key]), key
+
+
+def test_ratios_and_targets(results):
+    ratios = results["ratios"]
+    assert any(k.startswith("controller composite") for k in ratios)
+    assert any(k.startswith("control step") for k in ratios)
+    assert "sweep 2-worker / 1-worker" in ratios
+    assert all(_positive(v) for v in ratios.values())
+    targets = {t["target"]: t for t in results["targets"]}
+    assert set(targets) == {t[0] for t in bench.TARGETS}
+    assert targets["composite (fuzzy) median"]["met"] is None  # quick: no fuzzy fit
+    assert isinstance(targets["composite (nominal) median"]["met"], bool)
+
+
+def test_bench_main_prints_one_table_and_writes_json(results, tmp_path, monkeypatch):
+    monkeypatch.setattr(bench, "run_benchmarks", lambda quick, progress=None: results)
+    console = Console(record=True, width=200)
+    path = tmp_path / "out" / "bench.json"
+    out = bench.bench_main(quick=True, json_path=path, console=console)
+    assert out is results
+    assert json.loads(path.read_text()) == json.loads(json.dumps(results))
+    text = console.export_text()
+    for word in ("pinocchio.rnea", "mj_step", "2 workers", "target"):
+        assert word in text
+
+
+def test_short_run_overrides_keep_the_first_move():
+    scn = da.load_scenario("paper-nominal")
+    short = scn.with_overrides(bench.short_run_overrides(scn))
+    assert short.duration_s == pytest.approx(5.0)
+    assert short.task.waypoints == scn.task.waypoints[:2]
+    tiny = scn.with_overrides(bench.tiny_run_overrides(scn, 0.3))
+    assert tiny.duration_s == pytest.approx(0.3) and tiny.timing.settle_s == 0.0
+
+
+@pytest.mark.parametrize("n", [0, 4, 1.5])
+def test_short_run_overrides_reject_bad_segment_counts(n):
+    with pytest.raises(da.ConfigError, match="n_segments"):
+        bench.short_run_overrides("paper-nominal", n)
+
+
+def test_bad_counts_are_config_errors():
+    with pytest.raises(da.ConfigError, match="n_calls"):
+        bench.bench_controllers(10)
+    with pytest.raises(da.ConfigError, match="workers"):
+        bench.bench_sweep((0,), 1)
