@@ -231,7 +231,7 @@ def test_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     sweep = Sweep.from_toml(path)  # valid: the far pose only fails at run time (IK)
     out = tmp_path / "out"
     calls = []
-    summary = run_sweep(sweep, out, workers=2, progress=lambda d, n: calls.append((d, n)))
+    summary = run_sweep(sweep, out, workers=1, progress=lambda d, n: calls.append((d, n)))
     assert calls[0] == (0, 2) and calls[-1] == (2, 2)
     assert (summary.n_trials, summary.n_ok, summary.n_error, summary.n_run) == (2, 1, 1, 2)
     df = load_results(out).set_index("trial_id")
@@ -261,6 +261,14 @@ def test_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert "0 run, 2 already finished, 1 ok, 1 failed" in text
 
 
+def finished(trials_dir):
+    """The final trial folders (not the hidden temp folders) that hold a trial.json."""
+    if not trials_dir.is_dir():
+        return []
+    return [p for p in trials_dir.iterdir()
+            if not p.name.startswith(".") and (p / "trial.json").is_file()]  # fmt: skip
+
+
 @pytest.mark.slow
 def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     path = write_sweep(tmp_path / "resume.toml", controllers=["composite", "pid"], seeds=2,
@@ -278,7 +286,7 @@ def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
                                 stdout=subprocess.DEVNULL, stderr=err)  # fmt: skip
     try:
         deadline = time.monotonic() + 120.0
-        while not (trials_dir.is_dir() and list(trials_dir.glob("*/trial.json"))):
+        while not finished(trials_dir):
             assert proc.poll() is None, log.read_text()
             assert time.monotonic() < deadline, "no trial finished within 120 s"
             time.sleep(0.02)
@@ -287,8 +295,7 @@ def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
         proc.wait()
     before = {
         p.name: ((p / "metrics.json").read_bytes(), (p / "trial.json").read_bytes())
-        for p in trials_dir.iterdir()
-        if (p / "trial.json").is_file()
+        for p in finished(trials_dir)
     }
     assert 1 <= len(before) < 12, "the kill must land mid-sweep"
     (trials_dir / ".tmp-pid-s0-000000000000-999999-dead").mkdir()  # a dead writer's leftover

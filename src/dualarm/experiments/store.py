@@ -347,8 +347,8 @@ def load_results(
     Returns:
         A DataFrame with the columns ``trial_id``, ``controller``, ``seed``, one column per
         override key (the dotted key; scalar values as they are, lists and tables as compact
-        JSON text), ``status`` ("ok" / "error"), ``error_type``, ``error`` (message; None
-        when ok), ``wall_time_s``, then every metric (NaN for error trials).
+        JSON text), ``status`` ("ok" / "error"), ``error_type``, ``error`` (message; missing,
+        None or NaN, when ok), ``wall_time_s``, then every metric (NaN for error trials).
     """
     import pandas as pd
 

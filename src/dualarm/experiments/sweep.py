@@ -36,6 +36,7 @@ import multiprocessing
 import os
 import re
 import sys
+import textwrap
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -801,7 +802,8 @@ def plot_sweep(
 
     Each point is the mean over the ok trials at that key value (over seeds and every other
     grid key). Numeric keys are drawn on a numeric axis; others (lists, strings) as
-    categories in the sweep's order. With no grid, one bar chart per controller is drawn
+    categories in the sweep's order (labelled by value, or by index ``#i`` when there are
+    more than six). With no grid, one bar chart per controller is drawn
     (``plots/controllers.png``).
 
     Returns:
@@ -838,7 +840,11 @@ def plot_sweep(
                           for c in order]  # fmt: skip
                     ax.plot(xs, ys, marker="o", label=controller)
                 if not numeric:
-                    ax.set_xticks(xs, [_short(v, 24) for v in values], rotation=20, ha="right")
+                    if len(cells) <= 6:
+                        labels = [textwrap.fill(_short(v, 200), 28) for v in values]
+                    else:
+                        labels = [f"#{i}" for i in range(len(cells))]  # in sweep order
+                    ax.set_xticks(xs, labels, fontsize=7)
                 ax.set_xlabel(key)
                 ax.legend(fontsize=8)
             if metric == "accel_peak_ratio":
@@ -907,7 +913,7 @@ def sweep_main(
     table.add_column("controller")
     tails = [key.rsplit(".", 1)[-1] for key in sweep.grid]
     for key, tail in zip(sweep.grid, tails):
-        table.add_column(tail if tails.count(tail) == 1 else key)
+        table.add_column(tail if tails.count(tail) == 1 else key, overflow="fold")
     table.add_column("ok", justify="right")
     headers = {"tracking_error_max_rad": "track err max [rad]",
                "accel_peak_ratio": "accel peak / a_max",
@@ -916,7 +922,7 @@ def sweep_main(
     for metric in shown:
         table.add_column(headers[metric], justify="right")
     for _, row in summary.table.iterrows():
-        cells = [str(row["controller"]), *(_short(row[k], 24) for k in sweep.grid)]
+        cells = [str(row["controller"]), *(str(row[k]) for k in sweep.grid)]
         cells.append(f"{row['n_ok']}/{row['n_trials']}")
         for metric in shown:
             mean, std = row[f"{metric}_mean"], row[f"{metric}_std"]
