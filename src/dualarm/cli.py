@@ -274,6 +274,69 @@ def reproduce(
                   f"in {rep.wall_time_s:.0f} s")  # fmt: skip
 
 
+@app.command()
+def sweep(
+    sweep_file: Annotated[
+        str, typer.Argument(help="A sweep TOML file: controllers x grid x seeds.")
+    ],
+    out: Annotated[str, typer.Option(help="Output folder; a rerun into it resumes the sweep.")],
+    backend: Annotated[str, typer.Option(help="local (a process pool) or dask.")] = "local",
+    address: Annotated[
+        str | None,
+        typer.Option(help="Dask scheduler tcp://HOST:PORT (dask only); default: a LocalCluster."),
+    ] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: CPUs).")] = None,
+    retry_failed: Annotated[
+        bool, typer.Option("--retry-failed", help="Run again the trials that ended in an error.")
+    ] = False,
+) -> None:
+    """Run a sweep (resumable), then print a summary table and write summary.csv and plots."""
+    from dualarm.experiments.sweep import sweep_main
+
+    try:
+        sweep_main(sweep_file, out, backend=backend, address=address, workers=workers,
+                   retry_failed=retry_failed, console=_console())  # fmt: skip
+    except da.DualArmError as exc:
+        _fail(str(exc))
+
+
+@app.command()
+def render(
+    scenario: Annotated[str, typer.Argument(help="A shipped scenario name or a TOML path.")],
+    out: Annotated[str, typer.Option(help="The .mp4 file to write.")] = "run.mp4",
+    controller: Annotated[str, typer.Option(help="Controller name.")] = "composite",
+    seed: Annotated[int, typer.Option(help="Seed of the run.")] = 0,
+    fps: Annotated[float, typer.Option(help="Frames per second of simulated time.")] = 30.0,
+    width: Annotated[int, typer.Option(help="Frame width [px].")] = 640,
+    height: Annotated[int, typer.Option(help="Frame height [px].")] = 480,
+    duration: Annotated[float | None, typer.Option(help="Render only this long [s].")] = None,
+) -> None:
+    """Render a run off-screen with MuJoCo (MUJOCO_GL=egl) to an H.264 video."""
+    from dualarm.report.video import render_main
+
+    try:
+        info = render_main(scenario, controller=controller, out=out, seed=seed, fps=fps,
+                           width=width, height=height, duration_s=duration)  # fmt: skip
+    except da.DualArmError as exc:
+        _fail(str(exc))
+        return
+    _console().print(f"wrote {info.path}: {info.n_frames} frames, {info.width}x{info.height}")
+
+
+@app.command()
+def bench(
+    quick: Annotated[bool, typer.Option(help="Small counts (seconds; indicative only).")] = False,
+    json_out: Annotated[str, typer.Option("--json", help="Write the results here.")] = "bench.json",
+) -> None:
+    """Benchmarks: controllers, planner, simulation real-time factor, sweep scaling."""
+    from dualarm.bench import bench_main
+
+    try:
+        bench_main(quick=quick, json_path=json_out, console=_console())
+    except da.DualArmError as exc:
+        _fail(str(exc))
+
+
 def main() -> None:
     """Entry point for ``python -m dualarm``."""
     app()

@@ -227,12 +227,18 @@ class DualArmIK:
         self._converge(targets, use_posture=False)
         return self.configuration.q[self._qadr].copy(), self._residual(targets)
 
-    def solve(self, box_poses: Sequence[ArrayLike], q_seed: ArrayLike) -> IKResult:
+    def solve(
+        self,
+        box_poses: Sequence[ArrayLike],
+        q_seed: ArrayLike,
+        labels: Sequence[str] | None = None,
+    ) -> IKResult:
         """Joint waypoints for a sequence of box poses, each seeded from the previous one.
 
         Args:
             box_poses: K box poses, each 4x4 or ``[x, y, z, roll, pitch, yaw]`` [m, rad].
             q_seed: joint configuration to start from, shape (nv,).
+            labels: how errors name each pose (default "box waypoint K").
 
         Raises:
             UnreachablePose: a waypoint cannot be reached within the limits; the message
@@ -268,8 +274,9 @@ class DualArmIK:
             q = q_try
             if not self._ok(dp, dr):
                 box_xyzrpy = np.round(pose_to_xyzrpy(self._pose(box_pose, "box pose")), 4)
+                label = labels[k] if labels is not None else f"box waypoint {k}"
                 raise UnreachablePose(
-                    f"box waypoint {k} {box_xyzrpy.tolist()} is unreachable: residual "
+                    f"{label} {box_xyzrpy.tolist()} is unreachable: residual "
                     f"{dp * 1e3:.2f} mm and {np.rad2deg(dr):.3f} deg (tolerance "
                     f"{self.tol_position_m * 1e3:.2f} mm, "
                     f"{np.rad2deg(self.tol_orientation_rad):.3f} deg) within the joint limits"

@@ -202,7 +202,11 @@ def plan_box_path(
     t = float(dwells[0])
     for i in range(k - 1):
         path = _interpolate_box(poses[i], poses[i + 1], u_knots)
-        q_knots = ik.solve(path, q).q
+        labels = [f"box waypoint {i + 1}" if u == 1.0 else
+                  f"box pose {100 * u:.0f} % of the way from box waypoint {i} to {i + 1}"
+                  for u in u_knots]  # fmt: skip
+        labels[0] = f"box waypoint {i}"
+        q_knots = ik.solve(path, q, labels=labels).q
         q = q_knots[-1]
         if i == 0:
             waypoints.append(q_knots[0])
