@@ -45,7 +45,8 @@ def test_controllers_have_times_and_rnea_ratios(results):
     cases = {row["case"] for row in rows}
     assert {"pid (nominal)", "composite (nominal)"} <= cases
     for row in rows:
-        assert all(_positive(row[k]) for k in ("median_us", "p99_us", "ratio_to_rnea"))
+        for key in ("median_us", "p99_us", "cpu_mean_us", "ratio_to_rnea"):
+            assert _positive(row[key]), key
         assert row["p99_us"] >= row["median_us"]
 
 
@@ -63,10 +64,11 @@ def test_planner_has_times_and_the_ruckig_ratio(results):
 def test_simulation_has_rtf_and_the_mj_step_ratio(results):
     sim = results["simulation"]
     assert _positive(sim["mj_step"]["median_us"]) and sim["substeps"] == 2
+    assert _positive(sim["mj_step"]["cpu_mean_us"])
     assert len(sim["rows"]) == 2
     for row in sim["rows"]:
-        for key in ("rtf", "rtf_end_to_end", "step_us", "ratio_to_mj_step", "run_s",
-                    "controller_median_us", "wall_s"):  # fmt: skip
+        for key in ("rtf", "rtf_end_to_end", "step_us", "ratio_to_mj_step", "cpu_step_us",
+                    "cpu_ratio_to_mj_step", "run_s", "controller_median_us", "wall_s"):  # fmt: skip
             assert _positive(row[key]), key
         assert row["completed"]
         # a control step holds two physics steps and more

@@ -99,17 +99,31 @@ TARGETS: tuple[tuple[str, str, str, float], ...] = (
 
 def _timed_us(fn: Callable[[int], object], n: int) -> NDArray[np.float64]:
     """Wall time of ``fn(k)`` for k = 0 .. n-1, one sample per call [us]."""
+    return _timed_cpu_us(fn, n)[0]
+
+
+def _timed_cpu_us(fn: Callable[[int], object], n: int) -> tuple[NDArray[np.float64], float]:
+    """Wall time per call [us] (one sample each), and the mean CPU time per call [us].
+
+    The CPU time (``time.process_time`` over the whole loop) leaves out the time this process
+    waited while other processes ran: on a shared, loaded machine it is the steadier number.
+    """
     out = np.empty(n)
     clock = time.perf_counter_ns
+    cpu0 = time.process_time()
     for k in range(n):
         t0 = clock()
         fn(k)
         out[k] = clock() - t0
-    return out / 1e3
+    cpu_us = 1e6 * (time.process_time() - cpu0) / n
+    return out / 1e3, cpu_us
 
 
-def _stats_us(samples: NDArray[np.float64]) -> dict[str, float]:
-    return {"median_us": float(np.median(samples)), "p99_us": float(np.percentile(samples, 99))}
+def _stats_us(samples: NDArray[np.float64], cpu_mean_us: float | None = None) -> dict[str, float]:
+    out = {"median_us": float(np.median(samples)), "p99_us": float(np.percentile(samples, 99))}
+    if cpu_mean_us is not None:
+        out["cpu_mean_us"] = float(cpu_mean_us)
+    return out
 
 
 def _time_us(fn: Callable[[], object], n_repeats: int) -> dict[str, float]:
@@ -210,9 +224,11 @@ def bench_controllers(
     ref = traj.sample(t)
     q = ref.q + rng.normal(0.0, 2e-3, ref.q.shape)
     v = ref.v + rng.normal(0.0, 2e-2, ref.v.shape)
-    rnea = _timed_us(lambda k: pin.rnea(dyn.model, dyn.data, q[k], v[k], ref.a[k]), n_calls)
+    rnea, rnea_cpu = _timed_cpu_us(
+        lambda k: pin.rnea(dyn.model, dyn.data, q[k], v[k], ref.a[k]), n_calls
+    )
     rnea_med = float(np.median(rnea))
-    rows = [{"case": "pinocchio.rnea", **_stats_us(rnea), "ratio_to_rnea": 1.0}]
+    rows = [{"case": "pinocchio.rnea", **_stats_us(rnea, rnea_cpu), "ratio_to_rnea": 1.0}]
     fuzzy = None
     for name, model in cases:
         ctrl_model: Any = dyn
@@ -231,8 +247,8 @@ def bench_controllers(
         def call(k: int, f: Callable[..., object] = step) -> object:
             return f(t[k], q[k], v[k], ref.q[k], ref.v[k], ref.a[k])
 
-        times = _timed_us(call, n_calls)
-        stats = _stats_us(times)
+        times, cpu_us = _timed_cpu_us(call, n_calls)
+        stats = _stats_us(times, cpu_us)
         rows.append(
             {"case": f"{name} ({model})", **stats, "ratio_to_rnea": stats["median_us"] / rnea_med}
         )
@@ -441,7 +457,7 @@ def _bare_mj_step_us(scn: Scenario, seed: int, n_steps: int) -> dict[str, float]
     for _ in range(200):  # warm up, and let the welds settle
         mujoco.mj_step(model, data)
     step = mujoco.mj_step
-    return _stats_us(_timed_us(lambda _k: step(model, data), n_steps))
+    return _stats_us(*_timed_cpu_us(lambda _k: step(model, data), n_steps))
 
 
 def bench_simulation(
@@ -461,6 +477,8 @@ def bench_simulation(
     - ``rtf`` = recorded simulated time / wall time of the recorded loop (after the settle),
     - ``step_us`` = wall time per control step [us] (sense, control, substeps, record),
     - ``ratio_to_mj_step`` = step_us / (substeps x median bare ``mj_step``),
+    - ``cpu_step_us``, ``cpu_ratio_to_mj_step``: the same from CPU time (``process_time``,
+      against the bare steps' mean CPU time), which leaves out time lost to other processes,
     - ``rtf_end_to_end`` = (settle + run) simulated time / wall time of the whole
       ``simulate`` call (building the plant and controller, fitting a fuzzy model, the
       metrics included; the task's IK and planning excluded),
@@ -486,18 +504,19 @@ def bench_simulation(
     mj = _bare_mj_step_us(scn, seed, n_mj_steps)
     rows = []
     for controller, model in cases:
-        marks: list[tuple[int, float]] = []
+        marks: list[tuple[int, float, float]] = []
 
-        def mark(k: int, n: int, marks: list[tuple[int, float]] = marks) -> None:
-            marks.append((k, time.perf_counter()))
+        def mark(k: int, n: int, marks: list[tuple[int, float, float]] = marks) -> None:
+            marks.append((k, time.perf_counter(), time.process_time()))
 
         t0 = time.perf_counter()
         res = simulate(scn, controller, seed=seed, task=task, progress=mark, model=model)
         wall_s = time.perf_counter() - t0
-        (k0, t_first), (k1, t_last) = marks[0], marks[-1]
-        n_loop = k1 - k0 - 1  # steps between the first mark (after step k0) and the end
+        (k0, t_first, cpu_first), (k1, t_last, cpu_last) = marks[0], marks[-1]
+        n_loop = max(k1 - k0 - 1, 1)  # steps between the first mark (after step k0) and the end
         loop_s = t_last - t_first
-        step_us = 1e6 * loop_s / max(n_loop, 1)
+        step_us = 1e6 * loop_s / n_loop
+        cpu_step_us = 1e6 * (cpu_last - cpu_first) / n_loop
         simulated_s = float(res.info.get("settle_s", 0.0)) + len(res.t) * timing.control_dt_s
         rows.append(
             {
@@ -505,9 +524,11 @@ def bench_simulation(
                 "controller": controller,
                 "model": model,
                 "run_s": float(len(res.t) * timing.control_dt_s),
-                "rtf": timing.control_dt_s * max(n_loop, 1) / loop_s,
+                "rtf": timing.control_dt_s * n_loop / loop_s,
                 "step_us": step_us,
                 "ratio_to_mj_step": step_us / (n_sub * mj["median_us"]),
+                "cpu_step_us": cpu_step_us,
+                "cpu_ratio_to_mj_step": cpu_step_us / (n_sub * mj["cpu_mean_us"]),
                 "rtf_end_to_end": simulated_s / wall_s,
                 "wall_s": wall_s,
                 "controller_median_us": float(1e6 * np.median(res.compute_time_s)),
@@ -631,8 +652,9 @@ class _Suite:
 
 
 # quick: no fuzzy cases (fitting a FuzzyDynamics to the SDA10 alone takes seconds), tiny runs
-_QUICK = _Suite(300, 100, _NOMINAL_CASES, (("pid", "nominal"), ("composite", "nominal")),
-                500, True, 2)  # fmt: skip
+_QUICK = _Suite(
+    300, 100, _NOMINAL_CASES, (("pid", "nominal"), ("composite", "nominal")), 500, True, 2
+)
 # full: simulation on the first 5 s of paper-nominal, sweeps of whole paper-nominal trials
 _FULL = _Suite(5000, 2000, CONTROLLER_CASES, SIMULATION_CASES, 5000, False, 8)
 
@@ -670,6 +692,7 @@ def _ratios(results: Mapping[str, Any]) -> dict[str, float]:
         out[f"controller {row['case']} / rnea"] = row["ratio_to_rnea"]
     for row in results["simulation"]["rows"]:
         out[f"control step {row['case']} / substeps x mj_step"] = row["ratio_to_mj_step"]
+        out[f"control step {row['case']} / substeps x mj_step (cpu)"] = row["cpu_ratio_to_mj_step"]
     planner = results["planner"]
     if RUCKIG_RATIO in planner:
         out["plan_synchronized / ruckig"] = planner[RUCKIG_RATIO]["ratio"]
@@ -730,7 +753,11 @@ def _fmt(value: Any, digits: str = ".1f") -> str:
 
 
 def results_table(results: Mapping[str, Any]) -> Any:
-    """The results as one ``rich.table.Table``."""
+    """The results as one ``rich.table.Table``.
+
+    Columns: wall-clock median and p99 [us], mean CPU time [us] where measured, the ratio to
+    the section's in-run baseline, and what the ratio is against (or a note).
+    """
     from rich.table import Table
 
     machine = results["machine"]
@@ -739,74 +766,61 @@ def results_table(results: Mapping[str, Any]) -> Any:
         f"{machine['cpus_usable']} CPUs, load {machine['load_average_1_5_15min'][0]:.1f}"
     )
     table = Table(title=title)
-    for col, justify in (
-        ("section", "left"),
-        ("case", "left"),
-        ("median [us]", "right"),
-        ("p99 [us]", "right"),
-        ("ratio", "right"),
-        ("baseline / note", "left"),
-    ):
-        table.add_column(col, justify=justify)  # type: ignore[arg-type]
-    for row in results["controllers"]["rows"]:
-        base = "baseline" if row["case"] == "pinocchio.rnea" else "x rnea"
-        table.add_row(
-            "controller",
-            row["case"],
-            _fmt(row["median_us"]),
-            _fmt(row["p99_us"]),
-            _fmt(row["ratio_to_rnea"], ".2f"),
-            base,
+    for col in ("section", "case", "median [us]", "p99 [us]", "cpu [us]", "ratio", "vs / note"):
+        table.add_column(
+            col, justify="left" if col in ("section", "case", "vs / note") else "right"
         )
+
+    def add(section: str, case: str, row: Mapping[str, Any], ratio: Any, note: str) -> None:
+        table.add_row(
+            section,
+            case,
+            _fmt(row.get("median_us")),
+            _fmt(row.get("p99_us")),
+            _fmt(row.get("cpu_mean_us")),
+            _fmt(ratio, ".2f"),
+            note,
+        )
+
+    for row in results["controllers"]["rows"]:
+        base = row["case"] == "pinocchio.rnea"
+        add("controller", row["case"], row, row["ratio_to_rnea"], "baseline" if base else "x rnea")
     planner = results["planner"]
     for case, row in planner.items():
         if "ratio" in row:
             continue
-        ratio, base = "", ""
+        ratio, note = None, ""
         if case == PLAN_CASE and RUCKIG_RATIO in planner:
-            ratio, base = _fmt(planner[RUCKIG_RATIO]["ratio"], ".2f"), "x ruckig"
+            ratio, note = planner[RUCKIG_RATIO]["ratio"], "x ruckig"
         elif case == RUCKIG_CASE:
-            base = "baseline"
-        table.add_row("planner", case, _fmt(row["median_us"]), _fmt(row["p99_us"]), ratio, base)
+            note = "baseline"
+        add("planner", case, row, ratio, note)
     sim = results["simulation"]
-    mj = sim["mj_step"]
-    table.add_row(
-        "simulation",
-        "bare mujoco.mj_step",
-        _fmt(mj["median_us"]),
-        _fmt(mj["p99_us"]),
-        "",
-        "baseline",
-    )
+    add("simulation", "bare mujoco.mj_step", sim["mj_step"], None, "baseline")
     for row in sim["rows"]:
-        table.add_row(
+        cells = {"median_us": row["step_us"], "cpu_mean_us": row["cpu_step_us"]}
+        add(
             "simulation",
-            f"{row['case']}: one control step",
-            _fmt(row["step_us"]),
-            "",
-            _fmt(row["ratio_to_mj_step"], ".2f"),
-            f"x {sim['substeps']} mj_step; real-time factor {row['rtf']:.2f} "
-            f"(end to end {row['rtf_end_to_end']:.2f})",
+            f"{row['case']}: one control step (mean)",
+            cells,
+            row["ratio_to_mj_step"],
+            f"x {sim['substeps']} mj_step (cpu x {row['cpu_ratio_to_mj_step']:.2f}); "
+            f"real-time factor {row['rtf']:.2f}, end to end {row['rtf_end_to_end']:.2f}",
         )
-    for row in results["sweep"]["rows"]:
-        table.add_row(
+    rows = results["sweep"]["rows"]
+    for row in rows:
+        note = "baseline" if row is rows[0] else f"x {rows[0]['workers']} worker"
+        add(
             "sweep",
             f"{row['workers']} worker{'s' if row['workers'] > 1 else ''}, {row['trials']} trials",
-            "",
-            "",
-            _fmt(row["ratio_to_1_worker"], ".2f"),
-            f"{row['trials_per_s']:.3f} trials/s; mean trial {row['mean_trial_s']:.2f} s"
-            + ("; baseline" if row is results["sweep"]["rows"][0] else " x 1 worker"),
+            {},
+            row["ratio_to_1_worker"],
+            f"{note}; {row['trials_per_s']:.3f} trials/s, mean trial {row['mean_trial_s']:.2f} s",
         )
     for t in results["targets"]:
         verdict = "n/a" if t["met"] is None else ("met" if t["met"] else "MISSED")
-        table.add_row(
-            "target",
-            f"{t['target']} {t['op']} {t['limit']:g} {t['unit']}",
-            "",
-            "",
-            _fmt(t["value"], ".2f"),
-            verdict,
+        add(
+            "target", f"{t['target']} {t['op']} {t['limit']:g} {t['unit']}", {}, t["value"], verdict
         )
     return table
 
