@@ -11,7 +11,7 @@ factors) model the mismatch between a plant and a controller's belief.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -21,10 +21,31 @@ from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError, ModelError
 from dualarm.robot.model import RobotModel
 
-__all__ = ["STANDARD_GRAVITY", "Dynamics"]
+__all__ = ["STANDARD_GRAVITY", "Dynamics", "DynamicsModel"]
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class DynamicsModel(Protocol):
+    """What a controller or a fuzzy fit needs of a dynamics model (e.g. :class:`Dynamics`)."""
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+        ...
+
+    def mass_matrix(self, q: Any) -> NDArray[np.float64]:
+        """Joint-space inertia matrix ``M(q)``, shape (nv, nv)."""
+        ...
+
+    def coriolis_matrix(self, q: Any, v: Any) -> NDArray[np.float64]:
+        """Coriolis matrix ``C(q, v)``, shape (nv, nv), with ``C v`` the Coriolis torques."""
+        ...
+
+    def gravity(self, q: Any) -> NDArray[np.float64]:
+        """Generalised gravity ``g(q)`` [N m or N], shape (nv,)."""
+        ...
 
 
 class Dynamics:

@@ -10,27 +10,16 @@ from __future__ import annotations
 
 import dataclasses
 from abc import ABC, abstractmethod
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dualarm.dynamics import DynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
 __all__ = ["Controller", "ControllerParams", "DynamicsModel", "per_joint"]
-
-
-class DynamicsModel(Protocol):
-    """What a controller needs of the model it believes in."""
-
-    nv: int
-
-    def mass_matrix(self, q: Any) -> NDArray[np.float64]: ...  # noqa: D102
-
-    def coriolis_matrix(self, q: Any, v: Any) -> NDArray[np.float64]: ...  # noqa: D102
-
-    def gravity(self, q: Any) -> NDArray[np.float64]: ...  # noqa: D102
 
 
 def per_joint(

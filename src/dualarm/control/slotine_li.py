@@ -79,12 +79,11 @@ class SlotineLi(Controller):
         nv = robot.nv
         self.lam = per_joint(params.lam, "lam", nv)
         pose = robot.poses.get("ready", robot.poses["home"])
-        if params.kd is None:
-            kd = np.diag(model.mass_matrix(pose)) * params.kd_omega
-        else:
-            kd = params.kd
+        kd: ArrayLike = (
+            np.diag(model.mass_matrix(pose)) * params.kd_omega if params.kd is None else params.kd
+        )
         self.kd = per_joint(kd, "kd", nv)
-        self.pi_0 = np.asarray(model.inertial_parameters(), dtype=float)  # type: ignore[attr-defined]
+        self.pi_0 = np.asarray(model.inertial_parameters(), dtype=np.float64)  # type: ignore[attr-defined]
         self.gamma = params.gamma * (np.abs(self.pi_0) + params.pi_floor) ** 2
         self.armature = np.asarray(robot.armature, dtype=float)
         self.pi_hat = self.pi_0.copy()

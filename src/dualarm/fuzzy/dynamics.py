@@ -87,7 +87,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -95,6 +95,7 @@ import scipy.sparse
 from numpy.typing import NDArray
 
 from dualarm._validation import as_finite_vector
+from dualarm.dynamics import DynamicsModel
 from dualarm.errors import ConfigError, ModelError
 from dualarm.fuzzy.membership import GaussianGrid
 
@@ -106,24 +107,6 @@ _ZERO_TOL = 1e-9
 _TERM_TOL = 1e-6
 #: Finite-difference step for the sensitivity estimates [rad or m].
 _FD_STEP = 1e-3
-
-
-class DynamicsModel(Protocol):
-    """What :meth:`FuzzyDynamics.fit` needs from a nominal model (e.g. ``dualarm.Dynamics``)."""
-
-    nv: int
-
-    def mass_matrix(self, q: Any) -> NDArray[np.float64]:
-        """Joint-space inertia matrix ``M(q)``, shape (nv, nv)."""
-        ...
-
-    def coriolis_matrix(self, q: Any, v: Any) -> NDArray[np.float64]:
-        """Coriolis matrix ``C(q, v)``, shape (nv, nv), with ``C v`` the Coriolis torques."""
-        ...
-
-    def gravity(self, q: Any) -> NDArray[np.float64]:
-        """Generalised gravity ``g(q)`` [N m or N], shape (nv,)."""
-        ...
 
 
 class DynamicsTerms(NamedTuple):

@@ -195,7 +195,7 @@ def plan_box_path(
     a_lim = accel_scale * np.asarray(limits.a_max)
     v_lim = np.asarray(limits.v_max)
     u_fine = np.linspace(0.0, 1.0, _PEAK_SAMPLES)
-    unit = BoxPathSegment(0.0, 1.0, None, u_knots, np.empty(0))  # type: ignore[arg-type]
+    unit = BoxPathSegment(0.0, 1.0, CubicSpline(u_knots, u_knots), u_knots, np.empty(0))
     tu, du1, ddu1 = unit.path_parameter(u_fine)  # the T = 1 profile, sampled in time
     segments, waypoints = [], []
     q = np.asarray(q_seed, dtype=float)

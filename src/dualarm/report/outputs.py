@@ -78,7 +78,9 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
     frame.to_parquet(tmp, index=False)
     os.replace(tmp, out / "results.parquet")
     paths["results.parquet"] = out / "results.parquet"
-    summary = {exp.name.split(":")[0]: exp.summary for exp in rep.experiments if exp.summary}
+    summary: dict[str, Any] = {
+        exp.name.split(":")[0]: exp.summary for exp in rep.experiments if exp.summary
+    }
     summary["config"] = rep.config
     summary["wall_time_s"] = rep.wall_time_s
     paths["metrics.json"] = out / "metrics.json"

@@ -96,7 +96,7 @@ class JointLimits:
         if unknown:
             raise LimitsError(f"unknown field(s) {sorted(unknown)}; valid: {sorted(fields)}")
         fields.update(changes)
-        return JointLimits(**fields)
+        return JointLimits(**fields)  # type: ignore[arg-type]
 
     def to_dict(self) -> dict[str, list[float] | list[str]]:
         """Plain-Python form, for JSON."""

@@ -24,7 +24,7 @@ from dualarm.robot.model import RobotModel
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
+    import tomli as tomllib
 
 __all__ = ["BUILTIN_ROBOTS", "load_robot"]
 

@@ -107,7 +107,7 @@ def run_closed_loop(
     nv = robot.nv
     duration = reference.duration if duration_s is None else float(duration_s)
     n_steps = int(round(duration / control_dt_s)) + 1
-    t_grid = np.arange(n_steps) * control_dt_s
+    t_grid = np.arange(n_steps, dtype=np.float64) * np.float64(control_dt_s)
     ref = reference.sample(t_grid)
     lim = robot.limits
     a_stop = safety.accel_stop_ratio * np.asarray(lim.a_max)

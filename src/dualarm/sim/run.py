@@ -44,9 +44,13 @@ def build_plant(scenario: Scenario, task: HandlingTask, rng: np.random.Generator
         physics_dt_s=scenario.timing.physics_dt_s,
         viscous_damping_nms=mismatch.viscous_damping_nms,
         coulomb_friction_nm=mismatch.coulomb_friction_nm,
-        mass_scale_range=tuple(mismatch.mass_scale_range),
+        mass_scale_range=(float(mismatch.mass_scale_range[0]), float(mismatch.mass_scale_range[1])),
         seed=rng,
-        vibration=Vibration(vib.amplitude_mps2, vib.frequency_hz, tuple(vib.direction)),
+        vibration=Vibration(
+            vib.amplitude_mps2,
+            vib.frequency_hz,
+            tuple(float(x) for x in vib.direction)[:3],  # type: ignore[arg-type]
+        ),
     )
 
 

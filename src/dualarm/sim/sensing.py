@@ -66,9 +66,10 @@ class Sensor:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """One control period's measurement ``(q_m, v_m)`` of the true joint positions."""
         q_m = q_true + (self.rng.normal(0.0, self.sigma, self.nv) if self.sigma > 0 else 0.0)
+        q_prev = q_m if self._q_prev is None else self._q_prev
         if self._q_prev is None:
             self.reset(q_m)
-        v_raw = (q_m - self._q_prev) / self.dt_s
+        v_raw = (q_m - q_prev) / self.dt_s
         self._v = self.alpha * self._v + (1.0 - self.alpha) * v_raw
         self._q_prev = q_m
         if self.delay_steps == 0:

@@ -28,6 +28,11 @@ if TYPE_CHECKING:
 __all__ = ["HandlingTask", "box_pose_vector", "build_handling_task", "load_scenario_robot"]
 
 
+def _vec3(values: Any) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in values)
+    return (x, y, z)
+
+
 def box_pose_vector(pose: NDArray[np.float64]) -> NDArray[np.float64]:
     """(x, y, z, qw, qx, qy, qz) of a 4x4 pose."""
     import mujoco
@@ -98,7 +103,7 @@ def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> 
     box_poses = np.array([pose_from_xyzrpy(w) for w in task.waypoints])
     return HandlingTask(
         robot=robot,
-        box=BoxSpec(tuple(task.box_size_m), float(task.box_mass_kg), tuple(task.box_com_offset_m)),
+        box=BoxSpec(_vec3(task.box_size_m), float(task.box_mass_kg), _vec3(task.box_com_offset_m)),
         grasp_left=ik.grasp["left"],
         grasp_right=ik.grasp["right"],
         box_waypoints=box_poses,

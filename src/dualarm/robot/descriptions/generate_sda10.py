@@ -277,11 +277,10 @@ def render_sidecar() -> str:
     name, _rng, _vmax, amax, tau, arm = TORSO_JOINT
     lines.append(f"{name} = {{ a_max = {amax:g}, tau_max = {tau:g}, armature = {arm:g} }}")
     for side in ("left", "right"):
-        for jname, *_rest in ARM_JOINTS:
-            amax, tau, arm = _rest[5], _rest[6], _rest[7]
+        for jname, _xyz, _rpy, _axis, _range, _vmax, a_arm, tau_arm, arm_arm, _mass in ARM_JOINTS:
             lines.append(
                 f"arm_{side}_joint_{jname} = "
-                f"{{ a_max = {amax:g}, tau_max = {tau:g}, armature = {arm:g} }}"
+                f"{{ a_max = {a_arm:g}, tau_max = {tau_arm:g}, armature = {arm_arm:g} }}"
             )
     return "\n".join(lines) + "\n"
 
