@@ -119,6 +119,38 @@ def _timed_cpu_us(fn: Callable[[int], object], n: int) -> tuple[NDArray[np.float
     return out / 1e3, cpu_us
 
 
+PAIR_BLOCK = 100
+"""Calls per block when a case and its baseline are timed in alternating blocks."""
+
+
+def _timed_pair_us(
+    fn: Callable[[int], object], base: Callable[[int], object], n: int, block: int = PAIR_BLOCK
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float]:
+    """``fn(k)`` and ``base(k)`` for k = 0 .. n-1, timed in alternating blocks of ``block``.
+
+    Blocks of ~10 ms keep each function's caches warm within a block (as a tight loop has
+    them), while both share every phase of the machine's load, which on a shared machine
+    changes over seconds.
+
+    Returns:
+        Wall time per call of each [us] (one sample per call), and the mean CPU time
+        (``process_time``) per call of each [us].
+    """
+    out, ref = np.empty(n), np.empty(n)
+    cpu = [0.0, 0.0]
+    clock = time.perf_counter_ns
+    for start in range(0, n, block):
+        ks = range(start, min(start + block, n))
+        for which, f, dest in ((1, base, ref), (0, fn, out)):
+            c0 = time.process_time()
+            for k in ks:
+                t0 = clock()
+                f(k)
+                dest[k] = clock() - t0
+            cpu[which] += time.process_time() - c0
+    return out / 1e3, ref / 1e3, 1e6 * cpu[0] / n, 1e6 * cpu[1] / n
+
+
 def _stats_us(samples: NDArray[np.float64], cpu_mean_us: float | None = None) -> dict[str, float]:
     out = {"median_us": float(np.median(samples)), "p99_us": float(np.percentile(samples, 99))}
     if cpu_mean_us is not None:
@@ -194,7 +226,12 @@ def bench_controllers(
     """``compute()`` per call of every controller on the SDA10, against one Pinocchio RNEA call.
 
     Inputs are states along a synchronised move from the ready pose with small errors
-    (2 mrad, 20 mrad/s), so every call does real work (changing errors, adaptation).
+    (2 mrad, 20 mrad/s), so every call does real work (changing errors, adaptation). Each
+    case is timed in blocks of :data:`PAIR_BLOCK` calls alternating with blocks of RNEA calls
+    on the same states, and its ratio is to the median of those RNEA calls: both see the same
+    phases of the machine's load (a baseline timed seconds earlier can be 1.5x off on a
+    shared machine). The RNEA row pools every case's RNEA calls. ``cpu_mean_us`` is the mean
+    CPU time (``process_time``) per call.
 
     Args:
         n_calls: timed calls per case (after 50 warm-up calls).
@@ -204,7 +241,8 @@ def bench_controllers(
 
     Returns:
         ``{"benchmark": "controllers", "robot", "nv", "calls", "rows": [{"case",
-        "median_us", "p99_us", "ratio_to_rnea"}, ...]}``, RNEA first.
+        "median_us", "p99_us", "cpu_mean_us", "ratio_to_rnea", "rnea_paired_median_us"},
+        ...]}``, RNEA first.
     """
     import pinocchio as pin
 
@@ -224,11 +262,13 @@ def bench_controllers(
     ref = traj.sample(t)
     q = ref.q + rng.normal(0.0, 2e-3, ref.q.shape)
     v = ref.v + rng.normal(0.0, 2e-2, ref.v.shape)
-    rnea, rnea_cpu = _timed_cpu_us(
-        lambda k: pin.rnea(dyn.model, dyn.data, q[k], v[k], ref.a[k]), n_calls
-    )
-    rnea_med = float(np.median(rnea))
-    rows = [{"case": "pinocchio.rnea", **_stats_us(rnea, rnea_cpu), "ratio_to_rnea": 1.0}]
+
+    def rnea(k: int) -> object:
+        return pin.rnea(dyn.model, dyn.data, q[k], v[k], ref.a[k])
+
+    rnea_all: list[NDArray[np.float64]] = []
+    rnea_cpu: list[float] = []
+    rows: list[dict[str, Any]] = []
     fuzzy = None
     for name, model in cases:
         ctrl_model: Any = dyn
@@ -247,11 +287,26 @@ def bench_controllers(
         def call(k: int, f: Callable[..., object] = step) -> object:
             return f(t[k], q[k], v[k], ref.q[k], ref.v[k], ref.a[k])
 
-        times, cpu_us = _timed_cpu_us(call, n_calls)
+        # the baseline in blocks alternating with the case's: both see the same load
+        times, base, cpu_us, base_cpu_us = _timed_pair_us(call, rnea, n_calls)
+        rnea_all.append(base)
+        rnea_cpu.append(base_cpu_us)
         stats = _stats_us(times, cpu_us)
+        rnea_med = float(np.median(base))
         rows.append(
-            {"case": f"{name} ({model})", **stats, "ratio_to_rnea": stats["median_us"] / rnea_med}
+            {
+                "case": f"{name} ({model})",
+                **stats,
+                "ratio_to_rnea": stats["median_us"] / rnea_med,
+                "rnea_paired_median_us": rnea_med,
+            }
         )
+    if not rnea_all:  # no cases: the baseline alone
+        samples, cpu_us = _timed_cpu_us(rnea, n_calls)
+        rnea_all.append(samples)
+        rnea_cpu.append(cpu_us)
+    pooled = _stats_us(np.concatenate(rnea_all), float(np.mean(rnea_cpu)))
+    rows.insert(0, {"case": "pinocchio.rnea", **pooled, "ratio_to_rnea": 1.0})
     return {
         "benchmark": "controllers",
         "robot": "sda10",
@@ -436,8 +491,8 @@ def tiny_run_overrides(scenario: Scenario | str | Path, duration_s: float = 0.3)
     }
 
 
-def _bare_mj_step_us(scn: Scenario, seed: int, n_steps: int) -> dict[str, float]:
-    """One bare ``mujoco.mj_step`` [us] on the plant model of ``scn``.
+def _bare_plant(scn: Scenario, seed: int) -> tuple[Any, Any]:
+    """``(model, data)`` of the plant of ``scn``, holding still, for timing bare ``mj_step``.
 
     The robot at the pick pose holding the welded box, its motors at the gravity torques of
     the robot with the box: the state the run starts in.
@@ -456,8 +511,7 @@ def _bare_mj_step_us(scn: Scenario, seed: int, n_steps: int) -> dict[str, float]
     data.ctrl[act] = belief.gravity(task.q0)
     for _ in range(200):  # warm up, and let the welds settle
         mujoco.mj_step(model, data)
-    step = mujoco.mj_step
-    return _stats_us(*_timed_cpu_us(lambda _k: step(model, data), n_steps))
+    return model, data
 
 
 def bench_simulation(
@@ -476,7 +530,8 @@ def bench_simulation(
 
     - ``rtf`` = recorded simulated time / wall time of the recorded loop (after the settle),
     - ``step_us`` = wall time per control step [us] (sense, control, substeps, record),
-    - ``ratio_to_mj_step`` = step_us / (substeps x median bare ``mj_step``),
+    - ``ratio_to_mj_step`` = step_us / (substeps x median bare ``mj_step``), the bare steps
+      (``n_mj_steps`` of them on the same plant model) timed right before each case,
     - ``cpu_step_us``, ``cpu_ratio_to_mj_step``: the same from CPU time (``process_time``,
       against the bare steps' mean CPU time), which leaves out time lost to other processes,
     - ``rtf_end_to_end`` = (settle + run) simulated time / wall time of the whole
@@ -500,10 +555,23 @@ def bench_simulation(
     scn = base.with_overrides(overrides)
     timing = scn.timing
     n_sub = timing.substeps
+    import mujoco
+
     task = build_handling_task(scn)
-    mj = _bare_mj_step_us(scn, seed, n_mj_steps)
+    mj_model, mj_data = _bare_plant(scn, seed)
+    mj_blocks: list[NDArray[np.float64]] = []
+    mj_cpu: list[float] = []
+
+    def mj_block() -> tuple[float, float]:
+        """Time n_mj_steps bare steps now: (median wall, mean CPU) [us]."""
+        samples, cpu_us = _timed_cpu_us(lambda _k: mujoco.mj_step(mj_model, mj_data), n_mj_steps)
+        mj_blocks.append(samples)
+        mj_cpu.append(cpu_us)
+        return float(np.median(samples)), cpu_us
+
     rows = []
     for controller, model in cases:
+        mj_med, mj_cpu_us = mj_block()  # the baseline right before the case
         marks: list[tuple[int, float, float]] = []
 
         def mark(k: int, n: int, marks: list[tuple[int, float, float]] = marks) -> None:
@@ -526,15 +594,19 @@ def bench_simulation(
                 "run_s": float(len(res.t) * timing.control_dt_s),
                 "rtf": timing.control_dt_s * n_loop / loop_s,
                 "step_us": step_us,
-                "ratio_to_mj_step": step_us / (n_sub * mj["median_us"]),
+                "ratio_to_mj_step": step_us / (n_sub * mj_med),
                 "cpu_step_us": cpu_step_us,
-                "cpu_ratio_to_mj_step": cpu_step_us / (n_sub * mj["cpu_mean_us"]),
+                "cpu_ratio_to_mj_step": cpu_step_us / (n_sub * mj_cpu_us),
+                "mj_step_adjacent_median_us": mj_med,
                 "rtf_end_to_end": simulated_s / wall_s,
                 "wall_s": wall_s,
                 "controller_median_us": float(1e6 * np.median(res.compute_time_s)),
                 "completed": bool(res.info.get("completed", True)),
             }
         )
+    if not mj_blocks:
+        mj_block()
+    mj = _stats_us(np.concatenate(mj_blocks), float(np.mean(mj_cpu)))
     return {
         "benchmark": "simulation",
         "scenario": base.name,

@@ -1,6 +1,6 @@
 """Videos of a simulated run: the closed loop of :func:`dualarm.simulate`, filmed off-screen.
 
-``render_video`` builds the same plant, controller and sensor as ``simulate`` and runs the same
+``render_video`` builds the run with ``prepare_run``, as ``simulate`` does, and runs the same
 loop (:func:`dualarm.sim.run_closed_loop`, with the scenario's settle phase); every 1/fps s of
 simulated time after t = 0 it renders one frame from a fixed free camera in front of the robot,
 slightly to its left, that sees both arms and the whole box path. Drawn on top of the physics:
@@ -363,38 +363,6 @@ def _check_video_deps() -> None:
         ) from None
 
 
-def _prepare_run(scn: Scenario, controller: str, seed: int) -> dict[str, Any]:
-    """Plant, controller, sensor and safety rules, built as :func:`dualarm.simulate` builds them."""
-    from dualarm.control.registry import make_controller
-    from dualarm.sim.loop import SafetyLimits, n_substeps
-    from dualarm.sim.run import build_plant
-    from dualarm.sim.sensing import Sensor
-    from dualarm.tasks.handling import build_handling_task, controller_model
-
-    task = build_handling_task(scn)
-    timing = scn.timing
-    n_substeps(timing.control_dt_s, timing.physics_dt_s)
-    plant_seq, noise_seq = np.random.SeedSequence(int(seed)).spawn(2)
-    plant = build_plant(scn, task, np.random.default_rng(plant_seq))
-    params = dict(scn.controller_params(controller))
-    belief = controller_model(task, scn.mismatch.payload_known)
-    ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=belief, **params)
-    sensing = scn.sensing
-    sensor = Sensor(
-        task.robot.nv,
-        timing.control_dt_s,
-        sensing.encoder_noise_rad,
-        sensing.velocity_filter_hz,
-        sensing.delay_steps,
-        np.random.default_rng(noise_seq),
-    )
-    sf = scn.safety
-    safety = SafetyLimits(
-        sf.accel_stop_ratio, sf.torque_saturation_stop_s, sf.grip_force_limit_n, stop=False
-    )
-    return {"task": task, "plant": plant, "controller": ctrl, "sensor": sensor, "safety": safety}
-
-
 def render_video(
     scenario: Scenario | str | Path,
     controller: str,
@@ -405,6 +373,7 @@ def render_video(
     height: int = 480,
     duration_s: float | None = None,
     progress: Callable[[int, int], None] | None = None,
+    model: str = "nominal",
 ) -> VideoInfo:
     """Simulate a scenario as :func:`dualarm.simulate` does and film it to an .mp4.
 
@@ -421,12 +390,14 @@ def render_video(
         height: frame height [px], even, >= 16.
         duration_s: simulated time to film [s] > 0; default the reference's duration.
         progress: called as progress(step, n_steps) every 100 control steps.
+        model: the controller's dynamics, "nominal" or "fuzzy" (as in ``simulate``).
 
     Raises:
         ConfigError: bad suffix, size, fps or duration; imageio-ffmpeg missing; no OpenGL.
         SimulationDiverged: the physics blew up (the partial video is removed).
     """
     from dualarm.sim.loop import run_closed_loop
+    from dualarm.sim.run import prepare_run
     from dualarm.tasks.scenario import Scenario, load_scenario
 
     out = Path(out_path)
@@ -445,12 +416,12 @@ def render_video(
         raise ConfigError(
             f"fps must be in (0, {1.0 / timing.control_dt_s:g}] (the control rate), got {fps!r}"
         )
-    run = _prepare_run(scn, controller, seed)
-    plant, task = run["plant"], run["task"]
+    run = prepare_run(scn, controller, seed, model=model)
+    plant, task = run.plant, run.task
     reference = task.trajectory
     duration = reference.duration if duration_s is None else float(duration_s)
     n_frames = max(1, int(round(duration * fps)))
-    settle_s = float(getattr(timing, "settle_s", 2.0))
+    settle_s = run.settle_s()
     t0_s = int(round(settle_s / timing.control_dt_s)) * timing.control_dt_s
     q_ref = reference.sample(np.arange(n_frames) / fps).q
     camera = task_camera(task)
@@ -470,13 +441,13 @@ def render_video(
             filmed = _FilmedPlant(plant, t0_s, float(fps), n_frames, on_frame)
             run_closed_loop(
                 cast("Plant", filmed),
-                run["controller"],
+                run.controller,
                 reference,
-                run["sensor"],
+                run.sensor,
                 timing.control_dt_s,
                 timing.physics_dt_s,
                 duration_s=duration_s,
-                safety=run["safety"],
+                safety=run.safety,
                 box_target=task.box_target,
                 scenario=scn.to_dict(),
                 seed=seed,
