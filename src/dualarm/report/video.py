@@ -194,19 +194,29 @@ def task_camera(
     return cam
 
 
+def _set_shadows(scene: mujoco.MjvScene, shadows: bool) -> None:
+    scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(bool(shadows))
+
+
 def render_frame(
-    plant: Plant, camera: mujoco.MjvCamera, width: int = 640, height: int = 480
+    plant: Plant,
+    camera: mujoco.MjvCamera,
+    width: int = 640,
+    height: int = 480,
+    shadows: bool = False,
 ) -> NDArray[np.uint8]:
     """One RGB image of the plant's current state, shape (height, width, 3).
 
     Opens and closes a renderer on each call (use :func:`render_video` for a sequence). Grows
     ``plant.model``'s off-screen framebuffer if the frame is larger (a visual setting only).
+    ``shadows`` as in :func:`render_video`.
 
     Raises:
         ConfigError: bad size, or no OpenGL context (the message says which MUJOCO_GL to set).
     """
     with _renderer(plant.model, width, height) as renderer:
         renderer.update_scene(plant.data, camera)
+        _set_shadows(renderer.scene, shadows)
         return np.asarray(renderer.render(), dtype=np.uint8).copy()
 
 
@@ -374,6 +384,7 @@ def render_video(
     duration_s: float | None = None,
     progress: Callable[[int, int], None] | None = None,
     model: str = "nominal",
+    shadows: bool = False,
 ) -> VideoInfo:
     """Simulate a scenario as :func:`dualarm.simulate` does and film it to an .mp4.
 
@@ -391,6 +402,9 @@ def render_video(
         duration_s: simulated time to film [s] > 0; default the reference's duration.
         progress: called as progress(step, n_steps) every 100 control steps.
         model: the controller's dynamics, "nominal" or "fuzzy" (as in ``simulate``).
+        shadows: draw shadows. Off by default: with software OpenGL (Mesa llvmpipe, what a
+            machine without a GPU has) they make a 640x480 frame ~5x slower (0.36 s instead
+            of 0.07 s on a 2-CPU Xeon); on a GPU they are nearly free.
 
     Raises:
         ConfigError: bad suffix, size, fps or duration; imageio-ffmpeg missing; no OpenGL.
@@ -435,6 +449,7 @@ def render_video(
 
             def on_frame(k: int, t_run: float) -> None:
                 renderer.update_scene(plant.data, camera)
+                _set_shadows(renderer.scene, shadows)
                 overlay.draw(renderer.scene, q_ref[k])
                 writer.send(np.ascontiguousarray(renderer.render()))
 
@@ -474,6 +489,7 @@ def render_main(
     width: int = 640,
     height: int = 480,
     duration_s: float | None = None,
+    shadows: bool = False,
 ) -> VideoInfo:
     """What ``dualarm render`` runs: :func:`render_video` with a rich progress bar.
 
@@ -502,6 +518,7 @@ def render_main(
             height=height,
             duration_s=duration_s,
             progress=lambda k, n: bar.update(job, completed=k / n),
+            shadows=shadows,
         )
     console.print(
         f"wrote {info.path}: {info.n_frames} frames, {info.width}x{info.height} px at "
