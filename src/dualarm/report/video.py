@@ -493,7 +493,8 @@ def render_main(
 ) -> VideoInfo:
     """What ``dualarm render`` runs: :func:`render_video` with a rich progress bar.
 
-    Raises the library's errors (the CLI turns them into a message and exit code 2).
+    Prints nothing else (the caller reports the returned :class:`VideoInfo`). Raises the
+    library's errors (the CLI turns them into a message and exit code 2).
     """
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -520,8 +521,4 @@ def render_main(
             progress=lambda k, n: bar.update(job, completed=k / n),
             shadows=shadows,
         )
-    console.print(
-        f"wrote {info.path}: {info.n_frames} frames, {info.width}x{info.height} px at "
-        f"{info.fps:g} fps ({info.n_frames / info.fps:.2f} s)"
-    )
     return info
