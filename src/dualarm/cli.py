@@ -220,10 +220,14 @@ def _print_frame(console: Console, title: str, frame: Any) -> None:
     """A DataFrame as a rich table (long metric names shortened)."""
     table = Table(title=title)
     for col in frame.columns:
-        name = _SHORT.get(str(col), str(col)).replace("_pct", " %").replace("_rad", " [rad]")
+        name = _SHORT.get(str(col), str(col))
+        for suffix, unit in (("_pct", " [%]"), ("_rad_s2", " [rad/s^2]"), ("_rad", " [rad]")):
+            if name.endswith(suffix):
+                name = name[: -len(suffix)] + unit
+                break
         table.add_column(name, justify="left" if frame[col].dtype == object else "right")
     for row in frame.itertuples(index=False):
-        table.add_row(*[f"{x:.4g}" if isinstance(x, float) else str(x) for x in row])
+        table.add_row(*[f"{x:.3g}" if isinstance(x, float) else str(x) for x in row])
     console.print(table)
 
 
