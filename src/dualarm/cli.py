@@ -8,6 +8,7 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 import dualarm as da
@@ -225,7 +226,7 @@ def _print_frame(console: Console, title: str, frame: Any) -> None:
             if name.endswith(suffix):
                 name = name[: -len(suffix)] + unit
                 break
-        table.add_column(name, justify="left" if frame[col].dtype == object else "right")
+        table.add_column(escape(name), justify="left" if frame[col].dtype == object else "right")
     for row in frame.itertuples(index=False):
         table.add_row(*[f"{x:.3g}" if isinstance(x, float) else str(x) for x in row])
     console.print(table)
