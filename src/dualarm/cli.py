@@ -74,7 +74,7 @@ def models(
         table = Table(title=f"{robot.name}: joint limits")
         for col in ("#", "joint", "group", "q range [deg]", "v_max [deg/s]",
                     "a_max [rad/s^2]", "tau_max [N m]", "armature [kg m^2]"):  # fmt: skip
-            table.add_column(col, justify="right" if col != "joint" else "left")
+            table.add_column(escape(col), justify="right" if col != "joint" else "left")
         group_of = {i: g for g, idx in robot.groups.items() for i in idx}
         for i, joint in enumerate(robot.joint_names):
             table.add_row(
@@ -133,7 +133,7 @@ def plan(
     table = Table(title=f"{rob.name}: {mode} plan, tm = {traj.duration:.4f} s")
     for col in ("joint", "dq [rad]", "phi [rad/s^2]", "t1 [s]", "t2 [s]", "cruise [rad/s]",
                 "|phi|/a_max"):  # fmt: skip
-        table.add_column(col, justify="left" if col == "joint" else "right")
+        table.add_column(escape(col), justify="left" if col == "joint" else "right")
     for i, name in enumerate(rob.joint_names):
         table.add_row(
             name,
