@@ -830,6 +830,7 @@ def results_table(results: Mapping[str, Any]) -> Any:
     Columns: wall-clock median and p99 [us], mean CPU time [us] where measured, the ratio to
     the section's in-run baseline, and what the ratio is against (or a note).
     """
+    from rich.markup import escape
     from rich.table import Table
 
     machine = results["machine"]
@@ -840,7 +841,7 @@ def results_table(results: Mapping[str, Any]) -> Any:
     table = Table(title=title)
     for col in ("section", "case", "median [us]", "p99 [us]", "cpu [us]", "ratio", "vs / note"):
         table.add_column(
-            col, justify="left" if col in ("section", "case", "vs / note") else "right"
+            escape(col), justify="left" if col in ("section", "case", "vs / note") else "right"
         )
 
     def add(section: str, case: str, row: Mapping[str, Any], ratio: Any, note: str) -> None:
