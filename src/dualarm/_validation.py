@@ -9,7 +9,7 @@ from numpy.typing import NDArray
 
 from dualarm.errors import DualArmError
 
-__all__ = ["as_finite_vector", "check_known_keys"]
+__all__ = ["as_finite_vector"]
 
 
 def as_finite_vector(
@@ -41,14 +41,3 @@ def as_finite_vector(
     if bad.size:
         raise error(f"{name} must be finite; entry {int(bad[0])} is {arr[bad[0]]}")
     return arr
-
-
-def check_known_keys(
-    given: dict[str, Any], valid: set[str] | frozenset[str], what: str, error: type[DualArmError]
-) -> None:
-    """Raise ``error`` when ``given`` has a key outside ``valid``, listing the valid keys."""
-    unknown = sorted(set(given) - set(valid))
-    if unknown:
-        raise error(
-            f"unknown {what} {', '.join(map(repr, unknown))}; valid: {', '.join(sorted(valid))}"
-        )

@@ -252,7 +252,3 @@ class Dynamics:
             body = new.model.inertias[j]
             new.model.inertias[j] = pin.Inertia(body.mass * k, body.lever, body.inertia * k)
         return new
-
-    def describe(self) -> dict[str, Any]:
-        """Summary for logs: nv, moving mass, gravity."""
-        return {"nv": self.nv, "moving_mass_kg": self.total_mass(), "gravity": self.gravity_vector}

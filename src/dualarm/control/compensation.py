@@ -54,22 +54,16 @@ class AdaptiveFuzzyCompensator:
         self._rho2 = rho * rho
         self.sigma = float(sigma)
         self.theta = np.zeros((nv, self.bank.n_rules))
-        self._x = np.zeros((nv, 2))
 
     def reset(self) -> None:
         """Parameters back to zero."""
         self.theta = np.zeros_like(self.theta)
 
-    def estimate(
-        self, e: NDArray[np.float64], de: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(theta_hat, zeta)``: the estimate per joint (nv,) and the bases (nv, n_rules)."""
-        self._x[:, 0] = e
-        self._x[:, 1] = de
-        return self.estimate_x(self._x)
+    def estimate(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(theta_hat, zeta)`` for inputs ``x`` of shape (nv, 2), rows ``(e_i, e'_i)``.
 
-    def estimate_x(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """As :meth:`estimate`, with the inputs as one (nv, 2) array of rows ``(e_i, e'_i)``."""
+        Returns the estimate per joint (nv,) and the bases (nv, n_rules).
+        """
         zeta = self.bank.basis(x)
         return (zeta * self.theta).sum(axis=1), zeta
 

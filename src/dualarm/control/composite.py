@@ -173,7 +173,7 @@ class Composite(SlidingMode):
             a_gov = a_nom
         if not self.use_compensation:
             return model_torque(self.model, q, v, a_gov)
-        theta_hat, zeta = self.compensator.estimate_x(errors.T)
+        theta_hat, zeta = self.compensator.estimate(errors.T)
         self.theta_hat = theta_hat
         tau = model_torque(self.model, q, v, a_gov - theta_hat)
         if self.limited_adaptation == "hedge" and (a_gov is not a_nom or self._xi_active):

@@ -433,7 +433,6 @@ def trial_overrides(params: dict[str, Any]) -> dict[str, Any]:
 
 def run_trial(job: tuple[dict[str, Any], tuple[str, ...], int]) -> list[TrialOutcome]:
     """Run one E4 trial with each controller (the task is built once and shared)."""
-    from dualarm.planning.ik import pose_error, pose_from_xyzrpy
     from dualarm.sim.run import simulate
     from dualarm.tasks import build_handling_task, load_scenario
 
@@ -445,7 +444,6 @@ def run_trial(job: tuple[dict[str, Any], tuple[str, ...], int]) -> list[TrialOut
     except DualArmError as exc:  # an unreachable place pose fails every controller alike
         return [TrialOutcome(params["trial"], c, False, False, float("nan"), float("nan"),
                              type(exc).__name__, params) for c in controllers]  # fmt: skip
-    target = pose_from_xyzrpy(scn.task.waypoints[-1])
     tol = scn.success
     for controller in controllers:
         try:
@@ -458,17 +456,12 @@ def run_trial(job: tuple[dict[str, Any], tuple[str, ...], int]) -> list[TrialOut
             continue
         stop = res.info["safety_stop"]
         placed = stop is None and bool(res.info["completed"])
-        box = np.eye(4)
-        quat = res.box_pose[-1, 3:]
-        import mujoco
-
-        mat = np.zeros(9)
-        mujoco.mju_quat2Mat(mat, quat)
-        box[:3, :3], box[:3, 3] = mat.reshape(3, 3), res.box_pose[-1, :3]
-        dp, dr = pose_error(target, box)
-        correct = placed and dp <= tol.position_tol_m and np.rad2deg(dr) <= tol.orientation_tol_deg
+        # the final box error against the place pose (res.box_target) is already a metric
+        dp = res.metrics["object_position_error_final_m"]
+        dr_deg = res.metrics["object_orientation_error_final_deg"]
+        correct = placed and dp <= tol.position_tol_m and dr_deg <= tol.orientation_tol_deg
         outcomes.append(TrialOutcome(params["trial"], controller, placed, bool(correct), dp,
-                                     float(np.rad2deg(dr)), "" if stop is None else stop["reason"],
+                                     dr_deg, "" if stop is None else stop["reason"],
                                      params))  # fmt: skip
     return outcomes
 

@@ -28,6 +28,7 @@ the same ids, so finished trials are found again; a changed scenario file gives 
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
@@ -45,6 +46,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from dualarm._io import atomic_write, atomic_write_bytes
 from dualarm.errors import ConfigError
 from dualarm.experiments.store import TrialRecord, TrialStore, load_results
 
@@ -638,7 +640,9 @@ def run_sweep(
     total = len(trials)
     with store.lock():
         n_stale = store.clean_stale()
-        _write_text(out / "sweep.json", json.dumps(sweep.to_dict(), indent=2) + "\n")
+        atomic_write_bytes(
+            out / "sweep.json", (json.dumps(sweep.to_dict(), indent=2) + "\n").encode()
+        )
         pending = []
         for trial in trials:
             rec = store.record(trial.trial_id)
@@ -658,7 +662,7 @@ def run_sweep(
         results = load_results(out, [t.trial_id for t in trials])
         table = summarize(results, sweep)
         summary_csv = out / "summary.csv"
-        _write_text(summary_csv, table.to_csv(index=False))
+        atomic_write_bytes(summary_csv, table.to_csv(index=False).encode())
         plots = plot_sweep(results, sweep, out / "plots")
     status = list(results["status"])
     failed = tuple(t for t, s in zip(results["trial_id"], status) if s == "error")
@@ -741,14 +745,6 @@ def _run_dask(
     finally:
         if cluster is not None:
             cluster.close()
-
-
-def _write_text(path: Path, text: str) -> None:
-    """Write a text file atomically (temp file beside it, then ``os.replace``)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 # ---------------------------------------------------------------------- summary and plots
@@ -854,9 +850,7 @@ def plot_sweep(
         fig.suptitle(f"{sweep.name}: mean over seeds" + ("" if key == "controller"
                      else " and the other grid keys"), fontsize=10)  # fmt: skip
         path = folder / f"{_file_stem(key)}.png"
-        tmp = folder / f".{path.name}.{os.getpid()}.tmp.png"
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
+        atomic_write(path, functools.partial(fig.savefig, dpi=110, format="png"))
         written.append(path)
     return written
 

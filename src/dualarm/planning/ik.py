@@ -22,7 +22,7 @@ from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError, UnreachablePose
 from dualarm.robot.model import RobotModel
 
-__all__ = ["DualArmIK", "IKResult", "mirror_grasp", "pose_from_xyzrpy", "pose_to_xyzrpy"]
+__all__ = ["DualArmIK", "IKResult", "as_pose", "mirror_grasp", "pose_from_xyzrpy", "pose_to_xyzrpy"]
 
 _S = np.diag([1.0, -1.0, 1.0])  # reflection through the robot's x-z plane
 
@@ -33,6 +33,16 @@ def pose_from_xyzrpy(xyzrpy: ArrayLike) -> NDArray[np.float64]:
     pose = np.eye(4)
     pose[:3, :3] = Rotation.from_euler("xyz", v[3:]).as_matrix()
     pose[:3, 3] = v[:3]
+    return pose
+
+
+def as_pose(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """A 4x4 pose from a 4x4 matrix or ``[x, y, z, roll, pitch, yaw]``; ``name`` is for errors."""
+    pose = np.asarray(value, dtype=float)
+    if pose.shape == (6,):
+        return pose_from_xyzrpy(pose)
+    if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+        raise ConfigError(f"{name} must be a finite 4x4 pose or [x, y, z, r, p, y]")
     return pose
 
 
@@ -149,12 +159,12 @@ class DualArmIK:
             )  # fmt: skip
             for side in ("left", "right")
         }
-        left = self._pose(grasp_left, "grasp_left")
+        left = as_pose(grasp_left, "grasp_left")
         if grasp_right is None:
             home = self.home_tool_poses()
             right = mirror_grasp(left, home["left"], home["right"])
         else:
-            right = self._pose(grasp_right, "grasp_right")
+            right = as_pose(grasp_right, "grasp_right")
         self.grasp = {"left": left, "right": right}
         self.posture = mink.PostureTask(self.model, cost=1e-2)
         self.limits = [mink.ConfigurationLimit(self.model, gain=0.5)]
@@ -165,15 +175,6 @@ class DualArmIK:
             else []
         )
 
-    @staticmethod
-    def _pose(value: ArrayLike, name: str) -> NDArray[np.float64]:
-        pose = np.asarray(value, dtype=float)
-        if pose.shape == (6,):
-            return pose_from_xyzrpy(pose)
-        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
-            raise ConfigError(f"{name} must be a finite 4x4 pose or [x, y, z, r, p, y]")
-        return pose
-
     def _to_mujoco(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         qpos = self.model.qpos0.copy()
         qpos[self._qadr] = q
@@ -181,7 +182,7 @@ class DualArmIK:
 
     def tool_targets(self, box_pose: ArrayLike) -> dict[str, NDArray[np.float64]]:
         """World poses of both tool frames for a box pose (4x4 or xyzrpy)."""
-        box = self._pose(box_pose, "box pose")
+        box = as_pose(box_pose, "box pose")
         return {side: box @ self.grasp[side] for side in ("left", "right")}
 
     def _residual(self, targets: dict[str, NDArray[np.float64]]) -> tuple[float, float]:
@@ -273,7 +274,7 @@ class DualArmIK:
                     break
             q = q_try
             if not self._ok(dp, dr):
-                box_xyzrpy = np.round(pose_to_xyzrpy(self._pose(box_pose, "box pose")), 4)
+                box_xyzrpy = np.round(pose_to_xyzrpy(as_pose(box_pose, "box pose")), 4)
                 label = labels[k] if labels is not None else f"box waypoint {k}"
                 raise UnreachablePose(
                     f"{label} {box_xyzrpy.tolist()} is unreachable: residual "

@@ -29,7 +29,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
 from dualarm.planning.base import TrajectoryBase, TrajectorySample
-from dualarm.planning.ik import DualArmIK
+from dualarm.planning.ik import DualArmIK, as_pose
 from dualarm.robot.limits import JointLimits
 
 __all__ = ["BoxPathSegment", "BoxPathTrajectory", "plan_box_path"]
@@ -171,9 +171,7 @@ def plan_box_path(
             names the segment, the limiting joint and the shortest duration).
         ConfigError: malformed arguments.
     """
-    poses = [
-        ik._pose(np.asarray(w, float), f"box_waypoints[{i}]") for i, w in enumerate(box_waypoints)
-    ]
+    poses = [as_pose(w, f"box_waypoints[{i}]") for i, w in enumerate(box_waypoints)]
     k = len(poses)
     if k < 2:
         raise ConfigError(f"box_waypoints needs at least 2 poses, got {k}")

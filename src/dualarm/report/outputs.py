@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from dualarm._io import atomic_write, atomic_write_bytes
 from dualarm.experiments.paper import Reproduction
 from dualarm.report.html import figure_png, render_report, software_versions
 
@@ -16,17 +15,6 @@ __all__ = ["FIGURES", "TABLES", "write_reproduction"]
 
 FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "ablation")
 TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "ablation")
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _jsonable(value: Any) -> Any:
@@ -54,12 +42,12 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
             png = figure_png(fig)
             pngs[stem] = png
             path = out / "figures" / f"{stem}.png"
-            _atomic_write(path, png)
+            atomic_write_bytes(path, png)
             paths[f"figures/{stem}.png"] = path
         for name, frame in exp.tables.items():
             if name in TABLES:
                 path = out / "tables" / f"{name}.csv"
-                _atomic_write(path, frame.to_csv(index=False).encode())
+                atomic_write_bytes(path, frame.to_csv(index=False).encode())
                 paths[f"tables/{name}.csv"] = path
         sections.append({"name": exp.name, "figures": pngs, "tables": exp.tables,
                          "notes": exp.notes})  # fmt: skip
@@ -72,11 +60,9 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
         sections, parameters, software_versions(), rep.wall_time_s,
     )  # fmt: skip
     paths["report.html"] = out / "report.html"
-    _atomic_write(paths["report.html"], report.encode())
+    atomic_write_bytes(paths["report.html"], report.encode())
     frame = rep.results_frame()
-    tmp = out / ".results.parquet.tmp"
-    frame.to_parquet(tmp, index=False)
-    os.replace(tmp, out / "results.parquet")
+    atomic_write(out / "results.parquet", lambda fh: frame.to_parquet(fh, index=False))
     paths["results.parquet"] = out / "results.parquet"
     summary: dict[str, Any] = {
         exp.name.split(":")[0]: exp.summary for exp in rep.experiments if exp.summary
@@ -84,6 +70,6 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
     summary["config"] = rep.config
     summary["wall_time_s"] = rep.wall_time_s
     paths["metrics.json"] = out / "metrics.json"
-    _atomic_write(paths["metrics.json"],
+    atomic_write_bytes(paths["metrics.json"],
                   (json.dumps(_jsonable(summary), indent=2) + "\n").encode())  # fmt: skip
     return paths

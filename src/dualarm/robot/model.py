@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -146,10 +145,6 @@ class RobotModel:
             joint.frictionloss = 0.0
             joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         return spec
-
-    def urdf_tree(self) -> ET.Element:
-        """The processed URDF as an element tree (URDF robots only)."""
-        return urdf_xml.parse_urdf(self.description, str(self.description_path))
 
     def summary(self) -> dict[str, Any]:
         """Plain-Python description for tables and JSON."""

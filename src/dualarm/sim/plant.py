@@ -212,8 +212,7 @@ class Plant:
         self._dofadr = np.array([kinematic.joint(n).dofadr[0] for n in robot.joint_names])
         kdata.qpos[self._qadr] = q0
         mujoco.mj_kinematics(kinematic, kdata)
-        tool_left = self._body_pose(kinematic, kdata, robot.tool_frames["left"])
-        box_pose0 = tool_left @ np.linalg.inv(self.grasp["left"])
+        box_pose0 = self._box_on_left_tool(kinematic, kdata)
 
         body = spec.worldbody.add_body(name=BOX_BODY, pos=box_pose0[:3, 3],
                                        quat=_quat_from_matrix(box_pose0[:3, :3]))  # fmt: skip
@@ -264,6 +263,11 @@ class Plant:
         pose[:3, 3] = data.xpos[bid]
         return pose
 
+    def _box_on_left_tool(self, model: mujoco.MjModel, data: mujoco.MjData) -> NDArray[np.float64]:
+        """Where the box is when the left tool holds it by its grasp (kinematics computed)."""
+        tool = self._body_pose(model, data, self.robot.tool_frames["left"])
+        return tool @ np.linalg.inv(self.grasp["left"])
+
     def _scale_masses(
         self, mass_scale_range: tuple[float, float], seed: int | np.random.Generator
     ) -> None:
@@ -290,9 +294,7 @@ class Plant:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[self._qadr] = self.q0
         mujoco.mj_kinematics(self.model, self.data)
-        box = self._body_pose(
-            self.model, self.data, self.robot.tool_frames["left"]
-        ) @ np.linalg.inv(self.grasp["left"])
+        box = self._box_on_left_tool(self.model, self.data)
         self.data.qpos[self._box_qpos : self._box_qpos + 3] = box[:3, 3]
         self.data.qpos[self._box_qpos + 3 : self._box_qpos + 7] = _quat_from_matrix(box[:3, :3])
         self.model.opt.gravity[:] = self.gravity0

@@ -24,15 +24,15 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, BinaryIO, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
+from dualarm._io import atomic_write
 from dualarm.errors import ConfigError
 
 __all__ = [
@@ -337,7 +337,7 @@ class SimResult:
             {k.encode(): _dumps(v).encode() for k, v in self._metadata().items()}
         )
         target = Path(path)
-        _atomic_write(target, lambda fh: pq.write_table(table, fh))
+        atomic_write(target, lambda fh: pq.write_table(table, fh))
         return target
 
     def _metadata(self) -> dict[str, Any]:
@@ -440,7 +440,7 @@ class SimResult:
         metrics_path = folder / METRICS_FILE
         strict = {k: (v if math.isfinite(v) else None) for k, v in self.metrics.items()}
         text = json.dumps(strict, indent=2, allow_nan=False) + "\n"
-        _atomic_write(metrics_path, lambda fh: fh.write(text.encode()))
+        atomic_write(metrics_path, lambda fh: fh.write(text.encode()))
         return ResultFiles(timeseries=timeseries, metrics=metrics_path)
 
     @classmethod
@@ -519,21 +519,3 @@ def _metrics_dict(value: Any) -> dict[str, float]:
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"metrics[{key!r}] must be a number, got {number!r}") from exc
     return out
-
-
-def _atomic_write(target: Path, write: Callable[[BinaryIO], object]) -> None:
-    """Call ``write(binary file)`` on a temp file beside ``target``, then replace ``target``."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise

@@ -18,14 +18,13 @@ from numpy.typing import NDArray
 
 from dualarm.planning.ik import DualArmIK, pose_from_xyzrpy
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
-from dualarm.robot.loader import load_robot
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import BoxSpec
 
 if TYPE_CHECKING:
     from dualarm.tasks.scenario import Scenario
 
-__all__ = ["HandlingTask", "box_pose_vector", "build_handling_task", "load_scenario_robot"]
+__all__ = ["HandlingTask", "box_pose_vector", "build_handling_task", "controller_model"]
 
 
 def _vec3(values: Any) -> tuple[float, float, float]:
@@ -71,12 +70,6 @@ class HandlingTask:
         return self.joint_waypoints[0]
 
 
-def load_scenario_robot(scenario: Scenario) -> RobotModel:
-    """The robot a scenario names, with its carrier."""
-    carrier = None if scenario.robot.carrier == "none" else scenario.robot.carrier
-    return load_robot(scenario.robot.name, carrier=carrier)
-
-
 def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
     """IK on the scenario's box waypoints, then the synchronised joint plan.
 
@@ -84,12 +77,12 @@ def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> 
         UnreachablePose: a box waypoint cannot be held within the joint limits.
         InfeasibleTrajectory: a segment duration is shorter than the limits allow.
     """
-    robot = robot or load_scenario_robot(scenario)
+    robot = robot or scenario.load_robot()
     task = scenario.task
     grasp_left = pose_from_xyzrpy(task.grasp_left)
     grasp_right = None if task.grasp_right is None else pose_from_xyzrpy(task.grasp_right)
     ik = DualArmIK(robot, grasp_left, grasp_right)
-    seed = robot.pose(task.start_pose) if isinstance(task.start_pose, str) else task.start_pose
+    seed = task.start_configuration(robot)
     planner = scenario.planner
     trajectory = plan_box_path(
         ik,
