@@ -69,7 +69,7 @@ def test_progress_reaches_the_end(clip):
 
 
 def test_render_frame_of_a_plant(short_scenario):
-    from dualarm.sim import build_plant
+    from dualarm.run import build_plant
     from dualarm.tasks import build_handling_task
 
     task = build_handling_task(short_scenario)

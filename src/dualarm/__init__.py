@@ -23,7 +23,8 @@ from dualarm.planning import (
 )
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot import BUILTIN_ROBOTS, JointLimits, RobotModel, load_robot
-from dualarm.sim import SimResult, simulate
+from dualarm.run import simulate
+from dualarm.sim import SimResult
 from dualarm.tasks import Scenario, list_scenarios, load_scenario
 
 __version__ = "0.1.0"

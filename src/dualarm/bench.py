@@ -499,7 +499,7 @@ def _bare_plant(scn: Scenario, seed: int) -> tuple[Any, Any]:
     """
     import mujoco
 
-    from dualarm.sim.run import build_plant
+    from dualarm.run import build_plant
     from dualarm.tasks.handling import build_handling_task, controller_model
 
     task = build_handling_task(scn)
@@ -546,7 +546,7 @@ def bench_simulation(
         n_mj_steps: timed bare ``mj_step`` calls of the baseline.
         seed: the runs' seed.
     """
-    from dualarm.sim.run import simulate
+    from dualarm.run import simulate
     from dualarm.tasks.handling import build_handling_task
 
     n_mj_steps = _check_count("n_mj_steps", n_mj_steps, least=10)

@@ -116,7 +116,7 @@ class ExperimentOutput:
 
 
 def _run_spec(spec: RunSpec) -> SimResult:
-    from dualarm.sim.run import simulate
+    from dualarm.run import simulate
 
     return simulate(spec.scenario, spec.controller, seed=spec.seed,
                     controller_params=dict(spec.params))  # fmt: skip
@@ -433,7 +433,7 @@ def trial_overrides(params: dict[str, Any]) -> dict[str, Any]:
 
 def run_trial(job: tuple[dict[str, Any], tuple[str, ...], int]) -> list[TrialOutcome]:
     """Run one E4 trial with each controller (the task is built once and shared)."""
-    from dualarm.sim.run import simulate
+    from dualarm.run import simulate
     from dualarm.tasks import build_handling_task, load_scenario
 
     params, controllers, seed = job

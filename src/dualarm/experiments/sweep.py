@@ -498,7 +498,7 @@ def run_trial(
         scenario_label: the scenario's name or file, for the record and messages.
         retry_failed: run again a trial whose record has status "error".
     """
-    from dualarm.sim.run import simulate
+    from dualarm.run import simulate
     from dualarm.tasks.scenario import Scenario
 
     store = TrialStore(Path(out_dir))

@@ -411,7 +411,7 @@ def render_video(
         SimulationDiverged: the physics blew up (the partial video is removed).
     """
     from dualarm.sim.loop import run_closed_loop
-    from dualarm.sim.run import prepare_run
+    from dualarm.run import prepare_run
     from dualarm.tasks.scenario import Scenario, load_scenario
 
     out = Path(out_path)

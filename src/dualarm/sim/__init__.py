@@ -4,7 +4,6 @@ from dualarm.metrics import METRIC_NAMES, METRICS, compute_all
 from dualarm.sim.loop import SafetyLimits, n_substeps, run_closed_loop
 from dualarm.sim.plant import BoxSpec, Plant, PlantState, Vibration
 from dualarm.sim.result import ResultFiles, SimResult
-from dualarm.sim.run import build_plant, simulate
 from dualarm.sim.sensing import Sensor
 
 __all__ = [
@@ -18,9 +17,7 @@ __all__ = [
     "Sensor",
     "SimResult",
     "Vibration",
-    "build_plant",
     "compute_all",
     "n_substeps",
     "run_closed_loop",
-    "simulate",
 ]
