@@ -22,7 +22,7 @@ from dualarm.tasks import (
     Scenario,
     SensingSection,
     SuccessSection,
-    TaskSection,
+    HandlingSection,
     TimingSection,
     VibrationSection,
     list_scenarios,
@@ -34,7 +34,7 @@ from dualarm.tasks import __all__ as tasks_all
 SHIPPED = ("baxter-handling", "paper-nominal", "paper-vibration")
 SECTIONS = (
     RobotSection,
-    TaskSection,
+    HandlingSection,
     DisturbanceSection,
     VibrationSection,
     MismatchSection,
@@ -363,7 +363,7 @@ def test_override_is_validated_like_the_file():
 @pytest.mark.parametrize(
     ("key", "level", "valid"),
     [
-        ("task.box_colour", "[task]", "box_size_m, box_mass_kg, box_com_offset_m"),
+        ("task.box_colour", "[task]", "kind, segment_duration_s, dwell_s, start_pose, box_size_m"),
         ("colour", "the top level", "name, description, robot, task, disturbance"),
         ("disturbance.vibrations.amplitude_mps2", "[disturbance]", "vibration"),
         ("disturbance.vibration.phase", "[disturbance.vibration]", "amplitude_mps2"),
@@ -441,7 +441,7 @@ def test_unknown_field_in_a_section_lists_the_valid_fields(tmp_path):
         load_scenario(path)
     msg = str(info.value)
     assert "colour.toml: task.box_colour: unknown field" in msg
-    for field in TaskSection.model_fields:
+    for field in HandlingSection.model_fields:
         assert field in msg
 
 

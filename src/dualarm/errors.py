@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "ConfigError",
     "DualArmError",
+    "HookError",
     "InfeasibleTrajectory",
     "LimitsError",
     "ModelError",
@@ -44,3 +45,7 @@ class ConfigError(DualArmError, ValueError):
 
 class SimulationDiverged(DualArmError, RuntimeError):
     """The physics simulation blew up (NaN, or a joint velocity far beyond its limit)."""
+
+
+class HookError(DualArmError, RuntimeError):
+    """A loop hook raised: the run stopped there (the hook's error is the cause)."""

@@ -1,4 +1,4 @@
-"""Metrics: pure functions of a :class:`~dualarm.sim.result.SimResult` (DESIGN.md section 8).
+"""Metrics: pure functions of a :class:`~dualarm.sim.result.SimResult` (docs/metrics.md).
 
 Every metric has the signature ``metric(res, joints=None) -> float`` (``accel_limit_violations``
 returns an int) and reads nothing but ``res``. ``joints`` selects the joints a metric looks at:
@@ -15,8 +15,9 @@ the selection, so ``"left"``, ``"right"``, ``"arm"`` and ``None`` all give every
 subset of left joints (or of right joints) gives the matching subset of pairs. When no pair
 is selected (e.g. ``"torso"``) they return NaN ("does not apply").
 
-Task-level metrics (internal force, final box errors, compute time) do not depend on joints;
-they accept ``joints`` for a uniform signature and still check it.
+The compute-time metrics do not depend on joints; they accept ``joints`` for a uniform
+signature and still check it. A task's own metrics (the handling task's squeeze and final box
+errors) are the task's (``Task.metrics``, e.g. :mod:`dualarm.tasks.handling_metrics`).
 
 A metric over an empty record (T = 0; T < 2 for ``chattering_index``) returns NaN, except the
 violation count, which is 0.
@@ -26,15 +27,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.errors import ConfigError
-
-if TYPE_CHECKING:
-    from dualarm.sim.result import SimResult
+from dualarm.sim.result import SimResult
 
 __all__ = [
     "METRICS",
@@ -46,13 +44,8 @@ __all__ = [
     "compute_all",
     "control_compute_us_p50",
     "control_compute_us_p99",
-    "internal_force_max_n",
-    "internal_force_rms_n",
-    "internal_force_series_n",
     "lr_accel_mismatch_rms",
     "lr_sync_error_rms_rad",
-    "object_orientation_error_final_deg",
-    "object_position_error_final_m",
     "select_joints",
     "select_pairs",
     "torque_rms_nm",
@@ -232,42 +225,6 @@ def lr_sync_error_rms_rad(res: SimResult, joints: JointSelection = None) -> floa
     return _rms(err[:, left] - mirror * err[:, right])
 
 
-# ---------------------------------------------------------------------- grasp
-
-
-def internal_force_series_n(res: SimResult) -> NDArray[np.float64]:
-    """Squeeze force through the box at each step [N], shape (T,).
-
-    With ``u = (p_L - p_R) / |p_L - p_R|`` the unit vector from the right grasp point to the
-    left one and ``f_L``, ``f_R`` the forces the grippers exert ON THE BOX,
-    ``f_int = 0.5 (f_R - f_L) . u``: positive when the grippers push into the box (squeeze),
-    negative when they pull it apart. (For two contacts, ``0.5 (f_L - f_R)`` is the part of the
-    grasp force that does not change the net force on the box.) Steps where the two grasp
-    points coincide have no grasp axis and give NaN.
-    """
-    axis = res.tool_pos_left - res.tool_pos_right
-    dist = np.linalg.norm(axis, axis=1)
-    ok = dist > 0.0
-    u = np.zeros_like(axis)
-    u[ok] = axis[ok] / dist[ok, None]
-    f_int = 0.5 * np.einsum("ij,ij->i", res.wrench_right[:, :3] - res.wrench_left[:, :3], u)
-    f_int[~ok] = _NAN
-    return f_int
-
-
-def internal_force_rms_n(res: SimResult, joints: JointSelection = None) -> float:
-    """RMS over time of the squeeze force ``f_int`` (see :func:`internal_force_series_n`) [N]."""
-    select_joints(res, joints)
-    return _rms(internal_force_series_n(res))
-
-
-def internal_force_max_n(res: SimResult, joints: JointSelection = None) -> float:
-    """Largest ``|f_int|`` over time (see :func:`internal_force_series_n`) [N]."""
-    select_joints(res, joints)
-    f_int = internal_force_series_n(res)
-    return float(np.max(np.abs(f_int))) if f_int.size else _NAN
-
-
 # ---------------------------------------------------------------------- torque
 
 
@@ -295,36 +252,6 @@ def chattering_index(res: SimResult, joints: JointSelection = None) -> float:
     return float(np.mean(np.abs(np.diff(res.tau[:, idx], axis=0)) / res.tau_max[idx]))
 
 
-# ---------------------------------------------------------------------- object placement
-
-
-def object_position_error_final_m(res: SimResult, joints: JointSelection = None) -> float:
-    """Distance between the final box position and the target position [m]."""
-    select_joints(res, joints)
-    if res.n_steps == 0:
-        return _NAN
-    return float(np.linalg.norm(res.box_pose[-1, :3] - res.box_target[:3]))
-
-
-def _quat_angle_rad(q1: NDArray[np.float64], q2: NDArray[np.float64]) -> float:
-    """Angle of the rotation taking unit quaternion ``q2`` to ``q1`` (w, x, y, z), in [0, pi]."""
-    n1, n2 = np.linalg.norm(q1), np.linalg.norm(q2)
-    if not (n1 > 0.0 and n2 > 0.0):
-        return _NAN
-    a, b = q1 / n1, q2 / n2
-    w = abs(float(np.dot(a, b)))  # |w| of conj(b) * a; q and -q are the same rotation
-    vec = b[0] * a[1:] - a[0] * b[1:] - np.cross(b[1:], a[1:])  # vector part of conj(b) * a
-    return 2.0 * float(np.arctan2(np.linalg.norm(vec), w))
-
-
-def object_orientation_error_final_deg(res: SimResult, joints: JointSelection = None) -> float:
-    """Rotation angle between the final box orientation and the target's [deg], in [0, 180]."""
-    select_joints(res, joints)
-    if res.n_steps == 0:
-        return _NAN
-    return float(np.degrees(_quat_angle_rad(res.box_pose[-1, 3:], res.box_target[3:])))
-
-
 # ---------------------------------------------------------------------- compute time
 
 
@@ -348,7 +275,7 @@ def control_compute_us_p99(res: SimResult, joints: JointSelection = None) -> flo
 
 # ---------------------------------------------------------------------- registry
 
-MetricFunction = Callable[["SimResult", JointSelection], float]
+MetricFunction = Callable[[SimResult, JointSelection], float]
 
 METRICS: Mapping[str, MetricFunction] = MappingProxyType(
     {
@@ -359,18 +286,14 @@ METRICS: Mapping[str, MetricFunction] = MappingProxyType(
         "accel_peak_ratio": accel_peak_ratio,
         "lr_accel_mismatch_rms": lr_accel_mismatch_rms,
         "lr_sync_error_rms_rad": lr_sync_error_rms_rad,
-        "internal_force_rms_n": internal_force_rms_n,
-        "internal_force_max_n": internal_force_max_n,
         "torque_rms_nm": torque_rms_nm,
         "torque_saturation_fraction": torque_saturation_fraction,
         "chattering_index": chattering_index,
-        "object_position_error_final_m": object_position_error_final_m,
-        "object_orientation_error_final_deg": object_orientation_error_final_deg,
         "control_compute_us_p50": control_compute_us_p50,
         "control_compute_us_p99": control_compute_us_p99,
     }
 )
-"""Every metric, by name, in the order of DESIGN.md section 8 (read-only)."""
+"""Every joint-level metric, by name (read-only); a task adds its own."""
 
 METRIC_NAMES: tuple[str, ...] = tuple(METRICS)
 """The metric names, in :data:`METRICS` order."""

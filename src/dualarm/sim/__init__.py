@@ -1,23 +1,47 @@
-"""Simulation: the MuJoCo plant, the sensing model, the control loop and its recorded result."""
+"""Simulation: the MuJoCo plant (the robot alone), sensing, the loop (Episode, hooks), SimResult.
 
-from dualarm.metrics import METRIC_NAMES, METRICS, compute_all
-from dualarm.sim.loop import SafetyLimits, n_substeps, run_closed_loop
-from dualarm.sim.plant import BoxSpec, Plant, PlantState, Vibration
+The loop knows no task beyond :class:`~dualarm.sim.loop.LoopTask` and computes no metric.
+"""
+
+from dualarm.sim.config import (
+    DisturbanceSection,
+    MismatchSection,
+    SafetySection,
+    SensingSection,
+    TimingSection,
+    VibrationSection,
+)
+from dualarm.sim.loop import Episode, Hook, LoopTask, ProgressHook, Step, run
+from dualarm.sim.plant import STANDARD_GRAVITY, Plant, Vibration, WorldBuilder
 from dualarm.sim.result import ResultFiles, SimResult
+from dualarm.sim.safety import SafetyLimits, SafetyMonitor
 from dualarm.sim.sensing import Sensor
+from dualarm.sim.stop import Stop
+from dualarm.sim.timing import Timing, n_substeps
 
 __all__ = [
-    "METRICS",
-    "METRIC_NAMES",
-    "BoxSpec",
+    "STANDARD_GRAVITY",
+    "DisturbanceSection",
+    "Episode",
+    "Hook",
+    "LoopTask",
+    "MismatchSection",
     "Plant",
-    "PlantState",
+    "ProgressHook",
     "ResultFiles",
     "SafetyLimits",
+    "SafetyMonitor",
+    "SafetySection",
+    "SensingSection",
     "Sensor",
     "SimResult",
+    "Step",
+    "Stop",
+    "Timing",
+    "TimingSection",
     "Vibration",
-    "compute_all",
+    "VibrationSection",
+    "WorldBuilder",
     "n_substeps",
-    "run_closed_loop",
+    "run",
 ]

@@ -1,226 +1,403 @@
 """The fixed-rate control loop: sense, control, hold the torque for n physics steps, record.
 
-The loop owns the timing (as dm_control's environment does): a control period that is not a
-whole number of physics steps is an error; the controller never steps the physics.
+One loop for every task. The :class:`Episode` owns the timing (as dm_control's environment
+does): a control period that is not a whole number of physics steps is an error, and the
+controller and the task never step the physics. Each control step::
+
+    q_meas, v_meas = sensor(q)                      what the controller sees
+    tau = controller.compute(t, q_meas, v_meas, q_ref[k], v_ref[k], a_ref[k])
+    plant.step(tau, n_substeps)                     MuJoCo, held torque
+    channels = task.after_step(plant, t)            the task's own recorded channels
+    stop = safety(a, saturated) or task.should_stop(plant, t)
+    hook.on_step(episode, step) for every hook      recording, video, probes, ...
+
+Before t = 0 the controller may hold the reference's start for ``settle_s`` (simulated, not
+recorded, no safety checks). :func:`run` drives an episode to its end with the hooks and
+returns the :class:`~dualarm.sim.result.SimResult`; :meth:`Episode.step` is the same loop one
+step at a time (for environments).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, NamedTuple, Protocol
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.control.base import Controller
-from dualarm.errors import ConfigError
+from dualarm.errors import ConfigError, HookError
 from dualarm.planning.base import TrajectoryBase
+from dualarm.sim.config import SafetySection
 from dualarm.sim.plant import Plant
 from dualarm.sim.result import SimResult
+from dualarm.sim.safety import SafetyLimits, SafetyMonitor
 from dualarm.sim.sensing import Sensor
+from dualarm.sim.stop import Stop, as_stop
+from dualarm.sim.timing import Timing
 
-__all__ = ["SafetyLimits", "n_substeps", "run_closed_loop"]
+__all__ = ["Episode", "Hook", "LoopTask", "ProgressHook", "Step", "Stop", "run"]
 
-
-def n_substeps(control_dt_s: float, physics_dt_s: float) -> int:
-    """Physics steps per control period; raises ConfigError when they do not divide."""
-    if not (np.isfinite(control_dt_s) and control_dt_s > 0):
-        raise ConfigError(f"control_dt_s must be > 0, got {control_dt_s!r}")
-    if not (np.isfinite(physics_dt_s) and physics_dt_s > 0):
-        raise ConfigError(f"physics_dt_s must be > 0, got {physics_dt_s!r}")
-    ratio = control_dt_s / physics_dt_s
-    n = int(round(ratio))
-    if n < 1 or abs(ratio - n) > 1e-9 * max(1.0, ratio):
-        raise ConfigError(
-            f"control_dt_s = {control_dt_s} is not a whole multiple of physics_dt_s = "
-            f"{physics_dt_s} (ratio {ratio:.6g})"
-        )
-    return n
+SETTLE = "settle"
+RUN = "run"
 
 
-@dataclass(frozen=True)
-class SafetyLimits:
-    """When a run counts as a safety stop (DESIGN.md section 7).
+class LoopTask(Protocol):
+    """What the loop needs of a task (the full protocol is :class:`dualarm.tasks.Task`).
 
     Attributes:
-        accel_stop_ratio: a measured |a| above this times a_max [-].
-        torque_saturation_stop_s: a joint's torque saturated for longer than this [s].
-        grip_force_limit_n: a weld force above this (the grip would slip) [N].
-        stop: end the run at the first violation (else only record it).
+        reference: the joint reference trajectory the controller tracks.
+        q0: the joint configuration the run starts from [rad or m], shape (nv,).
+        channels: the channels ``after_step`` returns, name -> column names.
     """
 
-    accel_stop_ratio: float = 1.5
-    torque_saturation_stop_s: float = 0.1
-    grip_force_limit_n: float = 200.0
-    stop: bool = False
+    reference: TrajectoryBase
+    q0: NDArray[np.float64]
+    channels: Mapping[str, tuple[str, ...]]
+
+    def build(self, spec: mujoco.MjSpec) -> None:
+        """Add the task's parts to the plant's MuJoCo spec, before it is compiled."""
+        ...
+
+    def initialize(self, plant: Plant, rng: np.random.Generator) -> None:
+        """Put the task's parts in their initial state (the robot is already at q0)."""
+        ...
+
+    def after_step(self, plant: Plant, t_s: float) -> Mapping[str, NDArray[np.float64]]:
+        """The task's channels after a control step, name -> array of its columns."""
+        ...
+
+    def should_stop(self, plant: Plant, t_s: float) -> Stop | str | None:
+        """A named reason to stop after this step (a :class:`Stop` or its name), or None."""
+        ...
+
+    def info(self) -> dict[str, Any]:
+        """The task's constants for the result (JSON data), e.g. a target pose."""
+        ...
 
 
-def run_closed_loop(
-    plant: Plant,
-    controller: Controller,
-    reference: TrajectoryBase,
-    sensor: Sensor,
-    control_dt_s: float,
-    physics_dt_s: float,
-    duration_s: float | None = None,
-    safety: SafetyLimits | None = None,
-    box_target: NDArray[np.float64] | None = None,
-    scenario: dict[str, Any] | None = None,
-    seed: int = 0,
-    progress: Callable[[int, int], None] | None = None,
-    settle_s: float = 0.0,
-) -> SimResult:
-    """Simulate the closed loop and record a :class:`SimResult`.
+class Step(NamedTuple):
+    """One control step, as the hooks see it.
+
+    Attributes:
+        k: index of the step in the record (negative during the settle phase).
+        t_s: time of the step [s] (the reference's time; negative while settling).
+        phase: "settle" (not recorded) or "run".
+        q_meas, v_meas: what the controller saw [rad, rad/s].
+        tau: the commanded torques [N m].
+        compute_s: wall time of the controller call [s].
+        channels: the task's channels after the step (empty while settling).
+        stop: the stop condition this step raised, or None.
+    """
+
+    k: int
+    t_s: float
+    phase: str
+    q_meas: NDArray[np.float64]
+    v_meas: NDArray[np.float64]
+    tau: NDArray[np.float64]
+    compute_s: float
+    channels: Mapping[str, NDArray[np.float64]]
+    stop: Stop | None
+
+
+class Hook:
+    """Something that watches the loop: override any of the three methods.
+
+    ``on_step`` sees every control step, the settle phase included (``step.phase``). A hook
+    may end the run early with ``episode.request_stop(Stop(...))``. A hook that raises stops
+    the run with a :class:`~dualarm.errors.HookError` naming the hook, the step and the error.
+    """
+
+    def on_reset(self, episode: Episode) -> None:
+        """Called once the episode is reset, before its first step."""
+
+    def on_step(self, episode: Episode, step: Step) -> None:
+        """Called after every control step."""
+
+    def on_end(self, episode: Episode) -> None:
+        """Called once the episode has ended."""
+
+
+class Episode:
+    """One run of a task with a controller on a plant: reset, then step until done.
 
     Args:
-        plant: the MuJoCo plant, at its initial state.
-        controller: the controller (reset here).
-        reference: the joint reference trajectory.
+        plant: the MuJoCo plant, built with the task's parts.
+        controller: the controller.
+        task: the task (its reference, channels and stop conditions).
         sensor: the measurement model.
-        control_dt_s: control period [s], a whole multiple of the physics step.
-        physics_dt_s: physics step [s].
-        duration_s: how long to run [s]; default the reference's duration.
-        safety: safety-stop rules (None: defaults, record only).
-        box_target: target box pose (x, y, z, qw, qx, qy, qz) for the result.
-        scenario: the resolved scenario (JSON-able), stored in the result.
-        seed: the run's seed, stored in the result.
-        progress: called as progress(step, n_steps) every 100 steps.
-        settle_s: before t = 0 the controller holds the reference's start for this long [s],
-            simulated but not recorded, so that the run starts from the static equilibrium of
-            the robot holding the box (as the paper's task starts) rather than from the
-            instant the box's weight appears.
+        timing: physics step, control period and settle time.
+        safety: safety-stop rules (None: record the events only).
+        duration_s: how long to record [s]; default the reference's duration.
 
     Raises:
-        ConfigError: the control period is not a multiple of the physics step.
-        SimulationDiverged: NaN or a joint beyond 10 v_max (from the plant).
+        ConfigError: the plant's timestep is not the timing's physics step, or the duration
+            is not > 0.
     """
-    n_sub = n_substeps(control_dt_s, physics_dt_s)
-    if abs(plant.model.opt.timestep - physics_dt_s) > 1e-12:
-        raise ConfigError(
-            f"physics_dt_s = {physics_dt_s} differs from the plant's timestep "
-            f"{plant.model.opt.timestep}"
+
+    def __init__(  # noqa: PLR0913 - the parts one episode is made of
+        self,
+        plant: Plant,
+        controller: Controller,
+        task: LoopTask,
+        sensor: Sensor,
+        timing: Timing,
+        safety: SafetyLimits | None = None,
+        duration_s: float | None = None,
+    ) -> None:
+        if abs(plant.model.opt.timestep - timing.physics_dt_s) > 1e-12:
+            raise ConfigError(
+                f"timing.physics_dt_s = {timing.physics_dt_s} differs from the plant's "
+                f"timestep {plant.model.opt.timestep}"
+            )
+        self.plant = plant
+        self.controller = controller
+        self.task = task
+        self.sensor = sensor
+        self.timing = timing
+        self.safety = safety or SafetyLimits.from_section(SafetySection())
+        reference = task.reference
+        duration = reference.duration if duration_s is None else float(duration_s)
+        if not (np.isfinite(duration) and duration > 0):
+            raise ConfigError(f"duration_s must be > 0 [s], got {duration_s!r}")
+        self.n_steps = int(round(duration / timing.control_dt_s)) + 1
+        self.t_grid = np.arange(self.n_steps, dtype=np.float64) * np.float64(timing.control_dt_s)
+        self.ref = reference.sample(self.t_grid)
+        self._monitor = SafetyMonitor(
+            self.safety, plant.robot.limits.a_max, timing.control_dt_s, plant.robot.joint_names
         )
-    safety = safety or SafetyLimits()
-    robot = plant.robot
-    nv = robot.nv
-    duration = reference.duration if duration_s is None else float(duration_s)
-    n_steps = int(round(duration / control_dt_s)) + 1
-    t_grid = np.arange(n_steps, dtype=np.float64) * np.float64(control_dt_s)
-    ref = reference.sample(t_grid)
-    lim = robot.limits
-    a_stop = safety.accel_stop_ratio * np.asarray(lim.a_max)
-    sat_steps = int(np.ceil(safety.torque_saturation_stop_s / control_dt_s))
+        self.k = 0
+        self.seed = 0
+        self.safety_event: dict[str, Any] | None = None
+        self._stopped = False
+        self._is_reset = False
 
-    rec = {name: np.zeros((n_steps, nv)) for name in ("q", "v", "a", "tau")}
-    rec_sat = np.zeros((n_steps, nv), dtype=bool)
-    box = np.zeros((n_steps, 7))
-    tool_l, tool_r = np.zeros((n_steps, 3)), np.zeros((n_steps, 3))
-    wr_l, wr_r = np.zeros((n_steps, 6)), np.zeros((n_steps, 6))
-    compute_s = np.zeros(n_steps)
+    @property
+    def control_dt_s(self) -> float:
+        """Control period [s]."""
+        return self.timing.control_dt_s
 
-    controller.reset()
-    sensor.reset(plant.q, plant.v)
-    if settle_s < 0 or not np.isfinite(settle_s):
-        raise ConfigError(f"settle_s must be >= 0, got {settle_s!r}")
-    for k in range(int(round(settle_s / control_dt_s))):
-        t = (k - round(settle_s / control_dt_s)) * control_dt_s
-        q_m, v_m = sensor.measure(plant.q)
-        tau = controller.compute(t, q_m, v_m, ref.q[0], ref.v[0], ref.a[0])
-        plant.step(tau, n_sub)
-    sat_run = np.zeros(nv, dtype=int)
-    safety_event: dict[str, Any] | None = None
-    last = n_steps
-    state = plant.state()
-    for k in range(n_steps):
-        t = float(t_grid[k])
-        q_m, v_m = sensor.measure(state.q)
+    @property
+    def n_substeps(self) -> int:
+        """Physics steps per control period."""
+        return self.timing.n_substeps
+
+    @property
+    def done(self) -> bool:
+        """Whether the episode has ended (every step taken, or stopped)."""
+        return self._stopped or self.k >= self.n_steps
+
+    @property
+    def completed(self) -> bool:
+        """Whether every step of the record was taken (no stop)."""
+        return self.k >= self.n_steps and not self._stopped
+
+    def reset(self, seed: int = 0) -> None:
+        """Back to the start: new plant mass factors, noise and task state from ``seed``.
+
+        The seed is split into three independent streams (plant, sensor noise, task), so the
+        same seed always gives the same episode. The settle phase is not run here: the first
+        :meth:`step` calls run it (``k < 0``).
+        """
+        self.seed = int(seed)
+        plant_seq, noise_seq, task_seq = np.random.SeedSequence(self.seed).spawn(3)
+        plant, task = self.plant, self.task
+        plant.reset(task.q0, np.random.default_rng(plant_seq))
+        task.initialize(plant, np.random.default_rng(task_seq))
+        self.controller.reset()
+        self.sensor.reset(plant.q, plant.v, rng=np.random.default_rng(noise_seq))
+        self._monitor.reset()
+        self.k = -self.timing.settle_steps
+        self.safety_event = None
+        self._stopped = False
+        self._is_reset = True
+
+    def request_stop(self, stop: Stop) -> None:
+        """Record a safety or task event; end the episode if the safety rules say so."""
+        if self.safety_event is None:
+            self.safety_event = {
+                "reason": stop.reason,
+                "t": float(self.t_grid[min(max(self.k - 1, 0), self.n_steps - 1)]),
+                "joint": stop.where,
+                "value": float(stop.value),
+            }
+        if self.safety.stop:
+            self._stopped = True
+
+    def step(self) -> Step:
+        """One control period: measure, control, physics, the task's channels, the checks.
+
+        Raises:
+            ConfigError: the episode was not reset, is done, or the task's ``should_stop``
+                returned something that is not a reason.
+            SimulationDiverged: NaN or a joint beyond 10 v_max (from the plant).
+        """
+        if not self._is_reset:
+            raise ConfigError("call Episode.reset(seed) before Episode.step()")
+        if self.done:
+            raise ConfigError(f"the episode is done ({self.k} of {self.n_steps} steps)")
+        k = self.k
+        ref = self.ref
+        plant = self.plant
+        if k < 0:
+            i, t = 0, k * self.timing.control_dt_s
+        else:
+            i, t = k, float(self.t_grid[k])
+        q_m, v_m = self.sensor.measure(plant.q)
         t0 = time.perf_counter()
-        tau = controller.compute(t, q_m, v_m, ref.q[k], ref.v[k], ref.a[k])
-        compute_s[k] = time.perf_counter() - t0
-        plant.step(tau, n_sub)
-        state = plant.state()
-        rec["q"][k], rec["v"][k], rec["a"][k], rec["tau"][k] = state.q, state.v, state.a, tau
-        rec_sat[k] = controller.saturated
-        box[k] = state.box_pose
-        tool_l[k], tool_r[k] = state.tool_pos_left, state.tool_pos_right
-        wr_l[k], wr_r[k] = state.wrench_left, state.wrench_right
-        if safety_event is None:
-            safety_event = _check_safety(
-                t, state, controller.saturated, sat_run, a_stop, sat_steps,
-                safety.grip_force_limit_n, robot.joint_names,
-            )  # fmt: skip
-            if safety_event is not None and safety.stop:
-                last = k + 1
-                break
-        if progress is not None and k % 100 == 0:
-            progress(k, n_steps)
-    if progress is not None:
-        progress(n_steps, n_steps)
-    cut = slice(0, last)
-    target = np.asarray(box_target, float) if box_target is not None else box[last - 1].copy()
-    return SimResult(
-        t=t_grid[cut],
-        q=rec["q"][cut],
-        v=rec["v"][cut],
-        a=rec["a"][cut],
-        tau=rec["tau"][cut],
-        tau_saturated=rec_sat[cut],
-        q_ref=ref.q[cut],
-        v_ref=ref.v[cut],
-        a_ref=ref.a[cut],
-        box_pose=box[cut],
-        box_target=target,
-        tool_pos_left=tool_l[cut],
-        tool_pos_right=tool_r[cut],
-        wrench_left=wr_l[cut],
-        wrench_right=wr_r[cut],
-        compute_time_s=compute_s[cut],
-        joint_names=robot.joint_names,
-        groups={k: tuple(v) for k, v in robot.groups.items()},
-        pairs=robot.pairs,
-        mirror=np.asarray(robot.mirror),
-        a_max=np.asarray(lim.a_max),
-        v_max=np.asarray(lim.v_max),
-        tau_max=np.asarray(lim.tau_max),
-        controller=controller.name,
-        seed=int(seed),
-        dt_control_s=float(control_dt_s),
-        scenario=scenario or {},
-        info={
-            "safety_stop": safety_event,
-            "completed": last == n_steps,
-            "physics_dt_s": float(physics_dt_s),
-            "settle_s": float(settle_s),
-            "mass_factors": plant.mass_factors,
-            "controller": controller.describe(),
-        },
+        tau = self.controller.compute(t, q_m, v_m, ref.q[i], ref.v[i], ref.a[i])
+        compute_s = time.perf_counter() - t0
+        plant.step(tau, self.timing.n_substeps)
+        self.k = k + 1
+        if k < 0:
+            return Step(k, t, SETTLE, q_m, v_m, tau, compute_s, {}, None)
+        channels = self.task.after_step(plant, t)
+        stop = None
+        if self.safety_event is None:
+            stop = self._monitor.check(plant.a, self.controller.saturated) or as_stop(
+                self.task.should_stop(plant, t), "the task's should_stop"
+            )
+            if stop is not None:
+                self.request_stop(stop)
+        return Step(k, t, RUN, q_m, v_m, tau, compute_s, channels, stop)
+
+
+class Recorder(Hook):
+    """Records every step of the run phase into arrays and builds the :class:`SimResult`."""
+
+    def __init__(self, episode: Episode) -> None:
+        n, nv = episode.n_steps, episode.plant.robot.nv
+        self._joint = {name: np.zeros((n, nv)) for name in ("q", "v", "a", "tau", "qm", "vm")}
+        self._sat = np.zeros((n, nv), dtype=bool)
+        self._compute_s = np.zeros(n)
+        self._columns = {k: tuple(v) for k, v in episode.task.channels.items()}
+        self._channels = {k: np.zeros((n, len(v))) for k, v in self._columns.items()}
+        self._rows = 0
+
+    def on_step(self, episode: Episode, step: Step) -> None:
+        """Store the true state after the step, what the controller saw and the channels."""
+        if step.phase != RUN:
+            return
+        k = step.k
+        plant, rec = episode.plant, self._joint
+        rec["q"][k], rec["v"][k], rec["a"][k] = plant.q, plant.v, plant.a
+        rec["tau"][k], rec["qm"][k], rec["vm"][k] = step.tau, step.q_meas, step.v_meas
+        self._sat[k] = episode.controller.saturated
+        self._compute_s[k] = step.compute_s
+        for name, value in step.channels.items():
+            self._channels[name][k] = value
+        self._rows = k + 1
+
+    def result(self, episode: Episode, scenario: Mapping[str, Any] | None = None) -> SimResult:
+        """The record of the episode (rows up to its last step)."""
+        robot = episode.plant.robot
+        lim = robot.limits
+        cut = slice(0, self._rows)
+        rec, ref = self._joint, episode.ref
+        return SimResult(
+            t=episode.t_grid[cut],
+            q=rec["q"][cut],
+            v=rec["v"][cut],
+            a=rec["a"][cut],
+            tau=rec["tau"][cut],
+            tau_saturated=self._sat[cut],
+            q_ref=ref.q[cut],
+            v_ref=ref.v[cut],
+            a_ref=ref.a[cut],
+            q_meas=rec["qm"][cut],
+            v_meas=rec["vm"][cut],
+            channels={k: v[cut] for k, v in self._channels.items()},
+            channel_columns=self._columns,
+            compute_time_s=self._compute_s[cut],
+            joint_names=robot.joint_names,
+            groups={k: tuple(v) for k, v in robot.groups.items()},
+            pairs=robot.pairs,
+            mirror=np.asarray(robot.mirror),
+            a_max=np.asarray(lim.a_max),
+            v_max=np.asarray(lim.v_max),
+            tau_max=np.asarray(lim.tau_max),
+            controller=episode.controller.name,
+            seed=episode.seed,
+            control_dt_s=episode.control_dt_s,
+            scenario=dict(scenario or {}),
+            info={
+                "safety_stop": episode.safety_event,
+                "completed": episode.completed,
+                "physics_dt_s": episode.timing.physics_dt_s,
+                "settle_s": episode.timing.settle_s,
+                "mass_factors": episode.plant.mass_factors,
+                "controller": episode.controller.describe(),
+                "task": episode.task.info(),
+            },
+        )
+
+
+class ProgressHook(Hook):
+    """Calls ``progress(step, n_steps)`` every ``every`` recorded steps and at the end."""
+
+    def __init__(self, progress: Callable[[int, int], None], every: int = 100) -> None:
+        self.progress = progress
+        self.every = int(every)
+
+    def on_step(self, episode: Episode, step: Step) -> None:
+        """Report every ``every`` recorded steps."""
+        if step.phase == RUN and step.k % self.every == 0:
+            self.progress(step.k, episode.n_steps)
+
+    def on_end(self, episode: Episode) -> None:
+        """Report completion."""
+        self.progress(episode.n_steps, episode.n_steps)
+
+
+def _hook_error(hook: Hook, method: str, episode: Episode, exc: Exception) -> HookError:
+    at = f"step {episode.k - 1}" if method == "on_step" else method
+    return HookError(
+        f"hook {type(hook).__name__}.{method} raised {type(exc).__name__} at {at} "
+        f"(t = {float(episode.t_grid[min(max(episode.k - 1, 0), episode.n_steps - 1)]):.4f} s): "
+        f"{exc}"
     )
 
 
-def _check_safety(
-    t: float,
-    state: Any,
-    saturated: NDArray[np.bool_],
-    sat_run: NDArray[np.int_],
-    a_stop: NDArray[np.float64],
-    sat_steps: int,
-    grip_limit_n: float,
-    names: tuple[str, ...],
-) -> dict[str, Any] | None:
-    over = np.abs(state.a) > a_stop
-    if over.any():
-        i = int(np.flatnonzero(over)[0])
-        return {"reason": "acceleration", "t": t, "joint": names[i], "value": float(state.a[i])}
-    sat_run[:] = np.where(saturated, sat_run + 1, 0)
-    long = sat_run > sat_steps
-    if long.any():
-        i = int(np.flatnonzero(long)[0])
-        return {"reason": "torque_saturation", "t": t, "joint": names[i], "value": 0.0}
-    for side, wrench in (("left", state.wrench_left), ("right", state.wrench_right)):
-        f = wrench[:3]
-        force = float(np.sqrt(f @ f))
-        if force > grip_limit_n:
-            return {"reason": "grip_force", "t": t, "joint": side, "value": force}
-    return None
+def _call(hook: Hook, method: str, episode: Episode) -> None:
+    try:
+        getattr(hook, method)(episode)
+    except Exception as exc:
+        raise _hook_error(hook, method, episode, exc) from exc
+
+
+def run(
+    episode: Episode,
+    hooks: Iterable[Hook] = (),
+    seed: int = 0,
+    scenario: Mapping[str, Any] | None = None,
+) -> SimResult:
+    """Reset the episode with ``seed``, step it to its end, and return its record.
+
+    Args:
+        episode: the episode.
+        hooks: watchers, called in order after the built-in recorder on every step.
+        seed: the run's seed (plant mass factors, sensor noise, task randomness).
+        scenario: the resolved scenario (JSON data), stored in the result.
+
+    Raises:
+        HookError: a hook raised (the run stops there; the original error is its cause).
+        SimulationDiverged: the physics blew up.
+    """
+    episode.reset(seed)
+    recorder = Recorder(episode)
+    watchers: Sequence[Hook] = (recorder, *hooks)
+    for hook in watchers:
+        _call(hook, "on_reset", episode)
+    while not episode.done:
+        step = episode.step()
+        for hook in watchers:
+            try:
+                hook.on_step(episode, step)
+            except Exception as exc:
+                raise _hook_error(hook, "on_step", episode, exc) from exc
+    for hook in watchers:
+        _call(hook, "on_end", episode)
+    return recorder.result(episode, scenario)

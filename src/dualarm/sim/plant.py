@@ -1,22 +1,24 @@
-"""The MuJoCo plant of the cooperative handling task.
+"""The MuJoCo plant: the robot alone, as the scenario says it differs from the controller's model.
 
 Built with ``mujoco.MjSpec`` from the same description as the controller's Pinocchio model
 (:meth:`RobotModel.build_mjspec`), then:
 
-- a floor and a light (visual only: contacts are disabled; the task has no contact events and
-  the two arms and the held box never touch in the shipped scenarios);
-- the box, a free rigid body with its own mass, solid-box inertia and a centre of mass offset
-  (the uneven load), held by one weld equality to each tool frame: a closed kinematic chain;
+- a floor and a light (visual only: contacts are disabled unless a task turns them on);
 - a motor on every controlled joint, ``ctrlrange`` +-tau_max;
 - armature from the description, viscous damping and Coulomb friction loss from the scenario;
-- link masses and rotational inertias scaled by seeded factors (the plant only);
+- link masses and rotational inertias scaled by seeded factors (the plant only), drawn anew
+  at every :meth:`Plant.reset`;
 - base vibration as a time-varying gravity ``g_eff(t) = g - A sin(2 pi f t) d``, exact for a
-  translating base (the box is inside the vibrating frame too).
+  translating base (everything in the world is inside the vibrating frame).
+
+Whatever a task adds to the world (a held box and its grasp constraints, a table, a payload)
+it adds through its ``build(spec)`` hook, before the model is compiled.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import mujoco
 import numpy as np
@@ -25,159 +27,119 @@ from numpy.typing import ArrayLike, NDArray
 from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError, SimulationDiverged
 from dualarm.robot.model import RobotModel
+from dualarm.sim.config import MismatchSection, VibrationSection
 
-__all__ = ["STANDARD_GRAVITY", "BoxSpec", "Plant", "PlantState", "Vibration"]
+__all__ = ["STANDARD_GRAVITY", "Plant", "Vibration", "WorldBuilder"]
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])
-BOX_BODY = "box"
-_BLOWUP_WARNINGS = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
+_BLOWUP_WARNINGS = tuple(
+    int(w)
+    for w in (
+        mujoco.mjtWarning.mjWARN_BADQACC,
+        mujoco.mjtWarning.mjWARN_BADQVEL,
+        mujoco.mjtWarning.mjWARN_BADQPOS,
+    )
 )
 
 
 @dataclass(frozen=True)
-class BoxSpec:
-    """The held object.
-
-    Attributes:
-        size_m: full edge lengths (x, y, z) [m].
-        mass_kg: mass [kg].
-        com_offset_m: centre of mass in the box frame [m] (uneven load).
-    """
-
-    size_m: tuple[float, float, float]
-    mass_kg: float
-    com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def __post_init__(self) -> None:
-        size = as_finite_vector(self.size_m, "box size_m", size=3, error=ConfigError)
-        if np.any(size <= 0):
-            raise ConfigError(f"box size_m must be > 0 in every axis, got {size.tolist()}")
-        if not (np.isfinite(self.mass_kg) and self.mass_kg > 0):
-            raise ConfigError(f"box mass_kg must be > 0, got {self.mass_kg!r}")
-        as_finite_vector(self.com_offset_m, "box com_offset_m", size=3, error=ConfigError)
-
-    def inertia_kgm2(self) -> NDArray[np.float64]:
-        """Principal moments of a solid box about its centre of mass [kg m^2]."""
-        x, y, z = self.size_m
-        m = self.mass_kg
-        return np.array([m * (y * y + z * z), m * (x * x + z * z), m * (x * x + y * y)]) / 12.0
-
-
-@dataclass(frozen=True)
 class Vibration:
-    """Base vibration ``a_base(t) = A sin(2 pi f t) d``.
+    """Base vibration ``a_base(t) = A sin(2 pi f t) d`` (built by :meth:`from_section`).
 
     Attributes:
-        amplitude_mps2: A [m/s^2], >= 0.
+        amplitude_mps2: A [m/s^2], >= 0 (0: none).
         frequency_hz: f [Hz], > 0.
-        direction: d, normalised on use.
+        direction: d, a unit vector in the world frame.
     """
 
-    amplitude_mps2: float = 0.0
-    frequency_hz: float = 5.0
-    direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    amplitude_mps2: float
+    frequency_hz: float
+    direction: tuple[float, float, float]
 
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.amplitude_mps2) and self.amplitude_mps2 >= 0):
-            raise ConfigError(f"vibration amplitude_mps2 must be >= 0, got {self.amplitude_mps2}")
-        if not (np.isfinite(self.frequency_hz) and self.frequency_hz > 0):
-            raise ConfigError(f"vibration frequency_hz must be > 0, got {self.frequency_hz}")
-        d = as_finite_vector(self.direction, "vibration direction", size=3, error=ConfigError)
-        if np.linalg.norm(d) == 0:
-            raise ConfigError("vibration direction must be a nonzero 3-vector")
+    @classmethod
+    def from_section(cls, section: VibrationSection) -> Vibration:
+        """The vibration a validated ``[disturbance.vibration]`` table describes."""
+        return cls(
+            float(section.amplitude_mps2), float(section.frequency_hz), section.unit_direction
+        )
+
+    @classmethod
+    def none(cls) -> Vibration:
+        """No vibration."""
+        return cls.from_section(VibrationSection(amplitude_mps2=0.0))
 
     def base_acceleration(self, t: float) -> NDArray[np.float64]:
         """a_base(t) [m/s^2] in the world frame."""
         d = np.asarray(self.direction, dtype=float)
-        d = d / np.linalg.norm(d)
         return self.amplitude_mps2 * np.sin(2.0 * np.pi * self.frequency_hz * t) * d
 
 
-@dataclass(frozen=True)
-class PlantState:
-    """What the plant recorded after a control period.
+class WorldBuilder(Protocol):
+    """Anything that adds parts to the plant's MuJoCo spec before it is compiled (a task)."""
 
-    Attributes:
-        q, v, a: joint positions [rad], velocities [rad/s], accelerations (MuJoCo qacc) [rad/s^2].
-        box_pose: box position [m] and quaternion (w, x, y, z).
-        tool_pos_left, tool_pos_right: tool frame positions [m].
-        wrench_left, wrench_right: weld wrench each gripper exerts on the box, world frame,
-            about the box origin [N, N m].
-    """
-
-    q: NDArray[np.float64]
-    v: NDArray[np.float64]
-    a: NDArray[np.float64]
-    box_pose: NDArray[np.float64]
-    tool_pos_left: NDArray[np.float64]
-    tool_pos_right: NDArray[np.float64]
-    wrench_left: NDArray[np.float64]
-    wrench_right: NDArray[np.float64]
-
-
-def _quat_from_matrix(rot: NDArray[np.float64]) -> NDArray[np.float64]:
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot, dtype=float).reshape(9))
-    return quat
+    def build(self, spec: mujoco.MjSpec) -> None:
+        """Add bodies, constraints or options to ``spec`` (the robot is already in it)."""
+        ...
 
 
 class Plant:
-    """MuJoCo physics of the robot holding a box with both grippers.
+    """MuJoCo physics of the robot, with whatever a task adds to its world.
 
     Args:
         robot: the robot.
-        box: the held object.
-        grasp_left: 4x4 pose of the left tool frame in the box frame.
-        grasp_right: 4x4 pose of the right tool frame in the box frame.
-        q0: initial joint configuration (both tools on the box), shape (nv,).
         physics_dt_s: physics step [s].
-        viscous_damping_nms: joint viscous damping [N m s/rad] (scalar or per joint).
-        coulomb_friction_nm: joint Coulomb friction loss [N m] (scalar or per joint).
-        mass_scale_range: (low, high) of the seeded link mass/inertia factors; (1, 1): none.
-        seed: seed or Generator of the mass factors.
+        mismatch: the plant's friction, damping and mass scaling (``[mismatch]``).
         vibration: base vibration (None: none).
-        weld_timeconst_s: weld constraint time constant [s] (MuJoCo solref), >= 2 physics steps.
+        world: adds the task's parts to the spec (None: the robot alone).
     """
 
     def __init__(
         self,
         robot: RobotModel,
-        box: BoxSpec,
-        grasp_left: ArrayLike,
-        grasp_right: ArrayLike,
-        q0: ArrayLike,
-        physics_dt_s: float = 5e-4,
-        viscous_damping_nms: float | ArrayLike = 0.0,
-        coulomb_friction_nm: float | ArrayLike = 0.0,
-        mass_scale_range: tuple[float, float] = (1.0, 1.0),
-        seed: int | np.random.Generator = 0,
+        physics_dt_s: float,
+        mismatch: MismatchSection,
         vibration: Vibration | None = None,
-        weld_timeconst_s: float = 0.002,
+        world: WorldBuilder | None = None,
     ) -> None:
-        if not (np.isfinite(physics_dt_s) and physics_dt_s > 0):
-            raise ConfigError(f"physics_dt_s must be > 0, got {physics_dt_s!r}")
-        if weld_timeconst_s < 2 * physics_dt_s:
-            raise ConfigError(
-                f"weld_timeconst_s = {weld_timeconst_s} must be at least two physics steps "
-                f"(2 x {physics_dt_s})"
-            )
         self.robot = robot
-        self.box = box
-        self.vibration = vibration or Vibration()
-        self.grasp = {
-            "left": np.asarray(grasp_left, float),
-            "right": np.asarray(grasp_right, float),
-        }
-        nv = robot.nv
-        q0 = as_finite_vector(q0, "q0", size=nv, error=ConfigError)
-        damping = np.broadcast_to(np.asarray(viscous_damping_nms, float), (nv,))
-        friction = np.broadcast_to(np.asarray(coulomb_friction_nm, float), (nv,))
-        if np.any(damping < 0) or np.any(friction < 0):
-            raise ConfigError("viscous_damping_nms and coulomb_friction_nm must be >= 0")
+        self.vibration = vibration or Vibration.none()
+        self._mass_scale_range = (
+            float(mismatch.mass_scale_range[0]),
+            float(mismatch.mass_scale_range[1]),
+        )
+        spec = self._robot_spec(robot, physics_dt_s, mismatch)
+        robot_bodies = {body.name for body in spec.bodies}
+        if world is not None:
+            world.build(spec)
+        self.spec = spec
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        model = self.model
+        self._qadr = np.array([model.joint(n).qposadr[0] for n in robot.joint_names])
+        self._dofadr = np.array([model.joint(n).dofadr[0] for n in robot.joint_names])
+        self._act = np.array([model.actuator(f"motor_{n}").id for n in robot.joint_names])
+        self._scaled_bodies = np.array(
+            [
+                b
+                for b in range(1, model.nbody)
+                if model.body(b).name in robot_bodies and model.body_mass[b] > 0
+            ],
+            dtype=int,
+        )
+        self._mass0 = model.body_mass[self._scaled_bodies].copy()
+        self._inertia0 = model.body_inertia[self._scaled_bodies].copy()
+        self.gravity0 = np.array(model.opt.gravity)
+        self._v_limit = 10.0 * np.asarray(robot.limits.v_max)
+        self.mass_factors: dict[str, float] = {}
+        self.reset(np.zeros(robot.nv))
 
+    @staticmethod
+    def _robot_spec(
+        robot: RobotModel, physics_dt_s: float, mismatch: MismatchSection
+    ) -> mujoco.MjSpec:
+        nv = robot.nv
+        damping = np.broadcast_to(np.asarray(mismatch.viscous_damping_nms, float), (nv,))
+        friction = np.broadcast_to(np.asarray(mismatch.coulomb_friction_nm, float), (nv,))
         spec = robot.build_mjspec()
         spec.option.timestep = float(physics_dt_s)
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -189,8 +151,7 @@ class Plant:
                 i = index[joint.name]
                 joint.damping = np.full_like(np.atleast_1d(joint.damping), damping[i])
                 joint.frictionloss = float(friction[i])
-        for name in robot.joint_names:
-            i = index[name]
+        for i, name in enumerate(robot.joint_names):
             spec.add_actuator(
                 name=f"motor_{name}",
                 target=name,
@@ -204,101 +165,37 @@ class Plant:
             rgba=[0.85, 0.85, 0.85, 1.0],
         )  # fmt: skip
         spec.worldbody.add_light(name="sun", pos=[0.5, 0.0, 4.0], dir=[0.0, 0.0, -1.0])
-
-        # where the box starts: from the left tool pose at q0 and the left grasp
-        kinematic = spec.compile()
-        kdata = mujoco.MjData(kinematic)
-        self._qadr = np.array([kinematic.joint(n).qposadr[0] for n in robot.joint_names])
-        self._dofadr = np.array([kinematic.joint(n).dofadr[0] for n in robot.joint_names])
-        kdata.qpos[self._qadr] = q0
-        mujoco.mj_kinematics(kinematic, kdata)
-        box_pose0 = self._box_on_left_tool(kinematic, kdata)
-
-        body = spec.worldbody.add_body(name=BOX_BODY, pos=box_pose0[:3, 3],
-                                       quat=_quat_from_matrix(box_pose0[:3, :3]))  # fmt: skip
-        body.add_freejoint(name="box_free")
-        body.explicitinertial = True
-        body.mass = float(box.mass_kg)
-        body.ipos = np.asarray(box.com_offset_m, float)
-        body.inertia = box.inertia_kgm2()
-        body.add_geom(name="box_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      size=0.5 * np.asarray(box.size_m, float), rgba=[0.8, 0.5, 0.2, 1.0],
-                      mass=0.0, density=0.0)  # fmt: skip
-        for side in ("left", "right"):
-            inv = np.linalg.inv(self.grasp[side])  # box pose in the tool frame
-            data = np.zeros(12)  # anchor(3), relpos(3), relquat(4), torquescale, unused
-            data[3:6] = inv[:3, 3]
-            data[6:10] = _quat_from_matrix(inv[:3, :3])
-            data[10] = 1.0
-            spec.add_equality(
-                name=f"weld_{side}",
-                type=mujoco.mjtEq.mjEQ_WELD,
-                objtype=mujoco.mjtObj.mjOBJ_BODY,
-                name1=robot.tool_frames[side],
-                name2=BOX_BODY,
-                data=data,
-                solref=[float(weld_timeconst_s), 1.0],
-            )
-        self.spec = spec
-        self.model = spec.compile()
-        self.data = mujoco.MjData(self.model)
-        self._scale_masses(mass_scale_range, seed)
-        self.gravity0 = np.array(self.model.opt.gravity)
-        self._box_id = self.model.body(BOX_BODY).id
-        self._box_dof = int(self.model.joint("box_free").dofadr[0])
-        self._box_qpos = int(self.model.joint("box_free").qposadr[0])
-        self._tool_ids = {s: self.model.body(robot.tool_frames[s]).id for s in ("left", "right")}
-        self._eq_ids = {s: self.model.equality(f"weld_{s}").id for s in ("left", "right")}
-        self._act = np.array([self.model.actuator(f"motor_{n}").id for n in robot.joint_names])
-        self._v_limit = 10.0 * np.asarray(robot.limits.v_max)
-        self.q0 = q0
-        self.reset()
-
-    # ------------------------------------------------------------------------- building
-    @staticmethod
-    def _body_pose(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> NDArray[np.float64]:
-        bid = model.body(name).id
-        pose = np.eye(4)
-        pose[:3, :3] = data.xmat[bid].reshape(3, 3)
-        pose[:3, 3] = data.xpos[bid]
-        return pose
-
-    def _box_on_left_tool(self, model: mujoco.MjModel, data: mujoco.MjData) -> NDArray[np.float64]:
-        """Where the box is when the left tool holds it by its grasp (kinematics computed)."""
-        tool = self._body_pose(model, data, self.robot.tool_frames["left"])
-        return tool @ np.linalg.inv(self.grasp["left"])
-
-    def _scale_masses(
-        self, mass_scale_range: tuple[float, float], seed: int | np.random.Generator
-    ) -> None:
-        lo, hi = (float(x) for x in mass_scale_range)
-        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
-            raise ConfigError(
-                f"mass_scale_range must satisfy 0 < low <= high, got {mass_scale_range}"
-            )
-        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-        box_id = self.model.body(BOX_BODY).id
-        bodies = [
-            b for b in range(1, self.model.nbody) if b != box_id and self.model.body_mass[b] > 0
-        ]
-        factors = rng.uniform(lo, hi, size=len(bodies))
-        for b, k in zip(bodies, factors):
-            self.model.body_mass[b] *= k
-            self.model.body_inertia[b] *= k
-        self.mass_factors = dict(zip((self.model.body(b).name for b in bodies), factors.tolist()))
-        mujoco.mj_setConst(self.model, self.data)
+        return spec
 
     # ------------------------------------------------------------------------- running
-    def reset(self) -> None:
-        """Back to q0 at rest, box on the grippers, time 0."""
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[self._qadr] = self.q0
-        mujoco.mj_kinematics(self.model, self.data)
-        box = self._box_on_left_tool(self.model, self.data)
-        self.data.qpos[self._box_qpos : self._box_qpos + 3] = box[:3, 3]
-        self.data.qpos[self._box_qpos + 3 : self._box_qpos + 7] = _quat_from_matrix(box[:3, :3])
-        self.model.opt.gravity[:] = self.gravity0
-        mujoco.mj_forward(self.model, self.data)
+    def reset(self, q0: ArrayLike, rng: np.random.Generator | None = None) -> None:
+        """Back to ``q0`` at rest, time 0; new link mass factors drawn from ``rng``.
+
+        Args:
+            q0: joint configuration [rad or m], shape (nv,).
+            rng: draws the mass and inertia factors from ``[mismatch] mass_scale_range``
+                (None: the nominal masses).
+
+        The task then puts its own parts in place (``Task.initialize``).
+        """
+        q0 = as_finite_vector(q0, "q0", size=self.robot.nv, error=ConfigError)
+        model = self.model
+        lo, hi = self._mass_scale_range
+        factors = (
+            np.ones(len(self._scaled_bodies))
+            if rng is None
+            else rng.uniform(lo, hi, size=len(self._scaled_bodies))
+        )
+        model.body_mass[self._scaled_bodies] = self._mass0 * factors
+        model.body_inertia[self._scaled_bodies] = self._inertia0 * factors[:, None]
+        self.mass_factors = {
+            model.body(int(b)).name: float(k) for b, k in zip(self._scaled_bodies, factors)
+        }
+        mujoco.mj_setConst(model, self.data)
+        mujoco.mj_resetData(model, self.data)
+        self.data.qpos[self._qadr] = q0
+        model.opt.gravity[:] = self.gravity0
+        mujoco.mj_forward(model, self.data)
 
     @property
     def time_s(self) -> float:
@@ -307,13 +204,24 @@ class Plant:
 
     @property
     def q(self) -> NDArray[np.float64]:
-        """True joint positions [rad]."""
-        return np.array(self.data.qpos[self._qadr])
+        """True joint positions [rad or m], a copy."""
+        return self.data.qpos[self._qadr]
 
     @property
     def v(self) -> NDArray[np.float64]:
-        """True joint velocities [rad/s]."""
-        return np.array(self.data.qvel[self._dofadr])
+        """True joint velocities [rad/s or m/s], a copy."""
+        return self.data.qvel[self._dofadr]
+
+    @property
+    def a(self) -> NDArray[np.float64]:
+        """True joint accelerations of the last physics step [rad/s^2] (MuJoCo qacc), a copy."""
+        return self.data.qacc[self._dofadr]
+
+    def set_joint_state(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
+        """Put the robot at ``q`` (and ``v``, default rest) and recompute the derived state."""
+        self.data.qpos[self._qadr] = q
+        self.data.qvel[self._dofadr] = 0.0 if v is None else v
+        mujoco.mj_forward(self.model, self.data)
 
     def step(self, tau: NDArray[np.float64], n_substeps: int) -> None:
         """Hold ``tau`` [N m] for ``n_substeps`` physics steps.
@@ -321,81 +229,53 @@ class Plant:
         Raises:
             SimulationDiverged: NaN, or a joint faster than 10 v_max, naming time and joint.
         """
-        self.data.ctrl[self._act] = tau
+        model, data = self.model, self.data
+        data.ctrl[self._act] = tau
         vib = self.vibration
-        for _ in range(n_substeps):
-            if vib.amplitude_mps2 > 0.0:
-                self.model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(self.data.time)
-            mujoco.mj_step(self.model, self.data)
-        warnings = self.data.warning
-        for kind in _BLOWUP_WARNINGS:
-            if warnings[int(kind)].number > 0:
-                raise SimulationDiverged(
-                    f"simulation diverged at t = {self.data.time:.4f} s: MuJoCo reported "
-                    f"{kind.name} (state reset by MuJoCo), in the step after joint torques "
-                    f"{np.round(tau, 3).tolist()}"
-                )
-        v = self.data.qvel[self._dofadr]
-        bad = ~np.isfinite(v) | (np.abs(v) > self._v_limit)
-        if bad.any() or not np.isfinite(self.data.qpos).all():
-            i = int(np.flatnonzero(bad)[0]) if bad.any() else 0
-            raise SimulationDiverged(
-                f"simulation diverged at t = {self.data.time:.4f} s: joint "
-                f"{self.robot.joint_names[i]!r} velocity {v[i]:.4g} rad/s (limit 10 v_max = "
-                f"{self._v_limit[i]:.4g})"
-            )
+        if vib.amplitude_mps2 > 0.0:
+            for _ in range(n_substeps):
+                model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
+                mujoco.mj_step(model, data)
+        else:
+            for _ in range(n_substeps):
+                mujoco.mj_step(model, data)
+        number = data.warning.number
+        if (
+            number[_BLOWUP_WARNINGS[0]]
+            or number[_BLOWUP_WARNINGS[1]]
+            or number[_BLOWUP_WARNINGS[2]]
+        ):
+            self._raise_blowup(tau)
+        v = data.qvel[self._dofadr]
+        if not (np.abs(v) <= self._v_limit).all() or not np.isfinite(data.qpos).all():
+            self._raise_fast(v)
 
-    def _weld_rows(self) -> dict[str, NDArray[np.int_]]:
-        """Constraint rows of each weld (recomputed only when the row layout changes)."""
-        d = self.data
-        key = (int(d.nefc), d.efc_id[: d.nefc].tobytes(), d.efc_type[: d.nefc].tobytes())
-        if getattr(self, "_rows_key", None) != key:
-            eq_rows = d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-            self._rows = {
-                side: np.flatnonzero(eq_rows & (d.efc_id[: d.nefc] == eq))
-                for side, eq in self._eq_ids.items()
-            }
-            self._rows_key = key
-        return self._rows
-
-    def weld_wrenches(self) -> dict[str, NDArray[np.float64]]:
-        """Wrench each weld exerts on the box, world frame, about the box origin [N, N m].
-
-        The weld's constraint forces mapped through its Jacobian onto the box's free joint:
-        linear part in the world frame, angular part (MuJoCo: box frame) rotated to the world.
-        """
-        d = self.data
-        nv = self.model.nv
-        rot = d.xmat[self._box_id].reshape(3, 3)
-        out = {}
-        for side, rows in self._weld_rows().items():
-            jac = d.efc_J[: d.nefc * nv].reshape(d.nefc, nv)[
-                rows, self._box_dof : self._box_dof + 6
-            ]
-            gen = jac.T @ d.efc_force[rows]
-            out[side] = np.concatenate([gen[:3], rot @ gen[3:]])
-        return out
-
-    def state(self) -> PlantState:
-        """The recorded state after the last step."""
-        d = self.data
-        wrench = self.weld_wrenches()
-        box = np.concatenate([d.xpos[self._box_id], d.xquat[self._box_id]])
-        return PlantState(
-            q=self.q,
-            v=self.v,
-            a=np.array(d.qacc[self._dofadr]),
-            box_pose=box,
-            tool_pos_left=np.array(d.xpos[self._tool_ids["left"]]),
-            tool_pos_right=np.array(d.xpos[self._tool_ids["right"]]),
-            wrench_left=wrench["left"],
-            wrench_right=wrench["right"],
+    def _raise_blowup(self, tau: NDArray[np.float64]) -> None:
+        number = self.data.warning.number
+        kind = next(mujoco.mjtWarning(w) for w in _BLOWUP_WARNINGS if number[w] > 0)
+        raise SimulationDiverged(
+            f"simulation diverged at t = {self.data.time:.4f} s: MuJoCo reported "
+            f"{kind.name} (state reset by MuJoCo), in the step after joint torques "
+            f"{np.round(tau, 3).tolist()}"
         )
 
-    def box_pose_matrix(self) -> NDArray[np.float64]:
-        """4x4 world pose of the box."""
-        return self._body_pose(self.model, self.data, BOX_BODY)
+    def _raise_fast(self, v: NDArray[np.float64]) -> None:
+        bad = ~np.isfinite(v) | (np.abs(v) > self._v_limit)
+        i = int(np.flatnonzero(bad)[0]) if bad.any() else 0
+        raise SimulationDiverged(
+            f"simulation diverged at t = {self.data.time:.4f} s: joint "
+            f"{self.robot.joint_names[i]!r} velocity {v[i]:.4g} rad/s (limit 10 v_max = "
+            f"{self._v_limit[i]:.4g})"
+        )
+
+    def body_pose(self, name: str) -> NDArray[np.float64]:
+        """4x4 world pose of a body (e.g. a tool frame or a task's object)."""
+        bid = self.model.body(name).id
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.xmat[bid].reshape(3, 3)
+        pose[:3, 3] = self.data.xpos[bid]
+        return pose
 
     def tool_pose_matrix(self, side: str) -> NDArray[np.float64]:
         """4x4 world pose of a tool frame ("left" or "right")."""
-        return self._body_pose(self.model, self.data, self.robot.tool_frames[side])
+        return self.body_pose(self.robot.tool_frames[side])

@@ -8,15 +8,15 @@ File layout written by :meth:`SimResult.to_parquet` (one Parquet file):
 
 - columns, one per scalar series, float64 unless noted, in this order:
   ``t``; for each of ``q``, ``v``, ``a``, ``tau``, ``tau_saturated`` (bool), ``q_ref``,
-  ``v_ref``, ``a_ref`` the columns ``<field>__<joint name>`` in joint order;
-  ``box_pose__x, __y, __z, __qw, __qx, __qy, __qz``; ``tool_pos_left__x, __y, __z`` and
-  ``tool_pos_right__...``; ``wrench_left__fx, __fy, __fz, __mx, __my, __mz`` and
-  ``wrench_right__...``; ``compute_time_s``.
+  ``v_ref``, ``a_ref``, ``q_meas``, ``v_meas`` the columns ``<field>__<joint name>`` in joint
+  order; for each task channel ``<channel>__<column>`` (e.g. ``box_pose__x``, as the task
+  names its columns); ``compute_time_s``.
 - schema key-value metadata, each value a UTF-8 JSON document:
-  ``dualarm.format`` (``{"name": "dualarm.SimResult", "version": 1}``),
+  ``dualarm.format`` (``{"name": "dualarm.SimResult", "version": 2}``),
   ``dualarm.robot`` (``joint_names``, ``groups``, ``pairs``, ``mirror``, ``a_max``, ``v_max``,
-  ``tau_max``), ``dualarm.run`` (``controller``, ``seed``, ``dt_control_s``, ``box_target``),
-  ``dualarm.scenario``, ``dualarm.metrics``, ``dualarm.info``.
+  ``tau_max``), ``dualarm.run`` (``controller``, ``seed``, ``control_dt_s``),
+  ``dualarm.channels`` (channel name -> its column names, in order), ``dualarm.scenario``,
+  ``dualarm.metrics``, ``dualarm.info``.
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ __all__ = [
     "WRENCH_COLUMNS",
 ]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 """Version of the Parquet layout written by :meth:`SimResult.to_parquet`."""
 
 BOX_POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
@@ -57,15 +57,9 @@ WRENCH_COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
 """Column suffixes of a wrench: force [N] then moment [N m]."""
 
 # Per-joint series, (T, nv), in file column order.
-_JOINT_SERIES = ("q", "v", "a", "tau", "tau_saturated", "q_ref", "v_ref", "a_ref")
-# Other per-step series with a fixed number of components.
-_VECTOR_SERIES = {
-    "box_pose": BOX_POSE_COLUMNS,
-    "tool_pos_left": POSITION_COLUMNS,
-    "tool_pos_right": POSITION_COLUMNS,
-    "wrench_left": WRENCH_COLUMNS,
-    "wrench_right": WRENCH_COLUMNS,
-}
+_JOINT_SERIES = (
+    "q", "v", "a", "tau", "tau_saturated", "q_ref", "v_ref", "a_ref", "q_meas", "v_meas",
+)  # fmt: skip
 _SEP = "__"
 _META_PREFIX = "dualarm."
 _FORMAT_NAME = "dualarm.SimResult"
@@ -94,22 +88,21 @@ class SimResult:
 
     Attributes:
         t: time of each step [s], shape (T,).
-        q: measured joint position [rad or m], shape (T, nv).
-        v: measured joint velocity [rad/s or m/s], shape (T, nv).
+        q: true joint position after the step (the plant's) [rad or m], shape (T, nv).
+        v: true joint velocity [rad/s or m/s], shape (T, nv).
         a: the plant's true joint acceleration (MuJoCo ``qacc``) [rad/s^2 or m/s^2], (T, nv).
         tau: commanded joint torque [N m or N], shape (T, nv).
         tau_saturated: True where the command was clipped at +-tau_max, bool, shape (T, nv).
         q_ref: reference position [rad or m], shape (T, nv).
         v_ref: reference velocity [rad/s or m/s], shape (T, nv).
         a_ref: reference acceleration [rad/s^2 or m/s^2], shape (T, nv).
-        box_pose: box pose in the world, position [m] then unit quaternion (w, x, y, z),
-            shape (T, 7).
-        box_target: the final target box pose, same layout, shape (7,).
-        tool_pos_left: left grasp point (tool frame origin) in the world [m], shape (T, 3).
-        tool_pos_right: right grasp point in the world [m], shape (T, 3).
-        wrench_left: weld constraint wrench the left gripper exerts ON THE BOX, world frame,
-            ``[fx, fy, fz, mx, my, mz]`` [N, N m], shape (T, 6).
-        wrench_right: the same for the right gripper, shape (T, 6).
+        q_meas: the joint position the controller saw at that step (the sensor's reading:
+            noise and delay included) [rad or m], shape (T, nv).
+        v_meas: the joint velocity the controller saw [rad/s or m/s], shape (T, nv).
+        channels: the task's recorded channels, name -> array of shape (T, k) (for the
+            handling task: ``box_pose``, ``tool_pos_left``, ``tool_pos_right``,
+            ``wrench_left``, ``wrench_right``).
+        channel_columns: channel name -> its k column names (``("x", "y", "z", ...)``).
         compute_time_s: wall time of each controller call [s], shape (T,).
         joint_names: the nv joint names, unique.
         groups: group name -> joint index tuple; has "left" and "right" (and usually "torso",
@@ -122,7 +115,7 @@ class SimResult:
         tau_max: torque limit [N m or N], shape (nv,), > 0.
         controller: the controller's registry name.
         seed: the run's random seed.
-        dt_control_s: control period [s], > 0.
+        control_dt_s: control period [s], > 0.
         scenario: the resolved scenario, JSON data.
         metrics: metric name -> value (filled by the caller, e.g. with
             :func:`dualarm.metrics.compute_all` and :meth:`with_metrics`).
@@ -139,12 +132,10 @@ class SimResult:
     q_ref: NDArray[np.float64]
     v_ref: NDArray[np.float64]
     a_ref: NDArray[np.float64]
-    box_pose: NDArray[np.float64]
-    box_target: NDArray[np.float64]
-    tool_pos_left: NDArray[np.float64]
-    tool_pos_right: NDArray[np.float64]
-    wrench_left: NDArray[np.float64]
-    wrench_right: NDArray[np.float64]
+    q_meas: NDArray[np.float64]
+    v_meas: NDArray[np.float64]
+    channels: dict[str, NDArray[np.float64]]
+    channel_columns: dict[str, tuple[str, ...]]
     compute_time_s: NDArray[np.float64]
     joint_names: tuple[str, ...]
     groups: dict[str, tuple[int, ...]]
@@ -155,7 +146,7 @@ class SimResult:
     tau_max: NDArray[np.float64]
     controller: str
     seed: int
-    dt_control_s: float
+    control_dt_s: float
     scenario: dict[str, Any] = field(default_factory=dict)
     metrics: dict[str, float] = field(default_factory=dict)
     info: dict[str, Any] = field(default_factory=dict)
@@ -171,12 +162,7 @@ class SimResult:
         for key in _JOINT_SERIES:
             dtype = bool if key == "tau_saturated" else float
             arrays[key] = _as_array(getattr(self, key), key, dtype, (n_steps, nv), "(T, nv)")
-        for key, columns in _VECTOR_SERIES.items():
-            width = len(columns)
-            arrays[key] = _as_array(
-                getattr(self, key), key, float, (n_steps, width), f"(T, {width})"
-            )
-        arrays["box_target"] = _as_array(self.box_target, "box_target", float, (7,), "(7,)")
+        self._check_channels(n_steps)
         arrays["compute_time_s"] = _as_array(
             self.compute_time_s, "compute_time_s", float, (n_steps,), "(T,)"
         )
@@ -207,19 +193,42 @@ class SimResult:
             raise ConfigError(f"seed must be an int, got {self.seed!r}")
         object.__setattr__(self, "seed", int(self.seed))
         try:
-            dt = float(self.dt_control_s)
+            dt = float(self.control_dt_s)
         except (TypeError, ValueError):
             dt = math.nan
         if not (math.isfinite(dt) and dt > 0.0):
             raise ConfigError(
-                f"dt_control_s must be a finite number > 0 [s], got {self.dt_control_s!r}"
+                f"control_dt_s must be a finite number > 0 [s], got {self.control_dt_s!r}"
             )
-        object.__setattr__(self, "dt_control_s", dt)
+        object.__setattr__(self, "control_dt_s", dt)
         for key in ("scenario", "info"):
             object.__setattr__(self, key, _json_dict(getattr(self, key), key))
         object.__setattr__(self, "metrics", _metrics_dict(self.metrics))
 
     # ------------------------------------------------------------------ validation helpers
+
+    def _check_channels(self, n_steps: int) -> None:
+        if not isinstance(self.channels, Mapping) or not isinstance(self.channel_columns, Mapping):
+            raise ConfigError("channels and channel_columns must be dicts keyed by channel name")
+        if set(self.channels) != set(self.channel_columns):
+            raise ConfigError(
+                f"channels {sorted(self.channels)} and channel_columns "
+                f"{sorted(self.channel_columns)} must name the same channels"
+            )
+        channels: dict[str, np.ndarray] = {}
+        columns: dict[str, tuple[str, ...]] = {}
+        for name, value in self.channels.items():
+            if not isinstance(name, str) or not name or _SEP in name:
+                raise ConfigError(f"channel names must be non-empty str without {_SEP!r}: {name!r}")
+            cols = tuple(str(c) for c in self.channel_columns[name])
+            if not cols or len(set(cols)) != len(cols):
+                raise ConfigError(f"channel {name!r} needs unique column names, got {cols}")
+            arr = _as_array(value, f"channels[{name!r}]", float, (n_steps, len(cols)),
+                            f"(T, {len(cols)})")  # fmt: skip
+            arr.setflags(write=False)
+            channels[name], columns[name] = arr, cols
+        object.__setattr__(self, "channels", channels)
+        object.__setattr__(self, "channel_columns", columns)
 
     @staticmethod
     def _check_joint_names(value: Any) -> tuple[str, ...]:
@@ -327,8 +336,8 @@ class SimResult:
             arr = getattr(self, key)
             for j, name in enumerate(self.joint_names):
                 columns[f"{key}{_SEP}{name}"] = arr[:, j]
-        for key, suffixes in _VECTOR_SERIES.items():
-            arr = getattr(self, key)
+        for key, suffixes in self.channel_columns.items():
+            arr = self.channels[key]
             for j, suffix in enumerate(suffixes):
                 columns[f"{key}{_SEP}{suffix}"] = arr[:, j]
         columns["compute_time_s"] = self.compute_time_s
@@ -355,9 +364,9 @@ class SimResult:
             _META_PREFIX + "run": {
                 "controller": self.controller,
                 "seed": self.seed,
-                "dt_control_s": self.dt_control_s,
-                "box_target": self.box_target.tolist(),
+                "control_dt_s": self.control_dt_s,
             },
+            _META_PREFIX + "channels": {k: list(v) for k, v in self.channel_columns.items()},
             _META_PREFIX + "scenario": self.scenario,
             _META_PREFIX + "metrics": self.metrics,
             _META_PREFIX + "info": self.info,
@@ -377,7 +386,7 @@ class SimResult:
             raise ConfigError(f"{str(path)!r} is not a readable Parquet file: {exc}") from exc
         raw = table.schema.metadata or {}
         meta: dict[str, Any] = {}
-        for key in ("format", "robot", "run", "scenario", "metrics", "info"):
+        for key in ("format", "robot", "run", "channels", "scenario", "metrics", "info"):
             blob = raw.get((_META_PREFIX + key).encode())
             if blob is None:
                 raise ConfigError(
@@ -407,11 +416,11 @@ class SimResult:
         series: dict[str, Any] = {"t": column("t"), "compute_time_s": column("compute_time_s")}
         for key in _JOINT_SERIES:
             series[key] = stack(key, names)
-        for key, suffixes in _VECTOR_SERIES.items():
-            series[key] = stack(key, suffixes)
+        channel_columns = {k: tuple(v) for k, v in meta["channels"].items()}
         return cls(
             **series,
-            box_target=np.asarray(run["box_target"], dtype=float),
+            channels={k: stack(k, cols) for k, cols in channel_columns.items()},
+            channel_columns=channel_columns,
             joint_names=names,
             groups={k: tuple(v) for k, v in robot["groups"].items()},
             pairs=tuple(tuple(p) for p in robot["pairs"]),
@@ -421,7 +430,7 @@ class SimResult:
             tau_max=np.asarray(robot["tau_max"], dtype=float),
             controller=run["controller"],
             seed=run["seed"],
-            dt_control_s=run["dt_control_s"],
+            control_dt_s=run["control_dt_s"],
             scenario=meta["scenario"],
             metrics=meta["metrics"],
             info=meta["info"],

@@ -13,7 +13,7 @@ from collections import deque
 import numpy as np
 from numpy.typing import NDArray
 
-from dualarm.errors import ConfigError
+from dualarm.sim.config import SensingSection
 
 __all__ = ["Sensor"]
 
@@ -21,9 +21,12 @@ __all__ = ["Sensor"]
 class Sensor:
     """Encoder noise, filtered-difference velocity and an optional delay of k periods.
 
+    Build it with :meth:`from_section`: the ``[sensing]`` table holds the defaults and the
+    checks of these values.
+
     Args:
         nv: number of joints.
-        dt_s: control period [s].
+        control_dt_s: control period [s].
         encoder_noise_rad: standard deviation of the encoder noise [rad], >= 0.
         velocity_filter_hz: cutoff of the first-order low-pass on the difference [Hz], > 0.
         delay_steps: measurement delay in control periods, >= 0.
@@ -33,30 +36,51 @@ class Sensor:
     def __init__(
         self,
         nv: int,
-        dt_s: float,
+        control_dt_s: float,
         encoder_noise_rad: float,
         velocity_filter_hz: float,
         delay_steps: int,
         rng: np.random.Generator,
     ) -> None:
-        if encoder_noise_rad < 0 or not np.isfinite(encoder_noise_rad):
-            raise ConfigError(f"encoder_noise_rad must be >= 0, got {encoder_noise_rad!r}")
-        if velocity_filter_hz <= 0 or not np.isfinite(velocity_filter_hz):
-            raise ConfigError(f"velocity_filter_hz must be > 0, got {velocity_filter_hz!r}")
-        if delay_steps < 0 or int(delay_steps) != delay_steps:
-            raise ConfigError(f"delay_steps must be an integer >= 0, got {delay_steps!r}")
         self.nv = nv
-        self.dt_s = float(dt_s)
+        self.control_dt_s = float(control_dt_s)
         self.sigma = float(encoder_noise_rad)
-        self.alpha = float(np.exp(-2.0 * np.pi * velocity_filter_hz * dt_s))
+        self.alpha = float(np.exp(-2.0 * np.pi * velocity_filter_hz * control_dt_s))
         self.delay_steps = int(delay_steps)
         self.rng = rng
         self._q_prev: NDArray[np.float64] | None = None
         self._v = np.zeros(nv)
         self._queue: deque[tuple[NDArray[np.float64], NDArray[np.float64]]] = deque()
 
-    def reset(self, q0: NDArray[np.float64], v0: NDArray[np.float64] | None = None) -> None:
-        """Start from a known state (the filter at v0, the delay line full of it)."""
+    @classmethod
+    def from_section(
+        cls, section: SensingSection, nv: int, control_dt_s: float, rng: np.random.Generator
+    ) -> Sensor:
+        """The sensor a validated ``[sensing]`` table describes, for nv joints."""
+        return cls(
+            nv,
+            control_dt_s,
+            section.encoder_noise_rad,
+            section.velocity_filter_hz,
+            section.delay_steps,
+            rng,
+        )
+
+    def reset(
+        self,
+        q0: NDArray[np.float64],
+        v0: NDArray[np.float64] | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        """Start from a known state (the filter at v0, the delay line full of it).
+
+        Args:
+            q0: true joint positions [rad] to start from.
+            v0: the velocity estimate to start from (default 0).
+            rng: a new noise generator (None: keep the current one).
+        """
+        if rng is not None:
+            self.rng = rng
         self._q_prev = np.array(q0, dtype=float)
         self._v = np.zeros(self.nv) if v0 is None else np.array(v0, dtype=float)
         self._queue = deque([(self._q_prev.copy(), self._v.copy())] * self.delay_steps)
@@ -64,12 +88,16 @@ class Sensor:
     def measure(
         self, q_true: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """One control period's measurement ``(q_m, v_m)`` of the true joint positions."""
+        """One control period's measurement ``(q_m, v_m)`` of the true joint positions ``q_true``.
+
+        Returns measured positions [rad] and the filtered-difference velocity [rad/s], as the
+        controller sees them (``delay_steps`` periods old).
+        """
         q_m = q_true + (self.rng.normal(0.0, self.sigma, self.nv) if self.sigma > 0 else 0.0)
         q_prev = q_m if self._q_prev is None else self._q_prev
         if self._q_prev is None:
             self.reset(q_m)
-        v_raw = (q_m - q_prev) / self.dt_s
+        v_raw = (q_m - q_prev) / self.control_dt_s
         self._v = self.alpha * self._v + (1.0 - self.alpha) * v_raw
         self._q_prev = q_m
         if self.delay_steps == 0:

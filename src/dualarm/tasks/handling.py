@@ -6,25 +6,273 @@ box, each seeded from the previous one. Between waypoints the box moves on a str
 (slerp in orientation) with IK on every knot, timed by the three-phase profile of the path
 parameter (``plan_box_path``), so the closed chain is respected along the whole motion and all
 joints arrive together (see :mod:`dualarm.planning.task_path` for why not ``plan_path``).
+
+In the plant the box is a free body welded to both tool frames (:mod:`dualarm.tasks.box`).
+Each step the task records the box pose, both grasp points and both weld wrenches, and stops
+the run (when the safety rules say so) if a gripper's force exceeds the grip limit.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, field_validator
 
+from dualarm._schema import Pose6, PositiveReal, Vector3
+from dualarm.dynamics import Dynamics
 from dualarm.planning.ik import DualArmIK, pose_from_xyzrpy
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot.model import RobotModel
-from dualarm.sim.plant import BoxSpec
+from dualarm.sim.plant import Plant
+from dualarm.sim.result import (
+    BOX_POSE_COLUMNS,
+    POSITION_COLUMNS,
+    WRENCH_COLUMNS,
+    SimResult,
+)
+from dualarm.sim.stop import Stop
+from dualarm.tasks import handling_metrics
+from dualarm.tasks.base import JointValues, MotionSection, joint_configuration, named_or_joints
+from dualarm.tasks.box import BoxSpec, WeldedBox, add_welded_box, quat_from_matrix
 
 if TYPE_CHECKING:
     from dualarm.tasks.scenario import Scenario
 
-__all__ = ["HandlingTask", "box_pose_vector", "build_handling_task", "controller_model"]
+__all__ = [
+    "HandlingSection",
+    "HandlingTask",
+    "box_pose_vector",
+    "build_handling_task",
+    "controller_model",
+]
+
+WELD_TIMECONST_S = 0.002
+
+
+class HandlingSection(MotionSection):
+    """``[task]`` with ``kind = "handling"`` (the default): the cooperative handling task.
+
+    Attributes:
+        box_size_m: box edge lengths along its x, y, z axes [m], each > 0.
+        box_mass_kg: box mass [kg], > 0.
+        box_com_offset_m: centre of mass in the box frame [m] (+y points toward the left
+            gripper, so a positive y loads the left arm more).
+        grasp_left: pose of the left tool frame in the box frame, ``[x, y, z, roll, pitch,
+            yaw]`` [m, rad] with R = Rz(yaw) Ry(pitch) Rx(roll).
+        grasp_right: the same for the right tool; None mirrors the left grasp through the
+            box's x-z plane (:func:`dualarm.planning.ik.mirror_grasp`).
+        waypoints: box poses ``[x, y, z, roll, pitch, yaw]`` [m, rad] in the world frame, at
+            least 2: the first is the pick pose where the run starts, the last the place pose.
+        start_pose: a named robot pose ("ready", "home") or joint values [rad or m]: the IK
+            seed, so the run starts in this configuration's neighbourhood.
+        (segment_duration_s, dwell_s: see :class:`~dualarm.tasks.base.MotionSection`.)
+    """
+
+    kind: Literal["handling"] = "handling"
+    start_pose: JointValues = "ready"
+    box_size_m: tuple[PositiveReal, PositiveReal, PositiveReal]
+    box_mass_kg: PositiveReal
+    box_com_offset_m: Vector3
+    grasp_left: Pose6
+    grasp_right: Pose6 | None = None
+    waypoints: tuple[Pose6, ...] = Field(min_length=2)
+
+    @field_validator("start_pose", mode="before")
+    @classmethod
+    def _named_or_joints(cls, value: Any) -> str | tuple[float, ...]:
+        return named_or_joints(value)
+
+    def start_configuration(self, robot: RobotModel) -> NDArray[np.float64]:
+        """The joint configuration ``start_pose`` names for ``robot``, shape (nv,).
+
+        Raises:
+            ConfigError: unknown pose name (listing the robot's poses), wrong length, or a
+                value outside the joint limits.
+        """
+        return joint_configuration(self.start_pose, robot, "task.start_pose")
+
+
+def box_pose_vector(pose: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(x, y, z, qw, qx, qy, qz) of a 4x4 pose."""
+    return np.concatenate([pose[:3, 3], quat_from_matrix(pose[:3, :3])])
+
+
+class HandlingTask:
+    """Both grippers carry one box along box waypoints (the :class:`~dualarm.tasks.Task`).
+
+    Args:
+        robot: the robot.
+        box: the held object.
+        grasp: "left"/"right" -> 4x4 tool pose in the box frame.
+        box_waypoints: 4x4 box poses, shape (K, 4, 4).
+        trajectory: the synchronised joint reference through the IK solutions.
+        grip_force_limit_n: a weld force above this is a safety event (the grip would slip).
+    """
+
+    kind: ClassVar[str] = "handling"
+    Section: ClassVar[type[HandlingSection]] = HandlingSection
+    channels: Mapping[str, tuple[str, ...]] = {
+        "box_pose": BOX_POSE_COLUMNS,
+        "tool_pos_left": POSITION_COLUMNS,
+        "tool_pos_right": POSITION_COLUMNS,
+        "wrench_left": WRENCH_COLUMNS,
+        "wrench_right": WRENCH_COLUMNS,
+    }
+
+    def __init__(  # noqa: PLR0913 - what the task is made of
+        self,
+        robot: RobotModel,
+        box: BoxSpec,
+        grasp: Mapping[str, NDArray[np.float64]],
+        box_waypoints: NDArray[np.float64],
+        trajectory: BoxPathTrajectory,
+        grip_force_limit_n: float,
+    ) -> None:
+        self.robot = robot
+        self.box = box
+        self.grasp = {side: np.asarray(grasp[side], dtype=float) for side in ("left", "right")}
+        self.box_waypoints = np.asarray(box_waypoints, dtype=float)
+        self.trajectory = trajectory
+        self.grip_force_limit_n = float(grip_force_limit_n)
+        self.box_target = box_pose_vector(self.box_waypoints[-1])
+        self._box: WeldedBox | None = None
+        self._force_n = {"left": 0.0, "right": 0.0}
+
+    # ----------------------------------------------------------------- what it is
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
+        """IK on the scenario's box waypoints, then the synchronised joint plan.
+
+        Raises:
+            UnreachablePose: a box waypoint cannot be held within the joint limits.
+            InfeasibleTrajectory: a segment duration is shorter than the limits allow.
+        """
+        robot = robot or scenario.load_robot()
+        section = scenario.task
+        if not isinstance(section, HandlingSection):
+            raise TypeError(f"HandlingTask needs a handling [task], got kind {section.kind!r}")
+        grasp_left = pose_from_xyzrpy(section.grasp_left)
+        grasp_right = None if section.grasp_right is None else pose_from_xyzrpy(section.grasp_right)
+        ik = DualArmIK(robot, grasp_left, grasp_right)
+        seed = section.start_configuration(robot)
+        planner = scenario.planner
+        dwell = section.dwell_s
+        trajectory = plan_box_path(
+            ik,
+            [list(w) for w in section.waypoints],
+            np.asarray(seed, dtype=float),
+            robot.limits,
+            dwell=dwell if isinstance(dwell, (int, float)) else list(dwell),
+            accel_scale=planner.accel_scale,
+            durations=(
+                None if section.segment_duration_s is None else list(section.segment_duration_s)
+            ),
+        )
+        return cls(
+            robot=robot,
+            box=BoxSpec(
+                _vec3(section.box_size_m),
+                float(section.box_mass_kg),
+                _vec3(section.box_com_offset_m),
+            ),
+            grasp=ik.grasp,
+            box_waypoints=np.array([pose_from_xyzrpy(w) for w in section.waypoints]),
+            trajectory=trajectory,
+            grip_force_limit_n=scenario.safety.grip_force_limit_n,
+        )
+
+    @property
+    def reference(self) -> BoxPathTrajectory:
+        """The joint reference (the box path's joint trajectory)."""
+        return self.trajectory
+
+    @property
+    def joint_waypoints(self) -> NDArray[np.float64]:
+        """The IK solution at each box waypoint, shape (K, nv)."""
+        return self.trajectory.waypoints
+
+    @property
+    def q0(self) -> NDArray[np.float64]:
+        """The initial joint configuration (the pick pose)."""
+        return self.trajectory.waypoints[0]
+
+    @property
+    def grasp_left(self) -> NDArray[np.float64]:
+        """4x4 pose of the left tool frame in the box frame."""
+        return self.grasp["left"]
+
+    @property
+    def grasp_right(self) -> NDArray[np.float64]:
+        """4x4 pose of the right tool frame in the box frame."""
+        return self.grasp["right"]
+
+    def info(self) -> dict[str, Any]:
+        """The task's constants for the result: kind and target box pose."""
+        return {"kind": self.kind, "box_target": self.box_target.tolist()}
+
+    # ----------------------------------------------------------------- in the loop
+    def build(self, spec: mujoco.MjSpec) -> None:
+        """Add the box, held by both tools at the pick pose, and its two welds."""
+        add_welded_box(spec, self.robot, self.box, self.grasp, self.q0, WELD_TIMECONST_S)
+
+    def initialize(self, plant: Plant, rng: np.random.Generator) -> None:
+        """Put the box on the grippers (the robot is at q0, at rest)."""
+        del rng  # the handling task draws nothing at reset
+        self._box = WeldedBox(plant.model, self.robot, self.grasp["left"])
+        self._box.place_on_left_tool(plant.data)
+        mujoco.mj_forward(plant.model, plant.data)
+        self._force_n = {"left": 0.0, "right": 0.0}
+
+    def _welded(self) -> WeldedBox:
+        if self._box is None:
+            raise RuntimeError("HandlingTask.initialize(plant, rng) was not called")
+        return self._box
+
+    def after_step(self, plant: Plant, t_s: float) -> dict[str, NDArray[np.float64]]:
+        """Box pose, grasp points and weld wrenches after the step (see :attr:`channels`)."""
+        box = self._welded()
+        data = plant.data
+        wrench = box.wrenches(data)
+        for side in ("left", "right"):
+            f = wrench[side][:3]
+            self._force_n[side] = float(np.sqrt(f @ f))
+        return {
+            "box_pose": box.pose(data),
+            "tool_pos_left": data.xpos[box.tool_ids["left"]].copy(),
+            "tool_pos_right": data.xpos[box.tool_ids["right"]].copy(),
+            "wrench_left": wrench["left"],
+            "wrench_right": wrench["right"],
+        }
+
+    def should_stop(self, plant: Plant, t_s: float) -> Stop | None:
+        """A gripper force above the grip limit (the grip would slip), else None."""
+        for side in ("left", "right"):
+            force = self._force_n[side]
+            if force > self.grip_force_limit_n:
+                return Stop("grip_force", side, force)
+        return None
+
+    def box_pose_matrix(self, plant: Plant) -> NDArray[np.float64]:
+        """4x4 world pose of the box in ``plant``."""
+        return self._welded().pose_matrix(plant.data)
+
+    def controller_model(self, payload_known: bool) -> Dynamics:
+        """The controller's belief: the robot, plus the box when it is known."""
+        return controller_model(self, payload_known)
+
+    # ----------------------------------------------------------------- afterwards
+    def metrics(self, result: SimResult) -> dict[str, float]:
+        """Squeeze through the box and the final placement errors (see handling_metrics)."""
+        return handling_metrics.compute_all(result)
+
+
+def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
+    """The handling task of a scenario (:meth:`HandlingTask.from_scenario`)."""
+    return HandlingTask.from_scenario(scenario, robot)
 
 
 def _vec3(values: Any) -> tuple[float, float, float]:
@@ -32,94 +280,18 @@ def _vec3(values: Any) -> tuple[float, float, float]:
     return (x, y, z)
 
 
-def box_pose_vector(pose: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(x, y, z, qw, qx, qy, qz) of a 4x4 pose."""
-    import mujoco
-
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(pose[:3, :3]).reshape(9))
-    return np.concatenate([pose[:3, 3], quat])
-
-
-@dataclass(frozen=True, eq=False)
-class HandlingTask:
-    """Everything the handling run needs that does not depend on the controller.
-
-    Attributes:
-        robot: the robot.
-        box: the held object.
-        grasp_left, grasp_right: 4x4 tool poses in the box frame.
-        box_waypoints: 4x4 box poses, shape (K, 4, 4).
-        joint_waypoints: IK solutions, shape (K, nv).
-        trajectory: the synchronised joint reference.
-        box_target: the place pose as (x, y, z, qw, qx, qy, qz).
-    """
-
-    robot: RobotModel
-    box: BoxSpec
-    grasp_left: NDArray[np.float64]
-    grasp_right: NDArray[np.float64]
-    box_waypoints: NDArray[np.float64]
-    joint_waypoints: NDArray[np.float64]
-    trajectory: BoxPathTrajectory
-    box_target: NDArray[np.float64]
-
-    @property
-    def q0(self) -> NDArray[np.float64]:
-        """The initial joint configuration (the pick pose)."""
-        return self.joint_waypoints[0]
-
-
-def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
-    """IK on the scenario's box waypoints, then the synchronised joint plan.
-
-    Raises:
-        UnreachablePose: a box waypoint cannot be held within the joint limits.
-        InfeasibleTrajectory: a segment duration is shorter than the limits allow.
-    """
-    robot = robot or scenario.load_robot()
-    task = scenario.task
-    grasp_left = pose_from_xyzrpy(task.grasp_left)
-    grasp_right = None if task.grasp_right is None else pose_from_xyzrpy(task.grasp_right)
-    ik = DualArmIK(robot, grasp_left, grasp_right)
-    seed = task.start_configuration(robot)
-    planner = scenario.planner
-    trajectory = plan_box_path(
-        ik,
-        [list(w) for w in task.waypoints],
-        np.asarray(seed, dtype=float),
-        robot.limits,
-        dwell=task.dwell_s if isinstance(task.dwell_s, (int, float)) else list(task.dwell_s),
-        accel_scale=planner.accel_scale,
-        durations=None if task.segment_duration_s is None else list(task.segment_duration_s),
-    )
-    box_poses = np.array([pose_from_xyzrpy(w) for w in task.waypoints])
-    return HandlingTask(
-        robot=robot,
-        box=BoxSpec(_vec3(task.box_size_m), float(task.box_mass_kg), _vec3(task.box_com_offset_m)),
-        grasp_left=ik.grasp["left"],
-        grasp_right=ik.grasp["right"],
-        box_waypoints=box_poses,
-        joint_waypoints=trajectory.waypoints,
-        trajectory=trajectory,
-        box_target=box_pose_vector(box_poses[-1]),
-    )
-
-
-def controller_model(task: HandlingTask, payload_known: bool) -> Any:
+def controller_model(task: HandlingTask, payload_known: bool) -> Dynamics:
     """The dynamics the controller believes in: the robot, plus the box when it is known.
 
     A known box is split between the two tool frames: each carries half its mass at the box's
     centre of mass, expressed in that tool's frame (exact for the static load of a centred box;
     an approximation of the closed chain otherwise).
     """
-    from dualarm.dynamics import Dynamics
-
     dyn = Dynamics(task.robot)
     if not payload_known:
         return dyn
     com_box = np.append(np.asarray(task.box.com_offset_m, float), 1.0)
-    for side, grasp in (("left", task.grasp_left), ("right", task.grasp_right)):
+    for side, grasp in task.grasp.items():
         com_tool = (np.linalg.inv(grasp) @ com_box)[:3]
         dyn = dyn.with_payload(0.5 * task.box.mass_kg, frame=side, com_offset_m=com_tool)
     return dyn

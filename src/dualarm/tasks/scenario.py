@@ -30,25 +30,38 @@ import math
 import sys
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal, NamedTuple
+from typing import TYPE_CHECKING, Annotated, Any, Literal, NamedTuple, Union
 
-import numpy as np
-from numpy.typing import NDArray
 from pydantic import (
     BaseModel,
-    ConfigDict,
     Field,
     PrivateAttr,
-    StrictBool,
-    StrictInt,
     StrictStr,
     ValidationError,
     field_validator,
     model_validator,
 )
 
+from dualarm._schema import (
+    PositiveReal,
+    Section,
+    format_value,
+)
+from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.robot.loader import BUILTIN_ROBOTS
+from dualarm.sim.config import (
+    DisturbanceSection,
+    MismatchSection,
+    SafetySection,
+    SensingSection,
+    TimingSection,
+    VibrationSection,
+)
+from dualarm.tasks.base import TaskSection
+from dualarm.tasks.registry import DEFAULT_TASK, TASKS
+
+ParamValue = bool | int | float | str | list[bool | int | float | str]
 
 if TYPE_CHECKING:
     from dualarm.robot.model import RobotModel
@@ -80,38 +93,8 @@ __all__ = [
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
 """The folder of the scenarios shipped with the package (``dualarm/scenarios/*.toml``)."""
 
-_DT_MULTIPLE_RTOL = 1e-9
 
-# Scalar types. Strict: a TOML string or bool is never silently read as a number. Ints are
-# accepted where floats are expected (TOML ``5`` for ``5.0``); NaN and infinity are rejected.
-Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
-PositiveReal = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
-NonNegativeReal = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
-Vector3 = tuple[Real, Real, Real]
-Pose6 = tuple[Real, Real, Real, Real, Real, Real]
-ParamValue = bool | int | float | str | list[bool | int | float | str]
-
-
-class _Section(BaseModel):
-    """Base of every scenario table: unknown keys are errors, instances are immutable."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _fmt(value: Any) -> str:
-    """A short, readable rendering of an input value for error messages."""
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    return repr(value)
-
-
-class RobotSection(_Section):
+class RobotSection(Section):
     """``[robot]``: which robot, and whether it stands on a planar carrier.
 
     Attributes:
@@ -146,249 +129,7 @@ class RobotSection(_Section):
         return load_robot(self.name, carrier=None if self.carrier == "none" else self.carrier)
 
 
-class TaskSection(_Section):
-    """``[task]``: the cooperative handling task (paper section 4).
-
-    Attributes:
-        box_size_m: box edge lengths along its x, y, z axes [m], each > 0.
-        box_mass_kg: box mass [kg], > 0.
-        box_com_offset_m: centre of mass in the box frame [m] (+y points toward the left
-            gripper, so a positive y loads the left arm more).
-        grasp_left: pose of the left tool frame in the box frame, ``[x, y, z, roll, pitch,
-            yaw]`` [m, rad] with R = Rz(yaw) Ry(pitch) Rx(roll).
-        grasp_right: the same for the right tool; None mirrors the left grasp through the
-            box's x-z plane (:func:`dualarm.planning.ik.mirror_grasp`).
-        start_pose: a named robot pose ("ready", "home") or joint values [rad or m]: the IK
-            seed, so the run starts in this configuration's neighbourhood.
-        waypoints: box poses ``[x, y, z, roll, pitch, yaw]`` [m, rad] in the world frame, at
-            least 2: the first is the pick pose where the run starts, the last the place pose.
-        segment_duration_s: one duration per segment [s], each > 0; None: each segment as fast
-            as the planner allows.
-        dwell_s: rest [s] >= 0. A number rests that long at every intermediate waypoint (as
-            ``plan_path(dwell=...)``); a list gives the rest at every waypoint (entry 0 before
-            the first segment, the last entry holds the place pose at the end).
-    """
-
-    box_size_m: tuple[PositiveReal, PositiveReal, PositiveReal]
-    box_mass_kg: PositiveReal
-    box_com_offset_m: Vector3
-    grasp_left: Pose6
-    grasp_right: Pose6 | None = None
-    start_pose: StrictStr | tuple[Real, ...] = "ready"
-    waypoints: tuple[Pose6, ...] = Field(min_length=2)
-    segment_duration_s: tuple[PositiveReal, ...] | None = None
-    dwell_s: NonNegativeReal | tuple[NonNegativeReal, ...] = 0.5
-
-    @field_validator("start_pose", mode="before")
-    @classmethod
-    def _named_or_joints(cls, value: Any) -> str | tuple[float, ...]:
-        if isinstance(value, str) and value:
-            return value
-        if (
-            isinstance(value, (list, tuple))
-            and value
-            and all(_is_number(v) and math.isfinite(v) for v in value)
-        ):
-            return tuple(float(v) for v in value)
-        raise ValueError(
-            "must be a named robot pose (e.g. 'ready', 'home') or a non-empty list of finite "
-            f"joint values [rad or m]; got {_fmt(value)}"
-        )
-
-    @field_validator("dwell_s", mode="before")
-    @classmethod
-    def _dwell(cls, value: Any) -> float | tuple[float, ...]:
-        def ok(v: Any) -> bool:
-            return _is_number(v) and math.isfinite(v) and v >= 0
-
-        if ok(value):
-            return float(value)
-        if isinstance(value, (list, tuple)) and all(ok(v) for v in value):
-            return tuple(float(v) for v in value)
-        raise ValueError(
-            f"must be a rest time [s] >= 0 or a list of them (one per waypoint); got {_fmt(value)}"
-        )
-
-    @model_validator(mode="after")
-    def _lengths_agree(self) -> TaskSection:
-        k = len(self.waypoints)
-        if self.segment_duration_s is not None and len(self.segment_duration_s) != k - 1:
-            raise ValueError(
-                f"task.segment_duration_s has {len(self.segment_duration_s)} entries; it needs "
-                f"one per segment: len(task.waypoints) - 1 = {k - 1}"
-            )
-        if isinstance(self.dwell_s, tuple) and len(self.dwell_s) != k:
-            raise ValueError(
-                f"task.dwell_s has {len(self.dwell_s)} entries; a list needs one per waypoint: "
-                f"len(task.waypoints) = {k} (or give one number for every intermediate "
-                "waypoint)"
-            )
-        return self
-
-    @property
-    def dwell_per_waypoint_s(self) -> tuple[float, ...]:
-        """Rest at each waypoint [s], one entry per waypoint.
-
-        A single number rests at the intermediate waypoints only, as ``plan_path`` does.
-        """
-        k = len(self.waypoints)
-        if isinstance(self.dwell_s, tuple):
-            return self.dwell_s
-        return (0.0,) + (float(self.dwell_s),) * (k - 2) + (0.0,)
-
-    @property
-    def duration_s(self) -> float | None:
-        """Total run time [s]: segment durations plus dwells.
-
-        None when the segments are planned as fast as the limits allow (the length is then
-        known only after planning).
-        """
-        if self.segment_duration_s is None:
-            return None
-        return float(sum(self.segment_duration_s) + sum(self.dwell_per_waypoint_s))
-
-    def start_configuration(self, robot: RobotModel) -> NDArray[np.float64]:
-        """The joint configuration ``start_pose`` names for ``robot``, shape (nv,).
-
-        Raises:
-            ConfigError: unknown pose name (listing the robot's poses), wrong length, or a
-                value outside the joint limits.
-        """
-        if isinstance(self.start_pose, str):
-            if self.start_pose not in robot.poses:
-                raise ConfigError(
-                    f"task.start_pose: unknown pose {self.start_pose!r} for robot "
-                    f"{robot.name!r}; valid: {', '.join(robot.poses)}, or a list of "
-                    f"{robot.nv} joint values"
-                )
-            return np.array(robot.pose(self.start_pose), dtype=float)
-        q = np.array(self.start_pose, dtype=float)
-        if q.shape != (robot.nv,):
-            raise ConfigError(
-                f"task.start_pose has {q.size} joint values; robot {robot.name!r} has "
-                f"{robot.nv} joints ({', '.join(robot.joint_names)})"
-            )
-        lim = robot.limits
-        bad = np.flatnonzero((q < lim.q_min) | (q > lim.q_max))
-        if bad.size:
-            i = int(bad[0])
-            raise ConfigError(
-                f"task.start_pose[{i}] ({robot.joint_names[i]}) = {q[i]:g} is outside "
-                f"[{lim.q_min[i]:g}, {lim.q_max[i]:g}]"
-            )
-        return q
-
-
-class VibrationSection(_Section):
-    """``[disturbance.vibration]``: base vibration ``a_base(t) = A sin(2 pi f t) d``.
-
-    Attributes:
-        amplitude_mps2: A [m/s^2] >= 0 (0 switches the vibration off).
-        frequency_hz: f [Hz] > 0.
-        direction: d in the world frame, any nonzero length (normalised when used, kept as
-            given here; see :attr:`unit_direction`).
-    """
-
-    amplitude_mps2: NonNegativeReal = 0.0
-    frequency_hz: PositiveReal = 5.0
-    direction: Vector3 = (0.0, 0.0, 1.0)
-
-    @field_validator("direction")
-    @classmethod
-    def _nonzero(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
-        if math.hypot(*value) <= 1e-12:
-            raise ValueError(f"must have a nonzero length; got {_fmt(value)}")
-        return value
-
-    @property
-    def unit_direction(self) -> tuple[float, float, float]:
-        """``direction`` scaled to unit length."""
-        n = math.hypot(*self.direction)
-        x, y, z = (c / n for c in self.direction)
-        return (x, y, z)
-
-
-class DisturbanceSection(_Section):
-    """``[disturbance]``: disturbances acting on the plant (only ``vibration`` so far)."""
-
-    vibration: VibrationSection = VibrationSection()
-
-
-class MismatchSection(_Section):
-    """``[mismatch]``: how the plant differs from the controller's model.
-
-    Attributes:
-        payload_known: whether the controller's model includes the box.
-        mass_scale_range: (low, high), 0 < low <= high: the plant's link masses and inertias
-            are scaled by seeded random factors drawn from this range.
-        viscous_damping_nms: viscous joint friction in the plant [N m s/rad] >= 0.
-        coulomb_friction_nm: Coulomb joint friction in the plant [N m] >= 0.
-    """
-
-    payload_known: StrictBool = False
-    mass_scale_range: tuple[PositiveReal, PositiveReal] = (0.9, 1.1)
-    viscous_damping_nms: NonNegativeReal = 0.0
-    coulomb_friction_nm: NonNegativeReal = 0.0
-
-    @field_validator("mass_scale_range")
-    @classmethod
-    def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
-        if value[0] > value[1]:
-            raise ValueError(f"must be (low, high) with 0 < low <= high; got {_fmt(value)}")
-        return value
-
-
-class SensingSection(_Section):
-    """``[sensing]``: what the controller measures.
-
-    Attributes:
-        encoder_noise_rad: standard deviation of the joint angle noise [rad] >= 0.
-        velocity_filter_hz: cutoff [Hz] > 0 of the first-order low-pass filter on the
-            finite-difference velocity.
-        delay_steps: measurement delay in control periods, >= 0.
-    """
-
-    encoder_noise_rad: NonNegativeReal = 1e-5
-    velocity_filter_hz: PositiveReal = 50.0
-    delay_steps: Annotated[StrictInt, Field(ge=0)] = 0
-
-
-class TimingSection(_Section):
-    """``[timing]``: physics step and control period (a whole number of physics steps).
-
-    Attributes:
-        physics_dt_s: MuJoCo time step [s] > 0.
-        control_dt_s: control period [s] > 0, an integer multiple of ``physics_dt_s``.
-        settle_s: the controller holds the start pose this long before t = 0 [s] >= 0,
-            simulated but not recorded: the run starts from the robot holding the box at
-            rest, as the paper's task does, not from the instant its weight appears.
-    """
-
-    physics_dt_s: PositiveReal = 0.0005
-    control_dt_s: PositiveReal = 0.001
-    settle_s: NonNegativeReal = 2.0
-
-    @model_validator(mode="after")
-    def _control_spans_whole_steps(self) -> TimingSection:
-        n = round(self.control_dt_s / self.physics_dt_s)
-        if n < 1 or abs(self.control_dt_s - n * self.physics_dt_s) > (
-            _DT_MULTIPLE_RTOL * self.control_dt_s
-        ):
-            raise ValueError(
-                f"timing.control_dt_s = {self.control_dt_s:g} is not a multiple of "
-                f"timing.physics_dt_s = {self.physics_dt_s:g} (ratio "
-                f"{self.control_dt_s / self.physics_dt_s:.6g}); the control period must be a "
-                "whole number (>= 1) of physics steps"
-            )
-        return self
-
-    @property
-    def substeps(self) -> int:
-        """Physics steps per control period."""
-        return round(self.control_dt_s / self.physics_dt_s)
-
-
-class PlannerSection(_Section):
+class PlannerSection(Section):
     """``[planner]``: the synchronised three-phase planner.
 
     Attributes:
@@ -400,21 +141,7 @@ class PlannerSection(_Section):
     accel_scale: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = 0.8
 
 
-class SafetySection(_Section):
-    """``[safety]``: conditions that stop a run (a trial that stops is not *placed*).
-
-    Attributes:
-        accel_stop_ratio: stop when a measured |a| exceeds this times ``a_max``; > 1.
-        torque_saturation_stop_s: stop when a joint torque stays saturated this long [s] > 0.
-        grip_force_limit_n: stop when a gripper force exceeds this slip limit [N] > 0.
-    """
-
-    accel_stop_ratio: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=1)] = 1.5
-    torque_saturation_stop_s: PositiveReal = 0.1
-    grip_force_limit_n: PositiveReal = 200.0
-
-
-class SuccessSection(_Section):
+class SuccessSection(Section):
     """``[success]``: when a placed box counts as *correct*.
 
     Attributes:
@@ -427,9 +154,16 @@ class SuccessSection(_Section):
 
 
 def _controller_registry() -> dict[str, Any]:
-    from dualarm.control import CONTROLLERS
-
     return dict(CONTROLLERS)
+
+
+if TYPE_CHECKING:
+    AnyTaskSection = TaskSection
+else:
+    AnyTaskSection = Annotated[
+        Union[tuple(cls.Section for cls in TASKS.values())],  # noqa: UP007 - built at runtime
+        Field(discriminator="kind"),
+    ]
 
 
 def _param_value(value: Any) -> bool | int | float | str | None:
@@ -441,7 +175,7 @@ def _param_value(value: Any) -> bool | int | float | str | None:
     return None
 
 
-class Scenario(_Section):
+class Scenario(Section):
     """A complete, validated scenario (see the module docstring for the TOML layout).
 
     Build one with :func:`load_scenario` (a file or a shipped name) or
@@ -461,7 +195,7 @@ class Scenario(_Section):
     name: Annotated[StrictStr, Field(min_length=1)]
     description: StrictStr = ""
     robot: RobotSection = RobotSection()
-    task: TaskSection
+    task: AnyTaskSection
     disturbance: DisturbanceSection = DisturbanceSection()
     mismatch: MismatchSection = MismatchSection()
     sensing: SensingSection = SensingSection()
@@ -473,11 +207,19 @@ class Scenario(_Section):
 
     _source: str | None = PrivateAttr(default=None)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _default_task_kind(cls, data: Any) -> Any:
+        task = data.get("task") if isinstance(data, Mapping) else None
+        if isinstance(task, Mapping) and "kind" not in task:
+            data = {**data, "task": {"kind": DEFAULT_TASK, **task}}
+        return data
+
     @field_validator("controllers", mode="before")
     @classmethod
     def _known_controllers(cls, value: Any) -> dict[str, dict[str, ParamValue]]:
         if not isinstance(value, Mapping):
-            raise ValueError(f"must be a table of controller tables; got {_fmt(value)}")
+            raise ValueError(f"must be a table of controller tables; got {format_value(value)}")
         registry = _controller_registry()
         out: dict[str, dict[str, ParamValue]] = {}
         for ctrl, table in value.items():
@@ -487,7 +229,7 @@ class Scenario(_Section):
                 )
             if not isinstance(table, Mapping):
                 raise ValueError(
-                    f"controllers.{ctrl}: must be a table of parameters; got {_fmt(table)}"
+                    f"controllers.{ctrl}: must be a table of parameters; got {format_value(table)}"
                 )
             valid = registry[ctrl].Params.field_names()
             params: dict[str, ParamValue] = {}
@@ -508,7 +250,7 @@ class Scenario(_Section):
                         continue
                 raise ValueError(
                     f"controllers.{ctrl}.{key}: must be a finite number, bool, string or a "
-                    f"list of them; got {_fmt(item)}"
+                    f"list of them; got {format_value(item)}"
                 )
             out[str(ctrl)] = params
         return out
@@ -535,7 +277,7 @@ class Scenario(_Section):
         label = Path(source).name if source is not None else "<scenario>"
         raw = _deep_copy(data)
         if not isinstance(raw, dict):
-            raise ConfigError(f"{label}: a scenario must be a table, got {_fmt(data)}")
+            raise ConfigError(f"{label}: a scenario must be a table, got {format_value(data)}")
         applied = _apply_overrides(raw, overrides or {}, label)
         try:
             scenario = cls.model_validate(raw)
@@ -605,16 +347,33 @@ def _dotted(loc: tuple[int | str, ...]) -> str:
     return out
 
 
-def _section_at(path: tuple[int | str, ...]) -> type[BaseModel] | None:
-    """The section model at a location of the scenario table, or None."""
+def _section_at(
+    path: tuple[int | str, ...], task_kind: str = DEFAULT_TASK
+) -> type[BaseModel] | None:
+    """The section model at a location of the scenario table, or None.
+
+    ``task`` resolves to the section of the task ``task_kind`` (the table's ``kind``).
+    """
     model: type[BaseModel] = Scenario
     for part in path:
+        if model is Scenario and part == "task":
+            if task_kind not in TASKS:
+                return None
+            model = TASKS[task_kind].Section
+            continue
         field = model.model_fields.get(str(part)) if isinstance(part, str) else None
         sub = field.annotation if field is not None else None
         if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
             return None
         model = sub
     return model
+
+
+def _without_task_tag(loc: tuple[int | str, ...]) -> tuple[tuple[int | str, ...], str]:
+    """The error location without the task-kind tag pydantic inserts, and that kind."""
+    if len(loc) >= 2 and loc[0] == "task" and loc[1] in TASKS:
+        return ("task", *loc[2:]), str(loc[1])
+    return loc, DEFAULT_TASK
 
 
 def _related(key: str, where: str) -> bool:
@@ -630,11 +389,11 @@ def _related(key: str, where: str) -> bool:
 def _format_errors(exc: ValidationError, label: str, applied: tuple[str, ...]) -> str:
     lines = []
     for err in exc.errors():
-        loc = tuple(err["loc"])
+        loc, task_kind = _without_task_tag(tuple(err["loc"]))
         where = _dotted(loc)
         kind = err["type"]
         if kind == "extra_forbidden":
-            section = _section_at(loc[:-1])
+            section = _section_at(loc[:-1], task_kind)
             valid = ", ".join(section.model_fields) if section is not None else "?"
             table = f"[{_dotted(loc[:-1])}]" if loc[:-1] else "the top level"
             msg = f"unknown field; valid fields of {table}: {valid}"
@@ -645,7 +404,7 @@ def _format_errors(exc: ValidationError, label: str, applied: tuple[str, ...]) -
         else:
             msg = err["msg"]
             if kind not in ("missing",) and not isinstance(err.get("input"), (dict, Mapping)):
-                msg += f" (got {_fmt(err.get('input'))})"
+                msg += f" (got {format_value(err.get('input'))})"
         qualified = not where or msg.startswith(where)
         line = f"{label}: {msg}" if qualified else f"{label}: {where}: {msg}"
         hits = [k for k in applied if _related(k, where)]
@@ -694,9 +453,9 @@ def parse_override(text: str) -> Override:
     return Override(key, value)
 
 
-def _valid_children(path: tuple[str, ...]) -> tuple[str, ...] | None:
+def _valid_children(path: tuple[str, ...], task_kind: str) -> tuple[str, ...] | None:
     """The valid keys below a dotted path of the schema, or None when it is not a table."""
-    section = _section_at(path)
+    section = _section_at(path, task_kind)
     if section is not None:
         return tuple(section.model_fields)
     if path == ("controllers",):
@@ -724,8 +483,10 @@ def _apply_overrides(
             raise ConfigError(f"override key must be a non-empty dotted string, got {key!r}")
         parts = tuple(key.split("."))
         table = raw
+        # an unknown task kind has no schema to check against: validation reports the kind
+        unchecked = parts[0] == "task" and _task_kind(raw) not in TASKS
         for depth, part in enumerate(parts):
-            valid = _valid_children(parts[:depth])
+            valid = (part,) if unchecked else _valid_children(parts[:depth], _task_kind(raw))
             parent = ".".join(parts[:depth])
             if valid is None:
                 raise ConfigError(
@@ -745,10 +506,16 @@ def _apply_overrides(
             if not isinstance(child, dict):
                 raise ConfigError(
                     f"{label}: override {key!r}: {'.'.join(parts[: depth + 1])} in the file is "
-                    f"{_fmt(child)}, not a table"
+                    f"{format_value(child)}, not a table"
                 )
             table = child
     return tuple(overrides)
+
+
+def _task_kind(raw: Mapping[str, Any]) -> str:
+    task = raw.get("task")
+    kind = task.get("kind", DEFAULT_TASK) if isinstance(task, Mapping) else DEFAULT_TASK
+    return str(kind)
 
 
 def _deep_copy(value: Any) -> Any:

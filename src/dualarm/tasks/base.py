@@ -1,0 +1,204 @@
+"""The Task protocol and the scenario table every task's ``[task]`` section builds on.
+
+A task is what a run does with the robot, in the spirit of dm_control's ``Task``: it adds its
+own parts to the MuJoCo world, sets its initial state, supplies the joint reference, records
+its own channels each control step, may stop the run with a named reason, and computes its own
+metrics. The loop (:mod:`dualarm.sim.loop`) knows no task beyond this protocol, and the plant
+is the robot alone.
+
+To add a task: one file with a ``Section`` (a :class:`TaskSection` with its own ``kind``) and a
+class implementing :class:`Task`, plus its line in :data:`dualarm.tasks.registry.TASKS`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+from pydantic import StrictStr, field_validator, model_validator
+
+from dualarm._schema import NonNegativeReal, PositiveReal, Real, Section, format_value, is_number
+from dualarm.errors import ConfigError
+from dualarm.sim.loop import LoopTask, Stop
+
+if TYPE_CHECKING:
+    from dualarm.dynamics import Dynamics
+    from dualarm.robot.model import RobotModel
+    from dualarm.sim.result import SimResult
+    from dualarm.tasks.scenario import Scenario
+
+__all__ = [
+    "JointValues",
+    "MotionSection",
+    "Stop",
+    "Task",
+    "TaskSection",
+    "joint_configuration",
+    "named_or_joints",
+]
+
+JointValues = StrictStr | tuple[Real, ...]
+"""A named robot pose ("ready", "home") or one value per joint [rad or m]."""
+
+
+class TaskSection(Section):
+    """Base of every ``[task]`` table: ``kind`` names the task (a key of the task registry).
+
+    Attributes:
+        kind: the task, e.g. "handling" or "free_tracking".
+    """
+
+    kind: str
+
+
+class MotionSection(TaskSection):
+    """A task that moves through waypoints, resting at each: the timing fields they share.
+
+    Attributes:
+        segment_duration_s: one duration per segment [s], each > 0; None: each segment as fast
+            as the planner allows.
+        dwell_s: rest [s] >= 0. A number rests that long at every intermediate waypoint (as
+            ``plan_path(dwell=...)``); a list gives the rest at every waypoint (entry 0 before
+            the first segment, the last entry holds the final pose at the end).
+    """
+
+    segment_duration_s: tuple[PositiveReal, ...] | None = None
+    dwell_s: NonNegativeReal | tuple[NonNegativeReal, ...] = 0.5
+
+    @property
+    def n_waypoints(self) -> int:
+        """How many waypoints the task passes through (a subclass's ``waypoints``)."""
+        return len(getattr(self, "waypoints", ()))
+
+    @field_validator("dwell_s", mode="before")
+    @classmethod
+    def _dwell(cls, value: Any) -> float | tuple[float, ...]:
+        def ok(v: Any) -> bool:
+            return is_number(v) and math.isfinite(v) and v >= 0
+
+        if ok(value):
+            return float(value)
+        if isinstance(value, (list, tuple)) and all(ok(v) for v in value):
+            return tuple(float(v) for v in value)
+        raise ValueError(
+            "must be a rest time [s] >= 0 or a list of them (one per waypoint); got "
+            f"{format_value(value)}"
+        )
+
+    @model_validator(mode="after")
+    def _lengths_agree(self) -> MotionSection:
+        k = self.n_waypoints
+        if self.segment_duration_s is not None and len(self.segment_duration_s) != k - 1:
+            raise ValueError(
+                f"task.segment_duration_s has {len(self.segment_duration_s)} entries; it needs "
+                f"one per segment: len(task.waypoints) - 1 = {k - 1}"
+            )
+        if isinstance(self.dwell_s, tuple) and len(self.dwell_s) != k:
+            raise ValueError(
+                f"task.dwell_s has {len(self.dwell_s)} entries; a list needs one per waypoint: "
+                f"len(task.waypoints) = {k} (or give one number for every intermediate "
+                "waypoint)"
+            )
+        return self
+
+    @property
+    def dwell_per_waypoint_s(self) -> tuple[float, ...]:
+        """Rest at each waypoint [s], one entry per waypoint.
+
+        A single number rests at the intermediate waypoints only, as ``plan_path`` does.
+        """
+        k = self.n_waypoints
+        if isinstance(self.dwell_s, tuple):
+            return self.dwell_s
+        return (0.0,) + (float(self.dwell_s),) * (k - 2) + (0.0,)
+
+    @property
+    def duration_s(self) -> float | None:
+        """Total run time [s]: segment durations plus dwells.
+
+        None when the segments are planned as fast as the limits allow (the length is then
+        known only after planning).
+        """
+        if self.segment_duration_s is None:
+            return None
+        return float(sum(self.segment_duration_s) + sum(self.dwell_per_waypoint_s))
+
+
+def named_or_joints(value: Any) -> str | tuple[float, ...]:
+    """Validate a named pose or a list of joint values (for a ``mode="before"`` validator)."""
+    if isinstance(value, str) and value:
+        return value
+    if (
+        isinstance(value, (list, tuple))
+        and value
+        and all(is_number(v) and math.isfinite(v) for v in value)
+    ):
+        return tuple(float(v) for v in value)
+    raise ValueError(
+        "must be a named robot pose (e.g. 'ready', 'home') or a non-empty list of finite "
+        f"joint values [rad or m]; got {format_value(value)}"
+    )
+
+
+def joint_configuration(value: str | tuple[float, ...], robot: RobotModel, field: str) -> Any:
+    """The joint configuration a named pose or a list of joint values gives, shape (nv,).
+
+    Raises:
+        ConfigError: unknown pose name (listing the robot's poses), wrong length, or a value
+            outside the joint limits; the message names ``field``.
+    """
+    if isinstance(value, str):
+        if value not in robot.poses:
+            raise ConfigError(
+                f"{field}: unknown pose {value!r} for robot {robot.name!r}; valid: "
+                f"{', '.join(robot.poses)}, or a list of {robot.nv} joint values"
+            )
+        return np.array(robot.pose(value), dtype=float)
+    q = np.array(value, dtype=float)
+    if q.shape != (robot.nv,):
+        raise ConfigError(
+            f"{field} has {q.size} joint values; robot {robot.name!r} has {robot.nv} joints "
+            f"({', '.join(robot.joint_names)})"
+        )
+    lim = robot.limits
+    bad = np.flatnonzero((q < lim.q_min) | (q > lim.q_max))
+    if bad.size:
+        i = int(bad[0])
+        raise ConfigError(
+            f"{field}[{i}] ({robot.joint_names[i]}) = {q[i]:g} is outside "
+            f"[{lim.q_min[i]:g}, {lim.q_max[i]:g}]"
+        )
+    return q
+
+
+@runtime_checkable
+class Task(LoopTask, Protocol):
+    """What a task provides: the loop's part (:class:`dualarm.sim.loop.LoopTask`) plus these.
+
+    The loop's part: ``build(spec)``, ``initialize(plant, rng)``, ``reference``, ``q0``,
+    ``channels``, ``after_step(plant, t_s)``, ``should_stop(plant, t_s)`` and ``info()``.
+
+    Attributes:
+        kind: the registry name, as in the ``[task]`` table's ``kind``.
+        Section: the ``[task]`` table this task reads.
+        robot: the robot the task is planned for.
+    """
+
+    kind: ClassVar[str]
+    Section: ClassVar[type[TaskSection]]
+    robot: RobotModel
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, robot: RobotModel | None = None) -> Task:
+        """Build the task a scenario describes (planning included)."""
+        ...
+
+    def controller_model(self, payload_known: bool) -> Dynamics:
+        """The dynamics the controller believes in (the task's payload when it is known)."""
+        ...
+
+    def metrics(self, result: SimResult) -> Mapping[str, float]:
+        """The task's own metrics of a finished run (read from the result only)."""
+        ...

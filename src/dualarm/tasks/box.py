@@ -1,0 +1,209 @@
+"""The held box in the MuJoCo world: a free rigid body welded to both tool frames.
+
+:func:`add_welded_box` adds it to the plant's spec (a closed kinematic chain: one weld equality
+per gripper), and :class:`WeldedBox` reads it back each control step: the box pose, the grasp
+points, and the wrench each weld exerts on the box.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm._validation import as_finite_vector
+from dualarm.errors import ConfigError
+from dualarm.robot.model import RobotModel
+
+__all__ = ["BOX_BODY", "BoxSpec", "WeldedBox", "add_welded_box", "quat_from_matrix"]
+
+BOX_BODY = "box"
+SIDES = ("left", "right")
+_WELD_ROWS = 6  # a weld equality constrains 3 translations and 3 rotations
+
+
+@dataclass(frozen=True)
+class BoxSpec:
+    """The held object.
+
+    Attributes:
+        size_m: full edge lengths (x, y, z) [m].
+        mass_kg: mass [kg].
+        com_offset_m: centre of mass in the box frame [m] (uneven load).
+    """
+
+    size_m: tuple[float, float, float]
+    mass_kg: float
+    com_offset_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        size = as_finite_vector(self.size_m, "box size_m", size=3, error=ConfigError)
+        if np.any(size <= 0):
+            raise ConfigError(f"box size_m must be > 0 in every axis, got {size.tolist()}")
+        if not (np.isfinite(self.mass_kg) and self.mass_kg > 0):
+            raise ConfigError(f"box mass_kg must be > 0, got {self.mass_kg!r}")
+        as_finite_vector(self.com_offset_m, "box com_offset_m", size=3, error=ConfigError)
+
+    def inertia_kgm2(self) -> NDArray[np.float64]:
+        """Principal moments of a solid box about its centre of mass [kg m^2]."""
+        x, y, z = self.size_m
+        m = self.mass_kg
+        return np.array([m * (y * y + z * z), m * (x * x + z * z), m * (x * x + y * y)]) / 12.0
+
+
+def quat_from_matrix(rot: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit quaternion (w, x, y, z) of a 3x3 rotation matrix."""
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, np.ascontiguousarray(rot, dtype=float).reshape(9))
+    return quat
+
+
+def _body_pose(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> NDArray[np.float64]:
+    bid = model.body(name).id
+    pose = np.eye(4)
+    pose[:3, :3] = data.xmat[bid].reshape(3, 3)
+    pose[:3, 3] = data.xpos[bid]
+    return pose
+
+
+def box_on_left_tool(
+    model: mujoco.MjModel, data: mujoco.MjData, tool: str, grasp_left: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Where the box is when the left tool holds it by its grasp (kinematics computed)."""
+    return _body_pose(model, data, tool) @ np.linalg.inv(grasp_left)
+
+
+def add_welded_box(  # noqa: PLR0913 - the box, where it is held, and how stiffly
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    box: BoxSpec,
+    grasp: dict[str, NDArray[np.float64]],
+    q0: NDArray[np.float64],
+    weld_timeconst_s: float,
+) -> None:
+    """Add the box, held at ``q0`` by both tools, and one weld equality per tool.
+
+    Args:
+        spec: the plant's spec (the robot is in it).
+        robot: the robot (its tool frames and joint names).
+        box: the box.
+        grasp: "left"/"right" -> 4x4 pose of the tool frame in the box frame.
+        q0: the joint configuration where the left tool holds the box [rad].
+        weld_timeconst_s: weld constraint time constant [s] (MuJoCo solref), >= 2 physics
+            steps.
+
+    Raises:
+        ConfigError: the weld time constant is shorter than two physics steps.
+    """
+    physics_dt_s = float(spec.option.timestep)
+    if weld_timeconst_s < 2 * physics_dt_s:
+        raise ConfigError(
+            f"weld_timeconst_s = {weld_timeconst_s} must be at least two physics steps "
+            f"(2 x {physics_dt_s})"
+        )
+    kinematic = spec.compile()
+    kdata = mujoco.MjData(kinematic)
+    kdata.qpos[[kinematic.joint(n).qposadr[0] for n in robot.joint_names]] = q0
+    mujoco.mj_kinematics(kinematic, kdata)
+    pose0 = box_on_left_tool(kinematic, kdata, robot.tool_frames["left"], grasp["left"])
+
+    body = spec.worldbody.add_body(name=BOX_BODY, pos=pose0[:3, 3],
+                                   quat=quat_from_matrix(pose0[:3, :3]))  # fmt: skip
+    body.add_freejoint(name="box_free")
+    body.explicitinertial = True
+    body.mass = float(box.mass_kg)
+    body.ipos = np.asarray(box.com_offset_m, float)
+    body.inertia = box.inertia_kgm2()
+    body.add_geom(name="box_geom", type=mujoco.mjtGeom.mjGEOM_BOX,
+                  size=0.5 * np.asarray(box.size_m, float), rgba=[0.8, 0.5, 0.2, 1.0],
+                  mass=0.0, density=0.0)  # fmt: skip
+    for side in SIDES:
+        inv = np.linalg.inv(grasp[side])  # box pose in the tool frame
+        data = np.zeros(12)  # anchor(3), relpos(3), relquat(4), torquescale, unused
+        data[3:6] = inv[:3, 3]
+        data[6:10] = quat_from_matrix(inv[:3, :3])
+        data[10] = 1.0
+        spec.add_equality(
+            name=f"weld_{side}",
+            type=mujoco.mjtEq.mjEQ_WELD,
+            objtype=mujoco.mjtObj.mjOBJ_BODY,
+            name1=robot.tool_frames[side],
+            name2=BOX_BODY,
+            data=data,
+            solref=[float(weld_timeconst_s), 1.0],
+        )
+
+
+class WeldedBox:
+    """Reads the welded box of a compiled plant: pose, grasp points, weld wrenches.
+
+    Args:
+        model: the compiled MuJoCo model (with :func:`add_welded_box`'s parts).
+        robot: the robot (its tool frames).
+        grasp_left: 4x4 pose of the left tool frame in the box frame.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, robot: RobotModel, grasp_left: NDArray[np.float64]
+    ) -> None:
+        self.model = model
+        self._tool_left = robot.tool_frames["left"]
+        self._grasp_left = grasp_left
+        self.body_id = model.body(BOX_BODY).id
+        joint = model.joint("box_free")
+        self._dof = int(joint.dofadr[0])
+        self._qpos = int(joint.qposadr[0])
+        self.tool_ids = {s: model.body(robot.tool_frames[s]).id for s in SIDES}
+        self._eq_ids = {s: model.equality(f"weld_{s}").id for s in SIDES}
+        self._rows: dict[str, NDArray[np.int_]] = {}
+        self._rows_key: tuple[int, bytes, bytes] | None = None
+
+    def place_on_left_tool(self, data: mujoco.MjData) -> None:
+        """Put the box where the left tool holds it (kinematics of ``data`` computed)."""
+        pose = box_on_left_tool(self.model, data, self._tool_left, self._grasp_left)
+        data.qpos[self._qpos : self._qpos + 3] = pose[:3, 3]
+        data.qpos[self._qpos + 3 : self._qpos + 7] = quat_from_matrix(pose[:3, :3])
+        data.qvel[self._dof : self._dof + 6] = 0.0
+
+    def pose(self, data: mujoco.MjData) -> NDArray[np.float64]:
+        """Box position [m] and quaternion (w, x, y, z), shape (7,)."""
+        return np.concatenate([data.xpos[self.body_id], data.xquat[self.body_id]])
+
+    def pose_matrix(self, data: mujoco.MjData) -> NDArray[np.float64]:
+        """4x4 world pose of the box."""
+        return _body_pose(self.model, data, BOX_BODY)
+
+    def _weld_rows(self, data: mujoco.MjData) -> dict[str, NDArray[np.int_]]:
+        """Constraint rows of each weld (found again only when the row layout changes)."""
+        n = int(data.nefc)
+        ids, types = data.efc_id[:n], data.efc_type[:n]
+        # equality rows come first in MuJoCo's constraint order: checking their ids and types
+        # is enough to know the layout has not changed
+        head = 2 * _WELD_ROWS
+        key = (n, ids[:head].tobytes(), types[:head].tobytes())
+        if self._rows_key != key:
+            eq_rows = types == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+            self._rows = {
+                side: np.flatnonzero(eq_rows & (ids == eq)) for side, eq in self._eq_ids.items()
+            }
+            self._rows_key = key
+        return self._rows
+
+    def wrenches(self, data: mujoco.MjData) -> dict[str, NDArray[np.float64]]:
+        """Wrench each weld exerts on the box, world frame, about the box origin [N, N m].
+
+        The weld's constraint forces mapped through its Jacobian onto the box's free joint:
+        linear part in the world frame, angular part (MuJoCo: box frame) rotated to the world.
+        """
+        nv = self.model.nv
+        n = int(data.nefc)
+        rot = data.xmat[self.body_id].reshape(3, 3)
+        jac = data.efc_J[: n * nv].reshape(n, nv)
+        dof = self._dof
+        out = {}
+        for side, rows in self._weld_rows(data).items():
+            gen = jac[rows, dof : dof + 6].T @ data.efc_force[rows]
+            out[side] = np.concatenate([gen[:3], rot @ gen[3:]])
+        return out

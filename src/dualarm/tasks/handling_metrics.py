@@ -1,0 +1,128 @@
+"""The handling task's own metrics: pure functions of a SimResult's box channels.
+
+They read the channels the handling task records (``box_pose``, ``tool_pos_left``,
+``tool_pos_right``, ``wrench_left``, ``wrench_right``) and the target pose in
+``res.info["task"]["box_target"]``. A record of T = 0 steps gives NaN.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dualarm.errors import ConfigError
+from dualarm.sim.result import SimResult
+
+__all__ = [
+    "HANDLING_METRICS",
+    "box_target",
+    "compute_all",
+    "internal_force_max_n",
+    "internal_force_rms_n",
+    "internal_force_series_n",
+    "object_orientation_error_final_deg",
+    "object_position_error_final_m",
+]
+
+_NAN = float("nan")
+
+
+def _channel(res: SimResult, name: str) -> NDArray[np.float64]:
+    if name not in res.channels:
+        raise ConfigError(
+            f"the result has no channel {name!r} (channels: {', '.join(res.channels) or 'none'});"
+            " handling metrics need a handling-task run"
+        )
+    return res.channels[name]
+
+
+def box_target(res: SimResult) -> NDArray[np.float64]:
+    """The target box pose (x, y, z, qw, qx, qy, qz) the handling task stored in the result."""
+    task = res.info.get("task") or {}
+    if "box_target" not in task:
+        raise ConfigError("the result's info['task'] has no 'box_target' (not a handling run)")
+    return np.asarray(task["box_target"], dtype=float)
+
+
+def _rms(x: NDArray[np.float64]) -> float:
+    if x.size == 0:
+        return _NAN
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def internal_force_series_n(res: SimResult) -> NDArray[np.float64]:
+    """Squeeze force through the box at each step [N], shape (T,).
+
+    With ``u = (p_L - p_R) / |p_L - p_R|`` the unit vector from the right grasp point to the
+    left one and ``f_L``, ``f_R`` the forces the grippers exert ON THE BOX,
+    ``f_int = 0.5 (f_R - f_L) . u``: positive when the grippers push into the box (squeeze),
+    negative when they pull it apart. (For two contacts, ``0.5 (f_L - f_R)`` is the part of the
+    grasp force that does not change the net force on the box.) Steps where the two grasp
+    points coincide have no grasp axis and give NaN.
+    """
+    axis = _channel(res, "tool_pos_left") - _channel(res, "tool_pos_right")
+    dist = np.linalg.norm(axis, axis=1)
+    ok = dist > 0.0
+    u = np.zeros_like(axis)
+    u[ok] = axis[ok] / dist[ok, None]
+    force = _channel(res, "wrench_right")[:, :3] - _channel(res, "wrench_left")[:, :3]
+    f_int = 0.5 * np.einsum("ij,ij->i", force, u)
+    f_int[~ok] = _NAN
+    return f_int
+
+
+def internal_force_rms_n(res: SimResult) -> float:
+    """RMS over time of the squeeze force ``f_int`` (see :func:`internal_force_series_n`) [N]."""
+    return _rms(internal_force_series_n(res))
+
+
+def internal_force_max_n(res: SimResult) -> float:
+    """Largest ``|f_int|`` over time (see :func:`internal_force_series_n`) [N]."""
+    f_int = internal_force_series_n(res)
+    return float(np.max(np.abs(f_int))) if f_int.size else _NAN
+
+
+def object_position_error_final_m(res: SimResult) -> float:
+    """Distance between the final box position and the target position [m]."""
+    pose = _channel(res, "box_pose")
+    if res.n_steps == 0:
+        return _NAN
+    return float(np.linalg.norm(pose[-1, :3] - box_target(res)[:3]))
+
+
+def _quat_angle_rad(q1: NDArray[np.float64], q2: NDArray[np.float64]) -> float:
+    """Angle of the rotation taking unit quaternion ``q2`` to ``q1`` (w, x, y, z), in [0, pi]."""
+    n1, n2 = np.linalg.norm(q1), np.linalg.norm(q2)
+    if not (n1 > 0.0 and n2 > 0.0):
+        return _NAN
+    a, b = q1 / n1, q2 / n2
+    w = abs(float(np.dot(a, b)))  # |w| of conj(b) * a; q and -q are the same rotation
+    vec = b[0] * a[1:] - a[0] * b[1:] - np.cross(b[1:], a[1:])  # vector part of conj(b) * a
+    return 2.0 * float(np.arctan2(np.linalg.norm(vec), w))
+
+
+def object_orientation_error_final_deg(res: SimResult) -> float:
+    """Rotation angle between the final box orientation and the target's [deg], in [0, 180]."""
+    pose = _channel(res, "box_pose")
+    if res.n_steps == 0:
+        return _NAN
+    return float(np.degrees(_quat_angle_rad(pose[-1, 3:], box_target(res)[3:])))
+
+
+HANDLING_METRICS: Mapping[str, Callable[[SimResult], float]] = MappingProxyType(
+    {
+        "internal_force_rms_n": internal_force_rms_n,
+        "internal_force_max_n": internal_force_max_n,
+        "object_position_error_final_m": object_position_error_final_m,
+        "object_orientation_error_final_deg": object_orientation_error_final_deg,
+    }
+)
+"""The handling task's metrics, by name (read-only)."""
+
+
+def compute_all(res: SimResult) -> dict[str, float]:
+    """Every metric of :data:`HANDLING_METRICS` on ``res``."""
+    return {name: float(fn(res)) for name, fn in HANDLING_METRICS.items()}
