@@ -13,9 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from dualarm.bench import CONTROLLER_CASES, bench_controllers
-
-CASES = tuple((name, {}, model) for name, model in CONTROLLER_CASES)
+from dualarm.bench import bench_controllers
 
 
 def run(n_calls: int = 5000, seed: int = 0) -> dict:

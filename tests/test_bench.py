@@ -9,6 +9,8 @@ from rich.console import Console
 
 import dualarm as da
 from dualarm import bench
+from dualarm.bench import suite
+from dualarm.cli.bench import bench_main
 
 SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "ratios", "targets")
 
@@ -17,7 +19,7 @@ SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "ratios"
 def results():
     seen = []
     out = bench.run_benchmarks(quick=True, progress=seen.append)
-    assert seen == ["controllers", "planner", "simulation", "sweep"]
+    assert seen == ["controllers", "planner", "simulation", "sweep"] == list(bench.SECTIONS)
     return out
 
 
@@ -97,16 +99,29 @@ def test_ratios_and_targets(results):
     assert isinstance(targets["composite (nominal) median"]["met"], bool)
 
 
-def test_bench_main_prints_one_table_and_writes_json(results, tmp_path, monkeypatch):
-    monkeypatch.setattr(bench, "run_benchmarks", lambda quick, progress=None: results)
-    console = Console(record=True, width=200)
+def test_bench_main_prints_the_tables_and_writes_json(results, tmp_path, monkeypatch):
+    monkeypatch.setattr(suite, "run_benchmarks", lambda quick, progress=None: results)
+    console = Console(record=True, width=80)
     path = tmp_path / "out" / "bench.json"
-    out = bench.bench_main(quick=True, json_path=path, console=console)
+    out = bench_main(quick=True, json_path=path, terminal=console)
     assert out is results
     assert json.loads(path.read_text()) == json.loads(json.dumps(results))
     text = console.export_text()
     for word in ("pinocchio.rnea", "mj_step", "2 workers", "target"):
         assert word in text
+    assert max(len(line) for line in text.splitlines()) <= 80
+
+
+def test_results_tables_hold_every_row(results):
+    tables = bench.results_tables(results)
+    assert len(tables) == 5
+    controllers, planner, simulation, sweep, targets = tables.values()
+    assert len(controllers) == len(results["controllers"]["rows"])
+    assert list(controllers["case"])[0] == "pinocchio.rnea"
+    assert len(planner) == sum("ratio" not in row for row in results["planner"].values())
+    assert len(simulation) == 1 + len(results["simulation"]["rows"])
+    assert list(sweep["workers"]) == ["1 worker", "2 workers"]
+    assert len(targets) == len(bench.TARGETS)
 
 
 def test_short_run_overrides_keep_the_first_move():

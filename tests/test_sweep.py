@@ -14,6 +14,7 @@ import pytest
 from rich.console import Console
 
 import dualarm.experiments as experiments
+from dualarm.cli.sweep import sweep_main
 from dualarm.errors import ConfigError
 from dualarm.experiments import (
     Sweep,
@@ -21,7 +22,6 @@ from dualarm.experiments import (
     TrialStore,
     load_results,
     run_sweep,
-    sweep_main,
 )
 from dualarm.tasks import SCENARIO_DIR
 
@@ -37,7 +37,7 @@ FAR = [PICK, [3.0, 0.0, 0.9, 0.0, 0.0, 0.0]]  # 2 m beyond the arms' reach
 AMPLITUDE = "disturbance.vibration.amplitude_mps2"
 WALL_CLOCK = {"control_compute_us_p50", "control_compute_us_p99"}
 MY_NAMES = ("Sweep", "SweepSummary", "Trial", "TrialRecord", "TrialStore", "load_results",
-            "run_sweep", "run_trial", "sweep_main")  # fmt: skip
+            "run_sweep", "run_trial", "run_trials", "Backend")  # fmt: skip
 
 
 def toml_text(data):
@@ -255,7 +255,7 @@ def test_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert json.loads((folder / "trial.json").read_text())["finished_at"] != rec["finished_at"]
     # the CLI entry prints the table and the failures
     buffer = io.StringIO()
-    sweep_main(path, out, console=Console(file=buffer, width=200))
+    sweep_main(path, out, terminal=Console(file=buffer, width=80))
     text = buffer.getvalue()
     assert "1 trial(s) failed" in text and "UnreachablePose" in text
     assert "0 run, 2 already finished, 1 ok, 1 failed" in text

@@ -1,41 +1,33 @@
-"""Experiments: the paper's E1-E4 and ablation; sweeps."""
+"""Experiments: the paper's E1-E4 and ablation; sweeps; the trial engine both run on."""
 
-from dualarm.experiments.paper import (
-    ABLATION,
-    PAPER,
-    ExperimentOutput,
-    Reproduction,
-    TrialOutcome,
-    count_outcomes,
-    make_trials,
-    run_paper_experiments,
-)
+from dualarm.experiments.ablation import ABLATION
+from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trial, run_trials
+from dualarm.experiments.handling import TrialOutcome, count_outcomes, make_trials
+from dualarm.experiments.paper import PAPER, ExperimentOutput
+from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
+from dualarm.experiments.spec import Sweep
 from dualarm.experiments.store import TrialRecord, TrialStore, load_results
-from dualarm.experiments.sweep import (
-    Sweep,
-    SweepSummary,
-    Trial,
-    run_sweep,
-    run_trial,
-    sweep_main,
-)
+from dualarm.experiments.sweep import SweepSummary, run_sweep
 
 __all__ = [
     "ABLATION",
     "PAPER",
+    "Backend",
     "ExperimentOutput",
     "Reproduction",
-    "TrialOutcome",
-    "count_outcomes",
-    "make_trials",
-    "run_paper_experiments",
     "Sweep",
     "SweepSummary",
     "Trial",
+    "TrialOptions",
+    "TrialOutcome",
     "TrialRecord",
+    "TrialRun",
     "TrialStore",
+    "count_outcomes",
     "load_results",
+    "make_trials",
+    "run_paper_experiments",
     "run_sweep",
     "run_trial",
-    "sweep_main",
+    "run_trials",
 ]

@@ -1,17 +1,20 @@
-"""The sweep results store: one folder per finished trial, each written atomically.
+"""The trial store: one folder per finished trial, each written atomically.
 
-Layout of a sweep's output folder ``out_dir``::
+Layout of an output folder ``out_dir`` (a sweep's, or ``dualarm reproduce``'s)::
 
     out_dir/
-      .lock                       held (flock) while a run_sweep writes here
-      sweep.json                  the sweep definition and its trial ids (informational)
-      summary.csv                 mean / std of key metrics per controller x grid point
-      plots/<grid key>.png        metrics against each grid key, one line per controller
+      .lock                       held (flock) while a run writes here
+      sweep.json                  a sweep's definition and its trial ids (informational)
+      summary.csv                 a sweep's mean / std of key metrics per grid point
+      plots/<grid key>.png        a sweep's metrics against each grid key
       trials/
         <trial_id>/               one per FINISHED trial (ok or error)
           trial.json              controller, seed, overrides, status, wall time, error
-          timeseries.parquet      ok trials only (SimResult.write)
-          metrics.json            ok trials only (SimResult.write)
+          timeseries.parquet      ok trials only (SimResult.write), unless left out
+          metrics.json            ok trials only
+
+The same layout holds the runs of ``dualarm reproduce`` (its out folder then also has the
+report, figures and tables).
         .tmp-<trial_id>-<pid>-<hex>/   a trial being written (stale if its writer died)
 
 A trial is written into its ``.tmp-...`` folder first (result files, then ``trial.json``,
@@ -38,11 +41,11 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
+import pandas as pd
+
 from dualarm.errors import ConfigError
 
 if TYPE_CHECKING:
-    import pandas as pd
-
     from dualarm.sim.result import SimResult
 
 __all__ = [
@@ -58,6 +61,9 @@ TRIALS_DIR = "trials"
 
 TRIAL_FILE = "trial.json"
 """The file whose presence marks a trial folder as finished."""
+
+METRICS_FILE = "metrics.json"
+"""An ok trial's metrics (the name ``SimResult.write`` gives them)."""
 
 LOCK_FILE = ".lock"
 _TMP_PREFIX = ".tmp-"
@@ -78,13 +84,16 @@ class TrialRecord:
             the grid point).
         status: "ok" (result files present) or "error" (the run raised).
         wall_time_s: wall-clock time of the run, building the task included [s].
-        scenario: the scenario the sweep is built on (shipped name or file path).
+        scenario: the scenario the trial is built on (shipped name or file path).
         error_type: the exception's class name, for status "error".
         error: the exception's message, for status "error".
         traceback: the formatted traceback, for status "error".
         finished_at: UTC time the record was written, ISO 8601.
         host: the machine that ran the trial.
         pid: the process that ran the trial.
+        completed: for status "ok": the run reached the end of its reference.
+        safety_stop: for status "ok": the reason of the run's first safety-stop condition
+            ("acceleration", "torque_saturation", "grip_force"), or None.
     """
 
     trial_id: str
@@ -100,6 +109,8 @@ class TrialRecord:
     finished_at: str = field(default_factory=lambda: datetime.now(timezone.utc).isoformat())
     host: str = field(default_factory=socket.gethostname)
     pid: int = field(default_factory=os.getpid)
+    completed: bool | None = None
+    safety_stop: str | None = None
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
@@ -132,10 +143,10 @@ class TrialRecord:
 
 @dataclass(frozen=True)
 class TrialStore:
-    """The trial folders of one sweep output folder (see the module docstring).
+    """The trial folders of one output folder (see the module docstring).
 
     Attributes:
-        root: the sweep's output folder ``out_dir``.
+        root: the output folder ``out_dir``.
     """
 
     root: Path
@@ -154,10 +165,6 @@ class TrialStore:
             raise ConfigError(f"invalid trial id {trial_id!r}: must be a plain folder name")
         return self.trials_dir / trial_id
 
-    def is_finished(self, trial_id: str) -> bool:
-        """Whether the trial's final folder exists with its ``trial.json``."""
-        return (self.path(trial_id) / TRIAL_FILE).is_file()
-
     def record(self, trial_id: str) -> TrialRecord | None:
         """The finished trial's record, or None when it is not finished."""
         file = self.path(trial_id) / TRIAL_FILE
@@ -166,6 +173,10 @@ class TrialStore:
         except FileNotFoundError:
             return None
         return TrialRecord.from_json(text, label=str(file))
+
+    def metrics(self, trial_id: str) -> dict[str, float]:
+        """The finished trial's metrics (empty for an error trial or an unfinished one)."""
+        return _read_metrics(self.path(trial_id))
 
     def finished_ids(self) -> list[str]:
         """Ids of every finished trial in the store, sorted."""
@@ -190,8 +201,8 @@ class TrialStore:
     def clean_stale(self) -> int:
         """Remove the temp folders left by writers that died; returns how many.
 
-        Only call this while no other process writes into this store (``run_sweep`` holds
-        :meth:`lock` when it does).
+        Only call this while no other process writes into this store (the trial engine
+        holds :meth:`lock` when it does).
         """
         if not self.trials_dir.is_dir():
             return 0
@@ -236,6 +247,7 @@ class TrialStore:
         record: TrialRecord,
         result: SimResult | None = None,
         replace_error: bool = False,
+        timeseries: bool = True,
     ) -> bool:
         """Write a finished trial atomically: temp folder first, then one rename.
 
@@ -243,6 +255,8 @@ class TrialStore:
             record: the trial's record (written last, as ``trial.json``).
             result: the run's result for an ok trial (``SimResult.write`` into the folder).
             replace_error: replace an existing record whose status is "error" (a retry).
+            timeseries: write the result's ``timeseries.parquet``; False writes its
+                ``metrics.json`` only (for runs whose series nobody reads again).
 
         Returns:
             True if this call's folder became the trial's folder; False if the trial was
@@ -256,8 +270,10 @@ class TrialStore:
         )
         tmp.mkdir()
         try:
-            if result is not None:
+            if result is not None and timeseries:
                 result.write(tmp)
+            elif result is not None:
+                _write_synced(tmp / METRICS_FILE, _metrics_json(result.metrics))
             _write_synced(tmp / TRIAL_FILE, record.to_json())
             _fsync_dir(tmp)
             won = self._install(tmp, final, replace_error)
@@ -314,7 +330,13 @@ def _fsync_dir(path: Path) -> None:
         os.close(fd)
 
 
-def _cell(value: Any) -> Any:
+def _metrics_json(metrics: Mapping[str, float]) -> str:
+    """``metrics.json`` text as ``SimResult.write`` has it: strict JSON, non-finite as null."""
+    strict = {k: (v if math.isfinite(v) else None) for k, v in metrics.items()}
+    return json.dumps(strict, indent=2, allow_nan=False) + "\n"
+
+
+def as_cell(value: Any) -> Any:
     """An override value as a DataFrame cell: scalars as they are, the rest as JSON text."""
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
@@ -322,7 +344,7 @@ def _cell(value: Any) -> Any:
 
 
 def _read_metrics(folder: Path) -> dict[str, float]:
-    file = folder / "metrics.json"
+    file = folder / METRICS_FILE
     try:
         data = json.loads(file.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -337,10 +359,10 @@ def _read_metrics(folder: Path) -> dict[str, float]:
 def load_results(
     out_dir: str | os.PathLike[str], trial_ids: Sequence[str] | None = None
 ) -> pd.DataFrame:
-    """One row per finished trial of a sweep's output folder.
+    """One row per finished trial of an output folder.
 
     Args:
-        out_dir: the folder ``run_sweep`` wrote.
+        out_dir: the folder a sweep (or ``reproduce``) wrote.
         trial_ids: only these trials, in this order (unfinished ones are left out); default:
             every finished trial in the store, sorted by id.
 
@@ -350,8 +372,6 @@ def load_results(
         JSON text), ``status`` ("ok" / "error"), ``error_type``, ``error`` (message; missing,
         None or NaN, when ok), ``wall_time_s``, then every metric (NaN for error trials).
     """
-    import pandas as pd
-
     store = TrialStore(Path(out_dir))
     records = store.records(trial_ids)
     override_keys: dict[str, None] = {}
@@ -368,7 +388,7 @@ def load_results(
     for rec, metrics in rows:
         row: dict[str, Any] = {"trial_id": rec.trial_id, "controller": rec.controller,
                                "seed": rec.seed}  # fmt: skip
-        row.update({k: _cell(rec.overrides.get(k)) for k in override_keys})
+        row.update({k: as_cell(rec.overrides.get(k)) for k in override_keys})
         row.update(status=rec.status, error_type=rec.error_type, error=rec.error,
                    wall_time_s=rec.wall_time_s)  # fmt: skip
         row.update({k: metrics.get(k, math.nan) for k in metric_keys})

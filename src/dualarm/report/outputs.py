@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from dualarm._io import atomic_write, atomic_write_bytes
-from dualarm.experiments.paper import Reproduction
+from dualarm.experiments.reproduce import Reproduction
 from dualarm.report.html import figure_png, render_report, software_versions
+from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["FIGURES", "TABLES", "write_reproduction"]
 
@@ -51,8 +52,6 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
                 paths[f"tables/{name}.csv"] = path
         sections.append({"name": exp.name, "figures": pngs, "tables": exp.tables,
                          "notes": exp.notes})  # fmt: skip
-    from dualarm.tasks import load_scenario
-
     scenarios = {name: load_scenario(name).to_dict() for name in rep.config["scenarios"]}
     parameters = {"run": rep.config, "scenarios": scenarios}
     report = render_report(

@@ -41,7 +41,7 @@ if TYPE_CHECKING:
     from dualarm.tasks.handling import HandlingTask
     from dualarm.tasks.scenario import Scenario
 
-__all__ = ["VideoInfo", "render_frame", "render_main", "render_video", "task_camera"]
+__all__ = ["VideoInfo", "render_frame", "render_video", "task_camera"]
 
 INSTALL_HINT = 'pip install "dualarm[video]"'
 GHOST_RGBA = (0.1, 0.9, 0.2, 1.0)
@@ -479,46 +479,3 @@ def render_video(
                 out.unlink(missing_ok=True)
     return VideoInfo(path=out, n_frames=n_frames, width=width, height=height, fps=float(fps))
 
-
-def render_main(
-    scenario: str,
-    controller: str = "composite",
-    out: str = "run.mp4",
-    seed: int = 0,
-    fps: float = 30,
-    width: int = 640,
-    height: int = 480,
-    duration_s: float | None = None,
-    shadows: bool = False,
-) -> VideoInfo:
-    """What ``dualarm render`` runs: :func:`render_video` with a rich progress bar.
-
-    Prints nothing else (the caller reports the returned :class:`VideoInfo`). Raises the
-    library's errors (the CLI turns them into a message and exit code 2).
-    """
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-    console = Console()
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-    ) as bar:
-        job = bar.add_task(f"render {scenario} / {controller}", total=1.0)
-        info = render_video(
-            scenario,
-            controller,
-            out,
-            seed=seed,
-            fps=fps,
-            width=width,
-            height=height,
-            duration_s=duration_s,
-            progress=lambda k, n: bar.update(job, completed=k / n),
-            shadows=shadows,
-        )
-    return info

@@ -1,0 +1,126 @@
+"""The suite's results as tables (pandas frames, one per section) and as a JSON file."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from dualarm.bench.planner import PLAN_CASE, RUCKIG_CASE, RUCKIG_RATIO
+
+__all__ = ["results_tables", "short_case", "title", "write_results"]
+
+_SHORTER = (
+    ("plan_synchronized", "plan_sync"),
+    ("(15 joints, ", "("),
+    (" x 15 joints)", ")"),
+    ("(20000 times)", "(20000 t)"),
+    ("(one time)", "(one t)"),
+    (" waypoints)", " wp)"),
+)
+
+
+def short_case(case: str) -> str:
+    """A planner case's name as a table row (the joint count is in the table's title)."""
+    for long, short in _SHORTER:
+        case = case.replace(long, short)
+    return case
+
+
+def title(results: Mapping[str, Any]) -> str:
+    """One line: the suite, the CPU, how many CPUs and the load when it started."""
+    machine = results["machine"]
+    return (
+        f"dualarm bench{' (quick)' if results.get('quick') else ''}: {machine['cpu']}, "
+        f"{machine['cpus_usable']} CPUs, load {machine['load_average_1_5_15min'][0]:.1f}"
+    )
+
+
+def _controllers(section: Mapping[str, Any]) -> pd.DataFrame:
+    rows = [
+        {"case": r["case"], "median [us]": r["median_us"], "p99 [us]": r["p99_us"],
+         "cpu [us]": r["cpu_mean_us"], "x rnea": r["ratio_to_rnea"]}
+        for r in section["rows"]
+    ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _planner(section: Mapping[str, Any]) -> pd.DataFrame:
+    rows = []
+    for case, row in section.items():
+        if "ratio" in row:
+            continue
+        ratio = (
+            section[RUCKIG_RATIO]["ratio"]
+            if case == PLAN_CASE and RUCKIG_RATIO in section
+            else None
+        )
+        rows.append({"case": short_case(case), "median [us]": row["median_us"],
+                     "p99 [us]": row["p99_us"],
+                     "x ruckig": 1.0 if case == RUCKIG_CASE else ratio})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _simulation(section: Mapping[str, Any]) -> pd.DataFrame:
+    mj = section["mj_step"]
+    rows: list[dict[str, Any]] = [
+        {"case": "bare mujoco.mj_step", "step [us]": mj["median_us"],
+         "cpu [us]": mj.get("cpu_mean_us"), "x mj": None, "cpu x mj": None, "RTF": None,
+         "RTF e2e": None}
+    ]  # fmt: skip
+    for r in section["rows"]:
+        rows.append({"case": r["case"], "step [us]": r["step_us"], "cpu [us]": r["cpu_step_us"],
+                     "x mj": r["ratio_to_mj_step"], "cpu x mj": r["cpu_ratio_to_mj_step"],
+                     "RTF": r["rtf"], "RTF e2e": r["rtf_end_to_end"]})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _sweep(section: Mapping[str, Any]) -> pd.DataFrame:
+    rows = [
+        {"workers": f"{r['workers']} worker{'s' if r['workers'] > 1 else ''}",
+         "trials": r["trials"], "trials/s": r["trials_per_s"], "trial [s]": r["mean_trial_s"],
+         "pool [s]": r["pool_s"], "x first": r["ratio_to_1_worker"]}
+        for r in section["rows"]
+    ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _targets(targets: list[Mapping[str, Any]]) -> pd.DataFrame:
+    rows = [
+        {"target": f"{t['target']} {t['op']} {t['limit']:g} {t['unit']}", "value": t["value"],
+         "verdict": "n/a" if t["met"] is None else ("met" if t["met"] else "MISSED")}
+        for t in targets
+    ]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
+    """The results of :func:`~dualarm.bench.suite.run_benchmarks` as titled tables.
+
+    Returns:
+        title -> frame: the controllers (wall-clock median and p99, mean CPU time [us], ratio
+        to one RNEA call), the planner (ratio to Ruckig), the simulation (one control step
+        [us] and its ratio to substeps x bare ``mj_step``, the real-time factors of the loop
+        and end to end), the sweep (throughput per worker count) and the targets.
+    """
+    sim = results["simulation"]
+    return {
+        "controllers: compute() per call, SDA10": _controllers(results["controllers"]),
+        "planner: 15 joints": _planner(results["planner"]),
+        f"simulation: one control step = {sim['substeps']} mj_step + control":
+            _simulation(sim),
+        "sweep: throughput": _sweep(results["sweep"]),
+        "targets": _targets(results["targets"]),
+    }  # fmt: skip
+
+
+def write_results(results: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
+    """Write the results as pretty JSON (parent folders created); returns the path."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    return out

@@ -1,0 +1,165 @@
+"""What every command prints with: the console, errors, numbers, tables that fit 80 columns."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any
+
+import pandas as pd
+import typer
+from rich import box
+from rich.console import Console
+from rich.markup import escape
+from rich.measure import Measurement
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.table import Table
+
+__all__ = [
+    "WIDTH",
+    "console",
+    "fail",
+    "fraction_bar",
+    "num",
+    "print_frame",
+    "print_rows",
+    "stage_bars",
+]
+
+WIDTH = 80
+"""Every table is laid out to fit this many columns (split into parts when it would not)."""
+
+
+def console() -> Console:
+    """The console every command prints to (stdout)."""
+    return Console()
+
+
+def fail(message: str) -> None:
+    """Print an error and exit with code 2."""
+    console().print(f"[red]error:[/red] {escape(message)}")
+    raise typer.Exit(code=2)
+
+
+def num(value: Any) -> str:
+    """A table cell: floats to 3 significant digits, ints and text as they are.
+
+    NaN is "-", None is "". Magnitudes in [1e3, 1e5) are written as rounded integers
+    (1234.5 -> "1230"), smaller or larger ones in scientific notation.
+    """
+    if value is None:
+        return ""
+    if isinstance(value, bool) or not isinstance(value, float):
+        return str(value)
+    if math.isnan(value):
+        return "-"
+    if value == 0.0 or not math.isfinite(value):
+        return f"{value:g}"
+    magnitude = abs(value)
+    if magnitude >= 1e5 or magnitude < 1e-3:
+        return f"{value:.2e}"
+    if magnitude >= 1e3:
+        return f"{float(f'{value:.3g}'):.0f}"
+    return f"{value:#.3g}".rstrip(".")
+
+
+def _table(title: str, headers: Sequence[str], rows: Sequence[Sequence[str]],
+           left: Sequence[bool]) -> Table:  # fmt: skip
+    table = Table(title=escape(title), box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    for header, is_left in zip(headers, left):
+        table.add_column(escape(header), justify="left" if is_left else "right", no_wrap=True)
+    for row in rows:
+        table.add_row(*(escape(cell) for cell in row))
+    return table
+
+
+def _width(table: Table) -> int:
+    probe = Console(width=10_000)
+    return Measurement.get(probe, probe.options, table).maximum
+
+
+def print_rows(
+    out: Console,
+    title: str,
+    headers: Sequence[str],
+    rows: Sequence[Sequence[str]],
+    left: Sequence[bool] | None = None,
+    keys: int = 1,
+) -> None:
+    """Print a table of text cells; split by columns into parts when wider than :data:`WIDTH`.
+
+    Args:
+        out: the console.
+        title: the table's title (each part's, with "(i/n)" when split).
+        headers: column headers.
+        rows: the cells, row by row.
+        left: per column, whether it is left-aligned (text); default: the first ``keys``.
+        keys: leading columns that identify a row, repeated in every part.
+    """
+    left = list(left) if left is not None else [i < keys for i in range(len(headers))]
+    key_cols = list(range(min(keys, len(headers))))
+    parts: list[list[int]] = []
+    current: list[int] = []
+    for col in range(len(key_cols), len(headers)):
+        trial = key_cols + current + [col]
+        table = _table(title, [headers[i] for i in trial], [[r[i] for i in trial] for r in rows],
+                       [left[i] for i in trial])  # fmt: skip
+        if current and _width(table) > WIDTH:
+            parts.append(current)
+            current = [col]
+        else:
+            current.append(col)
+    parts.append(current)
+    for k, part in enumerate(parts):
+        cols = key_cols + part
+        name = title if len(parts) == 1 else f"{title} ({k + 1}/{len(parts)})"
+        out.print(_table(name, [headers[i] for i in cols], [[r[i] for i in cols] for r in rows],
+                         [left[i] for i in cols]))  # fmt: skip
+
+
+def print_frame(
+    out: Console,
+    title: str,
+    frame: pd.DataFrame,
+    header: Callable[[str], str] = str,
+    keys: int = 1,
+) -> None:
+    """Print a DataFrame (numbers through :func:`num`) with :func:`print_rows`.
+
+    Args:
+        out: the console.
+        title: the table's title.
+        frame: the data; text columns are left-aligned.
+        header: maps a column name to its header.
+        keys: leading columns repeated in every part when the table is split.
+    """
+    headers = [header(str(c)) for c in frame.columns]
+    left = [frame[c].dtype == object for c in frame.columns]
+    rows = [[num(x) for x in row] for row in frame.itertuples(index=False)]
+    print_rows(out, title, headers, rows, left, keys)
+
+
+@contextmanager
+def fraction_bar(out: Console, description: str) -> Iterator[Callable[[int, int], None]]:
+    """A transient progress bar; yields ``update(done, total)``."""
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                  TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
+                  console=out, transient=True) as bar:  # fmt: skip
+        job = bar.add_task(escape(description), total=1.0)
+        yield lambda done, total: bar.update(job, completed=done / max(total, 1))
+
+
+@contextmanager
+def stage_bars(out: Console, transient: bool = True) -> Iterator[Callable[[str, int, int], None]]:
+    """Progress bars, one per stage; yields ``update(stage, done, total)``."""
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeRemainingColumn(), console=out, transient=transient) as bar:  # fmt: skip
+        tasks: dict[str, Any] = {}
+
+        def update(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(escape(stage), total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+
+        yield update

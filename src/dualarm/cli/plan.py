@@ -1,0 +1,70 @@
+"""``dualarm plan``: a synchronised three-phase move, its phases per joint."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from dualarm.cli._output import console, fail, num, print_rows
+from dualarm.errors import ConfigError, DualArmError
+from dualarm.planning import plan_synchronized
+from dualarm.report.figures import plot_trajectory, save
+from dualarm.robot import RobotModel, load_robot
+
+__all__ = ["parse_joint_target", "plan"]
+
+
+def parse_joint_target(robot: RobotModel, text: str) -> np.ndarray:
+    """A named pose or comma-separated joint values [rad]."""
+    if text in robot.poses:
+        return robot.pose(text)
+    try:
+        values = np.array([float(x) for x in text.replace(" ", "").split(",") if x], dtype=float)
+    except ValueError:
+        raise ConfigError(
+            f"--to must be a named pose ({', '.join(robot.poses)}) or {robot.nv} comma-separated "
+            f"joint values [rad], got {text!r}"
+        ) from None
+    if values.shape != (robot.nv,):
+        raise ConfigError(f"--to needs {robot.nv} joint values, got {values.size}")
+    return values
+
+
+def plan(
+    to: Annotated[
+        str, typer.Option(help="Goal: a named pose or comma-separated joint values [rad].")
+    ],
+    robot: Annotated[str, typer.Option(help="Robot name or description path.")] = "sda10",
+    start: Annotated[
+        str, typer.Option("--from", help="Start: a named pose or joint values.")
+    ] = "home",
+    mode: Annotated[str, typer.Option(help="min_accel or fixed_accel.")] = "min_accel",
+    accel_scale: Annotated[float, typer.Option(help="Fraction of a_max the plan may use.")] = 0.8,
+    duration: Annotated[float | None, typer.Option(help="Duration [s]; default the least.")] = None,
+    plot: Annotated[str | None, typer.Option(help="Write a q/v/a plot to this PNG.")] = None,
+) -> None:
+    """Plan a synchronised three-phase move and print its phases per joint."""
+    try:
+        rob = load_robot(robot)
+        q0, q1 = parse_joint_target(rob, start), parse_joint_target(rob, to)
+        traj = plan_synchronized(q0, q1, rob.limits, mode=mode, duration=duration,
+                                 accel_scale=accel_scale)  # fmt: skip
+    except DualArmError as exc:
+        fail(str(exc))
+        return
+    t1, t2 = traj.switch_times
+    rows = [
+        [name, num(float(q1[i] - q0[i])), num(float(traj.phi[i])), num(float(t1[i])),
+         num(float(t2[i])), num(float(traj.cruise_velocity[i])),
+         num(float(abs(traj.phi[i]) / rob.limits.a_max[i]))]
+        for i, name in enumerate(rob.joint_names)
+    ]  # fmt: skip
+    out = console()
+    headers = ("joint", "dq [rad]", "phi [rad/s^2]", "t1 [s]", "t2 [s]", "cruise [rad/s]",
+               "|phi|/a_max")  # fmt: skip
+    print_rows(out, f"{rob.name}: {mode} plan, tm = {num(float(traj.duration))} s", headers, rows)
+    if plot:
+        path = save(plot_trajectory(traj, rob.limits), plot)
+        out.print(f"wrote {path}", highlight=False)

@@ -1,0 +1,54 @@
+"""``dualarm simulate``: one scenario with one controller; its metrics and result files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
+from dualarm.errors import DualArmError
+from dualarm.run import simulate as run_simulation
+from dualarm.tasks import load_scenario, parse_override
+
+__all__ = ["simulate"]
+
+
+def simulate(
+    scenario: Annotated[str, typer.Argument(help="A shipped scenario name or a TOML path.")],
+    controller: Annotated[str, typer.Option(help="Controller name.")] = "composite",
+    seed: Annotated[int, typer.Option(help="Seed of the mass factors and sensor noise.")] = 0,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="Scenario override key=value (repeatable), e.g. "
+            "disturbance.vibration.amplitude_mps2=0.8 or controllers.pid.omega_n=30.",
+        ),
+    ] = None,  # fmt: skip
+    out: Annotated[
+        str | None, typer.Option(help="Write timeseries, metrics and scenario here.")
+    ] = None,
+) -> None:
+    """Simulate one scenario with one controller; print the metrics and write the results."""
+    terminal = console()
+    try:
+        overrides = dict(parse_override(text) for text in (set_ or []))
+        scn = load_scenario(scenario, overrides=overrides)
+        with fraction_bar(terminal, f"{scn.name} / {controller}") as update:
+            res = run_simulation(scn, controller, seed=seed, progress=update)
+    except DualArmError as exc:
+        fail(str(exc))
+        return
+    rows = [[key, num(float(value))] for key, value in res.metrics.items()]
+    print_rows(terminal, f"{scn.name}, {controller}, seed {seed}", ("metric", "value"), rows)
+    if res.info.get("safety_stop"):
+        terminal.print(f"[yellow]safety condition:[/yellow] {res.info['safety_stop']}")
+    if out:
+        folder = Path(out)
+        files = res.write(folder)
+        (folder / "scenario.json").write_text(json.dumps(scn.to_dict(), indent=2) + "\n")
+        terminal.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}",
+                       highlight=False)  # fmt: skip

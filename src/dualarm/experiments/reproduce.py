@@ -1,0 +1,157 @@
+"""``dualarm reproduce``: every simulation of E1-E4 and the ablation, then every experiment.
+
+All runs go through the trial engine (:mod:`dualarm.experiments.engine`) into the trial store
+of the output folder (``out_dir/trials/``): the 12 runs of E1-E3 and the ablation with their
+time series (the figures are drawn from them), the E4 trials with their metrics only. A rerun
+into the same folder runs only what is not finished yet, like a sweep.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from dualarm.errors import ConfigError
+from dualarm.experiments.ablation import ablation, ablation_trials
+from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_store, run_trials
+from dualarm.experiments.handling import E4_SCENARIO, E4_TIMING, TrialOutcome, experiment_e4, run_e4
+from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
+from dualarm.experiments.store import TrialStore
+from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
+from dualarm.sim.result import SimResult
+from dualarm.tasks.scenario import load_scenario
+
+__all__ = ["STAGES", "Reproduction", "run_paper_experiments"]
+
+STAGES = ("simulations", "E4 trials")
+"""The stages :func:`run_paper_experiments` reports progress of, in order."""
+
+WALL_CLOCK = ("control_compute_us_p50", "control_compute_us_p99")
+
+
+@dataclass
+class Reproduction:
+    """Everything ``dualarm reproduce`` produced.
+
+    Attributes:
+        experiments: E1, E2, E3, E4 and the ablation.
+        runs: (variant label, scenario) -> the run's result (E1-E3 and the ablation).
+        outcomes: the E4 outcomes, trial by trial.
+        config: the run's parameters.
+        wall_time_s: wall time of the whole call [s].
+        trial_runs: stage -> what the engine ran of it (and skipped, already finished).
+    """
+
+    experiments: list[ExperimentOutput]
+    runs: dict[tuple[str, str], SimResult]
+    outcomes: list[TrialOutcome]
+    config: dict[str, Any]
+    wall_time_s: float = 0.0
+    trial_runs: dict[str, TrialRun] = field(default_factory=dict)
+
+    def results_frame(self) -> pd.DataFrame:
+        """One row per simulation run and per E4 trial outcome (for results.parquet)."""
+        rows = []
+        for (label, scenario), res in self.runs.items():
+            metrics = {k: v for k, v in res.metrics.items() if k not in WALL_CLOCK}
+            rows.append({"experiment": "E1-E3+ablation", "variant": label, "scenario": scenario,
+                         "controller": res.controller, "seed": res.seed, "trial": -1,
+                         **metrics})  # fmt: skip
+        for o in self.outcomes:
+            rows.append({"experiment": "E4", "variant": o.controller, "scenario": E4_SCENARIO,
+                         "controller": o.controller, "seed": -1, "trial": o.trial,
+                         "placed": o.placed, "correct": o.correct,
+                         "object_position_error_final_m": o.position_error_m,
+                         "object_orientation_error_final_deg": o.orientation_error_deg,
+                         "stop_reason": o.stop_reason,
+                         "box_mass_kg": o.params["box_mass_kg"],
+                         "vibration": o.params["vibration"]})  # fmt: skip
+        return pd.DataFrame(rows)
+
+
+@contextmanager
+def _folder(out_dir: str | os.PathLike[str] | None) -> Iterator[Path]:
+    if out_dir is not None:
+        yield Path(out_dir)
+        return
+    with tempfile.TemporaryDirectory(prefix="dualarm-reproduce-") as tmp:
+        yield Path(tmp)
+
+
+def _run_simulations(
+    store: TrialStore, seed: int, backend: Backend, progress: Callable[[int, int], None] | None
+) -> tuple[dict[tuple[str, str], SimResult], TrialRun]:
+    """The runs of E1-E3 and the ablation (any failure ends the reproduction)."""
+    scenarios = {name: load_scenario(name) for name in SCENARIOS}
+    pairs = ablation_trials(seed, scenarios)
+    ran = run_trials(store, [t for _, t in pairs], scenarios, backend,
+                     TrialOptions(errors=()), progress)  # fmt: skip
+    runs = {}
+    for key, trial in pairs:
+        rec = store.record(trial.trial_id)
+        if rec is None or rec.status != "ok":
+            raise ConfigError(
+                f"run {key[0]!r} on {key[1]} ({trial.trial_id}) has no result in "
+                f"{str(store.root)!r}: {rec.error_type if rec else 'unfinished'}; remove its "
+                "trial folder and run again"
+            )
+        runs[key] = SimResult.read(store.path(trial.trial_id))
+    return runs, ran
+
+
+def run_paper_experiments(
+    quick: bool = False,
+    trials: int | None = None,
+    jobs: int | None = None,
+    seed: int = 0,
+    progress: Callable[[str, int, int], None] | None = None,
+    out_dir: str | os.PathLike[str] | None = None,
+) -> Reproduction:
+    """Run E1-E4 and the ablation on the trial engine.
+
+    Args:
+        quick: 20 E4 trials instead of 200.
+        trials: override the number of E4 trials.
+        jobs: worker processes (default: the number of CPUs).
+        seed: seeds the plants' mass factors and noise, and the E4 trial generator.
+        progress: called as progress(stage, done, total), stage one of :data:`STAGES`.
+        out_dir: the folder whose trial store keeps every run (``out_dir/trials``); a rerun
+            into it runs only the unfinished ones. None: a temporary folder.
+
+    Raises:
+        ConfigError: bad jobs or trials; ``out_dir`` in use by another run.
+    """
+    start = time.perf_counter()
+    n_trials = trials if trials is not None else (20 if quick else 200)
+    jobs = jobs or os.cpu_count() or 1
+    if jobs < 1:
+        raise ConfigError(f"jobs must be >= 1, got {jobs}")
+    if n_trials < 1:
+        raise ConfigError(f"trials must be >= 1, got {n_trials}")
+    backend = Backend("local", workers=jobs)
+
+    def stage(name: str) -> Callable[[int, int], None] | None:
+        return None if progress is None else (lambda d, n: progress(name, d, n))
+
+    with _folder(out_dir) as folder, open_store(folder) as (store, _):
+        runs, ran_runs = _run_simulations(store, seed, backend, stage(STAGES[0]))
+        outcomes, ran_e4 = run_e4(store, n_trials, seed, backend, stage(STAGES[1]))
+    experiments = [
+        experiment_e1(runs[("PID", "paper-nominal")], runs[("composite", "paper-nominal")]),
+        experiment_e2(runs[("composite", "paper-nominal")]),
+        experiment_e3(runs[("PID", "paper-vibration")], runs[("composite", "paper-vibration")]),
+        experiment_e4(outcomes),
+        ablation(runs),
+    ]
+    config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
+              "scenarios": list(SCENARIOS), "e4_timing": E4_TIMING}  # fmt: skip
+    return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
+                        dict(zip(STAGES, (ran_runs, ran_e4))))  # fmt: skip
