@@ -110,7 +110,7 @@ def test_segment_at():
     # switch times on the path's clock
     (a1, a2), (b1, b2) = path.switch_times
     np.testing.assert_allclose([a1[0], a2[0], b1[0], b2[0]], [1.5, 1.5, 4.5, 4.5])
-    assert path.phi.shape == (2, 1)
+    assert path.a_phase.shape == (2, 1)
 
 
 def test_limits_hold_along_the_path(limits, waypoints):

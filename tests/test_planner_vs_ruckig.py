@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from dualarm import JointLimits
-from dualarm.planning import duration_bounds, plan_synchronized, solve_min_accel
+from dualarm.planning import JointMove, duration_bounds, plan_synchronized, solve_min_accel
 
 ruckig = pytest.importorskip("ruckig")
 
@@ -95,9 +95,9 @@ def test_fixed_accel_matches_ruckig_duration_and_positions(comparisons):
 def test_min_accel_same_duration_and_no_more_acceleration(comparisons):
     for limits, fixed, low, ref, times, ref_q in comparisons:
         assert abs(low.duration - ref.duration) < 1e-6
-        assert np.all(np.abs(low.phi) <= np.abs(fixed.phi) * (1 + 1e-12) + 1e-15)
+        assert np.all(np.abs(low.a_phase) <= np.abs(fixed.a_phase) * (1 + 1e-12) + 1e-15)
         # the limiting joint runs the same time-optimal profile in both families
-        j = int(np.argmax(np.abs(low.phi) / limits.a_max))
+        j = int(np.argmax(np.abs(low.a_phase) / limits.a_max))
         np.testing.assert_allclose(low.sample(times).q[:, j], ref_q[:, j], atol=1e-6)
 
 
@@ -113,8 +113,8 @@ def test_ruckig_uses_the_fixed_accel_family(comparisons):
             assert acc[1] == 0.0 and acc[0] == -acc[2]
             if dts[0] > 1e-12:
                 assert abs(acc[0]) == pytest.approx(limits.a_max[j], rel=1e-12)
-                assert np.sign(acc[0]) == np.sign(fixed.phi[j])
-            if abs(fixed.phi[j]) > 0:
+                assert np.sign(acc[0]) == np.sign(fixed.a_phase[j])
+            if abs(fixed.a_phase[j]) > 0:
                 np.testing.assert_allclose(dts, [t1[j], t2[j] - t1[j], fixed.duration - t2[j]],
                                            atol=1e-6)  # fmt: skip
 
@@ -128,11 +128,11 @@ def test_time_optimal_duration_with_boundary_velocities_matches_ruckig():
         v0 = rng.uniform(-v_max, v_max) * (rng.random() < 0.8)
         v1 = rng.uniform(-v_max, v_max) * (rng.random() < 0.8)
         q1 = rng.uniform(-3.0, 3.0)
-        b = duration_bounds(0.0, q1, a_max, v_max, delta_0=v0, delta_m=v1)
+        b = duration_bounds(JointMove(0.0, q1, a_max, v_max, v_start=v0, v_goal=v1))
         ref = ruckig_plan([0.0], [q1], [v_max], [a_max], [v0], [v1])
         worst = max(worst, abs(float(b.t_min) - ref.duration))
         # the time-optimal profile is unique: positions agree along the way
-        prof = solve_min_accel(0.0, q1, b.t_min, a_max, v_max, delta_0=v0, delta_m=v1)
+        prof = solve_min_accel(JointMove(0.0, q1, a_max, v_max, v_start=v0, v_goal=v1), b.t_min)
         times = np.linspace(0.0, ref.duration, 20)
         ref_q = [ref.at_time(float(t))[0][0] for t in times]
         np.testing.assert_allclose(prof.sample(times).q, ref_q, atol=1e-6)
@@ -148,7 +148,7 @@ def test_blocked_intervals_agree_with_ruckig():
         v0 = rng.uniform(-v_max, v_max)
         v1 = v0 if rng.random() < 0.5 else rng.uniform(-v_max, v_max)
         q1 = rng.uniform(-1.0, 1.0)
-        b = duration_bounds(0.0, q1, a_max, v_max, delta_0=v0, delta_m=v1)
+        b = duration_bounds(JointMove(0.0, q1, a_max, v_max, v_start=v0, v_goal=v1))
         candidates = [float(b.t_min) * rng.uniform(1.0, 4.0)]
         if np.isfinite(b.blocked_from):
             blocked_seen += 1

@@ -9,7 +9,14 @@ from hypothesis import strategies as st
 
 import dualarm.planning as planning
 from dualarm import ConfigError, InfeasibleTrajectory, JointLimits
-from dualarm.planning import MODES, Trajectory, TrajectorySample, min_duration, plan_synchronized
+from dualarm.planning import (
+    MODES,
+    JointMove,
+    Trajectory,
+    TrajectorySample,
+    min_duration,
+    plan_synchronized,
+)
 
 RTOL = 1e-9
 
@@ -45,10 +52,10 @@ def check_trajectory(tr, limits, q0, q1, v0, v1, scale, dt=1e-3):
     assert np.all(s.q >= limits.q_min - qtol) and np.all(s.q <= limits.q_max + qtol)
     lo, hi = tr.position_extrema()
     assert np.all(lo >= limits.q_min - qtol) and np.all(hi <= limits.q_max + qtol)
-    # eq. 4-7 in absolute time round to ~1e-16 |phi| tm^2
-    etol = 1e-12 * (1 + np.abs(tr.phi) * T * T)
+    # eq. 4-7 in absolute time round to ~1e-16 |a_phase| tm^2
+    etol = 1e-12 * (1 + np.abs(tr.a_phase) * T * T)
     assert np.all(lo <= s.q.min(axis=0) + etol) and np.all(hi >= s.q.max(axis=0) - etol)
-    assert np.all(np.abs(tr.phi) <= a_lim)
+    assert np.all(np.abs(tr.a_phase) <= a_lim)
     assert np.all(tr.profile.peak_velocity <= v_lim)
     start, end = tr.sample(0.0), tr.sample(T)
     np.testing.assert_allclose(start.q, q0, rtol=0, atol=1e-12)
@@ -56,8 +63,8 @@ def check_trajectory(tr, limits, q0, q1, v0, v1, scale, dt=1e-3):
     np.testing.assert_allclose(end.q, q1, rtol=0, atol=1e-9)
     np.testing.assert_allclose(end.v, v1, rtol=0, atol=1e-9)
     # the closed-form end (eq. 7-8) agrees with the requested goal
-    np.testing.assert_allclose(tr.profile.phi_m, q1, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(tr.profile.delta_m, v1, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.profile.q_end, q1, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.profile.v_end, v1, rtol=0, atol=1e-9)
     # every joint arrives together: from tm on, all of them are at their goal state
     late = tr.sample(T + 0.25)
     np.testing.assert_allclose(late.q, q1 + 0.25 * v1, rtol=0, atol=1e-9)
@@ -95,7 +102,7 @@ SETTINGS = settings(max_examples=400, deadline=None, suppress_health_check=[Heal
 @given(problems(with_velocity=False))
 def test_rest_to_rest_always_meets_limits_and_goal(problem):
     limits, q0, q1, v0, v1, mode, scale, factor = problem
-    t_req = float(np.max(min_duration(q0, q1, scale * limits.a_max, limits.v_max)))
+    t_req = float(np.max(min_duration(JointMove(q0, q1, scale * limits.a_max, limits.v_max))))
     duration = None if factor is None else factor * t_req
     if duration is not None and factor < 1.0 - 1e-9 and t_req > 0.0:
         with pytest.raises(InfeasibleTrajectory, match="too short"):
@@ -104,10 +111,10 @@ def test_rest_to_rest_always_meets_limits_and_goal(problem):
     tr = plan_synchronized(q0, q1, limits, mode=mode, accel_scale=scale, duration=duration)
     assert tr.duration == pytest.approx(t_req if duration is None else duration, rel=1e-12)
     check_trajectory(tr, limits, q0, q1, v0, v1, scale)
-    # rest to rest the profile is symmetric: t2 = tm - t1, D = phi t1 (tm - t1)
+    # rest to rest the profile is symmetric: t2 = tm - t1, D = a_phase t1 (tm - t1)
     t1, t2 = tr.switch_times
     np.testing.assert_allclose(t2, tr.duration - t1, atol=1e-12)
-    np.testing.assert_allclose(tr.phi * t1 * (tr.duration - t1), q1 - q0, atol=1e-9)
+    np.testing.assert_allclose(tr.a_phase * t1 * (tr.duration - t1), q1 - q0, atol=1e-9)
 
 
 @SETTINGS
@@ -116,9 +123,8 @@ def test_boundary_velocities_raise_or_meet_everything(problem):
     limits, q0, q1, v0, v1, mode, scale, factor = problem
     kwargs = {"mode": mode, "accel_scale": scale, "v_start": v0, "v_goal": v1}
     if factor is not None:
-        t_req = float(
-            np.max(min_duration(q0, q1, scale * limits.a_max, limits.v_max, delta_0=v0, delta_m=v1))
-        )
+        move = JointMove(q0, q1, scale * limits.a_max, limits.v_max, v_start=v0, v_goal=v1)
+        t_req = float(np.max(min_duration(move)))
         kwargs["duration"] = factor * t_req
     try:
         tr = plan_synchronized(q0, q1, limits, **kwargs)
@@ -158,15 +164,15 @@ def test_min_accel_and_fixed_accel_known_answer():
     limits = make_limits([-5, -5], [5, 5], [10, 10], [1.25, 1.25], ("lead", "follow"))
     low = plan_synchronized([0, 0], [1, -0.25], limits, accel_scale=0.8)
     assert low.duration == pytest.approx(2.0)
-    np.testing.assert_allclose(low.phi, [1.0, -4 * 0.25 / 4.0])  # phi = 4 D / tm^2
+    np.testing.assert_allclose(low.a_phase, [1.0, -4 * 0.25 / 4.0])  # a_phase = 4 D / tm^2
     np.testing.assert_allclose(low.switch_times[0], [1.0, 1.0])
     fixed = plan_synchronized([0, 0], [1, -0.25], limits, mode="fixed_accel", accel_scale=0.8)
     assert fixed.duration == pytest.approx(2.0)
-    np.testing.assert_allclose(fixed.phi, [1.0, -1.0])
+    np.testing.assert_allclose(fixed.a_phase, [1.0, -1.0])
     # 0.25 = t1 (2 - t1) -> t1 = 1 - sqrt(0.75)
     np.testing.assert_allclose(fixed.switch_times[0], [1.0, 1.0 - np.sqrt(0.75)])
     np.testing.assert_allclose(fixed.switch_times[1], [1.0, 1.0 + np.sqrt(0.75)])
-    assert np.all(np.abs(low.phi) <= np.abs(fixed.phi) + 1e-15)
+    assert np.all(np.abs(low.a_phase) <= np.abs(fixed.a_phase) + 1e-15)
 
 
 def test_velocity_limited_joint_cruises_at_v_max():
@@ -174,7 +180,7 @@ def test_velocity_limited_joint_cruises_at_v_max():
     tr = plan_synchronized([-2], [2], limits, accel_scale=1.0)
     assert tr.duration == pytest.approx(4.0 / 1.0 + 1.0 / 2.0)  # D / v + v / a
     np.testing.assert_allclose(tr.cruise_velocity, [1.0])
-    np.testing.assert_allclose(tr.phi, [2.0])
+    np.testing.assert_allclose(tr.a_phase, [2.0])
 
 
 def test_duration_is_used_as_tm():
@@ -195,7 +201,7 @@ def test_zero_move_trajectory():
         s = tr.sample(np.array([0.0, 1.0]))
         np.testing.assert_array_equal(s.q, [q, q])
         np.testing.assert_array_equal(s.v, 0.0)
-        np.testing.assert_array_equal(tr.phi, 0.0)
+        np.testing.assert_array_equal(tr.a_phase, 0.0)
 
 
 def test_trajectory_interface():
@@ -210,7 +216,7 @@ def test_trajectory_interface():
     np.testing.assert_array_equal(tr.q_start, q0)
     np.testing.assert_array_equal(tr.q_goal, q1)
     t1, t2 = tr.switch_times
-    assert t1.shape == t2.shape == tr.phi.shape == (15,)
+    assert t1.shape == t2.shape == tr.a_phase.shape == (15,)
     one = tr.sample(0.5)
     assert isinstance(one, TrajectorySample)
     assert one.q.shape == one.v.shape == one.a.shape == (15,)

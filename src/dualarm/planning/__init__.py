@@ -2,10 +2,11 @@
 
 from dualarm.planning.base import Trajectory, TrajectoryBase, TrajectorySample
 from dualarm.planning.path import PathTrajectory, plan_path
+from dualarm.planning.profile import ThreePhaseProfile
 from dualarm.planning.sync import MODES, plan_synchronized
 from dualarm.planning.three_phase import (
     DurationBounds,
-    ThreePhaseProfile,
+    JointMove,
     duration_bounds,
     min_duration,
     solve_fixed_accel,
@@ -15,6 +16,7 @@ from dualarm.planning.three_phase import (
 __all__ = [
     "MODES",
     "DurationBounds",
+    "JointMove",
     "PathTrajectory",
     "ThreePhaseProfile",
     "Trajectory",

@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 if TYPE_CHECKING:
-    from dualarm.planning.three_phase import ThreePhaseProfile
+    # Annotation only: profile.py imports TrajectorySample from here at run time.
+    from dualarm.planning.profile import ThreePhaseProfile
 
 __all__ = ["Trajectory", "TrajectoryBase", "TrajectorySample"]
 
@@ -62,9 +63,10 @@ class TrajectoryBase(ABC):
 class Trajectory(TrajectoryBase):
     """A synchronised multi-joint three-phase trajectory (paper Fig. 1, eq. 4-8).
 
-    Every joint follows its own three-phase profile (acceleration ``+phi`` on ``[0, t1]``,
-    cruise on ``[t1, t2]``, ``-phi`` on ``[t2, tm]``) and all joints end at the same time
-    ``tm = duration``. Build it with :func:`dualarm.planning.plan_synchronized`.
+    Every joint follows its own three-phase profile (acceleration ``+a_phase`` on ``[0, t1]``,
+    cruise on ``[t1, t2]``, ``-a_phase`` on ``[t2, tm]``; ``phi`` in the paper) and all joints
+    end at the same time ``tm = duration``. Build it with
+    :func:`dualarm.planning.plan_synchronized`.
 
     Sampling convention: times before 0 give the start state (the same as ``t = 0``); times
     after ``duration`` continue with the goal velocity, ``q = q_goal + v_goal (t - tm)``,
@@ -96,17 +98,25 @@ class Trajectory(TrajectoryBase):
     @property
     def q_start(self) -> NDArray[np.float64]:
         """Start position [rad or m], shape (nv,)."""
-        return self.profile.phi_0
+        return self.profile.q_start
 
     @property
     def v_start(self) -> NDArray[np.float64]:
         """Start velocity [rad/s or m/s], shape (nv,)."""
-        return self.profile.delta_0
+        return self.profile.v_start
+
+    @property
+    def a_phase(self) -> NDArray[np.float64]:
+        """Signed acceleration of phase 1 per joint [rad/s^2]; 0 for a pure cruise.
+
+        ``phi`` in the paper; phase 3 uses ``-a_phase``.
+        """
+        return self.profile.a_phase
 
     @property
     def phi(self) -> NDArray[np.float64]:
-        """Signed acceleration of the first phase per joint [rad/s^2]; 0 for a pure cruise."""
-        return self.profile.phi
+        """Deprecated alias of :attr:`a_phase` [rad/s^2]; to be removed once cli.py reads that."""
+        return self.profile.a_phase
 
     @property
     def switch_times(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

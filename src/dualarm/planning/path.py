@@ -12,7 +12,6 @@ waits at the start and a nonzero last entry holds the goal at the end (and count
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -22,8 +21,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
 from dualarm.planning.base import Trajectory, TrajectoryBase, TrajectorySample
-from dualarm.planning.sync import check_accel_scale, check_mode, plan_synchronized
-from dualarm.planning.three_phase import ThreePhaseProfile
+from dualarm.planning.checks import check_accel_scale, check_mode, first_true, seconds
+from dualarm.planning.profile import FIELDS, ThreePhaseProfile
+from dualarm.planning.sync import plan_synchronized
 from dualarm.robot.limits import JointLimits
 
 __all__ = ["PathTrajectory", "plan_path"]
@@ -61,15 +61,14 @@ class PathTrajectory(TrajectoryBase):
 
     def __post_init__(self) -> None:
         profiles = [seg.profile for seg in self.segments]
-        phi_0, delta_0, phi, t1, t2, tm = (
-            np.stack([getattr(p, key) for p in profiles])
-            for key in ("phi_0", "delta_0", "phi", "t1", "t2", "tm")
+        q_start, v_start, a_phase, t1, t2, tm = (
+            np.stack([getattr(p, key) for p in profiles]) for key in FIELDS
         )
-        ends = (
+        goals = (
             np.stack([seg.q_goal for seg in self.segments]),
             np.stack([seg.v_goal for seg in self.segments]),
         )
-        stacked = ThreePhaseProfile._unchecked(phi_0, delta_0, phi, t1, t2, tm, end=ends)
+        stacked = ThreePhaseProfile._unchecked((q_start, v_start, a_phase, t1, t2, tm), goals)
         object.__setattr__(self, "_stacked", stacked)
 
     @property
@@ -94,9 +93,12 @@ class PathTrajectory(TrajectoryBase):
         return np.array([seg.duration for seg in self.segments])
 
     @property
-    def phi(self) -> Array:
-        """Signed first-phase acceleration [rad/s^2] per segment and joint, shape (K-1, nv)."""
-        return self._stacked.phi
+    def a_phase(self) -> Array:
+        """Signed phase-1 acceleration [rad/s^2] per segment and joint, shape (K-1, nv).
+
+        ``phi`` in the paper; phase 3 of each segment uses ``-a_phase``.
+        """
+        return self._stacked.a_phase
 
     @property
     def switch_times(self) -> list[tuple[Array, Array]]:
@@ -171,13 +173,7 @@ def _waypoint_array(waypoints: Any, limits: JointLimits) -> Array:
 def _dwell_array(dwell: Any, k: int) -> Array:
     """Per-waypoint dwell [s], shape (K,): a scalar applies to intermediate waypoints only."""
     if np.ndim(dwell) == 0:
-        try:
-            value = float(dwell)
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"dwell must be a number of seconds >= 0, got {dwell!r}") from exc
-        if not math.isfinite(value) or value < 0.0:
-            raise ConfigError(f"dwell must be a finite number of seconds >= 0, got {dwell!r}")
-        out = np.full(k, value)
+        out = np.full(k, seconds(dwell, "dwell"))
         out[0] = out[-1] = 0.0
         return out
     try:
@@ -189,9 +185,8 @@ def _dwell_array(dwell: Any, k: int) -> Array:
             f"dwell must be a scalar or have one entry per waypoint, shape ({k},); got shape "
             f"{out.shape}"
         )
-    bad = ~np.isfinite(out) | (out < 0.0)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+    i = first_true(~np.isfinite(out) | (out < 0.0))
+    if i is not None:
         raise ConfigError(f"dwell[{i}] must be a finite number of seconds >= 0, got {out[i]}")
     return out
 

@@ -1,9 +1,10 @@
 """Multi-joint synchronisation: every joint arrives at the same time.
 
-The paper's "both arms reach delta_m at the same time": ``tm`` is the largest of the joints'
-time-optimal durations under ``(v_max, accel_scale * a_max)``; each joint then solves its own
-three-phase profile (:mod:`.three_phase`) to arrive exactly at ``tm``. Corresponding left and
-right joints therefore arrive together by construction.
+The paper's "both arms reach delta_m at the same time" (``delta_m``: the goal velocity
+``v_goal``): ``tm`` is the largest of the joints' time-optimal durations under
+``(v_max, accel_scale * a_max)``; each joint then solves its own three-phase profile
+(:mod:`.three_phase`) to arrive exactly at ``tm``. Corresponding left and right joints
+therefore arrive together by construction.
 
 Errors: malformed arguments (wrong length, NaN, unknown mode, ``accel_scale`` outside (0, 1])
 raise :class:`~dualarm.errors.ConfigError`; well-formed requests the limits cannot meet (a
@@ -14,7 +15,7 @@ Both derive from ``ValueError``. A returned trajectory always satisfies the limi
 
 from __future__ import annotations
 
-import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -22,24 +23,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
 from dualarm.planning.base import Trajectory
-from dualarm.planning.three_phase import (
+from dualarm.planning.checks import MODES, check_accel_scale, check_mode, first_true, seconds
+from dualarm.planning.closed_form import (
     CHECK_RTOL,
-    DurationBounds,
-    ThreePhaseProfile,
-    _bounds_kernel,
-    _explain_infeasible,
-    _fixed_kernel,
-    _rest_fixed,
-    _rest_min,
-    _rest_t_min,
-    _solve_min,
+    KERNELS,
+    REST_KERNELS,
+    bounds_kernel,
+    rest_t_min,
 )
+from dualarm.planning.profile import ThreePhaseProfile
+from dualarm.planning.three_phase import DurationBounds, explain_infeasible
 from dualarm.robot.limits import JointLimits
 
 __all__ = ["MODES", "plan_synchronized"]
-
-MODES = ("min_accel", "fixed_accel")
-"""Solve modes: least acceleration per joint (default), or acceleration fixed at the bound."""
 
 Array = NDArray[np.float64]
 
@@ -58,63 +54,51 @@ def _joint_vector(value: Any, name: str, limits: JointLimits) -> Array:
             f"{name} must have shape ({n},), one entry per joint of the limits, got shape "
             f"{arr.shape}"
         )
-    finite = np.isfinite(arr)
-    if not finite.all():
-        i = int(np.flatnonzero(~finite)[0])
+    i = first_true(~np.isfinite(arr))
+    if i is not None:
         raise ConfigError(f"{name}[{i}] (joint {limits.names[i]!r}) must be finite, got {arr[i]}")
     return arr
 
 
-def _check_in_range(arr: Array, name: str, limits: JointLimits, where: str = "") -> None:
+def _check_in_range(arr: Array, name: str, limits: JointLimits) -> None:
     """InfeasibleTrajectory if a position is outside ``[q_min, q_max]``, naming the joint."""
-    bad = (arr < limits.q_min) | (arr > limits.q_max)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+    i = first_true((arr < limits.q_min) | (arr > limits.q_max))
+    if i is not None:
         raise InfeasibleTrajectory(
-            f"{where}{name}[{i}] (joint {limits.names[i]!r}) = {arr[i]:.9g} is outside its "
+            f"{name}[{i}] (joint {limits.names[i]!r}) = {arr[i]:.9g} is outside its "
             f"range [q_min, q_max] = [{limits.q_min[i]:.9g}, {limits.q_max[i]:.9g}]"
         )
 
 
-def _check_speed(arr: Array, name: str, limits: JointLimits) -> None:
-    """InfeasibleTrajectory if ``|v| > v_max``, naming the joint and the valid range."""
-    bad = np.abs(arr) > limits.v_max
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
+def _boundary_velocity(value: Any, name: str, limits: JointLimits) -> Array:
+    """Start or goal velocity [rad/s], zeros when None; InfeasibleTrajectory if above v_max."""
+    if value is None:
+        return np.zeros(limits.nv)
+    arr = _joint_vector(value, name, limits)
+    i = first_true(np.abs(arr) > limits.v_max)
+    if i is not None:
         raise InfeasibleTrajectory(
             f"{name}[{i}] (joint {limits.names[i]!r}) = {arr[i]:.9g} exceeds v_max; valid range "
             f"[-v_max, v_max] = [{-limits.v_max[i]:.9g}, {limits.v_max[i]:.9g}]"
         )
+    return arr
 
 
-def check_mode(mode: Any) -> str:
-    """Return ``mode`` if it is a known solve mode, else raise ConfigError listing them."""
-    if not isinstance(mode, str) or mode not in MODES:
-        raise ConfigError(f"mode must be one of {', '.join(map(repr, MODES))}; got {mode!r}")
-    return mode
-
-
-def check_accel_scale(accel_scale: Any) -> float:
-    """Return ``accel_scale`` as a float in (0, 1], else raise ConfigError."""
+def _start_goal(q_start: Any, q_goal: Any, limits: JointLimits) -> tuple[Array, Array]:
+    """Validated start and goal vectors (one conversion and one check for both)."""
+    n = limits.nv
     try:
-        value = float(accel_scale)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"accel_scale must be a number in (0, 1], got {accel_scale!r}") from exc
-    if not (0.0 < value <= 1.0):
-        raise ConfigError(f"accel_scale must be in (0, 1], got {accel_scale!r}")
-    return value
-
-
-def _check_duration(duration: Any) -> float | None:
-    if duration is None:
-        return None
-    try:
-        value = float(duration)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"duration must be a number of seconds >= 0, got {duration!r}") from exc
-    if not math.isfinite(value) or value < 0.0:
-        raise ConfigError(f"duration must be a finite number of seconds >= 0, got {duration!r}")
-    return value
+        both = np.array((q_start, q_goal), dtype=float)
+    except (TypeError, ValueError):
+        both = None
+    if both is None or both.shape != (2, n) or not np.isfinite(both).all():
+        q0 = _joint_vector(q_start, "q_start", limits)
+        q1 = _joint_vector(q_goal, "q_goal", limits)
+        both = np.stack((q0, q1))
+    if ((both < limits.q_min) | (both > limits.q_max)).any():
+        _check_in_range(both[0], "q_start", limits)
+        _check_in_range(both[1], "q_goal", limits)
+    return both[0], both[1]
 
 
 def _shortest_common(bounds: DurationBounds, t_start: float) -> float:
@@ -128,6 +112,41 @@ def _shortest_common(bounds: DurationBounds, t_start: float) -> float:
             break
         t = float(hi[inside].max())
     return t
+
+
+@dataclass(frozen=True, eq=False)
+class _Request:
+    """A checked :func:`plan_synchronized` request.
+
+    Attributes:
+        q_start, q_goal: start and goal position [rad or m], shape (nv,), inside the range.
+        v_start, v_goal: start and goal velocity [rad/s or m/s], shape (nv,), within v_max.
+        limits: the joint limits.
+        a_bound: the acceleration the plan may use, ``accel_scale * a_max`` [rad/s^2].
+        mode: ``"min_accel"`` or ``"fixed_accel"``.
+        duration: the requested arrival time [s], or None for the least.
+    """
+
+    q_start: Array
+    q_goal: Array
+    v_start: Array
+    v_goal: Array
+    limits: JointLimits
+    a_bound: Array
+    mode: str
+    duration: float | None
+
+    @property
+    def displacement(self) -> Array:
+        """``q_goal - q_start`` [rad or m]."""
+        return self.q_goal - self.q_start
+
+    def profile(self, fields: tuple[Array, Array, Array], tm: Array) -> ThreePhaseProfile:
+        """The profile of ``fields = (a_phase, t1, t2)``, continuing from the requested goal."""
+        a_phase, t1, t2 = fields
+        return ThreePhaseProfile._unchecked(
+            (self.q_start, self.v_start, a_phase, t1, t2, tm), (self.q_goal, self.v_goal)
+        )
 
 
 def plan_synchronized(
@@ -147,12 +166,13 @@ def plan_synchronized(
     and ``|a| <= accel_scale * a_max`` (or ``duration`` when given). Each joint then solves its
     own profile to arrive at ``(q_goal, v_goal)`` exactly at ``tm``:
 
-    - ``"min_accel"``: the least ``|phi|`` (the paper's ``t1 = t2`` triangle, or a cruise
-      pinned at ``+-v_max`` when the triangle would exceed it); never more than ``fixed_accel``.
-    - ``"fixed_accel"``: ``|phi| = accel_scale * a_max``; solve ``t1, t2``.
+    - ``"min_accel"``: the least ``|a_phase|`` (``|phi|`` in the paper: its ``t1 = t2``
+      triangle, or a cruise pinned at ``+-v_max`` when the triangle would exceed it); never
+      more than ``fixed_accel``.
+    - ``"fixed_accel"``: ``|a_phase| = accel_scale * a_max``; solve ``t1, t2``.
 
     The result is checked exactly (analytic extrema of position, the cruise velocity and
-    ``|phi|``) against ``[q_min, q_max]``, ``v_max`` and ``accel_scale * a_max``.
+    ``|a_phase|``) against ``[q_min, q_max]``, ``v_max`` and ``accel_scale * a_max``.
 
     Args:
         q_start: start position [rad or m], shape (nv,), inside ``[q_min, q_max]``.
@@ -179,174 +199,133 @@ def plan_synchronized(
         raise ConfigError(f"limits must be a JointLimits, got {type(limits).__name__}")
     mode = check_mode(mode)
     scale = check_accel_scale(accel_scale)
-    requested = _check_duration(duration)
-    p0, p1 = _start_goal(q_start, q_goal, limits)
-    n = limits.nv
-    rest = True
-    if v_start is None:
-        v0 = np.zeros(n)
-    else:
-        v0 = _joint_vector(v_start, "v_start", limits)
-        _check_speed(v0, "v_start", limits)
-        rest = not v0.any()
-    if v_goal is None:
-        v1 = np.zeros(n)
-    else:
-        v1 = _joint_vector(v_goal, "v_goal", limits)
-        _check_speed(v1, "v_goal", limits)
-        rest = rest and not v1.any()
-    V = limits.v_max
-    A = scale * limits.a_max
-    D = p1 - p0
-
-    if rest:
-        d_abs = np.abs(D)
-        t_min = _rest_t_min(d_abs, A, V)
-        bounds = None
-    else:
-        bounds = DurationBounds(*_bounds_kernel(D, v0, v1, A, V))
-        t_min = bounds.t_min
-    j_lim = int(t_min.argmax())
-    t_req = float(t_min[j_lim])
-    if requested is None:
-        tm = t_req
-    elif requested < t_req * (1.0 - 1e-12):
-        shortest = t_req if bounds is None else _shortest_common(bounds, t_req)
-        raise InfeasibleTrajectory(
-            f"duration={requested:.9g} s is too short: joint {limits.names[j_lim]!r} needs at "
-            f"least {t_req:.9g} s (v_max={V[j_lim]:.9g}, accel_scale*a_max={A[j_lim]:.9g}); "
-            f"the shortest feasible duration is {shortest:.9g} s"
-        )
-    else:
-        tm = max(requested, t_req)
-    T = np.full(n, tm)
-
-    if rest:
-        if tm == 0.0:  # every joint stays put
-            zero = np.zeros(n)
-            profile = ThreePhaseProfile._unchecked(
-                p0, v0, zero, zero.copy(), zero.copy(), T, (p1, v1)
-            )
-            return _trajectory(profile, limits, mode, scale, p1, v1)
-        if mode == "fixed_accel":
-            phi, t1 = _rest_fixed(D, d_abs, tm, A, V)
-        else:
-            phi, t1 = _rest_min(D, d_abs, tm, A, V)
-        _verify_rest(phi, t1, tm, D, limits, A)
-        profile = ThreePhaseProfile._unchecked(p0, v0, phi, t1, tm - t1, T, (p1, v1))
-        return _trajectory(profile, limits, mode, scale, p1, v1)
-
-    assert bounds is not None
-    blocked = ~bounds.feasible(tm)
-    if blocked.any():
-        j = int(np.flatnonzero(blocked)[0])
-        shortest = _shortest_common(bounds, tm)
-        raise InfeasibleTrajectory(
-            _explain_infeasible(j, bounds, tm, mode, limits.names)
-            + f"; the shortest duration >= {tm:.9g} s that every joint can meet is "
-            f"{shortest:.9g} s (pass duration={shortest!r})"
-        )
-    if mode == "fixed_accel":
-        phi, t1, t2, ok = _fixed_kernel(D, v0, v1, T, A, V)
-    else:
-        phi, t1, t2, ok = _solve_min(D, v0, v1, T, A, V)
-    if not ok.all():
-        j = int(np.flatnonzero(~ok)[0])
-        raise InfeasibleTrajectory(_explain_infeasible(j, bounds, tm, mode, limits.names))
-    profile = ThreePhaseProfile._unchecked(p0, v0, phi, t1, t2, T, (p1, v1))
-    _verify(profile, p1, v1, limits, A)
-    return _trajectory(profile, limits, mode, scale, p1, v1)
-
-
-def _start_goal(q_start: Any, q_goal: Any, limits: JointLimits) -> tuple[Array, Array]:
-    """Validated start and goal vectors (one conversion and one check for both)."""
-    n = limits.nv
-    try:
-        both = np.array((q_start, q_goal), dtype=float)
-    except (TypeError, ValueError):
-        both = None
-    if both is None or both.shape != (2, n) or not np.isfinite(both).all():
-        p0 = _joint_vector(q_start, "q_start", limits)
-        p1 = _joint_vector(q_goal, "q_goal", limits)
-        both = np.stack((p0, p1))
-    if ((both < limits.q_min) | (both > limits.q_max)).any():
-        _check_in_range(both[0], "q_start", limits)
-        _check_in_range(both[1], "q_goal", limits)
-    return both[0], both[1]
-
-
-def _trajectory(
-    profile: ThreePhaseProfile,
-    limits: JointLimits,
-    mode: str,
-    scale: float,
-    p1: Array,
-    v1: Array,
-) -> Trajectory:
-    p1.setflags(write=False)
+    requested = None if duration is None else seconds(duration, "duration")
+    q0, q1 = _start_goal(q_start, q_goal, limits)
+    v0 = _boundary_velocity(v_start, "v_start", limits)
+    v1 = _boundary_velocity(v_goal, "v_goal", limits)
+    req = _Request(q0, q1, v0, v1, limits, scale * limits.a_max, mode, requested)
+    rest = not (v0.any() or v1.any())
+    profile = _plan_rest(req) if rest else _plan_moving(req)
+    q1.setflags(write=False)
     v1.setflags(write=False)
     return Trajectory(
-        profile=profile, names=limits.names, mode=mode, accel_scale=scale, q_goal=p1, v_goal=v1
+        profile=profile, names=limits.names, mode=mode, accel_scale=scale, q_goal=q1, v_goal=v1
     )
 
 
-def _verify_rest(phi: Array, t1: Array, tm: float, D: Array, limits: JointLimits, A: Array) -> None:
+def _arrival_time(req: _Request, t_min: Array, bounds: DurationBounds | None) -> float:
+    """The common arrival time ``tm`` [s]: the largest ``t_min``, or the requested duration.
+
+    Raises InfeasibleTrajectory for a requested duration below the minimum, naming the limiting
+    joint and the shortest duration every joint can meet (``bounds``: None rest to rest, where
+    no duration above the minimum is blocked).
+    """
+    j_lim = int(t_min.argmax())
+    t_req = float(t_min[j_lim])
+    if req.duration is None:
+        return t_req
+    if req.duration < t_req * (1.0 - 1e-12):
+        shortest = t_req if bounds is None else _shortest_common(bounds, t_req)
+        raise InfeasibleTrajectory(
+            f"duration={req.duration:.9g} s is too short: joint {req.limits.names[j_lim]!r} "
+            f"needs at least {t_req:.9g} s (v_max={req.limits.v_max[j_lim]:.9g}, "
+            f"accel_scale*a_max={req.a_bound[j_lim]:.9g}); the shortest feasible duration is "
+            f"{shortest:.9g} s"
+        )
+    return max(req.duration, t_req)
+
+
+def _plan_rest(req: _Request) -> ThreePhaseProfile:
+    """Rest to rest: the closed forms of :data:`~.closed_form.REST_KERNELS`, then a check."""
+    D = req.displacement
+    d_abs = np.abs(D)
+    A, V = req.a_bound, req.limits.v_max
+    tm = _arrival_time(req, rest_t_min(d_abs, A, V), None)
+    T = np.full(req.limits.nv, tm)
+    if tm == 0.0:  # every joint stays put
+        zero = np.zeros(req.limits.nv)
+        return req.profile((zero, zero.copy(), zero.copy()), T)
+    a_phase, t1 = REST_KERNELS[req.mode](D, d_abs, tm, A, V)
+    _verify_rest(req, a_phase, t1, tm)
+    return req.profile((a_phase, t1, tm - t1), T)
+
+
+def _plan_moving(req: _Request) -> ThreePhaseProfile:
+    """Nonzero boundary velocities: blocked intervals, the general kernels, then a check."""
+    D = req.displacement
+    v0, v1 = req.v_start, req.v_goal
+    A, V = req.a_bound, req.limits.v_max
+    names = req.limits.names
+    bounds = DurationBounds(*bounds_kernel(D, v0, v1, A, V))
+    tm = _arrival_time(req, bounds.t_min, bounds)
+    j = first_true(~bounds.feasible(tm))
+    if j is not None:
+        shortest = _shortest_common(bounds, tm)
+        raise InfeasibleTrajectory(
+            explain_infeasible(j, bounds, tm, req.mode, names)
+            + f"; the shortest duration >= {tm:.9g} s that every joint can meet is "
+            f"{shortest:.9g} s (pass duration={shortest!r})"
+        )
+    T = np.full(req.limits.nv, tm)
+    a_phase, t1, t2, ok = KERNELS[req.mode](D, v0, v1, T, A, V)
+    j = first_true(~ok)
+    if j is not None:
+        raise InfeasibleTrajectory(explain_infeasible(j, bounds, tm, req.mode, names))
+    profile = req.profile((a_phase, t1, t2), T)
+    _verify(req, profile)
+    return profile
+
+
+def _verify_rest(req: _Request, a_phase: Array, t1: Array, tm: float) -> None:
     """Rest-to-rest check of the solved profile; raise InfeasibleTrajectory on a miss.
 
-    Checks the cruise ``|phi| t1 <= v_max`` and the paper's identity ``D = phi t1 (tm - t1)``
-    (eq. 7 with ``t2 = tm - t1``); ``|phi| <= A`` holds exactly (the solvers clamp, and a clamp
-    that mattered would break the identity). The velocity keeps the sign of D, so the position
-    is monotone and its extrema are the (already checked) ends.
+    Checks the cruise ``|a_phase| t1 <= v_max`` and the paper's identity
+    ``D = a_phase t1 (tm - t1)`` (eq. 7 with ``t2 = tm - t1``); ``|a_phase| <= A`` holds exactly
+    (the solvers clamp, and a clamp that mattered would break the identity). The velocity keeps
+    the sign of D, so the position is monotone and its extrema are the (already checked) ends.
     """
-    bad = np.abs(phi * t1) > limits.v_max * (1.0 + CHECK_RTOL)
-    bad |= np.abs(phi * t1 * (tm - t1) - D) > CHECK_RTOL * (1.0 + np.abs(D))
-    if bad.any():  # only reachable through a numerical failure; never return it
-        i = int(np.flatnonzero(bad)[0])
+    D = req.displacement
+    bad = np.abs(a_phase * t1) > req.limits.v_max * (1.0 + CHECK_RTOL)
+    bad |= np.abs(a_phase * t1 * (tm - t1) - D) > CHECK_RTOL * (1.0 + np.abs(D))
+    i = first_true(bad)
+    if i is not None:  # only reachable through a numerical failure; never return it
         raise InfeasibleTrajectory(
-            f"joint {limits.names[i]!r}: the solved rest-to-rest profile misses its limits or "
-            f"goal numerically (phi={phi[i]:.12g}, |phi| bound {A[i]:.12g}, t1={t1[i]:.12g} s, "
-            f"tm={tm:.12g} s, displacement {D[i]:.12g})"
+            f"joint {req.limits.names[i]!r}: the solved rest-to-rest profile misses its limits "
+            f"or goal numerically (a_phase={a_phase[i]:.12g}, |a_phase| bound "
+            f"{req.a_bound[i]:.12g}, t1={t1[i]:.12g} s, tm={tm:.12g} s, displacement {D[i]:.12g})"
         )
 
 
-def _verify(
-    profile: ThreePhaseProfile,
-    p1: Array,
-    v1: Array,
-    limits: JointLimits,
-    A: Array,
-) -> None:
+def _verify(req: _Request, profile: ThreePhaseProfile) -> None:
     """Raise InfeasibleTrajectory unless the profile meets its goal and every limit exactly."""
-    names = limits.names
+    limits, q1, v1 = req.limits, req.q_goal, req.v_goal
     _verify_range(profile, limits)
     vc = np.abs(profile.cruise_velocity)
     fast = vc > limits.v_max * (1.0 + CHECK_RTOL)
-    steep = np.abs(profile.phi) > A * (1.0 + CHECK_RTOL)
-    miss_q = np.abs(profile.phi_m - p1) > CHECK_RTOL * (1.0 + np.abs(p1 - profile.phi_0))
-    miss_v = np.abs(profile.delta_m - v1) > CHECK_RTOL * (1.0 + limits.v_max)
-    bad = fast | steep | miss_q | miss_v
-    if bad.any():  # only reachable through a numerical failure; never return it
-        i = int(np.flatnonzero(bad)[0])
+    steep = np.abs(profile.a_phase) > req.a_bound * (1.0 + CHECK_RTOL)
+    miss_q = np.abs(profile.q_end - q1) > CHECK_RTOL * (1.0 + np.abs(q1 - profile.q_start))
+    miss_v = np.abs(profile.v_end - v1) > CHECK_RTOL * (1.0 + limits.v_max)
+    i = first_true(fast | steep | miss_q | miss_v)
+    if i is not None:  # only reachable through a numerical failure; never return it
         raise InfeasibleTrajectory(
-            f"joint {names[i]!r}: the solved profile misses its limits or goal numerically "
-            f"(cruise {vc[i]:.9g} vs v_max {limits.v_max[i]:.9g}, |phi| "
-            f"{abs(float(profile.phi[i])):.9g} vs {A[i]:.9g}, end q {profile.phi_m[i]:.12g} vs "
-            f"{p1[i]:.12g}, end v {profile.delta_m[i]:.12g} vs {v1[i]:.12g})"
+            f"joint {limits.names[i]!r}: the solved profile misses its limits or goal "
+            f"numerically (cruise {vc[i]:.9g} vs v_max {limits.v_max[i]:.9g}, |a_phase| "
+            f"{abs(float(profile.a_phase[i])):.9g} vs {req.a_bound[i]:.9g}, end q "
+            f"{profile.q_end[i]:.12g} vs {q1[i]:.12g}, end v {profile.v_end[i]:.12g} vs "
+            f"{v1[i]:.12g})"
         )
 
 
 def _verify_range(profile: ThreePhaseProfile, limits: JointLimits) -> None:
     """Raise InfeasibleTrajectory if the exact position extrema leave ``[q_min, q_max]``."""
-    names = limits.names
     lo, hi = profile.position_extrema()
     qtol = CHECK_RTOL * (1.0 + (limits.q_max - limits.q_min))
-    out = (lo < limits.q_min - qtol) | (hi > limits.q_max + qtol)
-    if out.any():
-        i = int(np.flatnonzero(out)[0])
+    i = first_true((lo < limits.q_min - qtol) | (hi > limits.q_max + qtol))
+    if i is not None:
         reach = lo[i] if lo[i] < limits.q_min[i] - qtol[i] else hi[i]
         raise InfeasibleTrajectory(
-            f"joint {names[i]!r} would reach q={reach:.9g}, outside its range [q_min, q_max] = "
-            f"[{limits.q_min[i]:.9g}, {limits.q_max[i]:.9g}], because its boundary velocities "
-            f"carry it past the range within tm={float(profile.tm[i]):.9g} s; choose another "
-            "duration or boundary velocity"
+            f"joint {limits.names[i]!r} would reach q={reach:.9g}, outside its range "
+            f"[q_min, q_max] = [{limits.q_min[i]:.9g}, {limits.q_max[i]:.9g}], because its "
+            f"boundary velocities carry it past the range within tm={float(profile.tm[i]):.9g} "
+            "s; choose another duration or boundary velocity"
         )
