@@ -116,16 +116,17 @@ def test_lyapunov_function_does_not_increase(sda10, sda10_dyn):
         sda10_dyn, q_ref + 0.01, n_sub=20,
         disturbance=lambda t, q, v: sda10_dyn.mass_matrix(q) @ delta,
     )  # fmt: skip
-    gamma, phi = 50.0, 0.05
-    ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, governor="off",
-                           gamma=gamma, phi=phi, rho=100.0, freeze_when_limited=False)  # fmt: skip
+    gamma, boundary_layer = 50.0, 0.05
+    ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, governor="off", gamma=gamma,
+                           boundary_layer=boundary_layer, rho=100.0,
+                           freeze_when_limited=False)  # fmt: skip
     values, outside, s_max = [], [], []
 
     def record(t, plant, controller, q_d, v_d, tau):
         s = (plant.v - v_d) + controller.lam * (plant.q - q_d)
         theta_err = delta[:, None] - controller.theta
         values.append(0.5 * s @ s + 0.5 * np.sum(theta_err**2) / gamma)
-        outside.append(np.abs(s).max() > phi)
+        outside.append(np.abs(s).max() > boundary_layer)
         s_max.append(np.abs(s).max())
 
     run(ctrl, plant, constant_reference(q_ref), 1.0, record=record)
@@ -136,7 +137,7 @@ def test_lyapunov_function_does_not_increase(sda10, sda10_dyn):
     assert np.all(dv <= 1e-6 * v[:-1] + 1e-12), f"max increase {dv.max():.3e}"
     # the sliding variable reaches the boundary layer (Theta~ need not vanish without
     # persistent excitation, so V itself need not go to zero)
-    assert s_max[0] > phi and s_max[-1] < phi
+    assert s_max[0] > boundary_layer and s_max[-1] < boundary_layer
 
 
 # ------------------------------------------------------------------------------ adaptation
@@ -154,7 +155,7 @@ def test_adaptation_beats_plain_sliding_mode(sda10, sda10_dyn):
     signs = np.random.default_rng(1).choice([-1.0, 1.0], sda10.nv)
     d_const = sda10_dyn.mass_matrix(q0) @ (2.0 * signs)
     ref = sine_reference(q0, 0.15, 1.0)
-    gains = {"lam": 15.0, "k": 20.0, "phi": 0.2}
+    gains = {"lam": 15.0, "k": 20.0, "boundary_layer": 0.2}
     errors = {}
     for name, extra in (("smc", {}), ("composite", {"gamma": 1000.0})):
         plant = PinPlant(plant_dyn, ref(0.0)[0], n_sub=2, disturbance=lambda t, q, v: d_const)
@@ -210,7 +211,7 @@ def test_governor_limits_the_acceleration_asked_of_the_joints(sda10, sda10_dyn, 
         if not ctrl.saturated.any():
             a_model = sda10_dyn.forward_dynamics(q, v, tau)
             assert np.all(np.abs(a_model) <= lim.a_max * (1 + 1e-9) + 1e-9)
-        a_gov, _ = ctrl.governor.apply(ctrl.nominal_acceleration(q, v, q_d, v_d, a_d))
+        a_gov = ctrl.governor.apply(ctrl.nominal_acceleration(q, v, q_d, v_d, a_d)).a
         assert np.all(np.abs(a_gov) <= lim.a_max * (1 + 1e-12))
     # with the compensation on, the governed part is bounded and theta_hat rides on top
     ctrl = make_controller("composite", sda10, DT, model=sda10_dyn)

@@ -4,14 +4,14 @@
 
 ``Dynamics`` owns one Pinocchio model and its data; every method is a pure function of its
 arguments (plus the gravity vector the object was given). Copies that differ from the robot in
-a controlled way (a payload held at a frame, link masses and inertias scaled by seeded random
-factors) model the mismatch between a plant and a controller's belief.
+a controlled way (a payload held at a frame) model the mismatch between a plant and a
+controller's belief.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -21,7 +21,13 @@ from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError, ModelError
 from dualarm.robot.model import RobotModel
 
-__all__ = ["STANDARD_GRAVITY", "Dynamics", "DynamicsModel"]
+__all__ = [
+    "STANDARD_GRAVITY",
+    "Dynamics",
+    "DynamicsModel",
+    "InverseDynamicsModel",
+    "RegressorModel",
+]
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -45,6 +51,47 @@ class DynamicsModel(Protocol):
 
     def gravity(self, q: Any) -> NDArray[np.float64]:
         """Generalised gravity ``g(q)`` [N m or N], shape (nv,)."""
+        ...
+
+
+@runtime_checkable
+class InverseDynamicsModel(DynamicsModel, Protocol):
+    """A dynamics model with a fast inverse-dynamics path (:class:`Dynamics`, a fuzzy model).
+
+    Controllers use :meth:`rnea` instead of ``M(q) a + C(q, v) v + g(q)`` from the three
+    matrices when the model has it.
+    """
+
+    def rnea(
+        self, q: NDArray[np.float64], v: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Inverse dynamics ``M(q) a + C(q, v) v + g(q)`` [N m], shape (nv,), unchecked.
+
+        The name is Pinocchio's recursive Newton-Euler algorithm; a model may compute it any
+        way.
+
+        Args:
+            q: measured positions [rad], a validated float array of shape (nv,).
+            v: measured velocities [rad/s], likewise.
+            a: commanded accelerations [rad/s^2], likewise.
+        """
+        ...
+
+
+@runtime_checkable
+class RegressorModel(DynamicsModel, Protocol):
+    """A dynamics model that is linear in known inertial parameters (what Slotine-Li needs).
+
+    ``inverse dynamics = regressor(q, v, a) @ inertial_parameters()`` (armature excluded), as
+    for :class:`Dynamics` (Pinocchio's joint-torque regressor).
+    """
+
+    def regressor(self, q: Any, v: Any, a: Any) -> NDArray[np.float64]:
+        """Joint-torque regressor ``Y(q, v, a)``, shape (nv, n_parameters)."""
+        ...
+
+    def inertial_parameters(self) -> NDArray[np.float64]:
+        """The parameters ``pi`` with ``tau = Y(q, v, a) pi``, shape (n_parameters,)."""
         ...
 
 
@@ -230,25 +277,4 @@ class Dynamics:
         new.model.inertias[fr.parentJoint] = new.model.inertias[fr.parentJoint] + fr.placement.act(
             body
         )
-        return new
-
-    def perturbed(
-        self, seed: int | np.random.Generator, mass_scale_range: tuple[float, float] = (0.9, 1.1)
-    ) -> Dynamics:
-        """A copy whose link masses and inertias are scaled by seeded random factors.
-
-        Each moving body's mass and rotational inertia are multiplied by one factor drawn
-        uniformly from ``mass_scale_range``; centres of mass stay where they are.
-        """
-        lo, hi = (float(x) for x in mass_scale_range)
-        if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo <= hi):
-            raise ConfigError(
-                f"mass_scale_range must satisfy 0 < low <= high, got {mass_scale_range}"
-            )
-        rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-        new = self._copy()
-        factors = rng.uniform(lo, hi, size=new.model.njoints - 1)
-        for j, k in enumerate(factors, start=1):
-            body = new.model.inertias[j]
-            new.model.inertias[j] = pin.Inertia(body.mass * k, body.lever, body.inertia * k)
         return new

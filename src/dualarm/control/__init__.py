@@ -1,10 +1,10 @@
 """Controllers: PID, computed torque, sliding mode, the paper's composite, Slotine-Li."""
 
-from dualarm.control.base import Controller, ControllerParams, per_joint
+from dualarm.control.base import ControlInfo, Controller, ControllerParams, per_joint, saturate
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.composite import Composite, CompositeParams
 from dualarm.control.computed_torque import ComputedTorque, ComputedTorqueParams
-from dualarm.control.governor import AccelerationGovernor
+from dualarm.control.governor import AccelerationGovernor, GovernedAcceleration
 from dualarm.control.pid import PID, PIDParams
 from dualarm.control.registry import CONTROLLERS, make_controller
 from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, SlidingSurface
@@ -19,8 +19,10 @@ __all__ = [
     "CompositeParams",
     "ComputedTorque",
     "ComputedTorqueParams",
+    "ControlInfo",
     "Controller",
     "ControllerParams",
+    "GovernedAcceleration",
     "PIDParams",
     "SlidingMode",
     "SlidingModeParams",
@@ -29,4 +31,5 @@ __all__ = [
     "SlotineLiParams",
     "make_controller",
     "per_joint",
+    "saturate",
 ]

@@ -1,25 +1,42 @@
-"""The controller interface, parameter handling and torque clipping shared by every controller.
+"""The controller interface, parameter handling and torque limiting shared by every controller.
 
 A controller is a function of state it does not own: each control period it reads the
-measured ``(t, q, v)`` and the reference ``(q_d, v_d, a_d)`` and returns joint torques. It
-never sees the plant; what it knows of the robot is its model (a :class:`dualarm.Dynamics`,
-possibly different from the plant).
+measured state ``(t, q, v)`` and the reference ``(q_d, v_d, a_d)`` and returns joint torques.
+It never sees the plant; what it knows of the robot is its model (a :class:`dualarm.Dynamics`,
+possibly different from the plant). What the last call did (which joints saturated, which
+the acceleration governor held back, the sliding variable) is its :attr:`Controller.info`.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.dynamics import DynamicsModel
+from dualarm.dynamics import DynamicsModel, InverseDynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
-__all__ = ["Controller", "ControllerParams", "DynamicsModel", "per_joint"]
+__all__ = [
+    "ControlInfo",
+    "Controller",
+    "ControllerParams",
+    "DynamicsModel",
+    "per_joint",
+    "saturate",
+    "torque_function",
+]
+
+_INPUT_NAMES = ("q", "v", "q_d", "v_d", "a_d")
+
+TorqueFunction = Callable[
+    [NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]
+]
 
 
 def per_joint(
@@ -45,6 +62,61 @@ def per_joint(
             raise ConfigError(f"{name} must be {bound}; entry {i} is {arr[i]:g}")
     arr.setflags(write=False)
     return arr
+
+
+def saturate(
+    tau: NDArray[np.float64],
+    tau_max: NDArray[np.float64],
+    neg_tau_max: NDArray[np.float64] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """The one definition of torque saturation: ``(tau limited to +-tau_max, saturated)``.
+
+    A joint is saturated when limiting changed its torque (``|tau| > tau_max``; a NaN torque
+    counts as saturated).
+
+    Args:
+        tau: unlimited joint torques [N m], shape (nv,).
+        tau_max: per-joint limit [N m], > 0.
+        neg_tau_max: ``-tau_max``, if the caller keeps it (the 1 kHz path need not negate).
+    """
+    lower = -tau_max if neg_tau_max is None else neg_tau_max
+    limited = np.minimum(np.maximum(tau, lower), tau_max)
+    return limited, limited != tau
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlInfo:
+    """What one :meth:`Controller.compute` call did (the simulation loop records it).
+
+    Attributes:
+        saturated: per joint, whether the torque was limited to +-tau_max, shape (nv,).
+        accel_limited: per joint, whether the acceleration governor held back the acceleration
+            the control law asked for, shape (nv,); all False for controllers without one.
+        s: the sliding variable ``e' + Lambda e`` [rad/s] (plus any synchronisation coupling),
+            shape (nv,), or None for a controller without one.
+    """
+
+    saturated: NDArray[np.bool_]
+    accel_limited: NDArray[np.bool_]
+    s: NDArray[np.float64] | None = None
+
+
+def torque_function(model: DynamicsModel) -> TorqueFunction:
+    """``(q, v, a) -> M(q) a + C(q, v) v + g(q)`` with the model's fastest path.
+
+    Its :meth:`~dualarm.dynamics.InverseDynamicsModel.rnea` when it has one (Pinocchio's RNEA
+    for :class:`dualarm.Dynamics`, the fused evaluation of a fuzzy model), else the product of
+    the three matrices.
+    """
+    if isinstance(model, InverseDynamicsModel):
+        return model.rnea
+
+    def from_matrices(
+        q: NDArray[np.float64], v: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        return model.mass_matrix(q) @ a + model.coriolis_matrix(q, v) @ v + model.gravity(q)
+
+    return from_matrices
 
 
 @dataclasses.dataclass(frozen=True)
@@ -78,16 +150,29 @@ class ControllerParams:
 
 
 class Controller(ABC):
-    """Base class: ``tau = compute(t, q, v, q_d, v_d, a_d)``, clipped to +-tau_max.
+    """Base class: ``tau = compute(t, q, v, q_d, v_d, a_d)``, limited to +-tau_max.
 
     Args:
         robot: the robot (its limits bound the torques).
-        dt: control period [s], > 0.
+        dt: control period [s], > 0 (the documented public keyword; stored as
+            :attr:`control_dt_s`).
         model: the dynamics the controller believes in (may differ from the plant).
         params: the controller's parameter dataclass.
 
     Attributes:
-        saturated: per joint, whether the last torque was clipped to +-tau_max.
+        control_dt_s: the control period [s].
+        info: the :class:`ControlInfo` of the last :meth:`compute` call (after construction
+            or :meth:`reset`: nothing saturated or limited, no sliding variable).
+
+    Writing a subclass:
+
+    * ``__init__`` may set the subclass's own state before or after calling
+      ``super().__init__``: the base constructor never calls a subclass method. It must leave
+      the controller in its reset state; :meth:`_reset` restores that state (and only
+      :meth:`reset` calls it).
+    * :meth:`_compute` gets the validated measured state and reference as arrays of shape
+      (nv,) and returns ``self._limited(tau, ...)``: the torques limited to +-tau_max and the
+      step's :class:`ControlInfo`, both from :func:`saturate`.
     """
 
     name: ClassVar[str] = ""
@@ -104,22 +189,32 @@ class Controller(ABC):
             raise ConfigError(f"dt must be a finite control period > 0 [s], got {dt!r}")
         self.robot = robot
         self.nv = robot.nv
-        self.dt = float(dt)
+        self.control_dt_s = float(dt)
         self.model = model
         self.params = params
         self.tau_max = np.array(robot.limits.tau_max)
         self._neg_tau_max = -self.tau_max
         self.a_max = np.array(robot.limits.a_max)
-        self.saturated = np.zeros(self.nv, dtype=bool)
-        self.reset()
+        self._ones = np.ones(5 * self.nv)
+        self._not_limited = np.zeros(self.nv, dtype=bool)
+        self._not_limited.setflags(write=False)
+        self.info = self._initial_info()
+
+    def _initial_info(self) -> ControlInfo:
+        return ControlInfo(self._not_limited, self._not_limited, None)
+
+    @property
+    def saturated(self) -> NDArray[np.bool_]:
+        """Per joint, whether the last torque was limited (``info.saturated``), read-only."""
+        return self.info.saturated
 
     def reset(self) -> None:
         """Restore the initial internal state (integrators, adapted parameters, filters)."""
-        self.saturated = np.zeros(self.nv, dtype=bool)
+        self.info = self._initial_info()
         self._reset()
 
     def _reset(self) -> None:  # noqa: B027 - optional hook
-        """Reset a subclass's own state."""
+        """Restore a subclass's own state to what its ``__init__`` left."""
 
     def compute(
         self,
@@ -133,7 +228,7 @@ class Controller(ABC):
         """Joint torques [N m] for the measured state and the reference at time t [s].
 
         Args:
-            t: time [s].
+            t: time [s] (no controller's law depends on it explicitly).
             q: measured joint positions [rad], shape (nv,).
             v: measured joint velocities [rad/s], shape (nv,).
             q_d: reference positions [rad], shape (nv,).
@@ -143,49 +238,67 @@ class Controller(ABC):
         Raises:
             ConfigError: an input has the wrong shape or is not finite.
         """
+        x = self._validated(q, v, q_d, v_d, a_d)
+        tau, self.info = self._compute(x[0], x[1], x[2], x[3], x[4])
+        return tau
+
+    def _validated(self, *inputs: ArrayLike) -> NDArray[np.float64]:
+        """The inputs stacked as a float array (5, nv), or ConfigError naming the bad one."""
         try:
-            stack = np.array((q, v, q_d, v_d, a_d), dtype=float)
+            x = np.array(inputs, dtype=float)
         except ValueError:
-            stack = np.empty(0)
-        if stack.shape != (5, self.nv):
-            for name, x in zip(("q", "v", "q_d", "v_d", "a_d"), (q, v, q_d, v_d, a_d)):
-                shape = np.shape(x)
+            x = np.empty(0)
+        if x.shape != (5, self.nv):
+            for name, value in zip(_INPUT_NAMES, inputs):
+                shape = np.shape(value)
                 if shape != (self.nv,):
                     raise ConfigError(f"{name} must have shape ({self.nv},), got {shape}")
-        if not np.isfinite(stack).all():
-            k, i = (int(x[0]) for x in np.nonzero(~np.isfinite(stack)))
-            name = ("q", "v", "q_d", "v_d", "a_d")[k]
-            raise ConfigError(f"{name} must be finite; entry {i} is {stack[k, i]}")
-        self._stack = stack
-        tau = self._compute(float(t), *stack)
-        return self._clip(tau)
+        # one reduction on the hot path; only a sum that is not finite needs a closer look
+        if not math.isfinite(np.dot(x.reshape(-1), self._ones)) and not np.isfinite(x).all():
+            k, i = (int(j[0]) for j in np.nonzero(~np.isfinite(x)))
+            raise ConfigError(f"{_INPUT_NAMES[k]} must be finite; entry {i} is {x[k, i]}")
+        return x
 
     @abstractmethod
     def _compute(
         self,
-        t: float,
         q: NDArray[np.float64],
         v: NDArray[np.float64],
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """Unclipped torques; inputs are validated arrays of shape (nv,)."""
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        """Limited torques and the step's record, from :meth:`_limited`.
 
-    def _clip(self, tau: NDArray[np.float64]) -> NDArray[np.float64]:
-        self.saturated = np.abs(tau) > self.tau_max
-        return np.minimum(np.maximum(tau, self._neg_tau_max), self.tau_max)
+        Args:
+            q: measured joint positions [rad], validated, shape (nv,).
+            v: measured joint velocities [rad/s].
+            q_d: reference positions [rad].
+            v_d: reference velocities [rad/s].
+            a_d: reference accelerations [rad/s^2].
+        """
+
+    def _limited(
+        self,
+        tau: NDArray[np.float64],
+        s: NDArray[np.float64] | None = None,
+        accel_limited: NDArray[np.bool_] | None = None,
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        """``tau`` limited to +-tau_max (:func:`saturate`) and the step's :class:`ControlInfo`.
+
+        Args:
+            tau: the control law's torques [N m], shape (nv,).
+            s: the sliding variable [rad/s], if the controller has one (a fresh array).
+            accel_limited: joints the acceleration governor held back (None: none).
+        """
+        out, saturated = saturate(tau, self.tau_max, self._neg_tau_max)
+        limited = self._not_limited if accel_limited is None else accel_limited
+        return out, ControlInfo(saturated, limited, s)
 
     def describe(self) -> dict[str, Any]:
         """Name, control period and parameters, for logs and reports."""
-        return {"controller": self.name, "dt_s": self.dt, "params": self.params.to_dict()}
-
-
-def model_torque(
-    model: DynamicsModel, q: NDArray[np.float64], v: NDArray[np.float64], a: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """M(q) a + C(q, v) v + g(q) with the model's fastest path (Pinocchio RNEA when it has one)."""
-    rnea = getattr(model, "rnea", None)
-    if rnea is not None:
-        return np.asarray(rnea(q, v, a))
-    return model.mass_matrix(q) @ a + model.coriolis_matrix(q, v) @ v + model.gravity(q)
+        return {
+            "controller": self.name,
+            "dt_s": self.control_dt_s,
+            "params": self.params.to_dict(),
+        }

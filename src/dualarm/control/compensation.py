@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.fuzzy import FuzzyBank, GaussianGrid
+from dualarm.fuzzy.system import rowdot
 
 __all__ = ["AdaptiveFuzzyCompensator"]
 
@@ -54,6 +55,9 @@ class AdaptiveFuzzyCompensator:
         self._rho2 = rho * rho
         self.sigma = float(sigma)
         self.theta = np.zeros((nv, self.bank.n_rules))
+        self._step_dt = np.nan  # the dt the per-step gains below were computed for
+        self._step_gain = np.zeros(nv)
+        self._step_leak = np.zeros((nv, 1))
 
     def reset(self) -> None:
         """Parameters back to zero."""
@@ -62,10 +66,10 @@ class AdaptiveFuzzyCompensator:
     def estimate(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(theta_hat, zeta)`` for inputs ``x`` of shape (nv, 2), rows ``(e_i, e'_i)``.
 
-        Returns the estimate per joint (nv,) and the bases (nv, n_rules).
+        Returns the estimate per joint [rad/s^2], shape (nv,), and the bases (nv, n_rules).
         """
-        zeta = self.bank.basis(x)
-        return (zeta * self.theta).sum(axis=1), zeta
+        zeta, theta_hat = self.bank.basis_and_output(x, self.theta)
+        return theta_hat, zeta
 
     def adapt(
         self,
@@ -82,13 +86,18 @@ class AdaptiveFuzzyCompensator:
             dt: step [s].
             active: joints allowed to adapt this step (None: all).
         """
-        gain = dt * self.gamma * s
+        if dt != self._step_dt:
+            self._step_dt = dt
+            self._step_gain = dt * self.gamma
+            self._step_leak = (dt * self.sigma * self.gamma)[:, None]
+        gain = self._step_gain * s
         if active is not None:
-            gain = gain * active
+            gain *= active
+        theta = self.theta
         if self.sigma > 0.0:
-            self.theta -= (dt * self.sigma * self.gamma)[:, None] * self.theta
-        self.theta += gain[:, None] * zeta
-        norms2 = (self.theta * self.theta).sum(axis=1)
+            theta -= self._step_leak * theta
+        theta += gain[:, None] * zeta
+        norms2 = rowdot(theta, theta)
         over = norms2 > self._rho2
-        if over.any():
-            self.theta[over] *= (self.rho[over] / np.sqrt(norms2[over]))[:, None]
+        if np.count_nonzero(over):
+            theta[over] *= (self.rho[over] / np.sqrt(norms2[over]))[:, None]

@@ -12,8 +12,12 @@ unmodelled torques); subtracting it makes the plant's real acceleration approach
 The governor therefore limits the sliding law's acceleration *before* the compensation: that
 is the acceleration the joints will actually perform once the uncertainty is compensated,
 while the compensation itself may need more model acceleration than a_max (holding an
-unknown 12 kg box needs it). Adaptation is frozen on joints that the governor or the torque
-limit held back in that step, since their s then grows for a reason no estimate can fix.
+unknown 12 kg box needs it). Adaptation is frozen on joints whose torque saturated in that
+step, and frozen or hedged (``limited_adaptation``) on joints the governor held back, since
+their s then grows for a reason no estimate can fix.
+
+Here ``q``, ``v`` are the measured state, ``q_d``, ``v_d``, ``a_d`` the reference, Phi the
+boundary layer [rad/s] and ``M_hat``, ``C_hat``, ``g_hat`` the controller's model.
 """
 
 from __future__ import annotations
@@ -23,9 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import DynamicsModel, model_torque, per_joint
+from dualarm.control.base import ControlInfo, DynamicsModel, per_joint
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
-from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
+from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor, GovernedAcceleration
 from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, switch
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
@@ -51,7 +55,8 @@ class CompositeParams(SlidingModeParams):
         limited_adaptation: what adaptation does on joints the governor holds back:
             "freeze" (stop adapting them) or "hedge" (adapt on s minus the part of s the
             governor caused).
-        learn_limit: the adaptation sees s clipped to +-learn_limit * Phi, so a large start-up
+        learn_limit: the adaptation sees s clipped to +-learn_limit * Phi (Phi the boundary
+            layer), so a large start-up
             or reaching error (which says nothing about the uncertainty) cannot teach the
             compensator a bias; inf turns it off.
     """
@@ -94,7 +99,8 @@ class CompositeParams(SlidingModeParams):
 class Composite(SlidingMode):
     """Sliding mode + adaptive fuzzy compensation + acceleration governor (the paper's method).
 
-    See the module docstring for the control law.
+    See the module docstring for the control law. ``info.accel_limited`` marks the joints the
+    governor held back in the last step; :attr:`theta_hat` is the last step's compensation.
     """
 
     name = "composite"
@@ -107,10 +113,12 @@ class Composite(SlidingMode):
         model: DynamicsModel | None,
         params: CompositeParams,
     ) -> None:
+        super().__init__(robot, dt, model, params)
+        assert model is not None  # SlidingMode rejects None
         nv = robot.nv
         rho: float | ArrayLike
         if isinstance(params.rho, str):
-            if params.rho != "auto" or model is None:
+            if params.rho != "auto":
                 raise ConfigError(
                     f"rho must be a number, per-joint numbers or 'auto'; got {params.rho!r}"
                 )
@@ -135,18 +143,16 @@ class Composite(SlidingMode):
         )
         self.freeze_when_limited = bool(params.freeze_when_limited)
         self.limited_adaptation = params.limited_adaptation
+        self._hedge = params.limited_adaptation == "hedge"
+        self._s_learn_max = params.learn_limit * self.boundary_layer
+        self._s_learn_min = -self._s_learn_max
         self.theta_hat = np.zeros(nv)
-        self.limited = np.zeros(nv, dtype=bool)
         self.xi = np.zeros(nv)
         self._xi_active = False
-        super().__init__(robot, dt, model, params)
-        self._s_learn_max = params.learn_limit * self.phi
 
     def _reset(self) -> None:
-        super()._reset()
         self.compensator.reset()
         self.theta_hat = np.zeros(self.nv)
-        self.limited = np.zeros(self.nv, dtype=bool)
         self.xi = np.zeros(self.nv)
         self._xi_active = False
 
@@ -155,44 +161,55 @@ class Composite(SlidingMode):
         """The adapted fuzzy parameters, shape (nv, n_rules)."""
         return self.compensator.theta
 
+    def _governed(self, a_nom: NDArray[np.float64]) -> GovernedAcceleration:
+        if self.governor is None:
+            return GovernedAcceleration(a_nom, self._not_limited, False)
+        return self.governor.apply(a_nom)
+
     def _compute(
         self,
-        t: float,
         q: NDArray[np.float64],
         v: NDArray[np.float64],
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        assert self.model is not None
-        errors = self._stack[:2] - self._stack[2:4]  # rows e = q - q_d, e' = v - v_d
-        a_nom = self._sliding_law(errors[0], errors[1], a_d)
-        if self.governor is not None:
-            a_gov, self.limited = self.governor.apply(a_nom)
-        else:
-            a_gov = a_nom
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        errors = self._errors_of(q, v, q_d, v_d)  # rows e = q - q_d, e' = v - v_d
+        a_nom, s = self._sliding_law(errors, a_d)
+        gov = self._governed(a_nom)
         if not self.use_compensation:
-            return model_torque(self.model, q, v, a_gov)
+            return self._limited(self._torque(q, v, gov.a), s, gov.limited)
         theta_hat, zeta = self.compensator.estimate(errors.T)
         self.theta_hat = theta_hat
-        tau = model_torque(self.model, q, v, a_gov - theta_hat)
-        if self.limited_adaptation == "hedge" and (a_gov is not a_nom or self._xi_active):
+        tau, info = self._limited(self._torque(q, v, gov.a - theta_hat), s, gov.limited)
+        self._adapt(zeta, s, a_nom, gov, info.saturated)
+        return tau, info
+
+    def _adapt(
+        self,
+        zeta: NDArray[np.float64],
+        s: NDArray[np.float64],
+        a_nom: NDArray[np.float64],
+        gov: GovernedAcceleration,
+        saturated: NDArray[np.bool_],
+    ) -> None:
+        """One adaptation step on the sliding variable s, hedged or frozen where limited."""
+        if self._hedge and (gov.any_limited or self._xi_active):
             # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
             # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
             # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi))
-            sw_s = switch(self.switching, self.s, self.phi)
-            sw_t = switch(self.switching, self.s - self.xi, self.phi)
-            self.xi += self.dt * ((a_gov - a_nom) - self.k * (sw_s - sw_t))
+            sw_s = switch(self.switching, s, self.boundary_layer)
+            sw_t = switch(self.switching, s - self.xi, self.boundary_layer)
+            self.xi += self.control_dt_s * ((gov.a - a_nom) - self.k * (sw_s - sw_t))
             self._xi_active = bool(np.abs(self.xi).max() > 1e-12)
-            s_adapt = self.s - self.xi
+            s_adapt = s - self.xi
         else:
-            s_adapt = self.s
+            s_adapt = s
         # learn at most at the boundary layer's rate: a large s (a start-up error or a
         # reaching phase) says nothing about the uncertainty, and learning from it would leave
         # a bias behind
-        s_adapt = np.minimum(np.maximum(s_adapt, -self._s_learn_max), self._s_learn_max)
-        active = np.abs(tau) <= self.tau_max if self.freeze_when_limited else None
-        if self.limited_adaptation == "freeze" and a_gov is not a_nom:
-            active = ~self.limited if active is None else active & ~self.limited
-        self.compensator.adapt(zeta, s_adapt, self.dt, active)
-        return tau
+        s_adapt = np.minimum(np.maximum(s_adapt, self._s_learn_min), self._s_learn_max)
+        active = ~saturated if self.freeze_when_limited else None
+        if not self._hedge and gov.any_limited:
+            active = ~gov.limited if active is None else active & ~gov.limited
+        self.compensator.adapt(zeta, s_adapt, self.control_dt_s, active)

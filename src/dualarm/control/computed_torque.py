@@ -8,12 +8,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dualarm.control.base import (
+    ControlInfo,
     Controller,
     ControllerParams,
     DynamicsModel,
-    model_torque,
     per_joint,
+    torque_function,
 )
+from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
 __all__ = ["ComputedTorque", "ComputedTorqueParams"]
@@ -51,21 +53,22 @@ class ComputedTorque(Controller):
         model: DynamicsModel | None,
         params: ComputedTorqueParams,
     ) -> None:
+        super().__init__(robot, dt, model, params)
+        if model is None:
+            raise ConfigError(f"{self.name} needs a dynamics model (e.g. a dualarm.Dynamics)")
         w = per_joint(params.omega_n, "omega_n", robot.nv)
         z = per_joint(params.zeta, "zeta", robot.nv)
         self.kp = w**2
         self.kd = 2.0 * z * w
-        super().__init__(robot, dt, model, params)
+        self._torque = torque_function(model)
 
     def _compute(
         self,
-        t: float,
         q: NDArray[np.float64],
         v: NDArray[np.float64],
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        assert self.model is not None
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
         a_cmd = a_d - self.kd * (v - v_d) - self.kp * (q - q_d)
-        return model_torque(self.model, q, v, a_cmd)
+        return self._limited(self._torque(q, v, a_cmd))

@@ -8,14 +8,32 @@ keeps the direction of the acceleration vector (``scale``).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.errors import ConfigError
 
-__all__ = ["GOVERNOR_MODES", "AccelerationGovernor"]
+__all__ = ["GOVERNOR_MODES", "AccelerationGovernor", "GovernedAcceleration"]
 
 GOVERNOR_MODES = ("clip", "scale")
+
+
+class GovernedAcceleration(NamedTuple):
+    """What :meth:`AccelerationGovernor.apply` returns.
+
+    Attributes:
+        a: the limited accelerations [rad/s^2], shape (nv,) (may be the input array itself
+            when nothing was limited: callers use ``any_limited``, never identity).
+        limited: per joint, whether the governor changed that joint's acceleration (in
+            ``scale`` mode: every joint, when any exceeded its limit).
+        any_limited: whether any joint was limited.
+    """
+
+    a: NDArray[np.float64]
+    limited: NDArray[np.bool_]
+    any_limited: bool
 
 
 class AccelerationGovernor:
@@ -32,14 +50,16 @@ class AccelerationGovernor:
                 f"governor mode must be one of {', '.join(GOVERNOR_MODES)}; got {mode!r}"
             )
         self.a_max = np.asarray(a_max, dtype=float)
+        self._neg_a_max = -self.a_max
         self.mode = mode
 
-    def apply(self, a: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        """``(a_limited, limited)``: the limited accelerations and which joints were limited."""
+    def apply(self, a: NDArray[np.float64]) -> GovernedAcceleration:
+        """``(a_limited, limited, any_limited)`` for the accelerations ``a`` [rad/s^2]."""
         magnitude = np.abs(a)
         limited = magnitude > self.a_max
-        if not limited.any():
-            return a, limited
+        if not np.count_nonzero(limited):
+            return GovernedAcceleration(a, limited, False)
         if self.mode == "clip":
-            return np.minimum(np.maximum(a, -self.a_max), self.a_max), limited
-        return a / (magnitude / self.a_max).max(), np.ones_like(limited)
+            clipped = np.minimum(np.maximum(a, self._neg_a_max), self.a_max)
+            return GovernedAcceleration(clipped, limited, True)
+        return GovernedAcceleration(a / (magnitude / self.a_max).max(), np.ones_like(limited), True)

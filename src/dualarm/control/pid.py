@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import Controller, ControllerParams, DynamicsModel, per_joint
+from dualarm.control.base import ControlInfo, Controller, ControllerParams, DynamicsModel, per_joint
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
@@ -53,6 +53,8 @@ class PID(Controller):
 
         e = q - q_d,   tau = -(kp e + ki integral(e) dt + kd e')
 
+    with ``q``, ``v`` the measured state and ``q_d``, ``v_d`` the reference (``a_d`` unused).
+
     Anti-windup: the integral is frozen on joints whose torque saturated in the last step,
     and its action is clamped to ``integral_limit * tau_max``.
     """
@@ -63,6 +65,7 @@ class PID(Controller):
     def __init__(
         self, robot: RobotModel, dt: float, model: DynamicsModel | None, params: PIDParams
     ) -> None:
+        super().__init__(robot, dt, model, params)
         nv = robot.nv
         pose = robot.poses.get("ready", robot.poses["home"])
         m_ii = np.diag(model.mass_matrix(pose)) if model is not None else np.ones(nv)
@@ -74,26 +77,24 @@ class PID(Controller):
         self.ki = per_joint(ki, "ki", nv, allow_zero=True)
         self._i_max = params.integral_limit * np.asarray(robot.limits.tau_max)
         self._integral = np.zeros(nv)
-        super().__init__(robot, dt, model, params)
 
     def _reset(self) -> None:
         self._integral = np.zeros(self.nv)
 
     def _compute(
         self,
-        t: float,
         q: NDArray[np.float64],
         v: NDArray[np.float64],
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
         e = q - q_d
         de = v - v_d
-        grow = ~self.saturated
-        self._integral[grow] += e[grow] * self.dt
+        grow = ~self.info.saturated  # anti-windup: the last step's saturation
+        self._integral[grow] += e[grow] * self.control_dt_s
         i_term = np.clip(self.ki * self._integral, -self._i_max, self._i_max)
-        return -(self.kp * e + i_term + self.kd * de)
+        return self._limited(-(self.kp * e + i_term + self.kd * de))
 
     def describe(self) -> dict[str, Any]:
         """Parameters plus the gains in use."""

@@ -4,13 +4,17 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from dualarm.control.base import Controller, DynamicsModel
 from dualarm.control.composite import Composite
 from dualarm.control.computed_torque import ComputedTorque
 from dualarm.control.pid import PID
 from dualarm.control.sliding_mode import SlidingMode
 from dualarm.control.slotine_li import SlotineLi
+from dualarm.dynamics import Dynamics
 from dualarm.errors import ConfigError
+from dualarm.fuzzy import FuzzyDynamics
 from dualarm.robot.model import RobotModel
 
 __all__ = ["CONTROLLERS", "fit_fuzzy_model", "make_controller", "resolve_model"]
@@ -34,7 +38,8 @@ def make_controller(
         name: one of ``CONTROLLERS`` ("pid", "computed_torque", "smc", "composite",
             "slotine_li").
         robot: the robot to control.
-        dt: control period [s].
+        dt: control period [s] (the documented public keyword; controllers keep it as
+            ``control_dt_s``).
         model: the dynamics the controller believes in: a :class:`dualarm.Dynamics` (or any
             object with ``mass_matrix``, ``coriolis_matrix`` and ``gravity``), "nominal"
             (Pinocchio on the robot's description, the default), or "fuzzy" (a
@@ -68,10 +73,6 @@ def fit_fuzzy_model(
     ranges its M has ~23 % error; over +-0.5 rad, 0.5 %), so the default box is the robot's
     ready (else home) pose +- 0.6 rad, clipped to the limits; a task passes its own range.
     """
-    import numpy as np
-
-    from dualarm.fuzzy import FuzzyDynamics
-
     lim = robot.limits
     centre = robot.poses.get("ready", robot.poses["home"])
     lo = centre - FUZZY_BOX_RAD if q_lo is None else np.asarray(q_lo, dtype=float)
@@ -82,8 +83,6 @@ def fit_fuzzy_model(
 
 def resolve_model(robot: RobotModel, model: DynamicsModel | str | None) -> DynamicsModel:
     """Turn the ``model`` argument of :func:`make_controller` into a dynamics object."""
-    from dualarm.dynamics import Dynamics
-
     if model is None or model == "nominal":
         return Dynamics(robot)
     if model == "fuzzy":

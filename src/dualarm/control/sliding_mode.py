@@ -3,8 +3,10 @@
     e = q - q_d,   s = e' + Lambda e (+ sync coupling),
     a_cmd = q_d'' - Lambda e' - K sw(s / Phi),   tau = M(q) a_cmd + C(q, v) v + g(q)
 
-``sw`` is ``sign`` (the paper's eq. 22), ``sat`` (boundary layer of half-width Phi, default:
-it removes chattering, the paper's own future work) or ``tanh``.
+with ``q``, ``v`` the measured state and ``q_d``, ``q_d' = v_d``, ``q_d'' = a_d`` the
+reference. ``sw`` is ``sign`` (the paper's eq. 22), ``sat`` (boundary layer of half-width
+Phi, the parameter ``boundary_layer`` [rad/s], default: it removes chattering, the paper's own
+future work) or ``tanh``.
 """
 
 from __future__ import annotations
@@ -15,11 +17,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dualarm.control.base import (
+    ControlInfo,
     Controller,
     ControllerParams,
     DynamicsModel,
-    model_torque,
     per_joint,
+    torque_function,
 )
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
@@ -29,12 +32,20 @@ __all__ = ["SWITCHING", "SlidingMode", "SlidingModeParams", "SlidingSurface", "s
 SWITCHING = ("sign", "sat", "tanh")
 
 
-def switch(kind: str, s: NDArray[np.float64], phi: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The switching function sw(s / Phi): sign, saturation or tanh, element-wise."""
+def switch(
+    kind: str, s: NDArray[np.float64], boundary_layer: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The switching function sw(s / Phi): sign, saturation or tanh, element-wise.
+
+    Args:
+        kind: one of :data:`SWITCHING`.
+        s: sliding variable [rad/s].
+        boundary_layer: half-width Phi of the boundary layer [rad/s] (unused by sign).
+    """
     if kind == "sat":
-        return np.minimum(np.maximum(s / phi, -1.0), 1.0)
+        return np.minimum(np.maximum(s / boundary_layer, -1.0), 1.0)
     if kind == "tanh":
-        return np.tanh(s / phi)
+        return np.tanh(s / boundary_layer)
     return np.sign(s)
 
 
@@ -66,14 +77,26 @@ class SlidingSurface:
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The surface s and its feedback rate term r, with s' = e'' + r.
 
+        Args:
+            e: position error ``q - q_d`` [rad], shape (nv,).
+            de: velocity error ``v - v_d`` [rad/s], shape (nv,).
+
         Returns:
-            (s, r): ``s = e' + Lambda e + coupling(e)``, ``r = Lambda e' + coupling(e')``.
+            (s, r): ``s = e' + Lambda e + coupling(e)`` [rad/s],
+            ``r = Lambda e' + coupling(e')`` [rad/s^2].
         """
-        s = de + self.lam * e
-        r = self.lam * de
+        return self.of_errors(np.stack((e, de)))
+
+    def of_errors(
+        self, errors: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`compute` for the errors stacked as rows ``(e, e')``, shape (2, nv)."""
+        lam_errors = self.lam * errors  # rows Lambda e, Lambda e'
+        s = errors[1] + lam_errors[0]
+        r = lam_errors[1]
         if self.sync_gain > 0.0:
-            s = s + self._coupling(e)
-            r = r + self._coupling(de)
+            s = s + self._coupling(errors[0])
+            r = r + self._coupling(errors[1])
         return s, r
 
 
@@ -84,14 +107,14 @@ class SlidingModeParams(ControllerParams):
     Attributes:
     lam: surface slope Lambda [1/s] (scalar or per joint).
     k: switching gain K [rad/s^2] (scalar or per joint).
-    phi: boundary-layer half-width Phi [rad/s] (used by sat and tanh).
+    boundary_layer: boundary-layer half-width Phi [rad/s] (used by sat and tanh).
     switching: "sign" (paper eq. 22), "sat" (default) or "tanh".
     sync_gain: left/right coupling kappa [1/s] on paired joints; 0 turns it off.
     """
 
     lam: float | ArrayLike = 20.0
     k: float | ArrayLike = 4.0
-    phi: float | ArrayLike = 0.05
+    boundary_layer: float | ArrayLike = 0.05
     switching: str = "sat"
     sync_gain: float = 0.0
 
@@ -110,7 +133,8 @@ class SlidingMode(Controller):
         s = e' + Lambda e,   a_cmd = a_d - Lambda e' - K sw(s / Phi),
         tau = M(q) a_cmd + C(q, v) v + g(q)
 
-    On an exact model the surface obeys ``s' = -K sw(s / Phi)``.
+    On an exact model the surface obeys ``s' = -K sw(s / Phi)``. ``info.s`` is the last
+    step's sliding variable.
     """
 
     name = "smc"
@@ -123,17 +147,17 @@ class SlidingMode(Controller):
         model: DynamicsModel | None,
         params: SlidingModeParams,
     ) -> None:
+        super().__init__(robot, dt, model, params)
+        if model is None:
+            raise ConfigError(f"{self.name} needs a dynamics model (e.g. a dualarm.Dynamics)")
         nv = robot.nv
         self.lam = per_joint(params.lam, "lam", nv)
         self.k = per_joint(params.k, "k", nv, allow_zero=True)
-        self.phi = per_joint(params.phi, "phi", nv)
+        self.boundary_layer = per_joint(params.boundary_layer, "boundary_layer", nv)
         self.surface = SlidingSurface(robot, self.lam, params.sync_gain)
         self.switching = params.switching
-        self.s = np.zeros(nv)
-        super().__init__(robot, dt, model, params)
-
-    def _reset(self) -> None:
-        self.s = np.zeros(self.nv)
+        self._torque = torque_function(model)
+        self._errors = np.empty((2, nv))  # scratch rows (e, e') of the current step
 
     def nominal_acceleration(
         self,
@@ -143,24 +167,44 @@ class SlidingMode(Controller):
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        """``a_d - r - K sw(s / Phi)``: the acceleration the sliding law asks of the joints."""
-        return self._sliding_law(q - q_d, v - v_d, a_d)
+        """``a_d - r - K sw(s / Phi)`` [rad/s^2]: the acceleration the sliding law asks for.
+
+        Args:
+            q: measured positions [rad], shape (nv,).
+            v: measured velocities [rad/s].
+            q_d: reference positions [rad].
+            v_d: reference velocities [rad/s].
+            a_d: reference accelerations [rad/s^2].
+        """
+        return self._sliding_law(np.stack((q - q_d, v - v_d)), a_d)[0]
 
     def _sliding_law(
-        self, e: NDArray[np.float64], de: NDArray[np.float64], a_d: NDArray[np.float64]
+        self, errors: NDArray[np.float64], a_d: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(a_nom, s)`` for the errors as rows ``(e, e')`` (2, nv) and the reference a_d."""
+        s, r = self.surface.of_errors(errors)
+        return a_d - r - self.k * switch(self.switching, s, self.boundary_layer), s
+
+    def _errors_of(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        s, r = self.surface.compute(e, de)
-        self.s = s
-        return a_d - r - self.k * switch(self.switching, s, self.phi)
+        """Rows ``(e, e') = (q - q_d, v - v_d)`` in this controller's scratch array (2, nv)."""
+        errors = self._errors
+        np.subtract(q, q_d, out=errors[0])
+        np.subtract(v, v_d, out=errors[1])
+        return errors
 
     def _compute(
         self,
-        t: float,
         q: NDArray[np.float64],
         v: NDArray[np.float64],
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        assert self.model is not None
-        return model_torque(self.model, q, v, self.nominal_acceleration(q, v, q_d, v_d, a_d))
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        a_cmd, s = self._sliding_law(self._errors_of(q, v, q_d, v_d), a_d)
+        return self._limited(self._torque(q, v, a_cmd), s)

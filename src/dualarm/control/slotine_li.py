@@ -13,7 +13,8 @@ polarisation of the quadratic velocity term Q(x) = C(q, x) x:
     C(q, v) v_r = (Q(v + v_r) - Q(v - v_r)) / 4,
     Y(q, v, v_r, a_r) = Y(q, 0, a_r) + (Y(q, v + v_r, 0) - Y(q, v - v_r, 0)) / 4
 
-(gravity cancels in the difference). With it, ``V = 1/2 s^T M s + 1/2 pi~^T Gamma^-1 pi~``
+(gravity cancels in the difference); ``q``, ``v`` are the measured state and ``q_d``, ``v_d``,
+``a_d`` the reference. With it, ``V = 1/2 s^T M s + 1/2 pi~^T Gamma^-1 pi~``
 has ``V' = -s^T K_D s <= 0`` on a plant that the parameters can describe.
 """
 
@@ -24,7 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import Controller, ControllerParams, DynamicsModel, per_joint
+from dualarm.control.base import ControlInfo, Controller, ControllerParams, DynamicsModel, per_joint
+from dualarm.dynamics import RegressorModel
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
@@ -71,10 +73,12 @@ class SlotineLi(Controller):
         model: DynamicsModel | None,
         params: SlotineLiParams,
     ) -> None:
-        if model is None or not hasattr(model, "regressor"):
+        super().__init__(robot, dt, model, params)
+        if not isinstance(model, RegressorModel):
             raise ConfigError(
-                "slotine_li needs a Pinocchio model with a joint-torque regressor "
-                "(a dualarm.Dynamics); got " + type(model).__name__
+                "slotine_li needs a model with a joint-torque regressor and its inertial "
+                "parameters (a dualarm.dynamics.RegressorModel, e.g. a dualarm.Dynamics); got "
+                + type(model).__name__
             )
         nv = robot.nv
         self.lam = per_joint(params.lam, "lam", nv)
@@ -83,12 +87,12 @@ class SlotineLi(Controller):
             np.diag(model.mass_matrix(pose)) * params.kd_omega if params.kd is None else params.kd
         )
         self.kd = per_joint(kd, "kd", nv)
-        self.pi_0 = np.asarray(model.inertial_parameters(), dtype=np.float64)  # type: ignore[attr-defined]
+        self._regressor = model.regressor
+        self.pi_0 = np.asarray(model.inertial_parameters(), dtype=np.float64)
         self.gamma = params.gamma * (np.abs(self.pi_0) + params.pi_floor) ** 2
         self.armature = np.asarray(robot.armature, dtype=float)
         self.pi_hat = self.pi_0.copy()
         self._zeros = np.zeros(nv)
-        super().__init__(robot, dt, model, params)
 
     def _reset(self) -> None:
         self.pi_hat = self.pi_0.copy()
@@ -100,27 +104,33 @@ class SlotineLi(Controller):
         v_r: NDArray[np.float64],
         a_r: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        """``Y(q, v, v_r, a_r)``, shape (nv, 10 * bodies), by polarisation (module docstring)."""
-        reg = self.model.regressor  # type: ignore[union-attr]
+        """``Y(q, v, v_r, a_r)``, shape (nv, 10 * bodies), by polarisation (module docstring).
+
+        Args:
+            q: measured positions [rad], shape (nv,).
+            v: measured velocities [rad/s].
+            v_r: reference velocity ``v_d - Lambda e`` [rad/s].
+            a_r: reference acceleration ``a_d - Lambda e'`` [rad/s^2].
+        """
+        reg = self._regressor
         z = self._zeros
         return reg(q, z, a_r) + 0.25 * (reg(q, v + v_r, z) - reg(q, v - v_r, z))
 
     def _compute(
         self,
-        t: float,
         q: NDArray[np.float64],
         v: NDArray[np.float64],
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
         e = q - q_d
         de = v - v_d
         s = de + self.lam * e
         v_r = v_d - self.lam * e
         a_r = a_d - self.lam * de
         y = self.reference_regressor(q, v, v_r, a_r)
-        tau = y @ self.pi_hat + self.armature * a_r - self.kd * s
-        if not np.any(np.abs(tau) > self.tau_max):
-            self.pi_hat -= self.dt * self.gamma * (y.T @ s)
-        return tau
+        tau, info = self._limited(y @ self.pi_hat + self.armature * a_r - self.kd * s, s)
+        if not np.count_nonzero(info.saturated):  # adapt only while no torque is limited
+            self.pi_hat -= self.control_dt_s * self.gamma * (y.T @ s)
+        return tau, info

@@ -445,15 +445,15 @@ class FuzzyBank:
             raise ConfigError(
                 f"theta must have shape {zeta.shape} (n_systems, n_rules), got shape {th.shape}"
             )
-        return zeta, _rowdot(zeta, th)
+        return zeta, rowdot(zeta, th)
 
 
 def _einsum_rowdot(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.einsum("ij,ij->i", a, b)
 
 
-#: Row-wise dot product: numpy >= 2 has the faster ``vecdot`` ufunc.
-_rowdot = getattr(np, "vecdot", _einsum_rowdot)
+#: Row-wise dot product ``(a * b).sum(axis=-1)``: numpy >= 2 has the faster ``vecdot`` ufunc.
+rowdot = getattr(np, "vecdot", _einsum_rowdot)
 
 
 def _normalized_inplace(z: NDArray[np.float64]) -> NDArray[np.float64]:
