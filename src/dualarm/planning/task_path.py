@@ -141,6 +141,46 @@ def _interpolate_box(
     return poses
 
 
+def _dwell_times(dwell: float | Sequence[float], k: int) -> NDArray[np.float64]:
+    """Rest at each of the ``k`` waypoints [s]: a scalar applies to the intermediate ones."""
+    if isinstance(dwell, (int, float)):
+        dwells = np.array([0.0] + [float(dwell)] * (k - 2) + [0.0]) if k > 2 else np.zeros(2)
+    else:
+        dwells = np.asarray(dwell, dtype=float)
+        if dwells.shape != (k,):
+            raise ConfigError(f"dwell must be a scalar or have {k} entries, got {dwells.shape}")
+    if np.any(dwells < 0) or not np.all(np.isfinite(dwells)):
+        raise ConfigError(f"dwell must be finite and >= 0, got {dwells.tolist()}")
+    return dwells
+
+
+def _segment_duration(
+    i: int,
+    need: NDArray[np.float64],
+    given: float | None,
+    names: tuple[str, ...],
+    accel_scale: float,
+) -> float:
+    """Duration of segment ``i`` [s]: the least (``max(need)``), or ``given`` if it is feasible.
+
+    ``need`` is the per-joint least duration [s] of the segment (from the T = 1 peaks).
+    """
+    t_min = float(need.max())
+    if given is None:
+        return max(t_min, 1e-3)
+    seg_t = float(given)
+    if not (np.isfinite(seg_t) and seg_t > 0):
+        raise ConfigError(f"durations[{i}] must be > 0, got {given!r}")
+    if seg_t < t_min * (1.0 - 1e-9):
+        j = int(need.argmax())
+        raise InfeasibleTrajectory(
+            f"segment {i} (box waypoint {i} -> {i + 1}): duration {seg_t:.4g} s is too "
+            f"short for joint {names[j]!r}; the shortest feasible duration is "
+            f"{t_min:.4g} s at accel_scale {accel_scale}"
+        )
+    return seg_t
+
+
 def plan_box_path(
     ik: DualArmIK,
     box_waypoints: Sequence[ArrayLike],
@@ -179,14 +219,7 @@ def plan_box_path(
         raise ConfigError(f"accel_scale must be in (0, 1], got {accel_scale!r}")
     if n_knots < 4:
         raise ConfigError(f"n_knots must be >= 4, got {n_knots}")
-    if isinstance(dwell, (int, float)):
-        dwells = np.array([0.0] + [float(dwell)] * (k - 2) + [0.0]) if k > 2 else np.zeros(2)
-    else:
-        dwells = np.asarray(dwell, dtype=float)
-        if dwells.shape != (k,):
-            raise ConfigError(f"dwell must be a scalar or have {k} entries, got {dwells.shape}")
-    if np.any(dwells < 0) or not np.all(np.isfinite(dwells)):
-        raise ConfigError(f"dwell must be finite and >= 0, got {dwells.tolist()}")
+    dwells = _dwell_times(dwell, k)
     if durations is not None and len(durations) != k - 1:
         raise ConfigError(f"durations must have {k - 1} entries, got {len(durations)}")
     u_knots = np.linspace(0.0, 1.0, n_knots)
@@ -214,21 +247,8 @@ def plan_box_path(
         vel1 = np.abs(dq * du1[:, None]).max(axis=0) / v_lim
         acc1 = np.abs(ddq * (du1**2)[:, None] + dq * ddu1[:, None]).max(axis=0) / a_lim
         need = np.maximum(vel1, np.sqrt(acc1))
-        t_min = float(need.max())
         given = None if durations is None else durations[i]
-        if given is None:
-            seg_t = max(t_min, 1e-3)
-        else:
-            seg_t = float(given)
-            if not (np.isfinite(seg_t) and seg_t > 0):
-                raise ConfigError(f"durations[{i}] must be > 0, got {given!r}")
-            if seg_t < t_min * (1.0 - 1e-9):
-                j = int(need.argmax())
-                raise InfeasibleTrajectory(
-                    f"segment {i} (box waypoint {i} -> {i + 1}): duration {seg_t:.4g} s is too "
-                    f"short for joint {limits.names[j]!r}; the shortest feasible duration is "
-                    f"{t_min:.4g} s at accel_scale {accel_scale}"
-                )
+        seg_t = _segment_duration(i, need, given, limits.names, accel_scale)
         segments.append(BoxPathSegment(t, seg_t, spline, u_knots, q_knots))
         t += seg_t + float(dwells[i + 1])
     return BoxPathTrajectory(

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import importlib.metadata
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dualarm.errors import LimitsError, ModelError
 from dualarm.robot import structure, urdf_xml
@@ -173,8 +175,8 @@ def _load_urdf(
                 f"{path}: joint {model.names[jid]!r} has {model.joints[jid].nq} position "
                 "coordinates; only 1-DoF revolute and prismatic joints are supported"
             )
-    return _assemble(name, path, "urdf", description, model, found, locked, carrier, tools,
-                     sidecar, joint_extra)  # fmt: skip
+    parsed = _Parsed(name, path, "urdf", description, model, found, locked, carrier, joint_extra)
+    return _assemble(parsed, tools, sidecar)
 
 
 def _load_mjcf(
@@ -202,33 +204,45 @@ def _load_mjcf(
     locked = [n for n in movable if n not in keep]
     ids = [full.getJointId(n) for n in locked]
     model = pin.buildReducedModel(full, ids, pin.neutral(full)) if ids else full
-    return _assemble(name, path, "mjcf", raw, model, found, locked, None, tools, sidecar, {})
+    return _assemble(_Parsed(name, path, "mjcf", raw, model, found, locked), tools, sidecar)
 
 
-def _assemble(
-    name: str,
-    path: Path,
-    source_format: str,
-    description: str,
-    model: Any,
-    found: Mapping[str, Sequence[str]],
-    locked: Sequence[str],
-    carrier: str | None,
-    tools: Mapping[str, str] | None,
+@dataclass(frozen=True, eq=False)
+class _Parsed:
+    """What a loader read from a description, before limits, tool frames and poses.
+
+    Attributes:
+        name: robot name.
+        path: the description file.
+        source_format: "urdf" or "mjcf".
+        description: the processed description text.
+        model: the Pinocchio model of the controlled joints.
+        found: group name -> joint names ("left", "right", "torso"[, "carrier"]).
+        locked: names of the joints locked at zero.
+        carrier: None or "planar".
+        joint_extra: per-joint sidecar entries the loader adds (the carrier's a_max, armature).
+    """
+
+    name: str
+    path: Path
+    source_format: str
+    description: str
+    model: Any
+    found: Mapping[str, Sequence[str]]
+    locked: Sequence[str]
+    carrier: str | None = None
+    joint_extra: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+
+
+def _per_joint_entries(
     sidecar: Mapping[str, Any],
     joint_extra: Mapping[str, Mapping[str, float]],
-) -> RobotModel:
-    joint_names = tuple(str(n) for n in model.names[1:])
-    index = {n: i for i, n in enumerate(joint_names)}
-    group_idx = {k: tuple(sorted(index[n] for n in v)) for k, v in found.items()}
-    if "carrier" not in group_idx:
-        group_idx.setdefault("torso", ())
-    pairs = structure.pair_joints(
-        [index[n] for n in found["left"]], [index[n] for n in found["right"]]
-    )
+    joint_names: tuple[str, ...],
+) -> dict[str, Any]:
+    """The sidecar's ``[joints]`` table, checked against the joints, with the loader's extras."""
     per_joint = dict(sidecar.get("joints", {}))
     for joint, entry in per_joint.items():
-        if joint not in index:
+        if joint not in joint_names:
             raise ModelError(
                 f"sidecar [joints] names {joint!r}, which is not a controlled joint; "
                 f"valid: {', '.join(joint_names)}"
@@ -241,6 +255,15 @@ def _assemble(
             )
     for joint, entry in joint_extra.items():
         per_joint.setdefault(joint, {}).update(entry)
+    return per_joint
+
+
+def _limits_and_armature(
+    parsed: _Parsed, per_joint: Mapping[str, Any], joint_names: tuple[str, ...]
+) -> tuple[JointLimits, NDArray[np.float64]]:
+    """Joint limits (description, overridden by the sidecar; default ``a_max``) and armature."""
+    model, path = parsed.model, parsed.path
+    index = {n: i for i, n in enumerate(joint_names)}
     nv = len(joint_names)
     arrays = {
         "q_min": np.array(model.lowerPositionLimit, dtype=float),
@@ -270,32 +293,62 @@ def _assemble(
         )
     missing = np.isnan(a_max)
     a_max[missing] = DEFAULT_ACCEL_PER_VEL * arrays["v_max"][missing]
-    limits = JointLimits(a_max=a_max, names=joint_names, **arrays)
+    return JointLimits(a_max=a_max, names=joint_names, **arrays), armature
+
+
+def _tool_frames(parsed: _Parsed, tools: Mapping[str, str] | None) -> dict[str, str]:
+    """The left and right tool frames: as given (checked), or each arm's deepest frame."""
+    model, found = parsed.model, parsed.found
     if tools is None:
-        tool_frames = {
+        return {
             "left": structure.find_tool_frame(model, found["left"][-1]),
             "right": structure.find_tool_frame(model, found["right"][-1]),
         }
-    else:
-        tool_frames = {"left": str(tools["left"]), "right": str(tools["right"])}
-        for side, frame in tool_frames.items():
-            if not model.existFrame(frame):
-                raise ModelError(f"tools[{side!r}] = {frame!r} is not a frame of {path.name}")
-    mirror = structure.mirror_signs(model, pairs, (tool_frames["left"], tool_frames["right"]))
+    tool_frames = {"left": str(tools["left"]), "right": str(tools["right"])}
+    for side, frame in tool_frames.items():
+        if not model.existFrame(frame):
+            raise ModelError(f"tools[{side!r}] = {frame!r} is not a frame of {parsed.path.name}")
+    return tool_frames
+
+
+def _sidecar_poses(
+    sidecar: Mapping[str, Any], nv: int, n_carrier: int
+) -> dict[str, NDArray[np.float64]]:
+    """The sidecar's named poses of the robot's joints, padded with zeros for the carrier."""
     poses = {}
     for pose_name, values in dict(sidecar.get("poses", {})).items():
         pose = np.asarray(values, dtype=float)
-        n_robot = nv - len(found.get("carrier", ()))
+        n_robot = nv - n_carrier
         if pose.shape != (n_robot,):
             raise ModelError(
                 f"sidecar pose {pose_name!r} has {pose.size} values; expected {n_robot}"
             )
         poses[pose_name] = np.concatenate([np.zeros(nv - n_robot), pose])
+    return poses
+
+
+def _assemble(
+    parsed: _Parsed, tools: Mapping[str, str] | None, sidecar: Mapping[str, Any]
+) -> RobotModel:
+    model, found = parsed.model, parsed.found
+    joint_names = tuple(str(n) for n in model.names[1:])
+    index = {n: i for i, n in enumerate(joint_names)}
+    group_idx = {k: tuple(sorted(index[n] for n in v)) for k, v in found.items()}
+    if "carrier" not in group_idx:
+        group_idx.setdefault("torso", ())
+    pairs = structure.pair_joints(
+        [index[n] for n in found["left"]], [index[n] for n in found["right"]]
+    )
+    per_joint = _per_joint_entries(sidecar, parsed.joint_extra, joint_names)
+    limits, armature = _limits_and_armature(parsed, per_joint, joint_names)
+    tool_frames = _tool_frames(parsed, tools)
+    mirror = structure.mirror_signs(model, pairs, (tool_frames["left"], tool_frames["right"]))
+    poses = _sidecar_poses(sidecar, len(joint_names), len(found.get("carrier", ())))
     return RobotModel(
-        name=name,
-        description_path=path,
-        source_format=source_format,
-        description=description,
+        name=parsed.name,
+        description_path=parsed.path,
+        source_format=parsed.source_format,
+        description=parsed.description,
         joint_names=joint_names,
         groups=group_idx,
         pairs=pairs,
@@ -303,7 +356,7 @@ def _assemble(
         limits=limits,
         armature=armature,
         tool_frames=tool_frames,
-        locked_joints=tuple(locked),
-        carrier=carrier,
+        locked_joints=tuple(parsed.locked),
+        carrier=parsed.carrier,
         poses=poses,
     )

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dualarm.errors import ModelError
 from dualarm.robot import urdf_xml
 from dualarm.robot.limits import JointLimits
 
@@ -90,8 +91,6 @@ class RobotModel:
         try:
             return self.joint_names.index(joint_name)
         except ValueError:
-            from dualarm.errors import ModelError
-
             raise ModelError(
                 f"unknown joint {joint_name!r}; valid: {', '.join(self.joint_names)}"
             ) from None
@@ -99,8 +98,6 @@ class RobotModel:
     def pose(self, name: str) -> NDArray[np.float64]:
         """A named joint configuration, shape (nv,)."""
         if name not in self.poses:
-            from dualarm.errors import ModelError
-
             raise ModelError(f"unknown pose {name!r}; valid: {', '.join(self.poses)}")
         return np.array(self.poses[name])
 
