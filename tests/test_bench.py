@@ -68,13 +68,18 @@ def test_simulation_has_rtf_and_the_mj_step_ratio(results):
     assert _positive(sim["mj_step"]["median_us"]) and sim["substeps"] == 2
     assert _positive(sim["mj_step"]["cpu_mean_us"])
     assert len(sim["rows"]) == 2
+    assert [row["case"] for row in sim["rows"]] == ["pid (nominal)", "composite (nominal)"]
     for row in sim["rows"]:
-        for key in ("rtf", "rtf_end_to_end", "step_us", "ratio_to_mj_step", "cpu_step_us",
-                    "cpu_ratio_to_mj_step", "run_s", "controller_median_us", "wall_s"):  # fmt: skip
+        for key in ("rtf", "rtf_end_to_end", "step_us", "step_mean_us", "step_p99_us",
+                    "ratio_to_physics_and_control", "ratio_to_mj_step", "cpu_step_us",
+                    "cpu_ratio_to_physics_and_control", "run_s", "controller_median_us",
+                    "mj_step_adjacent_median_us", "wall_s"):  # fmt: skip
             assert _positive(row[key]), key
         assert row["completed"]
-        # a control step holds two physics steps and more
+        # a control step holds two physics steps and the controller call
         assert row["step_us"] > sim["mj_step"]["median_us"]
+        assert row["step_us"] > row["controller_median_us"]
+        assert row["ratio_to_physics_and_control"] < row["ratio_to_mj_step"]
 
 
 def test_sweep_has_throughput_for_one_and_two_workers(results):
@@ -91,12 +96,15 @@ def test_ratios_and_targets(results):
     ratios = results["ratios"]
     assert any(k.startswith("controller composite") for k in ratios)
     assert any(k.startswith("control step") for k in ratios)
+    assert "real-time factor composite (nominal), end to end" in ratios
     assert "sweep 2-worker / 1-worker" in ratios
     assert all(_positive(v) for v in ratios.values())
     targets = {t["target"]: t for t in results["targets"]}
     assert set(targets) == {t[0] for t in bench.TARGETS}
     assert targets["composite (fuzzy) median"]["met"] is None  # quick: no fuzzy fit
     assert isinstance(targets["composite (nominal) median"]["met"], bool)
+    for case in ("pid (nominal)", "composite (nominal)"):
+        assert isinstance(targets[f"{case} step / (physics + control)"]["met"], bool)
 
 
 def test_bench_main_prints_the_tables_and_writes_json(results, tmp_path, monkeypatch):

@@ -64,6 +64,23 @@ def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
         assert a == b, name
 
 
+@pytest.mark.slow
+def test_rerun_into_the_same_folder_resumes(quick_run):
+    out, first_output = quick_run
+    assert "simulations: 12 run, 0 already finished" in first_output
+    assert "E4 trials: 40 run, 0 already finished" in first_output
+    trials = sorted((out / "trials").iterdir())
+    assert len(trials) == 12 + 40
+    before = {p.name: (p / "trial.json").read_bytes() for p in trials}
+    tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
+    output = _reproduce(out).output
+    assert "simulations: 0 run, 12 already finished" in output
+    assert "E4 trials: 0 run, 40 already finished" in output
+    assert {p.name: (p / "trial.json").read_bytes() for p in (out / "trials").iterdir()} == before
+    for name, text in tables.items():
+        assert (out / "tables" / f"{name}.csv").read_text() == text, name
+
+
 def outcome(trial, controller, placed, correct):
     return TrialOutcome(trial, controller, placed, correct, 0.0, 0.0, "", {})
 

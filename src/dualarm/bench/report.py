@@ -68,13 +68,14 @@ def _planner(section: Mapping[str, Any]) -> pd.DataFrame:
 def _simulation(section: Mapping[str, Any]) -> pd.DataFrame:
     mj = section["mj_step"]
     rows: list[dict[str, Any]] = [
-        {"case": "bare mujoco.mj_step", "step [us]": mj["median_us"],
-         "cpu [us]": mj.get("cpu_mean_us"), "x mj": None, "cpu x mj": None, "RTF": None,
-         "RTF e2e": None}
+        {"case": "bare mj_step", "step": mj["median_us"], "cpu": mj.get("cpu_mean_us"),
+         "ctrl": None, "x work": None, "cpu x": None, "RTF": None, "RTF e2e": None}
     ]  # fmt: skip
     for r in section["rows"]:
-        rows.append({"case": r["case"], "step [us]": r["step_us"], "cpu [us]": r["cpu_step_us"],
-                     "x mj": r["ratio_to_mj_step"], "cpu x mj": r["cpu_ratio_to_mj_step"],
+        rows.append({"case": r["case"], "step": r["step_us"], "cpu": r["cpu_step_us"],
+                     "ctrl": r["controller_median_us"],
+                     "x work": r["ratio_to_physics_and_control"],
+                     "cpu x": r["cpu_ratio_to_physics_and_control"],
                      "RTF": r["rtf"], "RTF e2e": r["rtf_end_to_end"]})  # fmt: skip
     return pd.DataFrame(rows)
 
@@ -111,7 +112,7 @@ def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
     return {
         "controllers: compute() per call, SDA10": _controllers(results["controllers"]),
         "planner: 15 joints": _planner(results["planner"]),
-        f"simulation: one control step = {sim['substeps']} mj_step + control":
+        f"simulation [us]: one control step vs work = {sim['substeps']} mj_step + ctrl":
             _simulation(sim),
         "sweep: throughput": _sweep(results["sweep"]),
         "targets": _targets(results["targets"]),

@@ -1,7 +1,17 @@
-"""Simulation benchmark: the closed loop's control step against the bare physics it holds."""
+"""Simulation benchmark: one closed-loop control step against the work it must do.
+
+A probe :class:`~dualarm.sim.loop.Hook` timestamps every control step of a run (wall clock
+and CPU time), so the time of one step is the time between consecutive ``on_step`` calls:
+sensing, the controller, ``n_substeps`` physics steps, the task's channels, the safety checks,
+the recorder and the hooks. It is compared with what it cannot avoid, measured in the same
+run: ``n_substeps`` bare ``mujoco.mj_step`` calls on a copy of the same model (from the
+state the recorded run starts in) plus the controller's own compute time
+(``SimResult.compute_time_s``). The ratio is the loop's overhead factor; target <= 1.5.
+"""
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -14,14 +24,26 @@ from numpy.typing import NDArray
 from dualarm.bench.controllers import CONTROLLER_CASES
 from dualarm.bench.timing import check_count, stats_us, timed_cpu_us
 from dualarm.errors import ConfigError
-from dualarm.run import build_plant, simulate
-from dualarm.tasks.handling import build_handling_task, controller_model
+from dualarm.run import simulate
+from dualarm.sim.loop import Episode, Hook, Step
+from dualarm.sim.timing import n_substeps
+from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
 
-__all__ = ["SIMULATION_CASES", "bench_simulation", "short_run_overrides", "tiny_run_overrides"]
+__all__ = [
+    "OVERHEAD_CASES",
+    "SIMULATION_CASES",
+    "StepProbe",
+    "bench_simulation",
+    "short_run_overrides",
+    "tiny_run_overrides",
+]
 
 SIMULATION_CASES = CONTROLLER_CASES
 """(controller, model) pairs whose closed loop :func:`bench_simulation` times."""
+
+OVERHEAD_CASES = (("pid", "nominal"), ("composite", "nominal"))
+"""The cases whose step / (physics + control) ratio has a target."""
 
 
 def _load(scenario: Scenario | str | Path) -> Scenario:
@@ -94,22 +116,90 @@ def tiny_run_overrides(scenario: Scenario | str | Path, duration_s: float = 0.3)
     }
 
 
-def _bare_plant(scn: Scenario, seed: int) -> tuple[Any, Any]:
-    """``(model, data)`` of the plant of ``scn``, holding still, for timing bare ``mj_step``.
+class StepProbe(Hook):
+    """Timestamps every recorded control step; copies the plant as the record starts.
 
-    The robot at the pick pose holding the welded box, its motors at the gravity torques of
-    the robot with the box: the state the run starts in.
+    Attributes:
+        wall_ns: ``perf_counter_ns`` at each recorded step's ``on_step``.
+        cpu_s: ``process_time`` at each recorded step's ``on_step``.
+        model: a copy of the plant's MuJoCo model (taken at the first recorded step).
+        data: a ``MjData`` of ``model`` holding the plant's state at that step.
     """
-    task = build_handling_task(scn)
-    plant_seq, _ = np.random.SeedSequence(int(seed)).spawn(2)
-    plant = build_plant(scn, task, np.random.default_rng(plant_seq))
-    belief = controller_model(task, payload_known=True)
-    model, data = plant.model, plant.data
-    act = [model.actuator(f"motor_{n}").id for n in task.robot.joint_names]
-    data.ctrl[act] = belief.gravity(task.q0)
-    for _ in range(200):  # warm up, and let the welds settle
+
+    def __init__(self) -> None:
+        self.wall_ns: list[int] = []
+        self.cpu_s: list[float] = []
+        self.model: Any = None
+        self.data: Any = None
+
+    def on_step(self, episode: Episode, step: Step) -> None:
+        """Timestamp a recorded step; at the first, copy the model and its state."""
+        if step.phase != "run":
+            return
+        self.wall_ns.append(time.perf_counter_ns())
+        self.cpu_s.append(time.process_time())
+        if self.model is None:
+            plant = episode.plant
+            self.model = copy.deepcopy(plant.model)
+            self.data = mujoco.MjData(self.model)
+            mujoco.mj_copyData(self.data, self.model, plant.data)
+
+    def step_times(self) -> tuple[NDArray[np.float64], float]:
+        """Wall time of each step after the first two [us], and their mean CPU time [us].
+
+        The interval holding the model copy (after the first recorded step) is left out.
+        """
+        wall = np.diff(np.asarray(self.wall_ns[1:], dtype=np.float64)) / 1e3
+        if wall.size == 0:
+            raise ConfigError("the run is too short to time: it needs at least 3 control steps")
+        cpu_us = 1e6 * (self.cpu_s[-1] - self.cpu_s[1]) / wall.size
+        return wall, cpu_us
+
+
+def _bare_steps(probe: StepProbe, n_mj_steps: int) -> tuple[NDArray[np.float64], float]:
+    """Time ``n_mj_steps`` bare ``mj_step`` on the probe's copy (after 50 warm-up steps)."""
+    model, data = probe.model, probe.data
+    for _ in range(50):
         mujoco.mj_step(model, data)
-    return model, data
+    return timed_cpu_us(lambda _k: mujoco.mj_step(model, data), n_mj_steps)
+
+
+def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
+          n_mj_steps: int) -> tuple[dict[str, Any], NDArray[np.float64], float]:  # fmt: skip
+    """One case: the run with a probe, then the bare steps right after it."""
+    timing = scn.timing
+    n_sub = n_substeps(timing.control_dt_s, timing.physics_dt_s)
+    probe = StepProbe()
+    t0 = time.perf_counter()
+    res = simulate(scn, controller, seed=seed, task=task, model=model, hooks=[probe])
+    wall_s = time.perf_counter() - t0
+    steps, cpu_step_us = probe.step_times()
+    mj, mj_cpu_us = _bare_steps(probe, n_mj_steps)
+    mj_med = float(np.median(mj))
+    ctrl_us = float(1e6 * np.median(res.compute_time_s))
+    step_us = float(np.median(steps))
+    work_us = n_sub * mj_med + ctrl_us
+    simulated_s = float(timing.settle_s) + len(res.t) * timing.control_dt_s
+    row = {
+        "case": f"{controller} ({model})",
+        "controller": controller,
+        "model": model,
+        "run_s": float(len(res.t) * timing.control_dt_s),
+        "step_us": step_us,
+        "step_mean_us": float(np.mean(steps)),
+        "step_p99_us": float(np.percentile(steps, 99)),
+        "controller_median_us": ctrl_us,
+        "mj_step_adjacent_median_us": mj_med,
+        "ratio_to_physics_and_control": step_us / work_us,
+        "ratio_to_mj_step": step_us / (n_sub * mj_med),
+        "cpu_step_us": cpu_step_us,
+        "cpu_ratio_to_physics_and_control": cpu_step_us / (n_sub * mj_cpu_us + ctrl_us),
+        "rtf": timing.control_dt_s / (float(np.mean(steps)) / 1e6),
+        "rtf_end_to_end": simulated_s / wall_s,
+        "wall_s": wall_s,
+        "completed": bool(res.info.get("completed", True)),
+    }
+    return row, mj, mj_cpu_us
 
 
 def bench_simulation(
@@ -119,29 +209,31 @@ def bench_simulation(
     n_mj_steps: int = 5000,
     seed: int = 0,
 ) -> dict[str, Any]:
-    """Real-time factor of a shortened scenario run per controller, against a bare ``mj_step``.
+    """One control step per controller against ``n_substeps`` bare ``mj_step`` + its control.
 
     Each case is one :func:`dualarm.simulate` call (the task prebuilt once) on the scenario
     with ``overrides``, by default its first move (:func:`short_run_overrides`; for
-    paper-nominal the first 5 s: a 1 s rest and the 4 s lift). Its progress callback
-    (every 100 control steps) timestamps the control loop, so that
+    paper-nominal the first 5 s: a 1 s rest and the 4 s lift), with a :class:`StepProbe`:
 
-    - ``rtf`` = recorded simulated time / wall time of the recorded loop (after the settle),
-    - ``step_us`` = wall time per control step [us] (sense, control, substeps, record),
-    - ``ratio_to_mj_step`` = step_us / (substeps x median bare ``mj_step``), the bare steps
-      (``n_mj_steps`` of them on the same plant model) timed right before each case,
-    - ``cpu_step_us``, ``cpu_ratio_to_mj_step``: the same from CPU time (``process_time``,
-      against the bare steps' mean CPU time), which leaves out time lost to other processes,
+    - ``step_us`` = median wall time of one recorded control step [us] (``step_mean_us``,
+      ``step_p99_us`` beside it),
+    - ``ratio_to_physics_and_control`` = step_us / (substeps x median bare ``mj_step`` +
+      the median ``compute()`` time of the run's controller), the bare steps
+      (``n_mj_steps`` on a copy of the run's model, from its first recorded state) timed
+      right after each case; ``ratio_to_mj_step`` = step_us / (substeps x mj_step),
+    - ``cpu_step_us``, ``cpu_ratio_to_physics_and_control``: the same from CPU time
+      (``process_time``), which leaves out time lost to other processes,
+    - ``rtf`` = control period / mean step time: the real-time factor of the loop alone,
     - ``rtf_end_to_end`` = (settle + run) simulated time / wall time of the whole
       ``simulate`` call (building the plant and controller, fitting a fuzzy model, the
-      metrics included; the task's IK and planning excluded),
-    - ``controller_median_us`` = the loop's own record of ``compute()`` time.
+      settle phase and the metrics included; the task's IK and planning excluded),
+    - ``controller_median_us`` = the run's own record of ``compute()`` time.
 
     Args:
         scenario: a scenario or shipped name.
         cases: (controller, model) pairs; model "nominal" or "fuzzy".
         overrides: scenario overrides (None: ``short_run_overrides(scenario)``).
-        n_mj_steps: timed bare ``mj_step`` calls of the baseline.
+        n_mj_steps: timed bare ``mj_step`` calls after each case.
         seed: the runs' seed.
     """
     n_mj_steps = check_count("n_mj_steps", n_mj_steps, least=10)
@@ -149,66 +241,28 @@ def bench_simulation(
     overrides = dict(short_run_overrides(base) if overrides is None else overrides)
     scn = base.with_overrides(overrides)
     timing = scn.timing
-    n_sub = timing.substeps
-
-    task = build_handling_task(scn)
-    mj_model, mj_data = _bare_plant(scn, seed)
-    mj_blocks: list[NDArray[np.float64]] = []
-    mj_cpu: list[float] = []
-
-    def mj_block() -> tuple[float, float]:
-        """Time n_mj_steps bare steps now: (median wall, mean CPU) [us]."""
-        samples, cpu_us = timed_cpu_us(lambda _k: mujoco.mj_step(mj_model, mj_data), n_mj_steps)
-        mj_blocks.append(samples)
-        mj_cpu.append(cpu_us)
-        return float(np.median(samples)), cpu_us
-
-    rows = []
+    task = build_task(scn)
+    rows, mj_blocks, mj_cpu = [], [], []
     for controller, model in cases:
-        mj_med, mj_cpu_us = mj_block()  # the baseline right before the case
-        marks: list[tuple[int, float, float]] = []
-
-        def mark(k: int, n: int, marks: list[tuple[int, float, float]] = marks) -> None:
-            marks.append((k, time.perf_counter(), time.process_time()))
-
-        t0 = time.perf_counter()
-        res = simulate(scn, controller, seed=seed, task=task, progress=mark, model=model)
-        wall_s = time.perf_counter() - t0
-        (k0, t_first, cpu_first), (k1, t_last, cpu_last) = marks[0], marks[-1]
-        n_loop = max(k1 - k0 - 1, 1)  # steps between the first mark (after step k0) and the end
-        loop_s = t_last - t_first
-        step_us = 1e6 * loop_s / n_loop
-        cpu_step_us = 1e6 * (cpu_last - cpu_first) / n_loop
-        simulated_s = float(res.info.get("settle_s", 0.0)) + len(res.t) * timing.control_dt_s
-        rows.append(
-            {
-                "case": f"{controller} ({model})",
-                "controller": controller,
-                "model": model,
-                "run_s": float(len(res.t) * timing.control_dt_s),
-                "rtf": timing.control_dt_s * n_loop / loop_s,
-                "step_us": step_us,
-                "ratio_to_mj_step": step_us / (n_sub * mj_med),
-                "cpu_step_us": cpu_step_us,
-                "cpu_ratio_to_mj_step": cpu_step_us / (n_sub * mj_cpu_us),
-                "mj_step_adjacent_median_us": mj_med,
-                "rtf_end_to_end": simulated_s / wall_s,
-                "wall_s": wall_s,
-                "controller_median_us": float(1e6 * np.median(res.compute_time_s)),
-                "completed": bool(res.info.get("completed", True)),
-            }
-        )
-    if not mj_blocks:
-        mj_block()
-    mj = stats_us(np.concatenate(mj_blocks), float(np.mean(mj_cpu)))
+        row, mj, mj_cpu_us = _case(scn, task, controller, model, seed, n_mj_steps)
+        rows.append(row)
+        mj_blocks.append(mj)
+        mj_cpu.append(mj_cpu_us)
+    if not mj_blocks:  # no cases: the baseline alone
+        probe = StepProbe()
+        simulate(scn, "pid", seed=seed, task=task, hooks=[probe])
+        mj, mj_cpu_us = _bare_steps(probe, n_mj_steps)
+        mj_blocks.append(mj)
+        mj_cpu.append(mj_cpu_us)
+    mj_stats = stats_us(np.concatenate(mj_blocks), float(np.mean(mj_cpu)))
     return {
         "benchmark": "simulation",
         "scenario": base.name,
         "overrides": overrides,
         "control_dt_s": timing.control_dt_s,
         "physics_dt_s": timing.physics_dt_s,
-        "substeps": n_sub,
+        "substeps": n_substeps(timing.control_dt_s, timing.physics_dt_s),
         "settle_s": float(getattr(timing, "settle_s", 0.0)),
-        "mj_step": {**mj, "calls": n_mj_steps},
+        "mj_step": {**mj_stats, "calls": n_mj_steps},
         "rows": rows,
     }

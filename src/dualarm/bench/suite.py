@@ -23,6 +23,8 @@ TARGETS: tuple[tuple[str, str, str, float], ...] = (
     ("composite (nominal) p99", "us", "<=", 200.0),
     ("composite (fuzzy) median", "us", "<=", 300.0),
     ("plan_synchronized median", "us", "<=", 100.0),
+    ("pid (nominal) step / (physics + control)", "x", "<=", 1.5),
+    ("composite (nominal) step / (physics + control)", "x", "<=", 1.5),
     ("sweep 2-worker / 1-worker throughput", "x", ">=", 1.7),
 )
 """(what, unit, comparison, limit): the performance targets the report checks."""
@@ -60,11 +62,19 @@ def _targets(results: Mapping[str, Any]) -> list[dict[str, Any]]:
     ctrl = results["controllers"]["rows"]
     nominal, fuzzy = _row(ctrl, "composite (nominal)"), _row(ctrl, "composite (fuzzy)")
     sweep_rows = results["sweep"]["rows"]
+    sim = results["simulation"]["rows"]
+    pid_step, comp_step = _row(sim, "pid (nominal)"), _row(sim, "composite (nominal)")
     values = {
         "composite (nominal) median": nominal["median_us"] if nominal else None,
         "composite (nominal) p99": nominal["p99_us"] if nominal else None,
         "composite (fuzzy) median": fuzzy["median_us"] if fuzzy else None,
         "plan_synchronized median": results["planner"][PLAN_CASE]["median_us"],
+        "pid (nominal) step / (physics + control)": (
+            pid_step["ratio_to_physics_and_control"] if pid_step else None
+        ),
+        "composite (nominal) step / (physics + control)": (
+            comp_step["ratio_to_physics_and_control"] if comp_step else None
+        ),
         "sweep 2-worker / 1-worker throughput": next(
             (r["ratio_to_1_worker"] for r in sweep_rows if r["workers"] == 2), None
         ),
@@ -84,8 +94,14 @@ def _ratios(results: Mapping[str, Any]) -> dict[str, float]:
     for row in results["controllers"]["rows"][1:]:
         out[f"controller {row['case']} / rnea"] = row["ratio_to_rnea"]
     for row in results["simulation"]["rows"]:
-        out[f"control step {row['case']} / substeps x mj_step"] = row["ratio_to_mj_step"]
-        out[f"control step {row['case']} / substeps x mj_step (cpu)"] = row["cpu_ratio_to_mj_step"]
+        step = f"control step {row['case']}"
+        out[f"{step} / (substeps x mj_step + control)"] = row["ratio_to_physics_and_control"]
+        out[f"{step} / (substeps x mj_step + control) (cpu)"] = row[
+            "cpu_ratio_to_physics_and_control"
+        ]
+        out[f"{step} / substeps x mj_step"] = row["ratio_to_mj_step"]
+        out[f"real-time factor {row['case']}, loop"] = row["rtf"]
+        out[f"real-time factor {row['case']}, end to end"] = row["rtf_end_to_end"]
     planner = results["planner"]
     if RUCKIG_RATIO in planner:
         out["plan_synchronized / ruckig"] = planner[RUCKIG_RATIO]["ratio"]

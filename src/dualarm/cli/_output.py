@@ -135,7 +135,7 @@ def print_frame(
         keys: leading columns repeated in every part when the table is split.
     """
     headers = [header(str(c)) for c in frame.columns]
-    left = [frame[c].dtype == object for c in frame.columns]
+    left = [not pd.api.types.is_numeric_dtype(frame[c]) for c in frame.columns]
     rows = [[num(x) for x in row] for row in frame.itertuples(index=False)]
     print_rows(out, title, headers, rows, left, keys)
 

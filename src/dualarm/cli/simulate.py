@@ -11,6 +11,7 @@ import typer
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
+from dualarm.sim.loop import ProgressHook
 from dualarm.tasks import load_scenario, parse_override
 
 __all__ = ["simulate"]
@@ -38,7 +39,7 @@ def simulate(
         overrides = dict(parse_override(text) for text in (set_ or []))
         scn = load_scenario(scenario, overrides=overrides)
         with fraction_bar(terminal, f"{scn.name} / {controller}") as update:
-            res = run_simulation(scn, controller, seed=seed, progress=update)
+            res = run_simulation(scn, controller, seed=seed, hooks=[ProgressHook(update)])
     except DualArmError as exc:
         fail(str(exc))
         return

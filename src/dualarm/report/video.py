@@ -478,4 +478,3 @@ def render_video(
             if not ok:
                 out.unlink(missing_ok=True)
     return VideoInfo(path=out, n_frames=n_frames, width=width, height=height, fps=float(fps))
-
