@@ -4,8 +4,18 @@ import numpy as np
 import pytest
 
 import dualarm.metrics as m
+import dualarm.tasks.handling_metrics as hm
 from dualarm.errors import ConfigError
 from dualarm.sim import SimResult
+from dualarm.sim.result import POSE_COLUMNS, POSITION_COLUMNS, WRENCH_COLUMNS
+
+HANDLING_CHANNELS = {
+    "box_pose": POSE_COLUMNS,
+    "tool_pos_left": POSITION_COLUMNS,
+    "tool_pos_right": POSITION_COLUMNS,
+    "wrench_left": WRENCH_COLUMNS,
+    "wrench_right": WRENCH_COLUMNS,
+}
 
 NAMES = ("l1", "l2", "r1", "r2", "t1")
 A_MAX = np.array([3.0, 4.0, 3.0, 4.0, 1.5])
@@ -26,7 +36,9 @@ def quat_mul(a, b):
 def make_result(n_steps=10, **series):
     """A quiet result (everything zero, box at its target, grippers along y) plus overrides.
 
-    nv=5: left (0, 1), right (2, 3), torso (4,); pairs ((0, 2), (1, 3)), mirror (+1, -1).
+    nv=5: left (0, 1), right (2, 3), torso (4,); pairs ((0, 2), (1, 3)), mirror (+1, -1). The
+    handling task's channels (box_pose, tool_pos_*, wrench_*) and box_target may be given as
+    keywords too; they go into ``channels`` and ``info["task"]`` as the handling task puts them.
     """
     nv = len(NAMES)
     zeros = np.zeros((n_steps, nv))
@@ -41,12 +53,8 @@ def make_result(n_steps=10, **series):
         q_ref=zeros,
         v_ref=zeros,
         a_ref=zeros,
-        box_pose=np.tile(target, (n_steps, 1)),
-        box_target=target,
-        tool_pos_left=np.tile([0.5, 0.2, 1.0], (n_steps, 1)),
-        tool_pos_right=np.tile([0.5, -0.2, 1.0], (n_steps, 1)),
-        wrench_left=np.zeros((n_steps, 6)),
-        wrench_right=np.zeros((n_steps, 6)),
+        q_meas=zeros,
+        v_meas=zeros,
         compute_time_s=np.full(n_steps, 20e-6),
         joint_names=NAMES,
         groups={"left": (0, 1), "right": (2, 3), "torso": (4,)},
@@ -57,10 +65,26 @@ def make_result(n_steps=10, **series):
         tau_max=TAU_MAX,
         controller="composite",
         seed=0,
-        dt_control_s=0.001,
+        control_dt_s=0.001,
     )
+    channels = {
+        "box_pose": np.tile(target, (n_steps, 1)),
+        "tool_pos_left": np.tile([0.5, 0.2, 1.0], (n_steps, 1)),
+        "tool_pos_right": np.tile([0.5, -0.2, 1.0], (n_steps, 1)),
+        "wrench_left": np.zeros((n_steps, 6)),
+        "wrench_right": np.zeros((n_steps, 6)),
+    }
+    for name in HANDLING_CHANNELS:
+        if name in series:
+            channels[name] = series.pop(name)
+    box_target = series.pop("box_target", target)
     kwargs.update(series)
-    return SimResult(**kwargs)
+    return SimResult(
+        **kwargs,
+        channels=channels,
+        channel_columns=HANDLING_CHANNELS,
+        info={"task": {"kind": "handling", "box_target": list(box_target)}},
+    )
 
 
 # ---------------------------------------------------------------------- tracking
@@ -178,9 +202,9 @@ def test_internal_force_known_squeeze_along_y():
     wl[:, 0] += 5.0
     wr[:, 0] -= 5.0
     res = make_result(n, wrench_left=wl, wrench_right=wr)
-    np.testing.assert_allclose(m.internal_force_series_n(res), squeeze)
-    assert m.internal_force_rms_n(res) == pytest.approx(math.sqrt((100 + 400 + 900) / 4))
-    assert m.internal_force_max_n(res) == pytest.approx(30.0)
+    np.testing.assert_allclose(hm.internal_force_series_n(res), squeeze)
+    assert hm.internal_force_rms_n(res) == pytest.approx(math.sqrt((100 + 400 + 900) / 4))
+    assert hm.internal_force_max_n(res) == pytest.approx(30.0)
 
 
 def test_internal_force_axis_follows_grippers():
@@ -197,9 +221,9 @@ def test_internal_force_axis_follows_grippers():
     wl[:, :3] = 40.0 * u  # pulling the box apart: negative squeeze
     wr[:, :3] = -40.0 * u
     res = make_result(n, tool_pos_left=pl, tool_pos_right=pr, wrench_left=wl, wrench_right=wr)
-    np.testing.assert_allclose(m.internal_force_series_n(res), -40.0)
-    assert m.internal_force_rms_n(res) == pytest.approx(40.0)
-    assert m.internal_force_max_n(res) == pytest.approx(40.0)
+    np.testing.assert_allclose(hm.internal_force_series_n(res), -40.0)
+    assert hm.internal_force_rms_n(res) == pytest.approx(40.0)
+    assert hm.internal_force_max_n(res) == pytest.approx(40.0)
 
 
 # ---------------------------------------------------------------------- torque
@@ -242,7 +266,7 @@ def test_final_position_error():
     pose[:-1, :3] += 1.0  # only the last sample counts
     pose[-1, :3] += [0.003, -0.004, 0.0]
     res = make_result(n, box_pose=pose, box_target=target)
-    assert m.object_position_error_final_m(res) == pytest.approx(0.005)
+    assert hm.object_position_error_final_m(res) == pytest.approx(0.005)
 
 
 @pytest.mark.parametrize("sign", [1.0, -1.0])
@@ -254,20 +278,20 @@ def test_final_orientation_error_90_deg(sign):
     pose = np.tile(target, (n, 1))
     pose[-1, 3:] = q_final
     res = make_result(n, box_pose=pose, box_target=target)
-    assert m.object_orientation_error_final_deg(res) == pytest.approx(90.0, abs=1e-9)
+    assert hm.object_orientation_error_final_deg(res) == pytest.approx(90.0, abs=1e-9)
 
 
 def test_final_orientation_error_small_and_identical():
     target = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     pose = np.tile(target, (2, 1))
     res = make_result(2, box_pose=pose, box_target=target)
-    assert m.object_orientation_error_final_deg(res) == 0.0
+    assert hm.object_orientation_error_final_deg(res) == 0.0
     pose[-1, 3:] = -quat_about([0.0, 1.0, 0.0], math.radians(0.5))
     res = make_result(2, box_pose=pose, box_target=target)
-    assert m.object_orientation_error_final_deg(res) == pytest.approx(0.5, rel=1e-9)
+    assert hm.object_orientation_error_final_deg(res) == pytest.approx(0.5, rel=1e-9)
     pose[-1, 3:] = quat_about([0.0, 1.0, 0.0], math.radians(179.0))
     res = make_result(2, box_pose=pose, box_target=target)
-    assert m.object_orientation_error_final_deg(res) == pytest.approx(179.0, rel=1e-9)
+    assert hm.object_orientation_error_final_deg(res) == pytest.approx(179.0, rel=1e-9)
 
 
 # ---------------------------------------------------------------------- compute time
@@ -296,13 +320,9 @@ def test_metrics_registry_and_compute_all():
         "accel_peak_ratio",
         "lr_accel_mismatch_rms",
         "lr_sync_error_rms_rad",
-        "internal_force_rms_n",
-        "internal_force_max_n",
         "torque_rms_nm",
         "torque_saturation_fraction",
         "chattering_index",
-        "object_position_error_final_m",
-        "object_orientation_error_final_deg",
         "control_compute_us_p50",
         "control_compute_us_p99",
     )
@@ -323,9 +343,11 @@ def test_metrics_registry_and_compute_all():
     assert out["accel_limit_violations"] == 2.0
     assert out["accel_limit_violations"].is_integer()
     assert out["tracking_error_mean_rad"] == pytest.approx(0.1)
-    assert out["object_position_error_final_m"] == 0.0
     assert out["control_compute_us_p50"] == pytest.approx(20.0)
-    assert out["internal_force_max_n"] == 0.0
+    task = hm.compute_all(res)
+    assert list(task) == list(hm.HANDLING_METRICS)
+    assert task["object_position_error_final_m"] == 0.0
+    assert task["internal_force_max_n"] == 0.0
     for name, value in out.items():
         assert value == m.METRICS[name](res) or (math.isnan(value) and name.startswith("lr"))
     torso = m.compute_all(res, "torso")
@@ -346,6 +368,7 @@ def test_metrics_are_pure():
 
 def test_empty_record_gives_nan_without_warnings():
     res = make_result(0)
+    assert all(math.isnan(v) for v in hm.compute_all(res).values())
     out = m.compute_all(res)
     assert out["accel_limit_violations"] == 0.0
     assert all(math.isnan(v) for k, v in out.items() if k != "accel_limit_violations")

@@ -10,7 +10,7 @@ import pytest
 
 from dualarm.errors import ConfigError
 from dualarm.sim import SimResult
-from dualarm.sim.result import BOX_POSE_COLUMNS, WRENCH_COLUMNS
+from dualarm.sim.result import POSE_COLUMNS, POSITION_COLUMNS, WRENCH_COLUMNS
 
 NAMES = ("l1", "l2", "r1", "r2", "t1")
 
@@ -31,12 +31,22 @@ def make_result(n_steps=50, rng=None, **overrides):
         q_ref=rng.normal(size=(n_steps, nv)),
         v_ref=rng.normal(size=(n_steps, nv)),
         a_ref=rng.normal(size=(n_steps, nv)),
-        box_pose=np.hstack([rng.normal(size=(n_steps, 3)), quat]),
-        box_target=np.array([0.5, 0.1, 1.0, 1.0, 0.0, 0.0, 0.0]),
-        tool_pos_left=rng.normal(size=(n_steps, 3)),
-        tool_pos_right=rng.normal(size=(n_steps, 3)),
-        wrench_left=rng.normal(size=(n_steps, 6)),
-        wrench_right=rng.normal(size=(n_steps, 6)),
+        q_meas=rng.normal(size=(n_steps, nv)),
+        v_meas=rng.normal(size=(n_steps, nv)),
+        channels={
+            "box_pose": np.hstack([rng.normal(size=(n_steps, 3)), quat]),
+            "tool_pos_left": rng.normal(size=(n_steps, 3)),
+            "tool_pos_right": rng.normal(size=(n_steps, 3)),
+            "wrench_left": rng.normal(size=(n_steps, 6)),
+            "wrench_right": rng.normal(size=(n_steps, 6)),
+        },
+        channel_columns={
+            "box_pose": POSE_COLUMNS,
+            "tool_pos_left": POSITION_COLUMNS,
+            "tool_pos_right": POSITION_COLUMNS,
+            "wrench_left": WRENCH_COLUMNS,
+            "wrench_right": WRENCH_COLUMNS,
+        },
         compute_time_s=rng.uniform(1e-5, 1e-4, size=n_steps),
         joint_names=NAMES,
         groups={"left": (0, 1), "right": (2, 3), "torso": (4,)},
@@ -47,7 +57,7 @@ def make_result(n_steps=50, rng=None, **overrides):
         tau_max=np.array([300.0, 150.0, 300.0, 150.0, 600.0]),
         controller="composite",
         seed=7,
-        dt_control_s=0.001,
+        control_dt_s=0.001,
         scenario={"name": "paper-nominal", "box": {"mass_kg": 12.0, "com_offset_m": [0.08, 0, 0]}},
         metrics={"tracking_error_max_rad": 0.08},
         info={"termination": "completed", "safety_stop": None},
@@ -59,7 +69,11 @@ def make_result(n_steps=50, rng=None, **overrides):
 def assert_identical(a, b):
     for f in dataclasses.fields(SimResult):
         x, y = getattr(a, f.name), getattr(b, f.name)
-        if isinstance(x, np.ndarray):
+        if f.name == "channels":
+            assert list(x) == list(y)
+            for key in x:
+                np.testing.assert_array_equal(x[key], y[key], err_msg=key, strict=True)
+        elif isinstance(x, np.ndarray):
             assert isinstance(y, np.ndarray), f.name
             assert x.dtype == y.dtype, f.name
             assert x.shape == y.shape, f.name
@@ -103,12 +117,8 @@ def test_arrays_are_read_only_copies():
         ("q_ref", np.zeros((50, 4)), "(T, nv)"),
         ("v_ref", np.zeros((50, 4)), "(T, nv)"),
         ("a_ref", np.zeros((50, 4)), "(T, nv)"),
-        ("box_pose", np.zeros((50, 6)), "(T, 7) = (50, 7)"),
-        ("box_target", np.zeros(6), "(7,)"),
-        ("tool_pos_left", np.zeros((50, 2)), "(T, 3)"),
-        ("tool_pos_right", np.zeros((49, 3)), "(T, 3)"),
-        ("wrench_left", np.zeros((50, 3)), "(T, 6)"),
-        ("wrench_right", np.zeros((50, 7)), "(T, 6)"),
+        ("q_meas", np.zeros((50, 4)), "(T, nv)"),
+        ("v_meas", np.zeros((49, 5)), "(T, nv)"),
         ("compute_time_s", np.zeros(49), "(T,) = (50,)"),
         ("mirror", np.ones(3), "(n_pairs,)"),
         ("a_max", np.ones(4), "(nv,) = (5,)"),
@@ -123,6 +133,19 @@ def test_shape_validation_names_field(field, value, expected):
     assert msg.startswith(f"{field} must have shape"), msg
     assert expected in msg
     assert "got shape" in msg
+
+
+def test_channel_validation_names_the_channel():
+    good = make_result()
+    bad_shape = {**good.channels, "box_pose": np.zeros((50, 6))}
+    with pytest.raises(ConfigError, match=r"channels\['box_pose'\] must have shape \(T, 7\)"):
+        make_result(channels=bad_shape)
+    with pytest.raises(ConfigError, match="must name the same channels"):
+        make_result(channel_columns={"box_pose": POSE_COLUMNS})
+    with pytest.raises(ConfigError, match="unique column names"):
+        make_result(channels={"p": np.zeros((50, 2))}, channel_columns={"p": ("x", "x")})
+    none = make_result(channels={}, channel_columns={})
+    assert none.channels == {}
 
 
 @pytest.mark.parametrize(
@@ -144,8 +167,8 @@ def test_shape_validation_names_field(field, value, expected):
         ({"joint_names": ()}, "joint_names"),
         ({"tau_saturated": np.full((50, 5), 0.5)}, "tau_saturated"),
         ({"q": np.full((50, 5), "x")}, "q must be an array of numbers"),
-        ({"dt_control_s": 0.0}, "dt_control_s must be a finite number > 0"),
-        ({"dt_control_s": "fast"}, "dt_control_s"),
+        ({"control_dt_s": 0.0}, "control_dt_s must be a finite number > 0"),
+        ({"control_dt_s": "fast"}, "control_dt_s"),
         ({"seed": 1.5}, "seed must be an int"),
         ({"controller": ""}, "controller"),
         ({"scenario": {"x": object()}}, "scenario must hold JSON data"),
@@ -215,7 +238,7 @@ def test_parquet_round_trip_with_carrier_and_awkward_floats(tmp_path):
         tau_max=rng.uniform(1, 2, nv),
         q=tricky,
         seed=2**40,
-        dt_control_s=1.0 / 3.0,
+        control_dt_s=1.0 / 3.0,
         metrics={},
         scenario={},
         info={},
@@ -238,24 +261,27 @@ def test_parquet_layout(tmp_path):
     table = pq.read_table(path)
     cols = table.column_names
     assert cols[0] == "t"
-    for key in ("q", "v", "a", "tau", "tau_saturated", "q_ref", "v_ref", "a_ref"):
+    joint_series = ("q", "v", "a", "tau", "tau_saturated", "q_ref", "v_ref", "a_ref", "q_meas",
+                    "v_meas")  # fmt: skip
+    for key in joint_series:
         for name in NAMES:
             assert f"{key}__{name}" in cols
     assert [c for c in cols if c.startswith("box_pose__")] == [
-        f"box_pose__{s}" for s in BOX_POSE_COLUMNS
+        f"box_pose__{s}" for s in POSE_COLUMNS
     ]
     assert [c for c in cols if c.startswith("wrench_left__")] == [
         f"wrench_left__{s}" for s in WRENCH_COLUMNS
     ]
     assert {"tool_pos_left__x", "tool_pos_right__z", "compute_time_s"} <= set(cols)
-    assert len(cols) == 1 + 8 * 5 + 7 + 3 + 3 + 6 + 6 + 1
+    assert len(cols) == 1 + 10 * 5 + 7 + 3 + 3 + 6 + 6 + 1
     assert table.schema.field("tau_saturated__l1").type == pa.bool_()
     np.testing.assert_array_equal(table.column("q__r1").to_numpy(), res.q[:, 2])
     np.testing.assert_array_equal(
-        table.column("wrench_right__mz").to_numpy(), res.wrench_right[:, 5]
+        table.column("wrench_right__mz").to_numpy(), res.channels["wrench_right"][:, 5]
     )
     meta = {k.decode(): json.loads(v) for k, v in table.schema.metadata.items()}
-    assert meta["dualarm.format"] == {"name": "dualarm.SimResult", "version": 1}
+    assert meta["dualarm.format"] == {"name": "dualarm.SimResult", "version": 2}
+    assert meta["dualarm.channels"]["box_pose"] == list(POSE_COLUMNS)
     assert meta["dualarm.robot"]["joint_names"] == list(NAMES)
     assert meta["dualarm.robot"]["pairs"] == [[0, 2], [1, 3]]
     assert meta["dualarm.run"]["controller"] == "composite"

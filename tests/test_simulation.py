@@ -5,11 +5,42 @@ import pytest
 
 import dualarm as da
 from dualarm.control import make_controller
-from dualarm.metrics import internal_force_series_n
 from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.planning.ik import DualArmIK, pose_error
-from dualarm.sim import BoxSpec, Plant, Sensor, Vibration, n_substeps, run_closed_loop
-from dualarm.tasks import build_handling_task, controller_model, load_scenario
+from dualarm.run import build_plant, prepare_run
+from dualarm.sim import (
+    Episode,
+    Hook,
+    MismatchSection,
+    Plant,
+    SensingSection,
+    Sensor,
+    Timing,
+    TimingSection,
+    Vibration,
+    VibrationSection,
+    n_substeps,
+    run,
+)
+from dualarm.tasks import (
+    BoxSpec,
+    HandlingTask,
+    build_handling_task,
+    controller_model,
+    load_scenario,
+)
+from dualarm.tasks.box import add_welded_box
+from dualarm.tasks.handling_metrics import internal_force_series_n
+
+NO_MISMATCH = MismatchSection(mass_scale_range=(1.0, 1.0))
+
+
+def handling_plant(task, vibration=None, mismatch=NO_MISMATCH):
+    """The handling task's plant at its pick pose, the box on the grippers."""
+    plant = Plant(task.robot, 5e-4, mismatch, vibration=vibration, world=task)
+    plant.reset(task.q0)
+    task.initialize(plant, np.random.default_rng(0))
+    return plant
 
 
 @pytest.fixture(scope="module")
@@ -35,8 +66,8 @@ def test_vibration_adds_m_box_times_a_to_the_weld_forces(nominal_task):
     """
     task = nominal_task
     amp, freq = 0.5, 5.0
-    vib = Vibration(amp, freq, (0.0, 0.0, 1.0))
-    plant = Plant(task.robot, task.box, task.grasp_left, task.grasp_right, task.q0, vibration=vib)
+    vib = Vibration.from_section(VibrationSection(amplitude_mps2=amp, frequency_hz=freq))
+    plant = handling_plant(task, vibration=vib)
     model = controller_model(task, True)
     ctrl = make_controller("computed_torque", task.robot, 1e-3, model=model, omega_n=60.0)
     z = np.zeros(task.robot.nv)
@@ -47,9 +78,9 @@ def test_vibration_adds_m_box_times_a_to_the_weld_forces(nominal_task):
         tau = ctrl.compute(plant.time_s, plant.q, plant.v, task.q0, z, z)
         plant.step(tau, 2)
         if k >= 1000:  # after the start transient: 10 whole periods at 5 Hz
-            w = plant.weld_wrenches()
+            w = task.after_step(plant, plant.time_s)
             times.append(plant.time_s)
-            fz.append(w["left"][2] + w["right"][2])
+            fz.append(w["wrench_left"][2] + w["wrench_right"][2])
     t, f = np.array(times), np.array(fz)
     basis = np.column_stack(
         [np.ones_like(t), np.sin(2 * np.pi * freq * t), np.cos(2 * np.pi * freq * t)]
@@ -62,28 +93,28 @@ def test_vibration_adds_m_box_times_a_to_the_weld_forces(nominal_task):
     assert s > 0 and abs(co) < 0.1 * abs(s)
 
 
+class WeldCheck(Hook):
+    """Records the worst grasp drift (box pose x grasp against the tool pose) over a run."""
+
+    def __init__(self, task):
+        self.task, self.worst, self.steps = task, [0.0, 0.0], 0
+
+    def on_step(self, episode, step):
+        self.steps += 1
+        box = self.task.box_pose_matrix(episode.plant)
+        for side, grasp in self.task.grasp.items():
+            dp, dr = pose_error(box @ grasp, episode.plant.tool_pose_matrix(side))
+            self.worst[0], self.worst[1] = max(self.worst[0], dp), max(self.worst[1], dr)
+
+
 def test_weld_holds_over_a_full_run(nominal, nominal_task):
-    task = nominal_task
-    timing = nominal.timing
-    plant = Plant(task.robot, task.box, task.grasp_left, task.grasp_right, task.q0,
-                  viscous_damping_nms=2.0, coulomb_friction_nm=1.0)  # fmt: skip
-    ctrl = make_controller("composite", task.robot, timing.control_dt_s,
-                           model=controller_model(task, False))  # fmt: skip
-    sensor = Sensor(task.robot.nv, timing.control_dt_s, 1e-5, 50.0, 0, np.random.default_rng(0))
-    worst = [0.0, 0.0]
-
-    grasps = {"left": task.grasp_left, "right": task.grasp_right}
-
-    def check(step, n_steps):
-        box = plant.box_pose_matrix()
-        for side, grasp in grasps.items():
-            dp, dr = pose_error(box @ grasp, plant.tool_pose_matrix(side))
-            worst[0], worst[1] = max(worst[0], dp), max(worst[1], dr)
-
-    run_closed_loop(plant, ctrl, task.trajectory, sensor, timing.control_dt_s,
-                    timing.physics_dt_s, progress=check, settle_s=1.0)  # fmt: skip
-    assert worst[0] < 1e-3, f"{worst[0] * 1e3:.3f} mm"
-    assert np.rad2deg(worst[1]) < 0.1, f"{np.rad2deg(worst[1]):.4f} deg"
+    setup = prepare_run(nominal.with_overrides({"timing.settle_s": 1.0}), "composite",
+                        task=nominal_task)  # fmt: skip
+    check = WeldCheck(nominal_task)
+    res = run(setup.episode, [check])
+    assert check.steps == res.n_steps + 1000  # every step, the settle phase included
+    assert check.worst[0] < 1e-3, f"{check.worst[0] * 1e3:.3f} mm"
+    assert np.rad2deg(check.worst[1]) < 0.1, f"{np.rad2deg(check.worst[1]):.4f} deg"
 
 
 def test_runs_are_deterministic(nominal, nominal_task, nominal_runs):
@@ -104,6 +135,7 @@ class Hold(TrajectoryBase):
 
     def __init__(self, q, duration_s):
         self.q, self._duration, self.names = np.asarray(q, float), duration_s, ()
+        self.waypoints = self.q[None, :]
 
     @property
     def duration(self):
@@ -115,11 +147,27 @@ class Hold(TrajectoryBase):
         return TrajectorySample(q, np.zeros_like(q), np.zeros_like(q))
 
 
+class HoldTask(HandlingTask):
+    """The handling task's world and channels, started at q0 but told to hold ``q_ref``."""
+
+    def __init__(self, task, q_ref, duration_s):
+        super().__init__(task.robot, task.box, task.grasp, task.box_waypoints,
+                         Hold(q_ref, duration_s), task.grip_force_limit_n)  # fmt: skip
+        self._q0 = task.q0
+
+    @property
+    def q0(self):
+        return self._q0
+
+
 def squeeze_after_hold(task, q_ref, controller="pid"):
-    plant = Plant(task.robot, task.box, task.grasp_left, task.grasp_right, task.q0)
+    hold = HoldTask(task, q_ref, 3.0)
+    timing = Timing.from_section(TimingSection(settle_s=0.0))
+    plant = Plant(task.robot, timing.physics_dt_s, NO_MISMATCH, world=hold)
     ctrl = make_controller(controller, task.robot, 1e-3, model=controller_model(task, False))
-    sensor = Sensor(task.robot.nv, 1e-3, 0.0, 50.0, 0, np.random.default_rng(0))
-    res = run_closed_loop(plant, ctrl, Hold(q_ref, 3.0), sensor, 1e-3, 5e-4, settle_s=0.0)
+    sensor = Sensor.from_section(SensingSection(encoder_noise_rad=0.0), task.robot.nv, 1e-3,
+                                 np.random.default_rng(0))  # fmt: skip
+    res = run(Episode(plant, ctrl, hold, sensor, timing))
     return internal_force_series_n(res)[-500:].mean()
 
 
@@ -144,19 +192,25 @@ def test_the_closed_chain_is_real(nominal_task, nominal_runs):
     assert pushing - consistent > 30.0, f"{consistent:.1f} N -> {pushing:.1f} N"
     # the welds carry the box's weight throughout a handling run
     res = nominal_runs["composite"]
-    weight = (res.wrench_left[:, 2] + res.wrench_right[:, 2]).mean()
+    weight = (res.channels["wrench_left"][:, 2] + res.channels["wrench_right"][:, 2]).mean()
     assert weight == pytest.approx(12.0 * 9.81, rel=0.05)
     # both controllers' squeeze figures are finite and recorded (reported in the docs)
-    for run in nominal_runs.values():
-        assert 0.0 < run.metrics["internal_force_max_n"] < 200.0
+    for result in nominal_runs.values():
+        assert 0.0 < result.metrics["internal_force_max_n"] < 200.0
 
 
-def test_result_records_every_series(nominal_runs):
+def test_result_records_every_series(nominal_runs, nominal_task):
     res = nominal_runs["composite"]
     n = res.t.shape[0]
     assert n == 20001
     assert res.q.shape == res.q_ref.shape == res.a.shape == res.tau.shape == (n, 15)
-    assert res.box_pose.shape == (n, 7) and res.wrench_left.shape == (n, 6)
+    assert res.channels["box_pose"].shape == (n, 7)
+    assert res.channels["wrench_left"].shape == (n, 6)
+    assert res.q_meas.shape == res.v_meas.shape == (n, 15)
+    # what the controller saw is the true state plus encoder noise (1e-5 rad), not the truth
+    noise = res.q_meas[1:] - res.q[:-1]
+    assert 0.5e-5 < noise.std() < 2e-5
+    assert res.info["task"] == {"kind": "handling", "box_target": nominal_task.box_target.tolist()}
     assert np.all(res.compute_time_s > 0)
     # the measured acceleration is the plant's, not the reference
     assert not np.allclose(res.a, res.a_ref)
@@ -191,21 +245,26 @@ def test_waypoint_outside_the_workspace(nominal):
         build_handling_task(far)
 
 
-def test_bad_plant_inputs(nominal_task):
+def test_bad_plant_inputs(nominal, nominal_task):
     task = nominal_task
     with pytest.raises(da.ConfigError, match="box mass_kg must be > 0"):
         BoxSpec((0.3, 0.4, 0.25), -1.0)
-    with pytest.raises(da.ConfigError, match="vibration frequency_hz must be > 0"):
-        Vibration(0.5, 0.0)
+    with pytest.raises(da.ConfigError, match="frequency_hz"):
+        nominal.with_overrides({"disturbance.vibration.frequency_hz": 0.0})
+    spec = task.robot.build_mjspec()
+    spec.option.timestep = 5e-4
     with pytest.raises(da.ConfigError, match="weld_timeconst_s"):
-        Plant(
-            task.robot, task.box, task.grasp_left, task.grasp_right, task.q0, weld_timeconst_s=1e-4
-        )
+        add_welded_box(spec, task.robot, task.box, task.grasp, task.q0, weld_timeconst_s=1e-4)
+    plant = build_plant(nominal, task)
+    with pytest.raises(da.ConfigError, match="differs from the plant's timestep"):
+        Episode(plant, make_controller("pid", task.robot, 1e-3), task,
+                Sensor.from_section(SensingSection(), 15, 1e-3, np.random.default_rng(0)),
+                Timing(1e-3, 1e-3, 0.0, 1))  # fmt: skip
 
 
 def test_divergence_is_reported(nominal_task):
     task = nominal_task
-    plant = Plant(task.robot, task.box, task.grasp_left, task.grasp_right, task.q0)
+    plant = handling_plant(task)
     dof = plant.model.joint("torso_joint_b1").dofadr[0]
     # a joint far beyond 10 v_max (the torso carries everything, so it keeps its speed)
     plant.data.qvel[dof] = 50 * task.robot.limits.v_max[0]
@@ -214,7 +273,8 @@ def test_divergence_is_reported(nominal_task):
     ):
         plant.step(np.zeros(task.robot.nv), 1)
     # MuJoCo's own blow-up detection (it resets the state) is reported too
-    plant.reset()
+    plant.reset(task.q0)
+    task.initialize(plant, np.random.default_rng(0))
     plant.data.qvel[dof] = 1e12
     with pytest.raises(da.SimulationDiverged, match="MuJoCo reported mjWARN_BADQ"):
         plant.step(np.zeros(task.robot.nv), 1)

@@ -36,7 +36,7 @@ from dualarm._io import atomic_write
 from dualarm.errors import ConfigError
 
 __all__ = [
-    "BOX_POSE_COLUMNS",
+    "POSE_COLUMNS",
     "FORMAT_VERSION",
     "POSITION_COLUMNS",
     "ResultFiles",
@@ -47,7 +47,7 @@ __all__ = [
 FORMAT_VERSION = 2
 """Version of the Parquet layout written by :meth:`SimResult.to_parquet`."""
 
-BOX_POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
+POSE_COLUMNS = ("x", "y", "z", "qw", "qx", "qy", "qz")
 """Column suffixes of a pose: position [m] then unit quaternion (w, x, y, z)."""
 
 POSITION_COLUMNS = ("x", "y", "z")

@@ -29,7 +29,7 @@ from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import Plant
 from dualarm.sim.result import (
-    BOX_POSE_COLUMNS,
+    POSE_COLUMNS,
     POSITION_COLUMNS,
     WRENCH_COLUMNS,
     SimResult,
@@ -116,7 +116,7 @@ class HandlingTask:
     kind: ClassVar[str] = "handling"
     Section: ClassVar[type[HandlingSection]] = HandlingSection
     channels: Mapping[str, tuple[str, ...]] = {
-        "box_pose": BOX_POSE_COLUMNS,
+        "box_pose": POSE_COLUMNS,
         "tool_pos_left": POSITION_COLUMNS,
         "tool_pos_right": POSITION_COLUMNS,
         "wrench_left": WRENCH_COLUMNS,
