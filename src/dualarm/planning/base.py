@@ -115,7 +115,7 @@ class Trajectory(TrajectoryBase):
 
     @property
     def phi(self) -> NDArray[np.float64]:
-        """Deprecated alias of :attr:`a_phase` [rad/s^2]; to be removed once cli.py reads that."""
+        """Deprecated alias of :attr:`a_phase` [rad/s^2], until dualarm.cli reads that; to go."""
         return self.profile.a_phase
 
     @property
