@@ -8,7 +8,16 @@ import dualarm as da
 imageio = pytest.importorskip("imageio.v2")
 pytest.importorskip("imageio_ffmpeg")
 
-from dualarm.report.video import VideoInfo, render_frame, render_video, task_camera  # noqa: E402
+from dualarm.report.video import (  # noqa: E402
+    FrameHook,
+    VideoInfo,
+    render_frame,
+    render_video,
+    task_camera,
+)
+from dualarm.run import build_plant, prepare_run  # noqa: E402
+from dualarm.sim import Episode, run  # noqa: E402
+from dualarm.tasks import build_task  # noqa: E402
 
 WIDTH, HEIGHT, FPS, DURATION_S = 160, 128, 10, 1.0
 
@@ -68,12 +77,39 @@ def test_progress_reaches_the_end(clip):
     assert steps and steps[-1][0] == steps[-1][1]
 
 
-def test_render_frame_of_a_plant(short_scenario):
-    from dualarm.run import build_plant
-    from dualarm.tasks import build_handling_task
+def test_frames_are_due_at_k_over_fps_of_run_time(short_scenario):
+    """Frame k is taken at the first control step whose time reaches k / fps after settling."""
+    setup = prepare_run(short_scenario, "pid")
+    taken = []
+    hook = FrameHook(25.0, 12, lambda k, t: taken.append((k, t, setup.plant.data.time)))
+    episode = setup.episode
+    settle = episode.timing.settle_steps * episode.timing.control_dt_s
+    # the same parts, filmed for 0.5 s only
+    short = Episode(episode.plant, episode.controller, setup.task, episode.sensor,
+                    episode.timing, episode.safety, duration_s=0.5)  # fmt: skip
+    run(short, [hook])
+    assert [k for k, _, _ in taken] == list(range(12))
+    for k, t_run, sim_time in taken:
+        assert t_run == pytest.approx(k / 25.0)
+        # the plant's time is the frame's time (to half a physics step), except the last frame,
+        # taken at the end of the 0.5 s record when 11 / 25 s < 0.5 s is already reached
+        assert sim_time == pytest.approx(settle + t_run, abs=2.6e-4)
 
-    task = build_handling_task(short_scenario)
-    plant = build_plant(short_scenario, task, np.random.default_rng(0))
+
+def test_free_tracking_is_filmed_too(tmp_path):
+    scn = da.load_scenario("sda10-free-tracking", overrides={"timing.settle_s": 0.0})
+    info = render_video(scn, "pid", tmp_path / "free.mp4", fps=FPS, width=WIDTH, height=HEIGHT,
+                        duration_s=DURATION_S)  # fmt: skip
+    n_frames, size, first = _decode(info.path)
+    assert n_frames == 10 and tuple(size) == (WIDTH, HEIGHT)
+    assert first.std() > 5.0
+
+
+def test_render_frame_of_a_plant(short_scenario):
+    task = build_task(short_scenario)
+    plant = build_plant(short_scenario, task)
+    plant.reset(task.q0)
+    task.initialize(plant, np.random.default_rng(0))
     image = render_frame(plant, task_camera(task), 96, 64)
     assert image.shape == (64, 96, 3) and image.dtype == np.uint8
     assert image.std() > 10.0
