@@ -123,6 +123,7 @@ def renderer(model: mujoco.MjModel, width: int, height: int) -> Iterator[Any]:
 
 
 def check_size(width: int, height: int) -> None:
+    """Raise ConfigError unless width and height [px] are even integers >= 16 (H.264 4:2:0)."""
     for name, value in (("width", width), ("height", height)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
             raise ConfigError(f"{name} must be an integer number of pixels, got {value!r}")
@@ -134,6 +135,7 @@ def check_size(width: int, height: int) -> None:
 
 
 def set_shadows(scene: mujoco.MjvScene, shadows: bool) -> None:
+    """Turn the scene's shadows on or off."""
     scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = int(bool(shadows))
 
 
