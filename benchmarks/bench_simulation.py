@@ -2,11 +2,11 @@
 
 Each controller runs the first 5 s of paper-nominal (the 1 s rest and the 4 s lift, as
 scenario overrides; the settle phase before t = 0 as in the scenario) through
-``dualarm.simulate``. Reported per controller: the real-time factor (simulated s / wall s) of
-the control loop and of the whole ``simulate`` call, the wall time per control step [us], and
-its ratio to the bare physics it contains, ``substeps x mj_step``, where one bare ``mj_step``
-on the same plant model is timed in the same run; the same from CPU time (steadier on a
-loaded machine). The measuring code is
+``dualarm.simulate`` with a probe hook. Reported per controller: the real-time factor
+(simulated s / wall s) of the control loop and of the whole ``simulate`` call, the wall time
+per control step [us], and its ratio to the work it must do, ``substeps x mj_step`` (bare, on
+a copy of the run's model, timed in the same run) plus the controller's ``compute()``; the
+same from CPU time (steadier on a loaded machine). The measuring code is
 :func:`dualarm.bench.bench_simulation` (also run by ``dualarm bench``).
 
     python benchmarks/bench_simulation.py [--segments N] [--controllers pid,composite]
@@ -34,14 +34,14 @@ def _table(result: dict) -> str:
         f"bare mujoco.mj_step: median {mj['median_us']:.1f} us, p99 {mj['p99_us']:.1f} us, "
         f"cpu mean {mj['cpu_mean_us']:.1f} us; {n_sub} per control step",
         f"{'case':26s} {'run [s]':>8s} {'RTF':>7s} {'RTF e2e':>8s} {'step [us]':>10s} "
-        f"{'x mj_step':>10s} {'cpu [us]':>9s} {'cpu x':>6s} {'ctrl [us]':>10s}",
+        f"{'ctrl [us]':>10s} {'x work':>7s} {'cpu x':>6s} {'x mj':>6s}",
     ]
     for row in result["rows"]:
         lines.append(
             f"{row['case']:26s} {row['run_s']:8.2f} {row['rtf']:7.2f} {row['rtf_end_to_end']:8.2f}"
-            f" {row['step_us']:10.1f} {row['ratio_to_mj_step']:10.2f}"
-            f" {row['cpu_step_us']:9.1f} {row['cpu_ratio_to_mj_step']:6.2f}"
-            f" {row['controller_median_us']:10.1f}"
+            f" {row['step_us']:10.1f} {row['controller_median_us']:10.1f}"
+            f" {row['ratio_to_physics_and_control']:7.2f}"
+            f" {row['cpu_ratio_to_physics_and_control']:6.2f} {row['ratio_to_mj_step']:6.2f}"
         )
     return "\n".join(lines)
 

@@ -27,6 +27,7 @@ from dualarm.errors import ConfigError
 from dualarm.run import simulate
 from dualarm.sim.loop import Episode, Hook, Step
 from dualarm.sim.timing import n_substeps
+from dualarm.tasks.handling import HandlingSection
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
 
@@ -47,8 +48,17 @@ OVERHEAD_CASES = (("pid", "nominal"), ("composite", "nominal"))
 
 
 def _load(scenario: Scenario | str | Path) -> Scenario:
-
     return scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+
+
+def _handling(scn: Scenario) -> HandlingSection:
+    """The scenario's ``[task]`` table, which must be a handling task (box waypoints)."""
+    if not isinstance(scn.task, HandlingSection):
+        raise ConfigError(
+            f"scenario {scn.name!r} has a {scn.task.kind!r} task: the shortened runs of the "
+            "simulation benchmark need a handling task (box waypoints)"
+        )
+    return scn.task
 
 
 def short_run_overrides(
@@ -71,11 +81,12 @@ def short_run_overrides(
         first_dwell_s: also shorten the rest before the first move [s] (None: keep it).
 
     Raises:
-        ConfigError: ``n_segments`` out of range, or the scenario's segments have no fixed
-            durations (then the run length is only known after planning).
+        ConfigError: not a handling task, ``n_segments`` out of range, or the scenario's
+            segments have no fixed durations (then the run length is only known after
+            planning).
     """
     scn = _load(scenario)
-    task = scn.task
+    task = _handling(scn)
     k = len(task.waypoints)
     n = check_count("n_segments", n_segments)
     if n > k - 1:
@@ -105,8 +116,7 @@ def tiny_run_overrides(scenario: Scenario | str | Path, duration_s: float = 0.3)
     No settle phase and no rests: the quick benchmark suite uses it, so that its numbers
     exercise every code path in seconds (they are only indicative).
     """
-    scn = _load(scenario)
-    start = list(scn.task.waypoints[0])
+    start = list(_handling(_load(scenario)).waypoints[0])
     lifted = [*start[:2], start[2] + 0.01, *start[3:]]
     return {
         "task.waypoints": [start, lifted],
