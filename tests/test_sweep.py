@@ -121,14 +121,16 @@ def test_sweep_file_trials_and_ids(tmp_path):
         ({"seeds": 0}, r"seeds = 0: a count of seeds must be >= 1"),
         ({"seeds": [0, -1]}, r"seeds must be a count N >= 1 .* got \[0, -1\]"),
         ({"seeds": [1, 1]}, r"seeds: repeated 1"),
-        ({"scenario": "paper-nope"}, r"unknown scenario 'paper-nope'; shipped: baxter-free-tracking, baxter-handling"),
+        ({"scenario": "paper-nope"},
+         r"unknown scenario 'paper-nope'; shipped: baxter-free-tracking, baxter-handling"),
         ({"scenario": "nothere/s.toml"}, r"scenario: file not found"),
         ({"grid": {AMPLITUDE: 0.5}}, r"\[grid\] 'disturbance.vibration.amplitude_mps2': must be "
                                      r"a non-empty list"),
         ({"grid": {AMPLITUDE: []}}, r"must be a non-empty list"),
         ({"grid": {AMPLITUDE: [0.5, 0.5]}}, r"value 0.5 appears more than once"),
-        ({"grid": {"task.dwell": [0.1, 0.2]}}, r"\[grid\] point \(task.dwell = 0.1\): .*unknown "
-                                               r"key 'dwell'; valid keys of \[task\]: kind, .*box_size_m"),
+        ({"grid": {"task.dwell": [0.1, 0.2]}},
+         r"\[grid\] point \(task.dwell = 0.1\): .*unknown key 'dwell'; valid keys of \[task\]: "
+         r"kind, .*box_size_m"),
         ({"grid": {AMPLITUDE: [0.5, -1.0]}}, r"\[grid\] point \(disturbance.vibration."
                                              r"amplitude_mps2 = -1.0\): .*amplitude_mps2: Input "
                                              r"should be greater than or equal to 0"),
