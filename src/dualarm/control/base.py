@@ -33,6 +33,7 @@ __all__ = [
 ]
 
 _INPUT_NAMES = ("q", "v", "q_d", "v_d", "a_d")
+_F8 = np.dtype(np.float64)
 
 TorqueFunction = Callable[
     [NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]
@@ -196,6 +197,7 @@ class Controller(ABC):
         self._neg_tau_max = -self.tau_max
         self.a_max = np.array(robot.limits.a_max)
         self._ones = np.ones(5 * self.nv)
+        self._input_shape = (5, self.nv)
         self._not_limited = np.zeros(self.nv, dtype=bool)
         self._not_limited.setflags(write=False)
         self.info = self._initial_info()
@@ -245,16 +247,21 @@ class Controller(ABC):
     def _validated(self, *inputs: ArrayLike) -> NDArray[np.float64]:
         """The inputs stacked as a float array (5, nv), or ConfigError naming the bad one."""
         try:
-            x = np.array(inputs, dtype=float)
+            x = np.array(inputs)
         except ValueError:
             x = np.empty(0)
-        if x.shape != (5, self.nv):
+        if x.shape != self._input_shape:
             for name, value in zip(_INPUT_NAMES, inputs):
                 shape = np.shape(value)
                 if shape != (self.nv,):
                     raise ConfigError(f"{name} must have shape ({self.nv},), got {shape}")
+        if x.dtype is not _F8:
+            try:
+                x = np.array(inputs, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"q, v, q_d, v_d and a_d must be numeric: {exc}") from exc
         # one reduction on the hot path; only a sum that is not finite needs a closer look
-        if not math.isfinite(np.dot(x.reshape(-1), self._ones)) and not np.isfinite(x).all():
+        if not math.isfinite(np.dot(x.ravel(), self._ones)) and not np.isfinite(x).all():
             k, i = (int(j[0]) for j in np.nonzero(~np.isfinite(x)))
             raise ConfigError(f"{_INPUT_NAMES[k]} must be finite; entry {i} is {x[k, i]}")
         return x

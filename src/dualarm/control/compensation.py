@@ -13,13 +13,27 @@ under persistent disturbance; the paper's proof assumes none. Because the basis 
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.fuzzy import FuzzyBank, GaussianGrid
 from dualarm.fuzzy.system import rowdot
 
-__all__ = ["AdaptiveFuzzyCompensator"]
+__all__ = ["AdaptiveFuzzyCompensator", "RuleWeights"]
+
+
+class RuleWeights(NamedTuple):
+    """One step's fuzzy rule weights: the bases are ``w / total[:, None]``.
+
+    Attributes:
+        w: unnormalised rule weights per joint, shape (nv, n_rules).
+        total: their sums per joint, shape (nv,).
+    """
+
+    w: NDArray[np.float64]
+    total: NDArray[np.float64]
 
 
 class AdaptiveFuzzyCompensator:
@@ -50,6 +64,7 @@ class AdaptiveFuzzyCompensator:
             GaussianGrid.uniform(-de_range, de_range, n_sets),
         )
         self.bank = FuzzyBank.shared(grids, nv)
+        self._weights = self.bank.weights
         self.gamma = gamma
         self.rho = rho
         self._rho2 = rho * rho
@@ -63,17 +78,20 @@ class AdaptiveFuzzyCompensator:
         """Parameters back to zero."""
         self.theta = np.zeros_like(self.theta)
 
-    def estimate(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """``(theta_hat, zeta)`` for inputs ``x`` of shape (nv, 2), rows ``(e_i, e'_i)``.
+    def estimate(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], RuleWeights]:
+        """``(theta_hat, weights)`` for inputs ``x`` of shape (nv, 2), rows ``(e_i, e'_i)``.
 
-        Returns the estimate per joint [rad/s^2], shape (nv,), and the bases (nv, n_rules).
+        Returns the estimate per joint [rad/s^2], shape (nv,), and the rule weights for
+        :meth:`adapt` (the bases are ``weights.w / weights.total[:, None]``).
         """
-        zeta, theta_hat = self.bank.basis_and_output(x, self.theta)
-        return theta_hat, zeta
+        w, total = self._weights(x)
+        theta_hat = rowdot(w, self.theta)
+        theta_hat /= total
+        return theta_hat, RuleWeights(w, total)
 
     def adapt(
         self,
-        zeta: NDArray[np.float64],
+        weights: RuleWeights,
         s: NDArray[np.float64],
         dt: float,
         active: NDArray[np.bool_] | None = None,
@@ -81,7 +99,7 @@ class AdaptiveFuzzyCompensator:
         """One explicit-Euler step of ``Theta_i' = Gamma_i zeta_i s_i`` plus projection.
 
         Args:
-            zeta: bases from :meth:`estimate`, shape (nv, n_rules).
+            weights: the rule weights from :meth:`estimate` at this step.
             s: sliding variable per joint [rad/s].
             dt: step [s].
             active: joints allowed to adapt this step (None: all).
@@ -93,10 +111,11 @@ class AdaptiveFuzzyCompensator:
         gain = self._step_gain * s
         if active is not None:
             gain *= active
+        gain /= weights.total  # gain_i zeta_i = (gain_i / total_i) w_i
         theta = self.theta
         if self.sigma > 0.0:
             theta -= self._step_leak * theta
-        theta += gain[:, None] * zeta
+        theta += gain[:, None] * weights.w
         norms2 = rowdot(theta, theta)
         over = norms2 > self._rho2
         if np.count_nonzero(over):

@@ -28,13 +28,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dualarm.control.base import ControlInfo, DynamicsModel, per_joint
-from dualarm.control.compensation import AdaptiveFuzzyCompensator
+from dualarm.control.compensation import AdaptiveFuzzyCompensator, RuleWeights
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor, GovernedAcceleration
-from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, switch
+from dualarm.control.sliding_mode import ScaledSwitch, SlidingMode, SlidingModeParams
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
 __all__ = ["Composite", "CompositeParams"]
+
+#: Below this |xi_i| [rad/s] on every joint the hedge is over (xi stops being integrated).
+_XI_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -146,14 +149,17 @@ class Composite(SlidingMode):
         self._hedge = params.limited_adaptation == "hedge"
         self._s_learn_max = params.learn_limit * self.boundary_layer
         self._s_learn_min = -self._s_learn_max
+        # hedging evaluates K sw(s) and K sw(s - xi) in one pass on the rows s - (0, xi)
+        self._k_switch_rows = ScaledSwitch(self.switching, self.k, self.boundary_layer, rows=2)
+        self._xi_rows = np.zeros((2, nv))
+        self._xi_active: bool | None = False  # None: not yet evaluated since xi last changed
+        self._xi_tol = np.full(nv, _XI_TOL)
         self.theta_hat = np.zeros(nv)
-        self.xi = np.zeros(nv)
-        self._xi_active = False
 
     def _reset(self) -> None:
         self.compensator.reset()
         self.theta_hat = np.zeros(self.nv)
-        self.xi = np.zeros(self.nv)
+        self._xi_rows = np.zeros((2, self.nv))
         self._xi_active = False
 
     @property
@@ -161,10 +167,10 @@ class Composite(SlidingMode):
         """The adapted fuzzy parameters, shape (nv, n_rules)."""
         return self.compensator.theta
 
-    def _governed(self, a_nom: NDArray[np.float64]) -> GovernedAcceleration:
-        if self.governor is None:
-            return GovernedAcceleration(a_nom, self._not_limited, False)
-        return self.governor.apply(a_nom)
+    @property
+    def xi(self) -> NDArray[np.float64]:
+        """The hedge ``xi = s - s~`` [rad/s]: the part of s the governor caused, shape (nv,)."""
+        return self._xi_rows[1]
 
     def _compute(
         self,
@@ -175,41 +181,55 @@ class Composite(SlidingMode):
         a_d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], ControlInfo]:
         errors = self._errors_of(q, v, q_d, v_d)  # rows e = q - q_d, e' = v - v_d
-        a_nom, s = self._sliding_law(errors, a_d)
-        gov = self._governed(a_nom)
+        s, r = self.surface.of_errors(errors)
+        if self._hedge:  # rows K sw(s), K sw(s - xi)
+            k_sw = self._k_switch_rows(s - self._xi_rows)
+        else:
+            k_sw = self._k_switch(s)[None]
+        a_nom = a_d - r - k_sw[0]
+        if self.governor is None:
+            gov = GovernedAcceleration(a_nom, self._not_limited, False)
+        else:
+            gov = self.governor.apply(a_nom)
         if not self.use_compensation:
             return self._limited(self._torque(q, v, gov.a), s, gov.limited)
-        theta_hat, zeta = self.compensator.estimate(errors.T)
+        theta_hat, weights = self.compensator.estimate(errors.T)
         self.theta_hat = theta_hat
         tau, info = self._limited(self._torque(q, v, gov.a - theta_hat), s, gov.limited)
-        self._adapt(zeta, s, a_nom, gov, info.saturated)
+        self._adapt(weights, s, a_nom, k_sw, gov, info.saturated)
         return tau, info
 
     def _adapt(
         self,
-        zeta: NDArray[np.float64],
+        weights: RuleWeights,
         s: NDArray[np.float64],
         a_nom: NDArray[np.float64],
+        k_sw: NDArray[np.float64],
         gov: GovernedAcceleration,
         saturated: NDArray[np.bool_],
     ) -> None:
-        """One adaptation step on the sliding variable s, hedged or frozen where limited."""
-        if self._hedge and (gov.any_limited or self._xi_active):
+        """One adaptation step on s: hedged or frozen where limited, clipped to the layer."""
+        if self._hedge and (gov.any_limited or self._xi_is_active()):
             # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
             # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
             # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi))
-            sw_s = switch(self.switching, s, self.boundary_layer)
-            sw_t = switch(self.switching, s - self.xi, self.boundary_layer)
-            self.xi += self.control_dt_s * ((gov.a - a_nom) - self.k * (sw_s - sw_t))
-            self._xi_active = bool(np.abs(self.xi).max() > 1e-12)
-            s_adapt = s - self.xi
-        else:
-            s_adapt = s
+            xi = self._xi_rows[1]
+            xi += self.control_dt_s * ((gov.a - a_nom) - (k_sw[0] - k_sw[1]))
+            self._xi_active = None
+            s = s - xi
         # learn at most at the boundary layer's rate: a large s (a start-up error or a
         # reaching phase) says nothing about the uncertainty, and learning from it would leave
         # a bias behind
-        s_adapt = np.minimum(np.maximum(s_adapt, self._s_learn_min), self._s_learn_max)
-        active = ~saturated if self.freeze_when_limited else None
+        s = np.minimum(np.maximum(s, self._s_learn_min), self._s_learn_max)
+        active = None
+        if self.freeze_when_limited and np.count_nonzero(saturated):
+            active = ~saturated
         if not self._hedge and gov.any_limited:
             active = ~gov.limited if active is None else active & ~gov.limited
-        self.compensator.adapt(zeta, s_adapt, self.control_dt_s, active)
+        self.compensator.adapt(weights, s, self.control_dt_s, active)
+
+    def _xi_is_active(self) -> bool:
+        """Whether any ``|xi_i|`` exceeds the hedge's tolerance (cached until xi changes)."""
+        if self._xi_active is None:
+            self._xi_active = bool(np.count_nonzero(np.abs(self._xi_rows[1]) > self._xi_tol))
+        return self._xi_active

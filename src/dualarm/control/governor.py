@@ -25,7 +25,7 @@ class GovernedAcceleration(NamedTuple):
 
     Attributes:
         a: the limited accelerations [rad/s^2], shape (nv,) (may be the input array itself
-            when nothing was limited: callers use ``any_limited``, never identity).
+            when nothing was limited: callers read ``any_limited``, never identity).
         limited: per joint, whether the governor changed that joint's acceleration (in
             ``scale`` mode: every joint, when any exceeded its limit).
         any_limited: whether any joint was limited.
@@ -55,11 +55,12 @@ class AccelerationGovernor:
 
     def apply(self, a: NDArray[np.float64]) -> GovernedAcceleration:
         """``(a_limited, limited, any_limited)`` for the accelerations ``a`` [rad/s^2]."""
+        if self.mode == "clip":
+            clipped = np.minimum(np.maximum(a, self._neg_a_max), self.a_max)
+            limited = clipped != a
+            return GovernedAcceleration(clipped, limited, bool(np.count_nonzero(limited)))
         magnitude = np.abs(a)
         limited = magnitude > self.a_max
         if not np.count_nonzero(limited):
             return GovernedAcceleration(a, limited, False)
-        if self.mode == "clip":
-            clipped = np.minimum(np.maximum(a, self._neg_a_max), self.a_max)
-            return GovernedAcceleration(clipped, limited, True)
         return GovernedAcceleration(a / (magnitude / self.a_max).max(), np.ones_like(limited), True)

@@ -27,7 +27,14 @@ from dualarm.control.base import (
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
-__all__ = ["SWITCHING", "SlidingMode", "SlidingModeParams", "SlidingSurface", "switch"]
+__all__ = [
+    "SWITCHING",
+    "ScaledSwitch",
+    "SlidingMode",
+    "SlidingModeParams",
+    "SlidingSurface",
+    "switch",
+]
 
 SWITCHING = ("sign", "sat", "tanh")
 
@@ -49,6 +56,43 @@ def switch(
     return np.sign(s)
 
 
+class ScaledSwitch:
+    """``K sw(s / Phi)`` element-wise, with the per-joint constants kept at full shape.
+
+    ``sat`` is evaluated as ``min(max(s K / Phi, -K), K)`` (``K sat(s / Phi)`` for K >= 0), so
+    one call costs three numpy operations and no broadcasting.
+
+    Args:
+        kind: one of :data:`SWITCHING`.
+        k: switching gain K [rad/s^2] per joint, >= 0.
+        boundary_layer: half-width Phi [rad/s] per joint, > 0.
+        rows: the number of rows of the ``s`` arrays this is called on (shape (rows, nv); 1:
+            shape (nv,)).
+    """
+
+    def __init__(
+        self,
+        kind: str,
+        k: NDArray[np.float64],
+        boundary_layer: NDArray[np.float64],
+        rows: int = 1,
+    ) -> None:
+        def full(x: NDArray[np.float64]) -> NDArray[np.float64]:
+            return np.array(x, dtype=float) if rows == 1 else np.tile(x, (rows, 1))
+
+        self.kind = kind
+        self._k = full(k)
+        self._neg_k = -self._k
+        self._k_over_phi = full(k / boundary_layer)
+        self._phi = full(boundary_layer)
+
+    def __call__(self, s: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``K sw(s / Phi)`` [rad/s^2] for the sliding variable(s) ``s`` [rad/s]."""
+        if self.kind == "sat":
+            return np.minimum(np.maximum(s * self._k_over_phi, self._neg_k), self._k)
+        return self._k * switch(self.kind, s, self._phi)
+
+
 class SlidingSurface:
     """``s = e' + Lambda e`` plus an optional left/right coupling on paired joints.
 
@@ -60,6 +104,7 @@ class SlidingSurface:
 
     def __init__(self, robot: RobotModel, lam: NDArray[np.float64], sync_gain: float) -> None:
         self.lam = lam
+        self._lam_rows = np.stack((lam, lam))  # Lambda at the shape of the error rows (e, e')
         self.sync_gain = float(sync_gain)
         pairs = np.array(robot.pairs, dtype=int).reshape(-1, 2)
         self._left, self._right = pairs[:, 0], pairs[:, 1]
@@ -91,7 +136,7 @@ class SlidingSurface:
         self, errors: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`compute` for the errors stacked as rows ``(e, e')``, shape (2, nv)."""
-        lam_errors = self.lam * errors  # rows Lambda e, Lambda e'
+        lam_errors = self._lam_rows * errors  # rows Lambda e, Lambda e'
         s = errors[1] + lam_errors[0]
         r = lam_errors[1]
         if self.sync_gain > 0.0:
@@ -156,6 +201,7 @@ class SlidingMode(Controller):
         self.boundary_layer = per_joint(params.boundary_layer, "boundary_layer", nv)
         self.surface = SlidingSurface(robot, self.lam, params.sync_gain)
         self.switching = params.switching
+        self._k_switch = ScaledSwitch(self.switching, self.k, self.boundary_layer)
         self._torque = torque_function(model)
         self._errors = np.empty((2, nv))  # scratch rows (e, e') of the current step
 
@@ -183,7 +229,7 @@ class SlidingMode(Controller):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(a_nom, s)`` for the errors as rows ``(e, e')`` (2, nv) and the reference a_d."""
         s, r = self.surface.of_errors(errors)
-        return a_d - r - self.k * switch(self.switching, s, self.boundary_layer), s
+        return a_d - r - self._k_switch(s), s
 
     def _errors_of(
         self,

@@ -303,6 +303,7 @@ class FuzzyBank:
     _fast: tuple[NDArray[np.float64], ...] | None = field(init=False, repr=False, default=None)
     _sat: tuple[NDArray[np.float64], ...] = field(init=False, repr=False, default=())
     _ones: NDArray[np.float64] = field(init=False, repr=False, default_factory=lambda: np.ones(1))
+    _input_shape: tuple[int, int] = field(init=False, repr=False, default=(0, 0))
 
     def __post_init__(self) -> None:
         centres = tuple(np.array(c, dtype=float) for c in self.centres)
@@ -334,8 +335,14 @@ class FuzzyBank:
             object.__setattr__(self, "_stack_c", np.stack(centres, axis=1))
             object.__setattr__(self, "_stack_iw", np.stack(inv_w, axis=1))
         object.__setattr__(self, "_sat", (np.stack(sat_lo, axis=1), np.stack(sat_hi, axis=1)))
-        object.__setattr__(self, "_fast", _linear_form(centres, widths, self._sat))
+        fast = _linear_form(centres, widths, self._sat)
+        if fast is not None:  # constants at full shape: no broadcasting in the 1 kHz loop
+            lo, hi, k_mat, gamma = fast
+            tile = (n_sys, 1)
+            fast = (np.tile(lo, tile), np.tile(hi, tile), k_mat, np.tile(gamma, tile))
+        object.__setattr__(self, "_fast", fast)
         object.__setattr__(self, "_ones", np.ones(int(np.prod([c.shape[1] for c in centres]))))
+        object.__setattr__(self, "_input_shape", (n_sys, len(centres)))
 
     @classmethod
     def shared(cls, grids: Sequence[GaussianGrid], n_systems: int) -> FuzzyBank:
@@ -395,22 +402,44 @@ class FuzzyBank:
             x: inputs, shape (n_systems, n_in), one row per system, in the inputs' units.
                 Not checked for NaN (this is the 1 kHz inner loop): NaN in gives NaN out.
         """
+        if self._fast is None:
+            return self._general_basis(self._checked(x))
+        w, total = self.weights(x)
+        w /= total[:, None]
+        return w
+
+    def weights(self, x: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Rule weights ``w_i`` (n_systems, n_rules) and their sums, ``zeta_i = w_i / total_i``.
+
+        The adaptive compensator's 1 kHz path: it folds the normalisation into its own
+        per-system scalars instead of dividing every weight. On the general path (see the
+        class docstring) the weights are the bases and the sums are 1.
+
+        Args:
+            x: inputs, shape (n_systems, n_in), one row per system (not checked for NaN).
+        """
+        xa = self._checked(x)
+        if self._fast is None:
+            return self._general_basis(xa), np.ones(self.n_systems)
+        lo, hi, k_mat, gamma = self._fast
+        log_w = np.dot(np.minimum(np.maximum(xa, lo), hi), k_mat)
+        log_w += gamma
+        w = np.exp(log_w, out=log_w)
+        return w, np.dot(w, self._ones)
+
+    def _checked(self, x: Any) -> NDArray[np.float64]:
         xa = np.asarray(x, dtype=float)
-        n_sys = self.n_systems
-        if xa.shape != (n_sys, self.n_inputs):
+        if xa.shape != self._input_shape:
             raise ConfigError(
-                f"x must have shape ({n_sys}, {self.n_inputs}) (n_systems, n_inputs), "
+                f"x must have shape ({self.n_systems}, {self.n_inputs}) (n_systems, n_inputs), "
                 f"got shape {xa.shape}"
             )
-        if self._fast is not None:
-            lo, hi, k_mat, gamma = self._fast
-            log_w = np.dot(np.minimum(np.maximum(xa, lo), hi), k_mat)
-            log_w += gamma
-            w = np.exp(log_w, out=log_w)
-            w /= np.dot(w, self._ones)[:, None]
-            return w
+        return xa
+
+    def _general_basis(self, xa: NDArray[np.float64]) -> NDArray[np.float64]:
+        n_sys = self.n_systems
         xa = np.minimum(np.maximum(xa, self._sat[0]), self._sat[1])
-        if self._stack_c is not None:
+        if self._stack_c is not None and self._stack_iw is not None:
             mus = _normalized_inplace((xa[:, :, None] - self._stack_c) * self._stack_iw)
             zeta = mus[:, 0, :]
             for j in range(1, self.n_inputs):
