@@ -246,7 +246,7 @@ class Episode:
             i, t = 0, k * self.timing.control_dt_s
         else:
             i, t = k, float(self.t_grid[k])
-        q_m, v_m = self.sensor.measure(plant.q)
+        q_m, v_m = self.sensor.measure(plant.joint_views()[0])
         t0 = time.perf_counter()
         tau = self.controller.compute(t, q_m, v_m, ref.q[i], ref.v[i], ref.a[i])
         compute_s = time.perf_counter() - t0
@@ -257,9 +257,9 @@ class Episode:
         channels = self.task.after_step(plant, t)
         stop = None
         if self.safety_event is None:
-            stop = self._monitor.check(plant.a, self.controller.saturated) or as_stop(
-                self.task.should_stop(plant, t), "the task's should_stop"
-            )
+            stop = self._monitor.check(
+                plant.joint_views()[2], self.controller.info.saturated
+            ) or as_stop(self.task.should_stop(plant, t), "the task's should_stop")
             if stop is not None:
                 self.request_stop(stop)
         return Step(k, t, RUN, q_m, v_m, tau, compute_s, channels, stop)
@@ -283,9 +283,9 @@ class Recorder(Hook):
             return
         k = step.k
         plant, rec = episode.plant, self._joint
-        rec["q"][k], rec["v"][k], rec["a"][k] = plant.q, plant.v, plant.a
+        rec["q"][k], rec["v"][k], rec["a"][k] = plant.joint_views()
         rec["tau"][k], rec["qm"][k], rec["vm"][k] = step.tau, step.q_meas, step.v_meas
-        self._sat[k] = episode.controller.saturated
+        self._sat[k] = episode.controller.info.saturated
         self._compute_s[k] = step.compute_s
         for name, value in step.channels.items():
             self._channels[name][k] = value

@@ -82,6 +82,14 @@ class WorldBuilder(Protocol):
         ...
 
 
+def _index(addresses: list[int]) -> slice | NDArray[np.int_]:
+    """The addresses as a slice when consecutive (indexing gives a view), else an index array."""
+    arr = np.asarray(addresses, dtype=int)
+    if arr.size and np.array_equal(arr, np.arange(arr[0], arr[0] + arr.size)):
+        return slice(int(arr[0]), int(arr[0]) + int(arr.size))
+    return arr
+
+
 class Plant:
     """MuJoCo physics of the robot, with whatever a task adds to its world.
 
@@ -115,9 +123,9 @@ class Plant:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         model = self.model
-        self._qadr = np.array([model.joint(n).qposadr[0] for n in robot.joint_names])
-        self._dofadr = np.array([model.joint(n).dofadr[0] for n in robot.joint_names])
-        self._act = np.array([model.actuator(f"motor_{n}").id for n in robot.joint_names])
+        self._qadr = _index([model.joint(n).qposadr[0] for n in robot.joint_names])
+        self._dofadr = _index([model.joint(n).dofadr[0] for n in robot.joint_names])
+        self._act = _index([model.actuator(f"motor_{n}").id for n in robot.joint_names])
         self._scaled_bodies = np.array(
             [
                 b
@@ -130,6 +138,13 @@ class Plant:
         self._inertia0 = model.body_inertia[self._scaled_bodies].copy()
         self.gravity0 = np.array(model.opt.gravity)
         self._v_limit = 10.0 * np.asarray(robot.limits.v_max)
+        # MjData's arrays are allocated once, so views of consecutive joints stay valid
+        consecutive = isinstance(self._qadr, slice) and isinstance(self._dofadr, slice)
+        self._views = (
+            (self.data.qpos[self._qadr], self.data.qvel[self._dofadr], self.data.qacc[self._dofadr])
+            if consecutive
+            else None
+        )
         self.mass_factors: dict[str, float] = {}
         self.reset(np.zeros(robot.nv))
 
@@ -205,17 +220,30 @@ class Plant:
     @property
     def q(self) -> NDArray[np.float64]:
         """True joint positions [rad or m], a copy."""
-        return self.data.qpos[self._qadr]
+        return np.array(self.data.qpos[self._qadr])
 
     @property
     def v(self) -> NDArray[np.float64]:
         """True joint velocities [rad/s or m/s], a copy."""
-        return self.data.qvel[self._dofadr]
+        return np.array(self.data.qvel[self._dofadr])
 
     @property
     def a(self) -> NDArray[np.float64]:
         """True joint accelerations of the last physics step [rad/s^2] (MuJoCo qacc), a copy."""
-        return self.data.qacc[self._dofadr]
+        return np.array(self.data.qacc[self._dofadr])
+
+    def joint_views(
+        self,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The true q, v and a (see :attr:`q`, :attr:`v`, :attr:`a`) without copying.
+
+        Views into MuJoCo's state when the robot's joints are consecutive (copies otherwise):
+        read them before the next :meth:`step`, do not keep or change them.
+        """
+        if self._views is not None:
+            return self._views
+        data = self.data
+        return data.qpos[self._qadr], data.qvel[self._dofadr], data.qacc[self._dofadr]
 
     def set_joint_state(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
         """Put the robot at ``q`` (and ``v``, default rest) and recompute the derived state."""

@@ -62,10 +62,12 @@ class SafetyMonitor:
         self._sat_steps = int(np.ceil(limits.torque_saturation_stop_s / control_dt_s))
         self._names = joint_names
         self._sat_run = np.zeros(len(joint_names), dtype=int)
+        self._counting = False
 
     def reset(self) -> None:
         """Forget the saturation run lengths."""
         self._sat_run[:] = 0
+        self._counting = False
 
     def check(self, a: NDArray[np.float64], saturated: NDArray[np.bool_]) -> Stop | None:
         """The first safety event of this step (acceleration, then saturation), or None.
@@ -79,6 +81,12 @@ class SafetyMonitor:
             i = int(np.flatnonzero(over)[0])
             return Stop("acceleration", self._names[i], float(a[i]))
         run = self._sat_run
+        if not saturated.any():
+            if self._counting:
+                run[:] = 0
+                self._counting = False
+            return None
+        self._counting = True
         run[:] = np.where(saturated, run + 1, 0)
         long = run > self._sat_steps
         if long.any():

@@ -17,6 +17,8 @@ from dualarm.sim.config import SensingSection
 
 __all__ = ["Sensor"]
 
+_NOISE_BLOCK = 1000  # control periods of encoder noise drawn at once
+
 
 class Sensor:
     """Encoder noise, filtered-difference velocity and an optional delay of k periods.
@@ -51,6 +53,8 @@ class Sensor:
         self._q_prev: NDArray[np.float64] | None = None
         self._v = np.zeros(nv)
         self._queue: deque[tuple[NDArray[np.float64], NDArray[np.float64]]] = deque()
+        self._noise_rows = np.empty((0, nv))
+        self._noise_row = 0
 
     @classmethod
     def from_section(
@@ -81,9 +85,19 @@ class Sensor:
         """
         if rng is not None:
             self.rng = rng
+            self._noise_rows = np.empty((0, self.nv))
         self._q_prev = np.array(q0, dtype=float)
         self._v = np.zeros(self.nv) if v0 is None else np.array(v0, dtype=float)
         self._queue = deque([(self._q_prev.copy(), self._v.copy())] * self.delay_steps)
+
+    def _noise(self) -> NDArray[np.float64]:
+        """The next row of encoder noise (drawn in blocks: the same numbers, fewer calls)."""
+        if self._noise_row >= self._noise_rows.shape[0]:
+            self._noise_rows = self.rng.normal(0.0, self.sigma, (_NOISE_BLOCK, self.nv))
+            self._noise_row = 0
+        row = self._noise_rows[self._noise_row]
+        self._noise_row += 1
+        return row
 
     def measure(
         self, q_true: NDArray[np.float64]
@@ -93,7 +107,7 @@ class Sensor:
         Returns measured positions [rad] and the filtered-difference velocity [rad/s], as the
         controller sees them (``delay_steps`` periods old).
         """
-        q_m = q_true + (self.rng.normal(0.0, self.sigma, self.nv) if self.sigma > 0 else 0.0)
+        q_m = q_true + self._noise() if self.sigma > 0 else q_true + 0.0
         q_prev = q_m if self._q_prev is None else self._q_prev
         if self._q_prev is None:
             self.reset(q_m)

@@ -138,9 +138,10 @@ class HandlingTask:
         self.box_waypoints = np.asarray(box_waypoints, dtype=float)
         self.trajectory = trajectory
         self.grip_force_limit_n = float(grip_force_limit_n)
+        self._grip_limit2 = self.grip_force_limit_n**2
         self.box_target = box_pose_vector(self.box_waypoints[-1])
         self._box: WeldedBox | None = None
-        self._force_n = {"left": 0.0, "right": 0.0}
+        self._wrench = np.zeros((2, 6))
 
     # ----------------------------------------------------------------- what it is
     @classmethod
@@ -225,7 +226,7 @@ class HandlingTask:
         self._box = WeldedBox(plant.model, self.robot, self.grasp["left"])
         self._box.place_on_left_tool(plant.data)
         mujoco.mj_forward(plant.model, plant.data)
-        self._force_n = {"left": 0.0, "right": 0.0}
+        self._wrench = np.zeros((2, 6))
 
     def _welded(self) -> WeldedBox:
         if self._box is None:
@@ -236,25 +237,26 @@ class HandlingTask:
         """Box pose, grasp points and weld wrenches after the step (see :attr:`channels`)."""
         box = self._welded()
         data = plant.data
-        wrench = box.wrenches(data)
-        for side in ("left", "right"):
-            f = wrench[side][:3]
-            self._force_n[side] = float(np.sqrt(f @ f))
+        wrench = box.wrench_pair(data)
+        self._wrench = wrench
+        xpos = data.xpos
         return {
             "box_pose": box.pose(data),
-            "tool_pos_left": data.xpos[box.tool_ids["left"]].copy(),
-            "tool_pos_right": data.xpos[box.tool_ids["right"]].copy(),
-            "wrench_left": wrench["left"],
-            "wrench_right": wrench["right"],
+            "tool_pos_left": xpos[box.tool_ids["left"]].copy(),
+            "tool_pos_right": xpos[box.tool_ids["right"]].copy(),
+            "wrench_left": wrench[0],
+            "wrench_right": wrench[1],
         }
 
     def should_stop(self, plant: Plant, t_s: float) -> Stop | None:
         """A gripper force above the grip limit (the grip would slip), else None."""
-        for side in ("left", "right"):
-            force = self._force_n[side]
-            if force > self.grip_force_limit_n:
-                return Stop("grip_force", side, force)
-        return None
+        linear = self._wrench[:, :3]
+        force2 = np.einsum("ij,ij->i", linear, linear)
+        if force2.max() <= self._grip_limit2:
+            return None
+        force_n = np.sqrt(force2)
+        i = int(np.flatnonzero(force_n > self.grip_force_limit_n)[0])
+        return Stop("grip_force", ("left", "right")[i], float(force_n[i]))
 
     def box_pose_matrix(self, plant: Plant) -> NDArray[np.float64]:
         """4x4 world pose of the box in ``plant``."""
