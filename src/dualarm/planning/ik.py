@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import mink
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -127,8 +128,6 @@ class DualArmIK:
         max_iterations: int = 300,
         restarts: int = 8,
     ) -> None:
-        import mink
-
         self.robot = robot
         self.tol_position_m = float(tol_position_m)
         self.tol_orientation_rad = float(tol_orientation_rad)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from dualarm.errors import LimitsError, ModelError
@@ -149,8 +150,6 @@ def _load_urdf(
     tools: Mapping[str, str] | None,
     sidecar: Mapping[str, Any],
 ) -> RobotModel:
-    import pinocchio as pin
-
     root = urdf_xml.parse_urdf(raw, str(path))
     movable = [str(j.get("name")) for j in urdf_xml.joint_elements(root)]
     found = _resolve_groups(movable, groups)
@@ -188,8 +187,6 @@ def _load_mjcf(
     tools: Mapping[str, str] | None,
     sidecar: Mapping[str, Any],
 ) -> RobotModel:
-    import pinocchio as pin
-
     if carrier is not None:
         raise ModelError(
             f"carrier={carrier!r} is supported for URDF descriptions only; {path} is MJCF"

@@ -6,18 +6,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+import mujoco
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from dualarm.errors import ModelError
 from dualarm.robot import urdf_xml
 from dualarm.robot.limits import JointLimits
-
-if TYPE_CHECKING:
-    import mujoco
-    import pinocchio
 
 __all__ = ["RobotModel"]
 
@@ -101,10 +99,8 @@ class RobotModel:
             raise ModelError(f"unknown pose {name!r}; valid: {', '.join(self.poses)}")
         return np.array(self.poses[name])
 
-    def build_pinocchio(self) -> pinocchio.Model:
+    def build_pinocchio(self) -> pin.Model:
         """A fresh Pinocchio model of the controlled joints, armature included."""
-        import pinocchio as pin
-
         if self.source_format == "urdf":
             model = pin.buildModelFromXML(self.description)
         else:
@@ -123,8 +119,6 @@ class RobotModel:
         Joint limits are left out of the spec (``limited`` off) and damping and friction are
         zero; the plant adds what a scenario asks for.
         """
-        import mujoco
-
         if self.source_format == "urdf":
             root = urdf_xml.parse_urdf(self.description, str(self.description_path))
             spec = mujoco.MjSpec.from_string(urdf_xml.to_string(urdf_xml.for_mujoco(root)))

@@ -3,15 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 from numpy.typing import NDArray
 
 from dualarm.errors import ModelError
-
-if TYPE_CHECKING:
-    import pinocchio
 
 __all__ = ["SIDE_PREFIXES", "find_groups", "find_tool_frame", "mirror_signs", "pair_joints"]
 
@@ -55,7 +52,7 @@ def pair_joints(left: Sequence[int], right: Sequence[int]) -> tuple[tuple[int, i
 
 
 def mirror_signs(
-    model: pinocchio.Model, pairs: Sequence[tuple[int, int]], tools: tuple[str, str]
+    model: pin.Model, pairs: Sequence[tuple[int, int]], tools: tuple[str, str]
 ) -> NDArray[np.float64]:
     """Per pair, the sign s with q_left = s * q_right for mirror-image motion.
 
@@ -63,8 +60,6 @@ def mirror_signs(
     spatial Jacobian column of joint k through the base's x-z plane (linear part S v, angular
     part -S w, with S = diag(1, -1, 1)) gives +-1 times the left column; s is that sign.
     """
-    import pinocchio as pin
-
     data = model.createData()
     q0 = pin.neutral(model)
     pin.computeJointJacobians(model, data, q0)
@@ -80,7 +75,7 @@ def mirror_signs(
     return signs
 
 
-def find_tool_frame(model: pinocchio.Model, last_joint: str) -> str:
+def find_tool_frame(model: pin.Model, last_joint: str) -> str:
     """The deepest frame fixed to the last joint of an arm (its tool, if it has one)."""
     joint_id = model.getJointId(last_joint)
     depth: dict[int, int] = {}

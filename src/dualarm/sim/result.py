@@ -30,6 +30,8 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 from numpy.typing import NDArray
 
 from dualarm._io import atomic_write
@@ -328,9 +330,6 @@ class SimResult:
         (``os.replace``), so readers never see a partial file. The layout is in the module
         docstring. Returns the path written.
         """
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
         columns: dict[str, np.ndarray] = {"t": self.t}
         for key in _JOINT_SERIES:
             arr = getattr(self, key)
@@ -375,8 +374,6 @@ class SimResult:
     @classmethod
     def from_parquet(cls, path: str | os.PathLike[str]) -> SimResult:
         """Read a file written by :meth:`to_parquet`; gives back an identical SimResult."""
-        import pyarrow.parquet as pq
-
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"no SimResult file at {str(path)!r}")
