@@ -20,8 +20,8 @@ step at a time (for environments).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Any, NamedTuple, Protocol
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -31,7 +31,9 @@ from dualarm.control.base import Controller
 from dualarm.errors import ConfigError, HookError
 from dualarm.planning.base import TrajectoryBase
 from dualarm.sim.config import SafetySection
+from dualarm.sim.hooks import RUN, SETTLE, Hook, ProgressHook, Step
 from dualarm.sim.plant import Plant
+from dualarm.sim.recorder import Recorder
 from dualarm.sim.result import SimResult
 from dualarm.sim.safety import SafetyLimits, SafetyMonitor
 from dualarm.sim.sensing import Sensor
@@ -39,9 +41,6 @@ from dualarm.sim.stop import Stop, as_stop
 from dualarm.sim.timing import Timing
 
 __all__ = ["Episode", "Hook", "LoopTask", "ProgressHook", "Step", "Stop", "run"]
-
-SETTLE = "settle"
-RUN = "run"
 
 
 class LoopTask(Protocol):
@@ -76,49 +75,6 @@ class LoopTask(Protocol):
     def info(self) -> dict[str, Any]:
         """The task's constants for the result (JSON data), e.g. a target pose."""
         ...
-
-
-class Step(NamedTuple):
-    """One control step, as the hooks see it.
-
-    Attributes:
-        k: index of the step in the record (negative during the settle phase).
-        t_s: time of the step [s] (the reference's time; negative while settling).
-        phase: "settle" (not recorded) or "run".
-        q_meas, v_meas: what the controller saw [rad, rad/s].
-        tau: the commanded torques [N m].
-        compute_s: wall time of the controller call [s].
-        channels: the task's channels after the step (empty while settling).
-        stop: the stop condition this step raised, or None.
-    """
-
-    k: int
-    t_s: float
-    phase: str
-    q_meas: NDArray[np.float64]
-    v_meas: NDArray[np.float64]
-    tau: NDArray[np.float64]
-    compute_s: float
-    channels: Mapping[str, NDArray[np.float64]]
-    stop: Stop | None
-
-
-class Hook:
-    """Something that watches the loop: override any of the three methods.
-
-    ``on_step`` sees every control step, the settle phase included (``step.phase``). A hook
-    may end the run early with ``episode.request_stop(Stop(...))``. A hook that raises stops
-    the run with a :class:`~dualarm.errors.HookError` naming the hook, the step and the error.
-    """
-
-    def on_reset(self, episode: Episode) -> None:
-        """Called once the episode is reset, before its first step."""
-
-    def on_step(self, episode: Episode, step: Step) -> None:
-        """Called after every control step."""
-
-    def on_end(self, episode: Episode) -> None:
-        """Called once the episode has ended."""
 
 
 class Episode:
@@ -263,93 +219,6 @@ class Episode:
             if stop is not None:
                 self.request_stop(stop)
         return Step(k, t, RUN, q_m, v_m, tau, compute_s, channels, stop)
-
-
-class Recorder(Hook):
-    """Records every step of the run phase into arrays and builds the :class:`SimResult`."""
-
-    def __init__(self, episode: Episode) -> None:
-        n, nv = episode.n_steps, episode.plant.robot.nv
-        self._joint = {name: np.zeros((n, nv)) for name in ("q", "v", "a", "tau", "qm", "vm")}
-        self._sat = np.zeros((n, nv), dtype=bool)
-        self._compute_s = np.zeros(n)
-        self._columns = {k: tuple(v) for k, v in episode.task.channels.items()}
-        self._channels = {k: np.zeros((n, len(v))) for k, v in self._columns.items()}
-        self._rows = 0
-
-    def on_step(self, episode: Episode, step: Step) -> None:
-        """Store the true state after the step, what the controller saw and the channels."""
-        if step.phase != RUN:
-            return
-        k = step.k
-        plant, rec = episode.plant, self._joint
-        rec["q"][k], rec["v"][k], rec["a"][k] = plant.joint_views()
-        rec["tau"][k], rec["qm"][k], rec["vm"][k] = step.tau, step.q_meas, step.v_meas
-        self._sat[k] = episode.controller.info.saturated
-        self._compute_s[k] = step.compute_s
-        for name, value in step.channels.items():
-            self._channels[name][k] = value
-        self._rows = k + 1
-
-    def result(self, episode: Episode, scenario: Mapping[str, Any] | None = None) -> SimResult:
-        """The record of the episode (rows up to its last step)."""
-        robot = episode.plant.robot
-        lim = robot.limits
-        cut = slice(0, self._rows)
-        rec, ref = self._joint, episode.ref
-        return SimResult(
-            t=episode.t_grid[cut],
-            q=rec["q"][cut],
-            v=rec["v"][cut],
-            a=rec["a"][cut],
-            tau=rec["tau"][cut],
-            tau_saturated=self._sat[cut],
-            q_ref=ref.q[cut],
-            v_ref=ref.v[cut],
-            a_ref=ref.a[cut],
-            q_meas=rec["qm"][cut],
-            v_meas=rec["vm"][cut],
-            channels={k: v[cut] for k, v in self._channels.items()},
-            channel_columns=self._columns,
-            compute_time_s=self._compute_s[cut],
-            joint_names=robot.joint_names,
-            groups={k: tuple(v) for k, v in robot.groups.items()},
-            pairs=robot.pairs,
-            mirror=np.asarray(robot.mirror),
-            a_max=np.asarray(lim.a_max),
-            v_max=np.asarray(lim.v_max),
-            tau_max=np.asarray(lim.tau_max),
-            controller=episode.controller.name,
-            seed=episode.seed,
-            control_dt_s=episode.control_dt_s,
-            scenario=dict(scenario or {}),
-            info={
-                "safety_stop": episode.safety_event,
-                "completed": episode.completed,
-                "physics_dt_s": episode.timing.physics_dt_s,
-                "settle_s": episode.timing.settle_s,
-                "mass_factors": episode.plant.mass_factors,
-                "controller": episode.controller.describe(),
-                "task": episode.task.info(),
-            },
-        )
-
-
-class ProgressHook(Hook):
-    """Calls ``progress(step, n_steps)`` every ``every`` recorded steps and at the end."""
-
-    def __init__(self, progress: Callable[[int, int], None], every: int = 100) -> None:
-        self.progress = progress
-        self.every = int(every)
-
-    def on_step(self, episode: Episode, step: Step) -> None:
-        """Report every ``every`` recorded steps."""
-        if step.phase == RUN and step.k % self.every == 0:
-            self.progress(step.k, episode.n_steps)
-
-    def on_end(self, episode: Episode) -> None:
-        """Report completion."""
-        self.progress(episode.n_steps, episode.n_steps)
 
 
 def _hook_error(hook: Hook, method: str, episode: Episode, exc: Exception) -> HookError:
