@@ -42,7 +42,7 @@ class _EGLRenderer:
 
     def __init__(self, model: mujoco.MjModel, height: int, width: int) -> None:
         try:
-            from mujoco.egl import GLContext
+            from mujoco.egl import GLContext  # noqa: PLC0415 - only without a display
         except Exception as exc:  # ImportError, or a missing libEGL
             raise ConfigError(
                 "no OpenGL context for off-screen rendering: MUJOCO_GL is unset, there is no "
