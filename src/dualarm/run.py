@@ -18,6 +18,7 @@ import numpy as np
 
 from dualarm.control.base import Controller
 from dualarm.control.registry import fit_fuzzy_model, make_controller
+from dualarm.dynamics import DynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.metrics import compute_all
 from dualarm.sim.loop import Episode, Hook, run
@@ -94,11 +95,11 @@ class RunSetup:
         return self.episode.timing.settle_s
 
 
-def _controller_model(scn: Scenario, task: Task, model: str) -> Any:
+def _controller_model(scn: Scenario, task: Task, model: str) -> DynamicsModel:
     """The dynamics the controller believes in (``model`` is "nominal" or "fuzzy")."""
     if model not in MODELS:
         raise ConfigError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
-    belief = task.controller_model(scn.mismatch.payload_known)
+    belief: DynamicsModel = task.controller_model(scn.mismatch.payload_known)
     if model == "fuzzy":
         ref = task.reference
         span = ref.sample(np.linspace(0.0, ref.duration, 400)).q

@@ -8,8 +8,6 @@ reference path of both tool points as thin blue lines.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
@@ -134,7 +132,7 @@ def _looked_at(task: Task) -> NDArray[np.float64]:
         return np.asarray(task.box_waypoints)[:, :3, 3]
     dyn = Dynamics(task.robot)
     ref = task.reference
-    q_path: Sequence[NDArray[np.float64]] = ref.sample(np.linspace(0.0, ref.duration, 20)).q
+    q_path = ref.sample(np.linspace(0.0, ref.duration, 20)).q
     return np.array([dyn.tool_poses(q)[s][:3, 3] for q in q_path for s in SIDES])
 
 

@@ -119,7 +119,7 @@ def add_welded_box(  # noqa: PLR0913 - the box, where it is held, and how stiffl
                   size=0.5 * np.asarray(box.size_m, float), rgba=[0.8, 0.5, 0.2, 1.0],
                   mass=0.0, density=0.0)  # fmt: skip
     for side in SIDES:
-        inv = np.linalg.inv(grasp[side])  # box pose in the tool frame
+        inv = np.asarray(np.linalg.inv(grasp[side]), dtype=np.float64)  # box in the tool frame
         data = np.zeros(12)  # anchor(3), relpos(3), relquat(4), torquescale, unused
         data[3:6] = inv[:3, 3]
         data[6:10] = quat_from_matrix(inv[:3, :3])
