@@ -1,4 +1,4 @@
-"""The benchmark suite of ``dualarm bench`` (DESIGN.md section 9), with in-run baselines.
+"""The benchmark suite of ``dualarm bench`` (docs/performance.md), with in-run baselines.
 
 Each section measures a hot path and, in the same run, the baseline it is compared with, since
 these machines are noisy (other processes, frequency scaling): ratios travel across machines,

@@ -56,14 +56,14 @@ def plan(
         return
     t1, t2 = traj.switch_times
     rows = [
-        [name, num(float(q1[i] - q0[i])), num(float(traj.phi[i])), num(float(t1[i])),
+        [name, num(float(q1[i] - q0[i])), num(float(traj.a_phase[i])), num(float(t1[i])),
          num(float(t2[i])), num(float(traj.cruise_velocity[i])),
-         num(float(abs(traj.phi[i]) / rob.limits.a_max[i]))]
+         num(float(abs(traj.a_phase[i]) / rob.limits.a_max[i]))]
         for i, name in enumerate(rob.joint_names)
     ]  # fmt: skip
     out = console()
-    headers = ("joint", "dq [rad]", "phi [rad/s^2]", "t1 [s]", "t2 [s]", "cruise [rad/s]",
-               "|phi|/a_max")  # fmt: skip
+    headers = ("joint", "dq [rad]", "a_phase [rad/s^2]", "t1 [s]", "t2 [s]", "cruise [rad/s]",
+               "|a_phase|/a_max")  # fmt: skip
     print_rows(out, f"{rob.name}: {mode} plan, tm = {num(float(traj.duration))} s", headers, rows)
     if plot:
         path = save(plot_trajectory(traj, rob.limits), plot)

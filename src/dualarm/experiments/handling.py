@@ -87,7 +87,7 @@ def count_outcomes(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
 
 
 def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
-    """The randomised trial parameters, from a seeded generator (DESIGN.md section 7).
+    """The randomised trial parameters, from a seeded generator (E4, docs/results.md).
 
     Box mass uniform in [2, 18] kg; centre-of-mass offset uniform in a ball of 0.1 m; the place
     pose uniform over a sector in front of the robot (distance 0.75-0.95 m from the torso

@@ -114,11 +114,6 @@ class Trajectory(TrajectoryBase):
         return self.profile.a_phase
 
     @property
-    def phi(self) -> NDArray[np.float64]:
-        """Deprecated alias of :attr:`a_phase` [rad/s^2], until dualarm.cli reads that; to go."""
-        return self.profile.a_phase
-
-    @property
     def switch_times(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(t1, t2)`` [s], each of shape (nv,): end of phase 1 and start of phase 3."""
         return self.profile.t1, self.profile.t2

@@ -8,7 +8,7 @@ Kinematics (public facts)
 From the ROS-Industrial ``motoman_sda10f_support`` description, in the revision restructured
 "to match standard Yaskawa model": the torso joint ``torso_joint_b1`` turns about z, 1.2 m
 above the robot's base link (+-170 deg, 130 deg/s). Two 7-joint arms (S, L, E, U, R, B, T) hang
-on the torso link; the joint table below is DESIGN.md section 5, with r = +1 for the left arm and
+on the torso link; the joint table below is the SDA10's data sheet, with r = +1 for the left arm and
 -1 for the right. With every joint at zero both arms stretch out sideways, horizontally (a
 T-pose): the upper arm (L to E/U) and forearm (U to R/B) are 0.360 m each, and B to the T flange
 is 0.155 m, so the L axis is 0.720 m from the B axis.
@@ -39,7 +39,7 @@ dominant at the wrist, as on every industrial arm.
 
 Limits
 ------
-Position and velocity limits are the data-sheet values of DESIGN.md section 5. URDF has no
+Position and velocity limits are the data-sheet values. URDF has no
 acceleration limit, so acceleration limits, torque limits (also written into URDF ``effort``)
 and armature go in the sidecar ``sda10.toml``. The acceleration and torque limits are defaults
 (no fact exists); edit the sidecar to change them.
