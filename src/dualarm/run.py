@@ -25,7 +25,7 @@ from dualarm.sim.loop import Episode, Hook, run
 from dualarm.sim.plant import Plant, Vibration
 from dualarm.sim.result import SimResult
 from dualarm.sim.safety import SafetyLimits
-from dualarm.sim.sensing import Sensor
+from dualarm.sim.sensing import IdealSensor, Sensor
 from dualarm.sim.timing import Timing
 from dualarm.tasks.base import Task
 from dualarm.tasks.registry import build_task
@@ -81,7 +81,7 @@ class RunSetup:
         return self.episode.controller
 
     @property
-    def sensor(self) -> Sensor:
+    def sensor(self) -> Sensor | IdealSensor:
         """The measurement model."""
         return self.episode.sensor
 

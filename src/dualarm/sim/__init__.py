@@ -12,10 +12,10 @@ from dualarm.sim.config import (
     VibrationSection,
 )
 from dualarm.sim.loop import Episode, Hook, LoopTask, ProgressHook, Step, run
-from dualarm.sim.plant import STANDARD_GRAVITY, Plant, Vibration, WorldBuilder
+from dualarm.sim.plant import STANDARD_GRAVITY, JointDisturbance, Plant, Vibration, WorldBuilder
 from dualarm.sim.result import ResultFiles, SimResult
 from dualarm.sim.safety import SafetyLimits, SafetyMonitor
-from dualarm.sim.sensing import Sensor
+from dualarm.sim.sensing import IdealSensor, Sensor
 from dualarm.sim.stop import Stop
 from dualarm.sim.timing import Timing, n_substeps
 
@@ -23,7 +23,9 @@ __all__ = [
     "STANDARD_GRAVITY",
     "DisturbanceSection",
     "Episode",
+    "JointDisturbance",
     "Hook",
+    "IdealSensor",
     "LoopTask",
     "MismatchSection",
     "Plant",

@@ -36,7 +36,7 @@ from dualarm.sim.plant import Plant
 from dualarm.sim.recorder import Recorder
 from dualarm.sim.result import SimResult
 from dualarm.sim.safety import SafetyLimits, SafetyMonitor
-from dualarm.sim.sensing import Sensor
+from dualarm.sim.sensing import IdealSensor, Sensor
 from dualarm.sim.stop import Stop, as_stop
 from dualarm.sim.timing import Timing
 
@@ -99,7 +99,7 @@ class Episode:
         plant: Plant,
         controller: Controller,
         task: LoopTask,
-        sensor: Sensor,
+        sensor: Sensor | IdealSensor,
         timing: Timing,
         safety: SafetyLimits | None = None,
         duration_s: float | None = None,
@@ -202,7 +202,8 @@ class Episode:
             i, t = 0, k * self.timing.control_dt_s
         else:
             i, t = k, float(self.t_grid[k])
-        q_m, v_m = self.sensor.measure(plant.joint_views()[0])
+        q_true, v_true, _ = plant.joint_views()
+        q_m, v_m = self.sensor.measure(q_true, v_true)
         t0 = time.perf_counter()
         tau = self.controller.compute(t, q_m, v_m, ref.q[i], ref.v[i], ref.a[i])
         compute_s = time.perf_counter() - t0

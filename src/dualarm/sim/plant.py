@@ -17,6 +17,7 @@ it adds through its ``build(spec)`` hook, before the model is compiled.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -29,7 +30,7 @@ from dualarm.errors import ConfigError, SimulationDiverged
 from dualarm.robot.model import RobotModel
 from dualarm.sim.config import MismatchSection, VibrationSection
 
-__all__ = ["STANDARD_GRAVITY", "Plant", "Vibration", "WorldBuilder"]
+__all__ = ["STANDARD_GRAVITY", "JointDisturbance", "Plant", "Vibration", "WorldBuilder"]
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])
 _BLOWUP_WARNINGS = tuple(
@@ -74,6 +75,10 @@ class Vibration:
         return self.amplitude_mps2 * np.sin(2.0 * np.pi * self.frequency_hz * t) * d
 
 
+JointDisturbance = Callable[[float, NDArray[np.float64], NDArray[np.float64]], ArrayLike]
+"""``d(t_s, q, v)``: a joint torque [N m] added to the plant's, shape (nv,)."""
+
+
 class WorldBuilder(Protocol):
     """Anything that adds parts to the plant's MuJoCo spec before it is compiled (a task)."""
 
@@ -99,6 +104,10 @@ class Plant:
         mismatch: the plant's friction, damping and mass scaling (``[mismatch]``).
         vibration: base vibration (None: none).
         world: adds the task's parts to the spec (None: the robot alone).
+
+    Attributes:
+        joint_disturbance: an extra joint torque ``d(t_s, q, v)`` [N m], evaluated on the true
+            state at the start of every physics step (None: none); for disturbance studies.
     """
 
     def __init__(
@@ -146,6 +155,7 @@ class Plant:
             else None
         )
         self.mass_factors: dict[str, float] = {}
+        self.joint_disturbance: JointDisturbance | None = None
         self.reset(np.zeros(robot.nv))
 
     @staticmethod
@@ -256,17 +266,22 @@ class Plant:
 
         Raises:
             SimulationDiverged: NaN, or a joint faster than 10 v_max, naming time and joint.
+                (A NaN or huge position is MuJoCo's own ``mjWARN_BADQPOS``: it resets the
+                state and warns, and that is reported.)
         """
         model, data = self.model, self.data
         data.ctrl[self._act] = tau
         vib = self.vibration
-        if vib.amplitude_mps2 > 0.0:
+        mj_step = mujoco.mj_step
+        if self.joint_disturbance is not None:
+            self._disturbed_substeps(n_substeps)
+        elif vib.amplitude_mps2 > 0.0:
             for _ in range(n_substeps):
                 model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
-                mujoco.mj_step(model, data)
+                mj_step(model, data)
         else:
             for _ in range(n_substeps):
-                mujoco.mj_step(model, data)
+                mj_step(model, data)
         number = data.warning.number
         if (
             number[_BLOWUP_WARNINGS[0]]
@@ -274,9 +289,22 @@ class Plant:
             or number[_BLOWUP_WARNINGS[2]]
         ):
             self._raise_blowup(tau)
-        v = data.qvel[self._dofadr]
-        if not (np.abs(v) <= self._v_limit).all() or not np.isfinite(data.qpos).all():
+        v = data.qvel[self._dofadr] if self._views is None else self._views[1]
+        if not (np.abs(v) <= self._v_limit).all():
             self._raise_fast(v)
+
+    def _disturbed_substeps(self, n_substeps: int) -> None:
+        """Physics steps with :attr:`joint_disturbance` evaluated at the start of each."""
+        model, data, vib = self.model, self.data, self.vibration
+        disturbance = self.joint_disturbance
+        assert disturbance is not None
+        for _ in range(n_substeps):
+            if vib.amplitude_mps2 > 0.0:
+                model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
+            data.qfrc_applied[self._dofadr] = disturbance(
+                float(data.time), data.qpos[self._qadr], data.qvel[self._dofadr]
+            )
+            mujoco.mj_step(model, data)
 
     def _raise_blowup(self, tau: NDArray[np.float64]) -> None:
         number = self.data.warning.number

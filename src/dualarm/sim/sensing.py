@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from dualarm.sim.config import SensingSection
 
-__all__ = ["Sensor"]
+__all__ = ["IdealSensor", "Sensor"]
 
 _NOISE_BLOCK = 1000  # control periods of encoder noise drawn at once
 
@@ -100,12 +100,13 @@ class Sensor:
         return row
 
     def measure(
-        self, q_true: NDArray[np.float64]
+        self, q_true: NDArray[np.float64], v_true: NDArray[np.float64] | None = None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """One control period's measurement ``(q_m, v_m)`` of the true joint positions ``q_true``.
 
         Returns measured positions [rad] and the filtered-difference velocity [rad/s], as the
-        controller sees them (``delay_steps`` periods old).
+        controller sees them (``delay_steps`` periods old). The encoders measure positions
+        only: ``v_true`` is not used.
         """
         q_m = q_true + self._noise() if self.sigma > 0 else q_true + 0.0
         q_prev = q_m if self._q_prev is None else self._q_prev
@@ -118,3 +119,30 @@ class Sensor:
             return q_m, self._v.copy()
         self._queue.append((q_m, self._v.copy()))
         return self._queue.popleft()
+
+
+class IdealSensor:
+    """The controller sees the true state: no noise, no filter, no delay (for analysis).
+
+    Args:
+        nv: number of joints.
+    """
+
+    def __init__(self, nv: int) -> None:
+        self.nv = nv
+
+    def reset(
+        self,
+        q0: NDArray[np.float64],
+        v0: NDArray[np.float64] | None = None,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        """Nothing to reset."""
+
+    def measure(
+        self, q_true: NDArray[np.float64], v_true: NDArray[np.float64] | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Copies of the true ``(q, v)`` [rad, rad/s]."""
+        if v_true is None:
+            raise ValueError("IdealSensor.measure needs the true velocity")
+        return np.array(q_true), np.array(v_true)
