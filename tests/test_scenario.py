@@ -15,6 +15,7 @@ from dualarm.planning.ik import DualArmIK, pose_error, pose_from_xyzrpy
 from dualarm.tasks import (
     SCENARIO_DIR,
     DisturbanceSection,
+    HandlingSection,
     MismatchSection,
     PlannerSection,
     RobotSection,
@@ -22,7 +23,6 @@ from dualarm.tasks import (
     Scenario,
     SensingSection,
     SuccessSection,
-    HandlingSection,
     TimingSection,
     VibrationSection,
     list_scenarios,
@@ -31,7 +31,14 @@ from dualarm.tasks import (
 )
 from dualarm.tasks import __all__ as tasks_all
 
-SHIPPED = ("baxter-handling", "paper-nominal", "paper-vibration")
+SHIPPED = (
+    "baxter-free-tracking",
+    "baxter-handling",
+    "paper-nominal",
+    "paper-vibration",
+    "sda10-free-tracking",
+)
+HANDLING = ("baxter-handling", "paper-nominal", "paper-vibration")
 SECTIONS = (
     RobotSection,
     HandlingSection,
@@ -97,7 +104,11 @@ def test_every_shipped_scenario_loads(name):
         assert scn.controller_params("pid")["omega_n"] == 30.0
     else:
         assert scn.controllers == {}
-    assert scn.task.grasp_right is None
+    if name in HANDLING:
+        assert scn.task.kind == "handling"
+        assert scn.task.grasp_right is None
+    else:
+        assert scn.task.kind == "free_tracking"
     assert len(scn.task.waypoints) == 4
 
 
@@ -158,7 +169,7 @@ def test_baxter_handling_values_match_the_file():
     assert scn.duration_s == 3.0 + 4.0 + 3.0 + 1.0 + 1.0 + 1.0 + 1.5
 
 
-@pytest.mark.parametrize("name", SHIPPED)
+@pytest.mark.parametrize("name", HANDLING)
 def test_shipped_waypoints_are_reachable_from_the_start_pose(name):
     scn = load_scenario(name)
     robot = scn.load_robot()
@@ -530,7 +541,7 @@ def test_unknown_scenario_name_lists_the_shipped_names():
         load_scenario("paper-nominall")
     msg = str(info.value)
     assert "unknown scenario 'paper-nominall'" in msg
-    assert "baxter-handling, paper-nominal, paper-vibration" in msg
+    assert ", ".join(SHIPPED) in msg
 
 
 def test_missing_file_is_a_config_error(tmp_path):

@@ -1,0 +1,86 @@
+"""Controller parameter tables, ``[controllers.NAME]``: known controllers, known parameters.
+
+The same check serves a scenario's own tables and a robot's gains file
+(:mod:`dualarm.tasks.scenario.gains`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Annotated, Any
+
+from pydantic import BeforeValidator
+
+from dualarm._schema import format_value
+from dualarm.control.registry import CONTROLLERS
+
+__all__ = ["ControllerTables", "ParamValue", "check_controller_tables", "controller_registry"]
+
+ParamValue = bool | int | float | str | list[bool | int | float | str]
+"""One controller parameter: a TOML scalar or a list of them."""
+
+
+def controller_registry() -> dict[str, Any]:
+    """The registered controllers, by name (a copy of :data:`dualarm.control.CONTROLLERS`)."""
+    return dict(CONTROLLERS)
+
+
+def _scalar(value: Any) -> bool | int | float | str | None:
+    """A TOML scalar as a controller parameter value, or None when it is not one."""
+    if isinstance(value, (bool, str, int)):
+        return value
+    if isinstance(value, float) and math.isfinite(value):
+        return value
+    return None
+
+
+def _param(ctrl: str, key: str, item: Any) -> ParamValue:
+    scalar = _scalar(item)
+    if scalar is not None:
+        return scalar
+    if isinstance(item, (list, tuple)):
+        entries = [_scalar(v) for v in item]
+        if all(e is not None for e in entries):
+            return [e for e in entries if e is not None]
+    raise ValueError(
+        f"controllers.{ctrl}.{key}: must be a finite number, bool, string or a list of them; "
+        f"got {format_value(item)}"
+    )
+
+
+def _params(ctrl: str, table: Any, registry: Mapping[str, Any]) -> dict[str, ParamValue]:
+    if ctrl not in registry:
+        raise ValueError(f"controllers.{ctrl}: unknown controller; valid: {', '.join(registry)}")
+    if not isinstance(table, Mapping):
+        raise ValueError(
+            f"controllers.{ctrl}: must be a table of parameters; got {format_value(table)}"
+        )
+    valid = registry[ctrl].Params.field_names()
+    for key in table:
+        if key not in valid:
+            raise ValueError(
+                f"controllers.{ctrl}.{key}: unknown parameter of controller {ctrl!r}; "
+                f"valid: {', '.join(valid)}"
+            )
+    return {str(key): _param(ctrl, key, item) for key, item in table.items()}
+
+
+def check_controller_tables(value: Any) -> dict[str, dict[str, ParamValue]]:
+    """``{controller: {parameter: value}}`` checked against the controller registry.
+
+    Raises:
+        ValueError: not a table of tables, an unknown controller or parameter (the message
+            names ``controllers.NAME[.KEY]`` and lists the valid names), or a value that is
+            not a finite number, bool, string or a list of them.
+    """
+    if not isinstance(value, Mapping):
+        raise ValueError(f"must be a table of controller tables; got {format_value(value)}")
+    registry = controller_registry()
+    return {str(ctrl): _params(str(ctrl), table, registry) for ctrl, table in value.items()}
+
+
+ControllerTables = Annotated[
+    dict[str, dict[str, ParamValue]], BeforeValidator(check_controller_tables)
+]
+"""A validated ``[controllers]`` table (see :func:`check_controller_tables`)."""

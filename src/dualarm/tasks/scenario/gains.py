@@ -1,0 +1,141 @@
+"""Gains files: the tuned controller gains of one robot, shared by its scenarios.
+
+A gains file (``robot/descriptions/<robot>-gains.toml`` for the shipped ones) says which
+robot its gains are for and holds one ``[controllers.NAME]`` table per tuned controller::
+
+    robot = "sda10"             # a built-in robot, or a description file relative to this one
+    [controllers.composite]     # parameters of make_controller("composite", ...)
+    lam = 20.0
+
+A scenario names it with ``gains = "sda10"`` (a shipped name, see :func:`list_gains`) or a
+path relative to the scenario file; its own ``[controllers.NAME]`` keys override the file's key
+by key.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import Field, StrictStr, ValidationError
+
+from dualarm._schema import Section, format_value
+from dualarm.errors import ConfigError
+from dualarm.robot.loader import DESCRIPTIONS
+from dualarm.tasks.scenario.controllers import ControllerTables
+from dualarm.tasks.scenario.messages import format_errors
+from dualarm.tasks.scenario.sections import RobotSection, is_robot_file
+from dualarm.tasks.scenario.tables import deep_merge, names_a_file, read_toml
+
+__all__ = ["GAINS_DIR", "GAINS_SUFFIX", "GainsFile", "gains_path", "list_gains", "merge_gains"]
+
+GAINS_DIR = DESCRIPTIONS
+"""The folder of the gains files shipped with the package (``dualarm/robot/descriptions``)."""
+
+GAINS_SUFFIX = "-gains.toml"
+"""How a shipped gains file's name ends: ``<robot>-gains.toml``."""
+
+
+class GainsFile(Section):
+    """A validated gains file.
+
+    Attributes:
+        robot: the robot the gains are tuned for: a built-in robot name, or a path to its
+            ``.urdf`` / MJCF ``.xml`` file (relative to the gains file).
+        description: free text.
+        controllers: ``{controller: {parameter: value}}``, as a scenario's ``controllers``.
+    """
+
+    robot: Annotated[StrictStr, Field(min_length=1)]
+    description: StrictStr = ""
+    controllers: ControllerTables = {}
+
+
+def list_gains() -> tuple[str, ...]:
+    """Names of the gains files shipped with the package (their robots), sorted."""
+    return tuple(sorted(p.name[: -len(GAINS_SUFFIX)] for p in GAINS_DIR.glob(f"*{GAINS_SUFFIX}")))
+
+
+def gains_path(ref: Any, folder: Path, label: str) -> Path:
+    """The gains file that a scenario's ``gains = ref`` names.
+
+    Args:
+        ref: a shipped name (:func:`list_gains`) or a path, relative to ``folder``.
+        folder: the folder of the scenario file that says it.
+        label: that file's name, for the messages.
+
+    Raises:
+        ConfigError: not a non-empty string, an unknown name (listing the shipped ones), or a
+            file that does not exist.
+    """
+    shipped = list_gains()
+    if not isinstance(ref, str) or not ref:
+        raise ConfigError(
+            f"{label}: gains must be a shipped gains name ({', '.join(shipped)}) or a path to "
+            f"a .toml file; got {format_value(ref)}"
+        )
+    if names_a_file(ref):
+        path = (folder / Path(ref).expanduser()).resolve()
+        if not path.is_file():
+            raise ConfigError(f"{label}: gains {ref!r}: gains file not found: {path}")
+        return path
+    if ref not in shipped:
+        raise ConfigError(
+            f"{label}: unknown gains {ref!r}; shipped gains: {', '.join(shipped)}, or a path "
+            "to a .toml file"
+        )
+    return GAINS_DIR / f"{ref}{GAINS_SUFFIX}"
+
+
+def read_gains(path: Path) -> GainsFile:
+    """The validated gains file at ``path``.
+
+    Raises:
+        ConfigError: malformed TOML, an unknown field, controller or parameter (file, dotted
+            field, valid names), or a bad value.
+    """
+    raw = read_toml(path, what="gains")
+    try:
+        return GainsFile.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(format_errors(exc, path.name, GainsFile, what="gains file")) from None
+
+
+def _same_robot(scenario_robot: str, gains_robot: str, gains_file: Path) -> bool:
+    if not is_robot_file(gains_robot):
+        return scenario_robot == gains_robot
+    if not is_robot_file(scenario_robot):
+        return False
+    mine = (gains_file.parent / Path(gains_robot).expanduser()).resolve()
+    return Path(scenario_robot).expanduser().resolve() == mine
+
+
+def merge_gains(raw: Mapping[str, Any], label: str) -> dict[str, Any]:
+    """A resolved scenario table: the gains file ``raw["gains"]`` names merged in.
+
+    The gains file's ``[controllers.NAME]`` tables go under the scenario's own, key by key;
+    ``gains`` itself is dropped. ``raw`` (not modified) holds the gains file's absolute path,
+    as :func:`gains_path` gives it.
+
+    Raises:
+        ConfigError: the gains file is invalid, or is for another robot than the scenario's
+            ``[robot] name`` (the message names both robots and the file).
+    """
+    out = dict(raw)
+    if "gains" not in out:
+        return out
+    path = Path(out.pop("gains"))
+    gains = read_gains(path)
+    robot = out.get("robot", {})
+    name = robot.get("name", RobotSection().name) if isinstance(robot, Mapping) else None
+    if isinstance(name, str) and not _same_robot(name, gains.robot, path):
+        raise ConfigError(
+            f"{label}: the gains file {path.name} ({path}) is for robot {gains.robot!r}, but "
+            f"the scenario's robot is {name!r}; name that robot's gains (shipped: "
+            f"{', '.join(list_gains())}) or a gains file for it"
+        )
+    own = out.get("controllers", {})
+    if isinstance(own, Mapping):  # anything else is reported by the validation
+        out["controllers"] = deep_merge(gains.controllers, own)
+    return out
