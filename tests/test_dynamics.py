@@ -164,6 +164,17 @@ def test_perturbed_copy_is_seeded(sda10, dyn_cache, rng):
     assert dyn.total_mass() == pytest.approx(99.0)
 
 
+def test_unchecked_paths_return_fresh_arrays(sda10, dyn_cache, rng):
+    dyn = dynamics(sda10, dyn_cache)
+    qs, vs, acc = random_state(sda10, rng, n=2)
+    tau = dyn.rnea(qs[0], vs[0], acc[0])
+    kept = tau.copy()
+    assert not np.shares_memory(tau, dyn.data.tau)
+    dyn.rnea(qs[1], vs[1], acc[1])
+    assert np.array_equal(tau, kept)
+    assert tau == pytest.approx(dyn.inverse_dynamics(qs[0], vs[0], acc[0]), rel=1e-12, abs=1e-12)
+
+
 def test_dynamics_rejects_bad_input(sda10, dyn_cache):
     dyn = dynamics(sda10, dyn_cache)
     q = np.zeros(sda10.nv)

@@ -166,8 +166,12 @@ class Dynamics:
     def rnea(
         self, q: NDArray[np.float64], v: NDArray[np.float64], a: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        """M a + C v + g without input checks: the 1 kHz path for already-validated arrays."""
-        return pin.rnea(self.model, self.data, q, v, a).copy()
+        """M a + C v + g without input checks: the 1 kHz path for already-validated arrays.
+
+        The result is a fresh array (Pinocchio's bindings return by value).
+        """
+        tau: NDArray[np.float64] = pin.rnea(self.model, self.data, q, v, a)
+        return tau
 
     def aba(
         self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]

@@ -171,8 +171,9 @@ class Controller(ABC):
       ``super().__init__``: the base constructor never calls a subclass method. It must leave
       the controller in its reset state; :meth:`_reset` restores that state (and only
       :meth:`reset` calls it).
-    * :meth:`_compute` gets the validated measured state and reference as arrays of shape
-      (nv,) and returns ``self._limited(tau, ...)``: the torques limited to +-tau_max and the
+    * :meth:`_compute` gets the validated measured state and reference as finite float arrays
+      of shape (nv,) (the caller's own arrays when they already are such: never write to
+      them) and returns ``self._limited(tau, ...)``: the torques limited to +-tau_max and the
       step's :class:`ControlInfo`, both from :func:`saturate`.
     """
 
@@ -196,8 +197,7 @@ class Controller(ABC):
         self.tau_max = np.array(robot.limits.tau_max)
         self._neg_tau_max = -self.tau_max
         self.a_max = np.array(robot.limits.a_max)
-        self._ones = np.ones(5 * self.nv)
-        self._input_shape = (5, self.nv)
+        self._shape = (self.nv,)
         self._not_limited = np.zeros(self.nv, dtype=bool)
         self._not_limited.setflags(write=False)
         self.info = self._initial_info()
@@ -240,28 +240,38 @@ class Controller(ABC):
         Raises:
             ConfigError: an input has the wrong shape or is not finite.
         """
-        x = self._validated(q, v, q_d, v_d, a_d)
-        tau, self.info = self._compute(x[0], x[1], x[2], x[3], x[4])
+        if not self._plain_finite(q, v, q_d, v_d, a_d):
+            q, v, q_d, v_d, a_d = self._validated(q, v, q_d, v_d, a_d)
+        tau, self.info = self._compute(q, v, q_d, v_d, a_d)  # type: ignore[arg-type]
         return tau
 
+    def _plain_finite(self, *inputs: ArrayLike) -> bool:
+        """Whether the inputs are finite float arrays of shape (nv,), used as they are.
+
+        The 1 kHz check: no copies, and three dot products instead of a scan of every entry
+        (a dot product is not finite when a factor has a non-finite entry; one that overflows
+        only sends the inputs through :meth:`_validated`).
+        """
+        shape = self._shape
+        for x in inputs:
+            if type(x) is not np.ndarray or x.dtype is not _F8 or x.shape != shape:
+                return False
+        q, v, q_d, v_d, a_d = inputs
+        return math.isfinite(q.dot(v) + q_d.dot(v_d) + a_d.dot(a_d))  # type: ignore[union-attr]
+
     def _validated(self, *inputs: ArrayLike) -> NDArray[np.float64]:
-        """The inputs stacked as a float array (5, nv), or ConfigError naming the bad one."""
+        """The inputs as float rows of one array (5, nv), or ConfigError naming the bad one."""
         try:
-            x = np.array(inputs)
-        except ValueError:
+            x = np.array(inputs, dtype=float)
+        except (TypeError, ValueError):
             x = np.empty(0)
-        if x.shape != self._input_shape:
+        if x.shape != (5, self.nv):
             for name, value in zip(_INPUT_NAMES, inputs):
                 shape = np.shape(value)
                 if shape != (self.nv,):
                     raise ConfigError(f"{name} must have shape ({self.nv},), got {shape}")
-        if x.dtype is not _F8:
-            try:
-                x = np.array(inputs, dtype=float)
-            except (TypeError, ValueError) as exc:
-                raise ConfigError(f"q, v, q_d, v_d and a_d must be numeric: {exc}") from exc
-        # one reduction on the hot path; only a sum that is not finite needs a closer look
-        if not math.isfinite(np.dot(x.ravel(), self._ones)) and not np.isfinite(x).all():
+            raise ConfigError("q, v, q_d, v_d and a_d must be numeric arrays")
+        if not np.isfinite(x).all():
             k, i = (int(j[0]) for j in np.nonzero(~np.isfinite(x)))
             raise ConfigError(f"{_INPUT_NAMES[k]} must be finite; entry {i} is {x[k, i]}")
         return x

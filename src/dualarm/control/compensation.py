@@ -115,7 +115,7 @@ class AdaptiveFuzzyCompensator:
         theta = self.theta
         if self.sigma > 0.0:
             theta -= self._step_leak * theta
-        theta += gain[:, None] * weights.w
+        theta += np.multiply(weights.w, gain[:, None], out=weights.w)  # w is spent here
         norms2 = rowdot(theta, theta)
         over = norms2 > self._rho2
         if np.count_nonzero(over):

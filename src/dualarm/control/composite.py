@@ -186,7 +186,8 @@ class Composite(SlidingMode):
             k_sw = self._k_switch_rows(s - self._xi_rows)
         else:
             k_sw = self._k_switch(s)[None]
-        a_nom = a_d - r - k_sw[0]
+        a_ref = a_d - r  # the sliding law's acceleration before switching
+        a_nom = a_ref - k_sw[0]
         if self.governor is None:
             gov = GovernedAcceleration(a_nom, self._not_limited, False)
         else:
@@ -196,14 +197,14 @@ class Composite(SlidingMode):
         theta_hat, weights = self.compensator.estimate(errors.T)
         self.theta_hat = theta_hat
         tau, info = self._limited(self._torque(q, v, gov.a - theta_hat), s, gov.limited)
-        self._adapt(weights, s, a_nom, k_sw, gov, info.saturated)
+        self._adapt(weights, s, a_ref, k_sw, gov, info.saturated)
         return tau, info
 
     def _adapt(
         self,
         weights: RuleWeights,
         s: NDArray[np.float64],
-        a_nom: NDArray[np.float64],
+        a_ref: NDArray[np.float64],
         k_sw: NDArray[np.float64],
         gov: GovernedAcceleration,
         saturated: NDArray[np.bool_],
@@ -212,9 +213,13 @@ class Composite(SlidingMode):
         if self._hedge and (gov.any_limited or self._xi_is_active()):
             # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
             # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
-            # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi))
+            # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi)) = a_gov - a_ref + K sw(s - xi),
+            # as a_nom = a_ref - K sw(s)
+            step = gov.a - a_ref
+            step += k_sw[1]
+            step *= self.control_dt_s
             xi = self._xi_rows[1]
-            xi += self.control_dt_s * ((gov.a - a_nom) - (k_sw[0] - k_sw[1]))
+            xi += step
             self._xi_active = None
             s = s - xi
         # learn at most at the boundary layer's rate: a large s (a start-up error or a

@@ -1,12 +1,14 @@
 """Fuzzy systems: Gaussian memberships, zero-order TSK systems, fuzzy robot dynamics."""
 
 from dualarm.fuzzy.dynamics import DynamicsModel, DynamicsTerms, FitReport, FuzzyDynamics
+from dualarm.fuzzy.fit import FitOptions
 from dualarm.fuzzy.membership import GaussianGrid, gaussian
 from dualarm.fuzzy.system import FuzzyBank, FuzzySystem
 
 __all__ = [
     "DynamicsModel",
     "DynamicsTerms",
+    "FitOptions",
     "FitReport",
     "FuzzyBank",
     "FuzzyDynamics",

@@ -336,10 +336,13 @@ class FuzzyBank:
             object.__setattr__(self, "_stack_iw", np.stack(inv_w, axis=1))
         object.__setattr__(self, "_sat", (np.stack(sat_lo, axis=1), np.stack(sat_hi, axis=1)))
         fast = _linear_form(centres, widths, self._sat)
-        if fast is not None:  # constants at full shape: no broadcasting in the 1 kHz loop
+        if fast is not None:
+            # constants at full shape, so the 1 kHz loop does not broadcast; the bounds in
+            # Fortran order, as the compensator passes the transpose of its (2, nv) error rows
             lo, hi, k_mat, gamma = fast
             tile = (n_sys, 1)
-            fast = (np.tile(lo, tile), np.tile(hi, tile), k_mat, np.tile(gamma, tile))
+            lo_f, hi_f = np.asfortranarray(np.tile(lo, tile)), np.asfortranarray(np.tile(hi, tile))
+            fast = (lo_f, hi_f, k_mat, np.tile(gamma, tile))
         object.__setattr__(self, "_fast", fast)
         object.__setattr__(self, "_ones", np.ones(int(np.prod([c.shape[1] for c in centres]))))
         object.__setattr__(self, "_input_shape", (n_sys, len(centres)))
@@ -422,10 +425,10 @@ class FuzzyBank:
         if self._fast is None:
             return self._general_basis(xa), np.ones(self.n_systems)
         lo, hi, k_mat, gamma = self._fast
-        log_w = np.dot(np.minimum(np.maximum(xa, lo), hi), k_mat)
+        log_w = np.minimum(np.maximum(xa, lo), hi).dot(k_mat)
         log_w += gamma
         w = np.exp(log_w, out=log_w)
-        return w, np.dot(w, self._ones)
+        return w, w.dot(self._ones)
 
     def _checked(self, x: Any) -> NDArray[np.float64]:
         xa = np.asarray(x, dtype=float)

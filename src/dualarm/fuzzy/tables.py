@@ -1,0 +1,297 @@
+"""The evaluation tables of a :class:`~dualarm.fuzzy.FuzzyDynamics`: features and sparse maps.
+
+Every element of ``M_hat`` and ``g_hat`` is a sum of terms ``mu_a^T Theta mu_b`` (pair),
+``mu_a^T theta`` (single) and a bias (see :mod:`dualarm.fuzzy.dynamics`). All term bases,
+and the bases of their derivatives, are entries of one outer product
+
+    O = u (x) [mu, 1],   u = [mu_0, dmu_0, mu_1, dmu_1, ...] (length 2 n r),
+    mu = [mu_0, mu_1, ...] (length n r)
+
+of the stacked per-joint normalised memberships ``mu_i(q_i)`` and their derivatives, so the
+values of ``M_hat`` and ``g_hat`` and the derivatives ``dM_hat_e / dq_p`` are one sparse
+matrix-vector product whose non-zeros are parameters. The rows of that product are laid out
+as :class:`Layout` describes, with zero rows where a gather needs a structural zero.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import scipy.sparse
+from numpy.typing import NDArray
+
+from dualarm.errors import ConfigError
+from dualarm.fuzzy.membership import GaussianGrid
+
+__all__ = [
+    "EvaluationTables",
+    "SparseTable",
+    "check_grids",
+    "check_terms",
+    "int_array",
+    "term_inputs",
+    "term_sizes",
+]
+
+
+def int_array(value: Any, name: str, cols: int) -> NDArray[np.intp]:
+    """An integer array of shape (rows, cols), or ConfigError naming ``name``."""
+    arr = np.asarray(value)
+    if arr.size == 0:
+        return np.zeros((0, cols), dtype=np.intp)
+    if arr.ndim != 2 or arr.shape[1] != cols or arr.dtype.kind not in "iu":
+        raise ConfigError(
+            f"{name} must be an integer array of shape (rows, {cols}), got shape {arr.shape} "
+            f"and dtype {arr.dtype}"
+        )
+    return arr.astype(np.intp)
+
+
+def term_sizes(terms: NDArray[np.intp], r: int) -> NDArray[np.intp]:
+    """Parameters per term: ``r*r`` for a pair, ``r`` for a single joint."""
+    return np.where(terms[:, 2] >= 0, r * r, r).astype(np.intp)
+
+
+def term_inputs(terms: NDArray[np.intp]) -> tuple[int, ...]:
+    """The joints a set of terms ``(element, a, b)`` depends on."""
+    return tuple(sorted({int(i) for i in terms[:, 1:].ravel() if i >= 0}))
+
+
+def check_terms(terms: NDArray[np.intp], name: str, n_rows: int, n: int) -> None:
+    """ConfigError unless every row of ``terms`` is ``(row in 0..n_rows-1, a, b)`` on n joints."""
+    if terms.size and (
+        np.any(terms[:, 0] < 0)
+        or np.any(terms[:, 0] >= n_rows)
+        or np.any(terms[:, 1] < 0)
+        or np.any(terms[:, 1:] >= n)
+        or np.any(terms[:, 2] < -1)
+    ):
+        raise ConfigError(
+            f"{name} rows must be (element in 0..{n_rows - 1}, a, b) with joint a in "
+            f"0..{n - 1} and b in -1..{n - 1} (-1: single-joint term)"
+        )
+
+
+def check_grids(grids: tuple[GaussianGrid, ...]) -> int:
+    """The common number of memberships ``r``, or ConfigError."""
+    if not grids or not all(isinstance(g, GaussianGrid) for g in grids):
+        raise ConfigError("grids must be a non-empty sequence of GaussianGrid, one per joint")
+    r = grids[0].size
+    for i, g in enumerate(grids):
+        if g.size != r:
+            raise ConfigError(
+                f"grids[{i}] has {g.size} memberships; every joint needs {r} (as grids[0])"
+            )
+    return r
+
+
+def _entries(
+    terms: NDArray[np.intp], sizes: NDArray[np.intp], offset: int, n: int, r: int
+) -> dict[str, NDArray[np.intp]]:
+    """Sparse entries of a term set in the outer-product feature vector.
+
+    Entry ``((a, c, i), (b, j))`` of ``O`` (``c`` = 0: ``mu_a``, 1: ``dmu_a``) is at
+    ``((2 a + c) r + i) (n r + 1) + b r + j``; the constant 1 is at column ``n r`` of each row.
+    """
+    nb = n * r + 1
+    starts = offset + np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.intp)
+    pair = terms[:, 2] >= 0
+    out: dict[str, list[NDArray[np.intp]]] = {k: [] for k in ("el", "a", "par", "col_v", "col_da")}
+    outb: dict[str, list[NDArray[np.intp]]] = {k: [] for k in ("el_b", "b", "par_b", "col_db")}
+    # Pair terms: Theta[i, j] multiplies mu_a[i] mu_b[j].
+    tp = terms[pair]
+    if tp.shape[0]:
+        k = np.arange(r * r)
+        i, j = np.divmod(k, r)
+        el = np.repeat(tp[:, 0], r * r)
+        a = np.repeat(tp[:, 1], r * r)
+        b = np.repeat(tp[:, 2], r * r)
+        ii = np.tile(i, tp.shape[0])
+        jj = np.tile(j, tp.shape[0])
+        par = (np.repeat(starts[pair], r * r) + np.tile(k, tp.shape[0])).astype(np.intp)
+        out["el"].append(el)
+        out["a"].append(a)
+        out["par"].append(par)
+        out["col_v"].append(((2 * a) * r + ii) * nb + b * r + jj)
+        out["col_da"].append(((2 * a + 1) * r + ii) * nb + b * r + jj)
+        outb["el_b"].append(el)
+        outb["b"].append(b)
+        outb["par_b"].append(par)
+        outb["col_db"].append(((2 * b + 1) * r + jj) * nb + a * r + ii)
+    # Single terms: theta[i] multiplies mu_a[i].
+    ts = terms[~pair]
+    if ts.shape[0]:
+        i = np.tile(np.arange(r), ts.shape[0])
+        a = np.repeat(ts[:, 1], r)
+        out["el"].append(np.repeat(ts[:, 0], r))
+        out["a"].append(a)
+        out["par"].append((np.repeat(starts[~pair], r) + i).astype(np.intp))
+        out["col_v"].append(((2 * a) * r + i) * nb + n * r)
+        out["col_da"].append(((2 * a + 1) * r + i) * nb + n * r)
+    return {
+        key: (np.concatenate(val) if val else np.zeros(0, dtype=np.intp)).astype(np.intp)
+        for key, val in {**out, **outb}.items()
+    }
+
+
+class SparseTable:
+    """The non-zeros of a sparse matrix whose entries are parameters, sorted by row.
+
+    Entry ``t`` is ``parameters[params[t]]`` at ``(rows[t], cols[t])``.
+    """
+
+    def __init__(
+        self, rows: NDArray[np.intp], cols: NDArray[np.intp], params: NDArray[np.intp]
+    ) -> None:
+        order = np.argsort(rows, kind="stable")
+        self.rows = rows[order]
+        self.cols = cols[order]
+        self.params = params[order]
+
+
+class EvaluationTables:
+    """Feature constants, sparse tables and the row layout of one FuzzyDynamics structure.
+
+    Layout of the evaluation vector ``out = S O + bias`` (``S`` the stacked sparse matrix):
+    ``out[:E]`` the modelled elements of ``M`` (``E`` of them), ``out[E]`` a zero,
+    ``out[E + 1 : E + 1 + n]`` ``g``, then ``(E + 1) n`` derivatives with
+    ``out[deriv].reshape(E + 1, n)[e, p] = dM_e / dq_p`` (its last row zero).
+
+    Args:
+        grids: one GaussianGrid per joint, each with ``r`` memberships.
+        elements: the modelled elements ``(j, k)`` of ``M``, shape (E, 2).
+        m_terms: the terms of ``M``'s elements, shape (T_m, 3).
+        g_terms: the terms of ``g``, shape (T_g, 3).
+    """
+
+    def __init__(
+        self,
+        grids: Sequence[GaussianGrid],
+        elements: NDArray[np.intp],
+        m_terms: NDArray[np.intp],
+        g_terms: NDArray[np.intp],
+    ) -> None:
+        n, r, n_el = len(grids), grids[0].size, elements.shape[0]
+        self.elements = elements
+        self.n_elements = n_el
+        self._init_memberships(grids)
+        size_m, size_g = term_sizes(m_terms, r), term_sizes(g_terms, r)
+        self.n_parameters = int(size_m.sum() + n_el + size_g.sum() + n)
+        self.n_mass_parameters = int(size_m.sum() + n_el)
+        off_bm = int(size_m.sum())
+        off_tg = off_bm + n_el
+        off_bg = off_tg + int(size_g.sum())
+        self.bias_index = np.concatenate(
+            [np.arange(off_bm, off_bm + n_el), np.arange(off_bg, off_bg + n)]
+        ).astype(np.intp)
+        m_ent = _entries(m_terms, size_m, 0, n, r)
+        g_ent = _entries(g_terms, size_g, off_tg, n, r)
+        # Values: rows 0..E-1 are M elements, E..E+n-1 are g entries.
+        self.values = SparseTable(
+            np.concatenate([m_ent["el"], n_el + g_ent["el"]]),
+            np.concatenate([m_ent["col_v"], g_ent["col_v"]]),
+            np.concatenate([m_ent["par"], g_ent["par"]]),
+        )
+        self.n_mass_values = m_ent["el"].shape[0]  # the M entries come first in ``values``
+        # Derivatives of M: row e*n + p holds dM_e/dq_p.
+        self.derivs = SparseTable(
+            np.concatenate([m_ent["el"] * n + m_ent["a"], m_ent["el_b"] * n + m_ent["b"]]),
+            np.concatenate([m_ent["col_da"], m_ent["col_db"]]),
+            np.concatenate([m_ent["par"], m_ent["par_b"]]),
+        )
+        self._init_layout(n, r, elements)
+
+    def _init_memberships(self, grids: Sequence[GaussianGrid]) -> None:
+        self.c = np.stack([g.centres for g in grids])
+        self.iw = 1.0 / np.stack([g.widths for g in grids])
+        # Inputs are clipped to the universe of discourse [first centre, last centre].
+        self.q_lo = self.c[:, 0].copy()
+        self.q_hi = self.c[:, -1].copy()
+        # Inside it the largest membership is at least exp(-1/2 max(gap / (s_i + s_i+1))^2);
+        # only when that could underflow is the largest exponent subtracted first.
+        worst = 0.0
+        for g in grids:
+            if g.size > 1:
+                gaps = np.diff(g.centres) / (g.widths[:-1] + g.widths[1:])
+                worst = max(worst, 0.5 * float(np.max(gaps)) ** 2)
+        self.shift = worst > 600.0
+        n, r = self.c.shape
+        self.block_sum = np.kron(np.eye(n), np.ones((r, 1)))  # (n r, n): per-joint sums
+        self.one = np.ones(1)
+
+    def _init_layout(self, n: int, r: int, elements: NDArray[np.intp]) -> None:
+        n_el = elements.shape[0]
+        # M assembly: sym[j, k] -> index into out, the zero at E for structural zeros.
+        sym = np.full((n, n), n_el, dtype=np.intp)
+        if n_el:
+            sym[elements[:, 0], elements[:, 1]] = np.arange(n_el)
+            sym[elements[:, 1], elements[:, 0]] = np.arange(n_el)
+        self.sym = sym
+        self.gravity = slice(n_el + 1, n_el + 1 + n)
+        self.deriv = slice(n_el + 1 + n, n_el + 1 + n + (n_el + 1) * n)
+        # The Coriolis vector C v = dM/dt v - 1/2 (v^T dM/dq_p v)_p; the second part is
+        # sum_e weight_e v_j v_k dM_e/dq_p, with weight 1 for j != k (M_jk and M_kj) and 1/2
+        # for j == k; the zero row gets weight 0.
+        self.elem_j = np.append(elements[:, 0], 0).astype(np.intp)
+        self.elem_k = np.append(elements[:, 1], 0).astype(np.intp)
+        self.half_weight = np.append(np.where(elements[:, 0] != elements[:, 1], 1.0, 0.5), 0.0)
+        # The stacked sparse matrix: values (g shifted by the zero row), then derivatives.
+        vt, dt = self.values, self.derivs
+        rows = np.concatenate(
+            [np.where(vt.rows < n_el, vt.rows, vt.rows + 1), dt.rows + self.deriv.start]
+        )
+        n_rows = self.deriv.stop
+        indptr = np.zeros(n_rows + 1, dtype=np.int64)
+        np.cumsum(np.bincount(rows, minlength=n_rows), out=indptr[1:])
+        cols = np.concatenate([vt.cols, dt.cols]).astype(np.int64)
+        self.matrix = scipy.sparse.csr_matrix(
+            (np.zeros(rows.shape[0]), cols, indptr), shape=(n_rows, 2 * n * r * (n * r + 1))
+        )
+        self.params = np.concatenate([vt.params, dt.params])
+        n_v = vt.rows.shape[0]
+        self.mass_data = (slice(None, self.n_mass_values), slice(n_v, None))
+        self.gravity_data = slice(self.n_mass_values, n_v)
+        self.bias = np.zeros(n_rows)
+        self._bias_rows = np.concatenate([np.arange(n_el), np.arange(n) + n_el + 1])
+
+    def set_parameters(
+        self, parameters: NDArray[np.float64], mass: bool = True, gravity: bool = True
+    ) -> None:
+        """Copy ``parameters`` into the sparse matrix and the biases (M's, g's or both)."""
+        data = self.matrix.data
+        if mass:
+            for sl in self.mass_data:
+                data[sl] = parameters[self.params[sl]]
+        if gravity:
+            data[self.gravity_data] = parameters[self.params[self.gravity_data]]
+        self.bias[self._bias_rows] = parameters[self.bias_index]
+
+    def features(self, qa: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The outer-product features ``O`` at joint positions ``qa`` (see the module doc)."""
+        qc = np.minimum(np.maximum(qa, self.q_lo), self.q_hi)
+        z = (qc[:, None] - self.c) * self.iw
+        ell = z * z
+        ell *= -0.5
+        if self.shift:
+            ell -= ell.max(axis=1, keepdims=True)
+        w = np.exp(ell, out=ell)
+        mu = w / (w.ravel() @ self.block_sum)[:, None]
+        z *= self.iw  # (q - c) / sigma^2 = -(d ln eta / dq)
+        mz = mu * z
+        dmu = mu * (mz.ravel() @ self.block_sum)[:, None]
+        dmu -= mz
+        clipped = qc != qa
+        if clipped.any():
+            dmu[clipped] = 0.0  # clipped inputs: the model is constant outside its box
+        u = np.concatenate((mu, dmu), axis=1).ravel()
+        mu_ext = np.concatenate((mu.ravel(), self.one))
+        features: NDArray[np.float64] = np.multiply.outer(u, mu_ext).ravel()
+        return features
+
+    def evaluate(self, features: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The evaluation vector ``out`` (see the class docstring) for ``features``."""
+        out = np.asarray(self.matrix @ features)
+        out += self.bias
+        return out
