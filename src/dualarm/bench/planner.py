@@ -39,7 +39,7 @@ def _ruckig_call(
 ) -> Callable[[], object] | None:
     """Ruckig's ``calculate`` of the same rest-to-rest move (infinite jerk), or None."""
     try:
-        import ruckig
+        import ruckig  # noqa: PLC0415 - optional (the test extra)
     except ImportError:  # optional: the results then have no Ruckig row
         return None
     n = PLANNER_JOINTS

@@ -26,6 +26,7 @@ from dualarm.bench.timing import check_count, stats_us, timed_cpu_us
 from dualarm.errors import ConfigError
 from dualarm.run import simulate
 from dualarm.sim.loop import Episode, Hook, Step
+from dualarm.sim.plant import Vibration
 from dualarm.sim.timing import n_substeps
 from dualarm.tasks.handling import HandlingSection
 from dualarm.tasks.registry import build_task
@@ -141,6 +142,7 @@ class StepProbe(Hook):
         self.cpu_s: list[float] = []
         self.model: Any = None
         self.data: Any = None
+        self.actuators: Any = None
 
     def on_step(self, episode: Episode, step: Step) -> None:
         """Timestamp a recorded step; at the first, copy the model and its state."""
@@ -150,6 +152,7 @@ class StepProbe(Hook):
         self.cpu_s.append(time.process_time())
         if self.model is None:
             plant = episode.plant
+            self.actuators = plant.actuators
             self.model = copy.deepcopy(plant.model)
             self.data = mujoco.MjData(self.model)
             mujoco.mj_copyData(self.data, self.model, plant.data)
@@ -174,6 +177,29 @@ def _bare_steps(probe: StepProbe, n_mj_steps: int) -> tuple[NDArray[np.float64],
     return timed_cpu_us(lambda _k: mujoco.mj_step(model, data), n_mj_steps)
 
 
+def _replayed_physics(probe: StepProbe, res: Any, n_sub: int, vibration: Vibration) -> float:
+    """Median wall time [us] of one control period's physics alone, on the run's own motion.
+
+    From the probe's copy of the plant at the first recorded step, the recorded torques of the
+    later steps are replayed with ``n_sub`` bare ``mj_step`` each (the vibration's gravity
+    update included, as the plant does it): the same states, so the same constraint-solver
+    work as in the run, without the loop around it.
+    """
+    model, data = probe.model, probe.data
+    gravity0 = np.array(model.opt.gravity)
+    shaking = vibration.amplitude_mps2 > 0.0
+    times = np.empty(max(len(res.tau) - 1, 1))
+    for k, tau in enumerate(res.tau[1:]):
+        t0 = time.perf_counter_ns()
+        data.ctrl[probe.actuators] = tau
+        for _ in range(n_sub):
+            if shaking:
+                model.opt.gravity[:] = gravity0 - vibration.base_acceleration(data.time)
+            mujoco.mj_step(model, data)
+        times[k] = time.perf_counter_ns() - t0
+    return float(np.median(times)) / 1e3
+
+
 def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
           n_mj_steps: int) -> tuple[dict[str, Any], NDArray[np.float64], float]:  # fmt: skip
     """One case: the run with a probe, then the bare steps right after it."""
@@ -184,11 +210,13 @@ def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
     res = simulate(scn, controller, seed=seed, task=task, model=model, hooks=[probe])
     wall_s = time.perf_counter() - t0
     steps, cpu_step_us = probe.step_times()
+    physics_us = _replayed_physics(probe, res, n_sub,
+                                   Vibration.from_section(scn.disturbance.vibration))  # fmt: skip
     mj, mj_cpu_us = _bare_steps(probe, n_mj_steps)
     mj_med = float(np.median(mj))
     ctrl_us = float(1e6 * np.median(res.compute_time_s))
     step_us = float(np.median(steps))
-    work_us = n_sub * mj_med + ctrl_us
+    work_us = physics_us + ctrl_us
     simulated_s = float(timing.settle_s) + len(res.t) * timing.control_dt_s
     row = {
         "case": f"{controller} ({model})",
@@ -200,8 +228,10 @@ def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
         "step_p99_us": float(np.percentile(steps, 99)),
         "controller_median_us": ctrl_us,
         "mj_step_adjacent_median_us": mj_med,
+        "physics_replay_us": physics_us,
+        "ratio_to_bare_physics_at_rest_and_control": step_us / (n_sub * mj_med + ctrl_us),
         "ratio_to_physics_and_control": step_us / work_us,
-        "ratio_to_mj_step": step_us / (n_sub * mj_med),
+        "ratio_to_mj_step": step_us / physics_us,
         "cpu_step_us": cpu_step_us,
         "cpu_ratio_to_physics_and_control": cpu_step_us / (n_sub * mj_cpu_us + ctrl_us),
         "rtf": timing.control_dt_s / (float(np.mean(steps)) / 1e6),
@@ -227,10 +257,14 @@ def bench_simulation(
 
     - ``step_us`` = median wall time of one recorded control step [us] (``step_mean_us``,
       ``step_p99_us`` beside it),
-    - ``ratio_to_physics_and_control`` = step_us / (substeps x median bare ``mj_step`` +
-      the median ``compute()`` time of the run's controller), the bare steps
-      (``n_mj_steps`` on a copy of the run's model, from its first recorded state) timed
-      right after each case; ``ratio_to_mj_step`` = step_us / (substeps x mj_step),
+    - ``ratio_to_physics_and_control`` = step_us / (the physics of one control period alone +
+      the median ``compute()`` time of the run's controller). The physics alone
+      (``physics_replay_us``) is the run's own motion replayed: from a copy of the plant at
+      the first recorded step, the recorded torques with ``substeps`` bare ``mj_step`` each,
+      so the constraint solver does the same work as in the run; ``ratio_to_mj_step`` =
+      step_us / physics_replay_us. ``ratio_to_bare_physics_at_rest_and_control`` compares
+      with ``n_mj_steps`` bare ``mj_step`` from the first recorded state held still (cheaper
+      than the moving run: fewer solver iterations), timed right after each case,
     - ``cpu_step_us``, ``cpu_ratio_to_physics_and_control``: the same from CPU time
       (``process_time``), which leaves out time lost to other processes,
     - ``rtf`` = control period / mean step time: the real-time factor of the loop alone,

@@ -332,8 +332,8 @@ def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Ite
 def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iterator[Any]:
     """Yield each finished trial's record, from a Dask cluster (given, or a LocalCluster)."""
     try:
-        from dask.distributed import Client, LocalCluster
-        from dask.distributed import as_completed as dask_completed
+        from dask.distributed import Client, LocalCluster  # noqa: PLC0415 - the cluster extra
+        from dask.distributed import as_completed as dask_completed  # noqa: PLC0415
     except ImportError:
         raise ConfigError(
             'the dask backend needs dask[distributed]: pip install "dualarm[cluster]"'

@@ -225,7 +225,7 @@ class TrialStore:
         self.root.mkdir(parents=True, exist_ok=True)
         path = self.root / LOCK_FILE
         try:
-            import fcntl
+            import fcntl  # noqa: PLC0415 - POSIX only
         except ImportError:  # not POSIX: no lock
             yield path
             return

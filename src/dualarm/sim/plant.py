@@ -223,6 +223,11 @@ class Plant:
         mujoco.mj_forward(model, self.data)
 
     @property
+    def actuators(self) -> slice | NDArray[np.int_]:
+        """Where the robot's joint torques go in ``data.ctrl``, in joint order."""
+        return self._act
+
+    @property
     def time_s(self) -> float:
         """Simulated time [s]."""
         return float(self.data.time)

@@ -23,49 +23,58 @@ class Recorder(Hook):
     """
 
     def __init__(self, episode: Episode) -> None:
-        n, nv = episode.n_steps, episode.plant.robot.nv
-        self._joint = {name: np.zeros((n, nv)) for name in ("q", "v", "a", "tau", "qm", "vm")}
-        self._sat = np.zeros((n, nv), dtype=bool)
-        self._compute_s = np.zeros(n)
+        self._nv = episode.plant.robot.nv
         self._columns = {k: tuple(v) for k, v in episode.task.channels.items()}
-        self._channels = {k: np.zeros((n, len(v))) for k, v in self._columns.items()}
-        self._rows = 0
+        # one tuple per recorded step, stacked into arrays once at the end: appending is
+        # cheaper on the 1 kHz path than writing a dozen array rows
+        self._rows: list[tuple[Any, ...]] = []
 
     def on_step(self, episode: Episode, step: Step) -> None:
         """Store the true state after the step, what the controller saw and the channels."""
         if step.phase != RUN:
             return
-        k = step.k
-        plant, rec = episode.plant, self._joint
-        rec["q"][k], rec["v"][k], rec["a"][k] = plant.joint_views()
-        rec["tau"][k], rec["qm"][k], rec["vm"][k] = step.tau, step.q_meas, step.v_meas
-        self._sat[k] = episode.controller.info.saturated
-        self._compute_s[k] = step.compute_s
-        for name, value in step.channels.items():
-            self._channels[name][k] = value
-        self._rows = k + 1
+        q, v, a = episode.plant.joint_views()
+        self._rows.append(
+            (q.copy(), v.copy(), a.copy(), np.array(step.tau), step.q_meas, step.v_meas,
+             episode.controller.info.saturated, step.compute_s, step.channels)
+        )  # fmt: skip
+
+    def _stacked(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        n, nv = len(self._rows), self._nv
+        series: dict[str, Any] = {}
+        for i, name in enumerate(("q", "v", "a", "tau", "q_meas", "v_meas")):
+            series[name] = (
+                np.array([r[i] for r in self._rows], dtype=float) if n else np.zeros((0, nv))
+            )
+        series["tau_saturated"] = (
+            np.array([r[6] for r in self._rows], dtype=bool) if n else np.zeros((0, nv), bool)
+        )
+        series["compute_time_s"] = np.array([r[7] for r in self._rows], dtype=float)
+        channels = {
+            name: (
+                np.array([r[8][name] for r in self._rows], dtype=float)
+                if n
+                else np.zeros((0, len(cols)))
+            )
+            for name, cols in self._columns.items()
+        }
+        return series, channels
 
     def result(self, episode: Episode, scenario: Mapping[str, Any] | None = None) -> SimResult:
         """The record of the episode (rows up to its last step)."""
         robot = episode.plant.robot
         lim = robot.limits
-        cut = slice(0, self._rows)
-        rec, ref = self._joint, episode.ref
+        cut = slice(0, len(self._rows))
+        ref = episode.ref
+        series, channels = self._stacked()
         return SimResult(
             t=episode.t_grid[cut],
-            q=rec["q"][cut],
-            v=rec["v"][cut],
-            a=rec["a"][cut],
-            tau=rec["tau"][cut],
-            tau_saturated=self._sat[cut],
             q_ref=ref.q[cut],
             v_ref=ref.v[cut],
             a_ref=ref.a[cut],
-            q_meas=rec["qm"][cut],
-            v_meas=rec["vm"][cut],
-            channels={k: v[cut] for k, v in self._channels.items()},
+            **series,
+            channels=channels,
             channel_columns=self._columns,
-            compute_time_s=self._compute_s[cut],
             joint_names=robot.joint_names,
             groups={k: tuple(v) for k, v in robot.groups.items()},
             pairs=robot.pairs,

@@ -215,7 +215,7 @@ class WeldedBox:
         dof = self._dof
         block = data.efc_J[: n * nv].reshape(n, nv)[left.start : right.stop, dof : dof + 6]
         force = data.efc_force[left.start : right.stop]
-        gen = np.einsum("kri,kr->ki", block.reshape(2, 6, 6), force.reshape(2, 6))
+        gen = np.matmul(force.reshape(2, 1, 6), block.reshape(2, 6, 6)).reshape(2, 6)
         gen[:, 3:] = gen[:, 3:] @ data.xmat[self.body_id].reshape(3, 3).T
         return gen
 

@@ -250,13 +250,12 @@ class HandlingTask:
 
     def should_stop(self, plant: Plant, t_s: float) -> Stop | None:
         """A gripper force above the grip limit (the grip would slip), else None."""
-        linear = self._wrench[:, :3]
-        force2 = np.einsum("ij,ij->i", linear, linear)
-        if force2.max() <= self._grip_limit2:
+        left, right = self._wrench[0, :3], self._wrench[1, :3]
+        force2 = (float(left @ left), float(right @ right))
+        if max(force2) <= self._grip_limit2:
             return None
-        force_n = np.sqrt(force2)
-        i = int(np.flatnonzero(force_n > self.grip_force_limit_n)[0])
-        return Stop("grip_force", ("left", "right")[i], float(force_n[i]))
+        i = 0 if force2[0] > self._grip_limit2 else 1
+        return Stop("grip_force", ("left", "right")[i], float(np.sqrt(force2[i])))
 
     def box_pose_matrix(self, plant: Plant) -> NDArray[np.float64]:
         """4x4 world pose of the box in ``plant``."""
