@@ -19,18 +19,21 @@ from dualarm.tasks.handling import (
 )
 from dualarm.tasks.registry import TASKS, build_task, task_class
 from dualarm.tasks.scenario import (
+    GAINS_DIR,
     SCENARIO_DIR,
     Override,
     PlannerSection,
     RobotSection,
     Scenario,
     SuccessSection,
+    list_gains,
     list_scenarios,
     load_scenario,
     parse_override,
 )
 
 __all__ = [
+    "GAINS_DIR",
     "SCENARIO_DIR",
     "TASKS",
     "BoxSpec",
@@ -56,6 +59,7 @@ __all__ = [
     "build_handling_task",
     "build_task",
     "controller_model",
+    "list_gains",
     "list_scenarios",
     "load_scenario",
     "parse_override",
