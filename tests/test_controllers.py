@@ -1,4 +1,4 @@
-"""Controllers on a Pinocchio plant: contract, convergence, Lyapunov, adaptation, governor."""
+"""Controllers on the MuJoCo plant: contract, convergence, Lyapunov, adaptation, governor."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 import dualarm as da
 from dualarm.control import CONTROLLERS, make_controller
-from pin_plant import PinPlant, run
+from control_plant import closed_loop
 
 DT = 1e-3
 
@@ -93,9 +93,8 @@ def test_bad_controller_inputs(sda10):
 @pytest.mark.parametrize("name", ["computed_torque", "composite"])
 def test_exact_model_step_error_converges(name, sda10, sda10_dyn):
     q_ref = sda10.pose("ready")
-    plant = PinPlant(sda10_dyn, q_ref + 0.05)
     ctrl = make_controller(name, sda10, DT, model=sda10_dyn)
-    t, q, qd, _ = run(ctrl, plant, constant_reference(q_ref), 2.0)
+    t, q, qd, _ = closed_loop(ctrl, sda10, constant_reference(q_ref), 2.0, q0=q_ref + 0.05)
     err = np.abs(q - qd).max(axis=1)
     assert err[0] == pytest.approx(0.05)
     assert err[-1] < 1e-5, f"{name}: final error {err[-1]:.2e} rad"
@@ -112,24 +111,24 @@ def test_lyapunov_function_does_not_increase(sda10, sda10_dyn):
     rng = np.random.default_rng(5)
     delta = rng.uniform(-1.0, 1.0, sda10.nv)
     q_ref = sda10.pose("ready")
-    plant = PinPlant(
-        sda10_dyn, q_ref + 0.01, n_sub=20,
-        disturbance=lambda t, q, v: sda10_dyn.mass_matrix(q) @ delta,
-    )  # fmt: skip
     gamma, boundary_layer = 50.0, 0.05
     ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, governor="off", gamma=gamma,
                            boundary_layer=boundary_layer, rho=100.0,
                            freeze_when_limited=False)  # fmt: skip
     values, outside, s_max = [], [], []
 
-    def record(t, plant, controller, q_d, v_d, tau):
-        s = (plant.v - v_d) + controller.lam * (plant.q - q_d)
+    def record(step, episode):
+        controller, k = episode.controller, step.k
+        q_d, v_d = episode.ref.q[k], episode.ref.v[k]
+        s = (step.v_meas - v_d) + controller.lam * (step.q_meas - q_d)
         theta_err = delta[:, None] - controller.theta
         values.append(0.5 * s @ s + 0.5 * np.sum(theta_err**2) / gamma)
         outside.append(np.abs(s).max() > boundary_layer)
         s_max.append(np.abs(s).max())
 
-    run(ctrl, plant, constant_reference(q_ref), 1.0, record=record)
+    closed_loop(ctrl, sda10, constant_reference(q_ref), 1.0, q0=q_ref + 0.01, n_sub=20,
+                disturbance=lambda t, q, v: sda10_dyn.mass_matrix(q) @ delta,
+                record=record)  # fmt: skip
     v = np.array(values)
     dv = np.diff(v)
     assert np.any(outside), "the run must start outside the boundary layer"
@@ -149,8 +148,7 @@ def test_adaptation_beats_plain_sliding_mode(sda10, sda10_dyn):
     and the payload (2 kg per gripper, the model believes 1.4 kg) keeps the wrist joints'
     uncertainty below the switching gain, where plain sliding mode is still well behaved.
     """
-    plant_dyn = sda10_dyn.with_payload(2.0, "left").with_payload(2.0, "right")
-    model = sda10_dyn.with_payload(1.4, "left").with_payload(1.4, "right")
+    model = sda10_dyn.with_payload(1.4, "left").with_payload(1.4, "right")  # the plant has 2 kg
     q0 = sda10.pose("ready")
     signs = np.random.default_rng(1).choice([-1.0, 1.0], sda10.nv)
     d_const = sda10_dyn.mass_matrix(q0) @ (2.0 * signs)
@@ -158,9 +156,9 @@ def test_adaptation_beats_plain_sliding_mode(sda10, sda10_dyn):
     gains = {"lam": 15.0, "k": 20.0, "boundary_layer": 0.2}
     errors = {}
     for name, extra in (("smc", {}), ("composite", {"gamma": 1000.0})):
-        plant = PinPlant(plant_dyn, ref(0.0)[0], n_sub=2, disturbance=lambda t, q, v: d_const)
         ctrl = make_controller(name, sda10, DT, model=model, **gains, **extra)
-        t, q, qd, _ = run(ctrl, plant, ref, 8.0)
+        t, q, qd, _ = closed_loop(ctrl, sda10, ref, 8.0, payload_kg=2.0,
+                                  disturbance=lambda t, q, v: d_const)  # fmt: skip
         late = t > 4.0
         errors[name] = np.abs(q - qd)[late].mean()
     ratio = errors["smc"] / errors["composite"]
@@ -172,16 +170,16 @@ def test_parameters_stay_bounded_under_persistent_vibration(sda10, sda10_dyn):
     """60 s of a 5 Hz sinusoidal disturbance: Theta stays in its ball and tracking stays bounded."""
     q0 = sda10.pose("ready")
     amp = sda10_dyn.mass_matrix(q0) @ np.full(sda10.nv, 3.0)  # 3 rad/s^2 on every joint
-    plant = PinPlant(sda10_dyn, q0, n_sub=2,
-                     disturbance=lambda t, q, v: amp * np.sin(2 * np.pi * 5.0 * t))  # fmt: skip
     rho = 5.0
     ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, rho=rho, gamma=400.0)
     norms = []
 
-    def record(t, plant, controller, q_d, v_d, tau):
-        norms.append(np.linalg.norm(controller.theta, axis=1).max())
+    def record(step, episode):
+        norms.append(np.linalg.norm(episode.controller.theta, axis=1).max())
 
-    _, q, qd, _ = run(ctrl, plant, sine_reference(q0, 0.1, 0.5), 60.0, record=record)
+    _, q, qd, _ = closed_loop(ctrl, sda10, sine_reference(q0, 0.1, 0.5), 60.0, q0=q0,
+                              disturbance=lambda t, q, v: amp * np.sin(2 * np.pi * 5.0 * t),
+                              record=record)  # fmt: skip
     norms = np.array(norms)
     assert np.all(np.isfinite(norms))
     assert norms.max() <= rho * (1 + 1e-12)
@@ -247,13 +245,11 @@ def test_slotine_li_regressor_by_polarisation(sda10, sda10_dyn):
 
 
 def test_slotine_li_learns_an_unknown_payload(sda10, sda10_dyn):
-    plant_dyn = sda10_dyn.with_payload(8.0, "left").with_payload(8.0, "right")
-    q0 = sda10.pose("ready")
+    q0 = sda10.pose("ready")  # the plant carries 8 kg per gripper, the model does not know
     period = 2 * np.pi / 1.5
     ref = sine_reference(q0, 0.2, 1.5)
-    plant = PinPlant(plant_dyn, ref(0.0)[0], n_sub=2)
     ctrl = make_controller("slotine_li", sda10, DT, model=sda10_dyn, gamma=0.5)
-    t, q, qd, _ = run(ctrl, plant, ref, 5 * period)
+    t, q, qd, _ = closed_loop(ctrl, sda10, ref, 5 * period, payload_kg=8.0)
     err = np.abs(q - qd).mean(axis=1)
     first = err[t < period].mean()
     last = err[t > 4 * period].mean()
