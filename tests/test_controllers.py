@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import dualarm as da
-from dualarm.control import CONTROLLERS, make_controller
 from control_plant import closed_loop
+from dualarm.control import CONTROLLERS, make_controller
 
 DT = 1e-3
 
