@@ -252,12 +252,17 @@ class Controller(ABC):
         (a dot product is not finite when a factor has a non-finite entry; one that overflows
         only sends the inputs through :meth:`_validated`).
         """
-        shape = self._shape
-        for x in inputs:
-            if type(x) is not np.ndarray or x.dtype is not _F8 or x.shape != shape:
-                return False
         q, v, q_d, v_d, a_d = inputs
-        return math.isfinite(q.dot(v) + q_d.dot(v_d) + a_d.dot(a_d))  # type: ignore[union-attr]
+        nd = np.ndarray
+        if not (type(q) is nd and type(v) is nd and type(q_d) is nd and type(v_d) is nd):
+            return False
+        if type(a_d) is not nd or not (q.dtype is v.dtype is q_d.dtype is v_d.dtype is _F8):
+            return False
+        if a_d.dtype is not _F8 or not (q.shape == v.shape == q_d.shape == v_d.shape):
+            return False
+        if a_d.shape != q.shape or q.shape != self._shape:
+            return False
+        return math.isfinite(q.dot(v) + q_d.dot(v_d) + a_d.dot(a_d))
 
     def _validated(self, *inputs: ArrayLike) -> NDArray[np.float64]:
         """The inputs as float rows of one array (5, nv), or ConfigError naming the bad one."""

@@ -154,6 +154,7 @@ class Composite(SlidingMode):
         self._xi_rows = np.zeros((2, nv))
         self._xi_active: bool | None = False  # None: not yet evaluated since xi last changed
         self._xi_tol = np.full(nv, _XI_TOL)
+        self._dt_rows = np.full(nv, self.control_dt_s)
         self.theta_hat = np.zeros(nv)
 
     def _reset(self) -> None:
@@ -217,7 +218,7 @@ class Composite(SlidingMode):
             # as a_nom = a_ref - K sw(s)
             step = gov.a - a_ref
             step += k_sw[1]
-            step *= self.control_dt_s
+            step *= self._dt_rows  # an array: numpy's scalar operands cost more per call
             xi = self._xi_rows[1]
             xi += step
             self._xi_active = None

@@ -204,6 +204,7 @@ class SlidingMode(Controller):
         self._k_switch = ScaledSwitch(self.switching, self.k, self.boundary_layer)
         self._torque = torque_function(model)
         self._errors = np.empty((2, nv))  # scratch rows (e, e') of the current step
+        self._e_row, self._de_row = self._errors
 
     def nominal_acceleration(
         self,
@@ -239,10 +240,9 @@ class SlidingMode(Controller):
         v_d: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """Rows ``(e, e') = (q - q_d, v - v_d)`` in this controller's scratch array (2, nv)."""
-        errors = self._errors
-        np.subtract(q, q_d, out=errors[0])
-        np.subtract(v, v_d, out=errors[1])
-        return errors
+        np.subtract(q, q_d, out=self._e_row)
+        np.subtract(v, v_d, out=self._de_row)
+        return self._errors
 
     def _compute(
         self,

@@ -276,7 +276,7 @@ class FuzzyDynamics:
         cache = self._cache
         if cache is not None and cache[0] == key:
             return cache
-        cache = [key, self._tables.features(qa), None]
+        cache = [key, self._tables.features(qa, key), None]
         self._cache = cache
         return cache
 
@@ -369,10 +369,11 @@ class FuzzyDynamics:
         out, _ = self._evaluated(q)
         t = self._tables
         deriv = out[t.deriv].reshape(-1, self._n)  # row e: dM_e/dq; the last row is zero
-        quad = v[t.elem_j] * v[t.elem_k]
+        quad = v.take(t.elem_j)
+        quad *= v.take(t.elem_k)
         quad *= t.half_weight
-        tau: NDArray[np.float64] = out[t.sym].dot(a)
-        tau += deriv.dot(v)[t.sym].dot(v)
+        tau: NDArray[np.float64] = out.take(t.sym).dot(a)
+        tau += deriv.dot(v).take(t.sym).dot(v)
         tau -= quad.dot(deriv)
         tau += out[t.gravity]
         return tau

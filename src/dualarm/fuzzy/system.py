@@ -421,7 +421,9 @@ class FuzzyBank:
         Args:
             x: inputs, shape (n_systems, n_in), one row per system (not checked for NaN).
         """
-        xa = self._checked(x)
+        xa = np.asarray(x, dtype=float)
+        if xa.shape != self._input_shape:
+            xa = self._checked(x)  # raises the shape error
         if self._fast is None:
             return self._general_basis(xa), np.ones(self.n_systems)
         lo, hi, k_mat, gamma = self._fast

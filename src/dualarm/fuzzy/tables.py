@@ -25,6 +25,11 @@ from numpy.typing import NDArray
 from dualarm.errors import ConfigError
 from dualarm.fuzzy.membership import GaussianGrid
 
+try:  # the BSR product kernel behind scipy.sparse (private, but there since scipy 1.8)
+    from scipy.sparse._sparsetools import bsr_matvec as _bsr_matvec
+except ImportError:  # pragma: no cover - another scipy layout: the public product
+    _bsr_matvec = None
+
 __all__ = [
     "EvaluationTables",
     "SparseTable",
@@ -136,6 +141,13 @@ def _entries(
     }
 
 
+def _flat_factor(row: NDArray[np.intp], k: NDArray[np.intp], n: int, r: int) -> NDArray[np.intp]:
+    """Position of entry ``k`` of block-factor row ``row`` in the flat ``[mu, dmu, e_0]``."""
+    a, c = np.divmod(row, 2)
+    inside = c * r * n + k * n + a
+    return np.where(row == 2 * n, 2 * r * n + k, inside).astype(np.intp)
+
+
 class SparseTable:
     """The non-zeros of a sparse matrix whose entries are parameters, sorted by row.
 
@@ -204,11 +216,12 @@ class EvaluationTables:
         self._init_layout(n, r, elements)
 
     def _init_memberships(self, grids: Sequence[GaussianGrid]) -> None:
-        self.c = np.stack([g.centres for g in grids])
-        self.iw = 1.0 / np.stack([g.widths for g in grids])
+        # per-joint constants as (r, n) arrays: memberships down, joints across
+        self.c = np.stack([g.centres for g in grids], axis=1)
+        self.iw = 1.0 / np.stack([g.widths for g in grids], axis=1)
         # Inputs are clipped to the universe of discourse [first centre, last centre].
-        self.q_lo = self.c[:, 0].copy()
-        self.q_hi = self.c[:, -1].copy()
+        self.q_lo = self.c[0].copy()
+        self.q_hi = self.c[-1].copy()
         # Inside it the largest membership is at least exp(-1/2 max(gap / (s_i + s_i+1))^2);
         # only when that could underflow is the largest exponent subtracted first.
         worst = 0.0
@@ -217,9 +230,8 @@ class EvaluationTables:
                 gaps = np.diff(g.centres) / (g.widths[:-1] + g.widths[1:])
                 worst = max(worst, 0.5 * float(np.max(gaps)) ** 2)
         self.shift = worst > 600.0
-        n, r = self.c.shape
-        self.block_sum = np.kron(np.eye(n), np.ones((r, 1)))  # (n r, n): per-joint sums
-        self.one = np.ones(1)
+        self._ones_r = np.ones(self.c.shape[0])
+        self._minus_half = np.full(self.c.shape, -0.5)
 
     def _init_layout(self, n: int, r: int, elements: NDArray[np.intp]) -> None:
         n_el = elements.shape[0]
@@ -237,61 +249,113 @@ class EvaluationTables:
         self.elem_j = np.append(elements[:, 0], 0).astype(np.intp)
         self.elem_k = np.append(elements[:, 1], 0).astype(np.intp)
         self.half_weight = np.append(np.where(elements[:, 0] != elements[:, 1], 1.0, 0.5), 0.0)
-        # The stacked sparse matrix: values (g shifted by the zero row), then derivatives.
+        self._init_matrix(n, r)
+
+    def _init_matrix(self, n: int, r: int) -> None:
+        """The stacked block-sparse matrix: values (g after the zero row), then derivatives."""
+        n_el = self.n_elements
         vt, dt = self.values, self.derivs
         rows = np.concatenate(
             [np.where(vt.rows < n_el, vt.rows, vt.rows + 1), dt.rows + self.deriv.start]
         )
         n_rows = self.deriv.stop
+        # Every entry of O is u_x m_y (module docstring), and those a term uses come in r x r
+        # blocks: (mu_a or dmu_a) (x) mu_b for pairs, (mu_a or dmu_a) (x) 1 for singles. Blocks
+        # are numbered by their (x, y) rows in the block factors G (see :meth:`features`), the
+        # constant 1 as the unit row e_0, and stored as 1 x r^2 blocks of a BSR matrix.
+        x, y = np.divmod(np.concatenate([vt.cols, dt.cols]), n * r + 1)
+        x_row, i = np.divmod(x, r)  # G row 2 a + c: mu_a (c = 0) or dmu_a (c = 1)
+        b, j = np.divmod(y, r)
+        single = y == n * r
+        y_row = np.where(single, 2 * n, 2 * b)  # G row 2 b (mu_b) or the unit row 2 n
+        j = np.where(single, 0, j)
+        keys, block = np.unique(x_row * (2 * n + 1) + y_row, return_inverse=True)
+        block_x, block_y = np.divmod(keys, 2 * n + 1)
+        # feature f = block * r^2 + i r + j is G[block_x, i] G[block_y, j], read from the flat
+        # factors [mu, dmu, e_0] (mu, dmu as (r, n): row 2 a + c, column i at c r n + i n + a)
+        grid_i, grid_j = np.divmod(np.arange(r * r), r)
+        fx, fy = block_x[:, None], block_y[:, None]
+        self._factor_x = _flat_factor(fx, grid_i, n, r).ravel()
+        self._factor_y = _flat_factor(fy, grid_j, n, r).ravel()
+        # feature index of each entry, for the adaptation's gradients
+        position = i * r + j
+        feature = block * (r * r) + position
+        vt.cols, dt.cols = feature[: vt.cols.shape[0]], feature[vt.cols.shape[0] :]
+        # one BSR block per (row, feature block) pair
+        pairs, slot = np.unique(rows * keys.size + block, return_inverse=True)
+        block_rows, block_cols = np.divmod(pairs, keys.size)
         indptr = np.zeros(n_rows + 1, dtype=np.int64)
-        np.cumsum(np.bincount(rows, minlength=n_rows), out=indptr[1:])
-        cols = np.concatenate([vt.cols, dt.cols]).astype(np.int64)
-        self.matrix = scipy.sparse.csr_matrix(
-            (np.zeros(rows.shape[0]), cols, indptr), shape=(n_rows, 2 * n * r * (n * r + 1))
+        np.cumsum(np.bincount(block_rows, minlength=n_rows), out=indptr[1:])
+        self.matrix = scipy.sparse.bsr_matrix(
+            (np.zeros((pairs.size, 1, r * r)), block_cols.astype(np.int64), indptr),
+            shape=(n_rows, keys.size * r * r),
         )
+        self._data_position = (slot * (r * r) + position).astype(np.intp)
         self.params = np.concatenate([vt.params, dt.params])
         n_v = vt.rows.shape[0]
         self.mass_data = (slice(None, self.n_mass_values), slice(n_v, None))
         self.gravity_data = slice(self.n_mass_values, n_v)
         self.bias = np.zeros(n_rows)
         self._bias_rows = np.concatenate([np.arange(n_el), np.arange(n) + n_el + 1])
+        # scratch for the flat factors [mu, dmu, e_0] (mu, dmu as (r, n)), refilled per call
+        self._factors = np.zeros(2 * r * n + r)
+        self._factors[2 * r * n] = 1.0
+        self._factor_mu = self._factors[: r * n].reshape(r, n)
+        self._factor_dmu = self._factors[r * n : 2 * r * n].reshape(r, n)
+        self._data = self.matrix.data.reshape(-1)  # a view: set_parameters writes through it
+        self._block_size = r * r
 
     def set_parameters(
         self, parameters: NDArray[np.float64], mass: bool = True, gravity: bool = True
     ) -> None:
         """Copy ``parameters`` into the sparse matrix and the biases (M's, g's or both)."""
-        data = self.matrix.data
+        data = self._data
         if mass:
             for sl in self.mass_data:
-                data[sl] = parameters[self.params[sl]]
+                data[self._data_position[sl]] = parameters[self.params[sl]]
         if gravity:
-            data[self.gravity_data] = parameters[self.params[self.gravity_data]]
+            sl = self.gravity_data
+            data[self._data_position[sl]] = parameters[self.params[sl]]
         self.bias[self._bias_rows] = parameters[self.bias_index]
 
-    def features(self, qa: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The outer-product features ``O`` at joint positions ``qa`` (see the module doc)."""
+    def features(self, qa: NDArray[np.float64], key: bytes | None = None) -> NDArray[np.float64]:
+        """The features at joint positions ``qa``: the r x r blocks of ``O`` terms use.
+
+        Args:
+            qa: joint positions [rad], a finite float array of shape (nv,).
+            key: ``qa.tobytes()``, if the caller has it.
+        """
+        if key is None:
+            key = qa.tobytes()
         qc = np.minimum(np.maximum(qa, self.q_lo), self.q_hi)
-        z = (qc[:, None] - self.c) * self.iw
+        z = qc - self.c
+        z *= self.iw
         ell = z * z
-        ell *= -0.5
+        ell *= self._minus_half  # an array: numpy's scalar operands cost more per call
         if self.shift:
-            ell -= ell.max(axis=1, keepdims=True)
+            ell -= ell.max(axis=0)
         w = np.exp(ell, out=ell)
-        mu = w / (w.ravel() @ self.block_sum)[:, None]
+        # mu and dmu are written into the flat factors [mu, dmu, e_0] the features are read from
+        mu = np.divide(w, self._ones_r.dot(w), out=self._factor_mu)
         z *= self.iw  # (q - c) / sigma^2 = -(d ln eta / dq)
         mz = mu * z
-        dmu = mu * (mz.ravel() @ self.block_sum)[:, None]
+        dmu = np.multiply(mu, self._ones_r.dot(mz), out=self._factor_dmu)
         dmu -= mz
-        clipped = qc != qa
-        if clipped.any():
-            dmu[clipped] = 0.0  # clipped inputs: the model is constant outside its box
-        u = np.concatenate((mu, dmu), axis=1).ravel()
-        mu_ext = np.concatenate((mu.ravel(), self.one))
-        features: NDArray[np.float64] = np.multiply.outer(u, mu_ext).ravel()
+        if qc.tobytes() != key:  # clipped inputs: the model is constant outside its box
+            dmu[:, qc != qa] = 0.0
+        factors = self._factors
+        features: NDArray[np.float64] = factors.take(self._factor_x)
+        features *= factors.take(self._factor_y)
         return features
 
     def evaluate(self, features: NDArray[np.float64]) -> NDArray[np.float64]:
         """The evaluation vector ``out`` (see the class docstring) for ``features``."""
-        out = np.asarray(self.matrix @ features)
-        out += self.bias
+        out = self.bias.copy()
+        m = self.matrix
+        if _bsr_matvec is None:
+            out += m @ features
+        else:  # scipy's own kernel without its wrapper's checks: out += m @ features
+            n_rows, n_cols = m.shape
+            k = self._block_size
+            _bsr_matvec(n_rows, n_cols // k, 1, k, m.indptr, m.indices, self._data, features, out)
         return out
