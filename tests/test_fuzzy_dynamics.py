@@ -237,6 +237,22 @@ def test_evaluate_equals_separate_calls(arm_fit: FuzzyDynamics) -> None:
         np.testing.assert_array_equal(terms.gravity, fresh.gravity(q))
 
 
+def test_rnea_is_the_inverse_dynamics_of_the_matrices(arm_fit: FuzzyDynamics) -> None:
+    qs, vs = _states(4, 6, seed=8)
+    rng = np.random.default_rng(8)
+    far = np.array([50.0, -50.0, 0.3, 0.0])  # clipped inputs too
+    for q, v in [*zip(qs, vs), (far, vs[0])]:
+        a = rng.normal(0.0, 1.0, 4)
+        expected = arm_fit.mass_matrix(q) @ a + arm_fit.coriolis_matrix(q, v) @ v
+        expected += arm_fit.gravity(q)
+        tau = arm_fit.rnea(q, v, a)
+        np.testing.assert_allclose(tau, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+        # a fresh array, unaffected by later calls
+        kept = tau.copy()
+        arm_fit.rnea(qs[0], vs[0], a)
+        np.testing.assert_array_equal(tau, kept)
+
+
 def test_inputs_outside_the_grid_are_clipped(arm_fit: FuzzyDynamics) -> None:
     far = np.full(4, 50.0)
     edge = np.array([g.centres[-1] for g in arm_fit.grids])

@@ -13,27 +13,13 @@ under persistent disturbance; the paper's proof assumes none. Because the basis 
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.fuzzy import FuzzyBank, GaussianGrid
 from dualarm.fuzzy.system import rowdot
 
-__all__ = ["AdaptiveFuzzyCompensator", "RuleWeights"]
-
-
-class RuleWeights(NamedTuple):
-    """One step's fuzzy rule weights: the bases are ``w / total[:, None]``.
-
-    Attributes:
-        w: unnormalised rule weights per joint, shape (nv, n_rules).
-        total: their sums per joint, shape (nv,).
-    """
-
-    w: NDArray[np.float64]
-    total: NDArray[np.float64]
+__all__ = ["AdaptiveFuzzyCompensator"]
 
 
 class AdaptiveFuzzyCompensator:
@@ -67,7 +53,7 @@ class AdaptiveFuzzyCompensator:
         self._weights = self.bank.weights
         self.gamma = gamma
         self.rho = rho
-        self._rho2 = rho * rho
+        self.rho_squared = rho * rho
         self.sigma = float(sigma)
         self.theta = np.zeros((nv, self.bank.n_rules))
         self._step_dt = np.nan  # the dt the per-step gains below were computed for
@@ -78,20 +64,33 @@ class AdaptiveFuzzyCompensator:
         """Parameters back to zero."""
         self.theta = np.zeros_like(self.theta)
 
-    def estimate(self, x: NDArray[np.float64]) -> tuple[NDArray[np.float64], RuleWeights]:
-        """``(theta_hat, weights)`` for inputs ``x`` of shape (nv, 2), rows ``(e_i, e'_i)``.
+    @property
+    def input_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(lo, hi)``, each (nv, 2): where the inputs ``(e_i, e'_i)`` are clipped to."""
+        return self.bank.input_bounds
 
-        Returns the estimate per joint [rad/s^2], shape (nv,), and the rule weights for
-        :meth:`adapt` (the bases are ``weights.w / weights.total[:, None]``).
+    def estimate(
+        self, x: NDArray[np.float64], clipped: bool = False
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(theta_hat, w, total)`` for inputs ``x`` of shape (nv, 2), rows ``(e_i, e'_i)``.
+
+        Returns the estimate per joint [rad/s^2], shape (nv,), and the rule weights ``w``
+        (nv, n_rules) with their sums ``total`` (nv,) for :meth:`adapt` (the bases are
+        ``w / total[:, None]``).
+
+        Args:
+            x: the inputs [rad, rad/s].
+            clipped: ``x`` is already within :attr:`input_bounds`.
         """
-        w, total = self._weights(x)
+        w, total = self._weights(x, clipped)
         theta_hat = rowdot(w, self.theta)
         theta_hat /= total
-        return theta_hat, RuleWeights(w, total)
+        return theta_hat, w, total
 
     def adapt(
         self,
-        weights: RuleWeights,
+        w: NDArray[np.float64],
+        total: NDArray[np.float64],
         s: NDArray[np.float64],
         dt: float,
         active: NDArray[np.bool_] | None = None,
@@ -99,7 +98,8 @@ class AdaptiveFuzzyCompensator:
         """One explicit-Euler step of ``Theta_i' = Gamma_i zeta_i s_i`` plus projection.
 
         Args:
-            weights: the rule weights from :meth:`estimate` at this step.
+            w: the rule weights from :meth:`estimate` at this step (consumed: overwritten).
+            total: their sums from :meth:`estimate`.
             s: sliding variable per joint [rad/s].
             dt: step [s].
             active: joints allowed to adapt this step (None: all).
@@ -111,12 +111,12 @@ class AdaptiveFuzzyCompensator:
         gain = self._step_gain * s
         if active is not None:
             gain *= active
-        gain /= weights.total  # gain_i zeta_i = (gain_i / total_i) w_i
+        gain /= total  # gain_i zeta_i = (gain_i / total_i) w_i
         theta = self.theta
         if self.sigma > 0.0:
             theta -= self._step_leak * theta
-        theta += np.multiply(weights.w, gain[:, None], out=weights.w)  # w is spent here
+        theta += np.multiply(w, gain[:, None], out=w)
         norms2 = rowdot(theta, theta)
-        over = norms2 > self._rho2
+        over = norms2 > self.rho_squared
         if np.count_nonzero(over):
             theta[over] *= (self.rho[over] / np.sqrt(norms2[over]))[:, None]

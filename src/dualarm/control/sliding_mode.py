@@ -104,7 +104,7 @@ class SlidingSurface:
 
     def __init__(self, robot: RobotModel, lam: NDArray[np.float64], sync_gain: float) -> None:
         self.lam = lam
-        self._lam_rows = np.stack((lam, lam))  # Lambda at the shape of the error rows (e, e')
+        self.lam_rows = np.stack((lam, lam))  # Lambda at the shape of the error rows (e, e')
         self.sync_gain = float(sync_gain)
         pairs = np.array(robot.pairs, dtype=int).reshape(-1, 2)
         self._left, self._right = pairs[:, 0], pairs[:, 1]
@@ -136,7 +136,7 @@ class SlidingSurface:
         self, errors: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`compute` for the errors stacked as rows ``(e, e')``, shape (2, nv)."""
-        lam_errors = self._lam_rows * errors  # rows Lambda e, Lambda e'
+        lam_errors = self.lam_rows * errors  # rows Lambda e, Lambda e'
         s = errors[1] + lam_errors[0]
         r = lam_errors[1]
         if self.sync_gain > 0.0:

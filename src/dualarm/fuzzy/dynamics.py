@@ -366,8 +366,8 @@ class FuzzyDynamics:
             v: joint velocities [rad/s], likewise.
             a: joint accelerations [rad/s^2], likewise.
         """
-        out, _ = self._evaluated(q)
         t = self._tables
+        out = t.evaluate(t.features(q))
         deriv = out[t.deriv].reshape(-1, self._n)  # row e: dM_e/dq; the last row is zero
         quad = v.take(t.elem_j)
         quad *= v.take(t.elem_k)

@@ -45,6 +45,8 @@ from dualarm.fuzzy.membership import Z_CLIP, GaussianGrid, relative_log_from_sca
 
 __all__ = ["FuzzyBank", "FuzzySystem"]
 
+_F8 = np.dtype(np.float64)
+
 
 def _check_grids(grids: Any, name: str) -> tuple[GaussianGrid, ...]:
     """``grids`` as a non-empty tuple of GaussianGrid, or ConfigError naming ``name``."""
@@ -411,7 +413,28 @@ class FuzzyBank:
         w /= total[:, None]
         return w
 
-    def weights(self, x: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    @property
+    def linear_form(self) -> tuple[NDArray[np.float64], ...] | None:
+        """``(lo, hi, K, gamma)`` of the fast path, or None (see the class docstring).
+
+        The rule weights of inputs ``x`` (n_systems, n_in) within ``[lo, hi]`` are
+        ``exp(x K + gamma)``; ``gamma`` has shape (n_systems, n_rules).
+        """
+        return self._fast
+
+    @property
+    def input_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(lo, hi)``, each (n_systems, n_in): the saturation points inputs are clipped to.
+
+        Beyond them one membership of each input dominates the others by ``exp(50)``
+        (:attr:`GaussianGrid.saturation`), so clipping changes no basis by more than about
+        ``1e-21``.
+        """
+        return self._sat[0].copy(), self._sat[1].copy()
+
+    def weights(
+        self, x: Any, clipped: bool = False
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Rule weights ``w_i`` (n_systems, n_rules) and their sums, ``zeta_i = w_i / total_i``.
 
         The adaptive compensator's 1 kHz path: it folds the normalisation into its own
@@ -420,14 +443,25 @@ class FuzzyBank:
 
         Args:
             x: inputs, shape (n_systems, n_in), one row per system (not checked for NaN).
+            clipped: ``x`` is already within :attr:`input_bounds` (the caller clipped it).
         """
-        xa = np.asarray(x, dtype=float)
-        if xa.shape != self._input_shape:
-            xa = self._checked(x)  # raises the shape error
-        if self._fast is None:
-            return self._general_basis(xa), np.ones(self.n_systems)
-        lo, hi, k_mat, gamma = self._fast
-        log_w = np.minimum(np.maximum(xa, lo), hi).dot(k_mat)
+        fast = self._fast
+        if (
+            clipped
+            and fast is not None
+            and type(x) is np.ndarray
+            and x.dtype is _F8
+            and x.shape == self._input_shape
+        ):
+            log_w = x.dot(fast[2])  # the 1 kHz path: a float array the caller clipped
+        else:
+            xa = self._checked(x)
+            if fast is None:
+                return self._general_basis(xa), np.ones(self.n_systems)
+            if not clipped:
+                xa = np.minimum(np.maximum(xa, fast[0]), fast[1])
+            log_w = xa.dot(fast[2])
+        gamma = fast[3]
         log_w += gamma
         w = np.exp(log_w, out=log_w)
         return w, w.dot(self._ones)
