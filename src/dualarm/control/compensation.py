@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.fuzzy import FuzzyBank, GaussianGrid
-from dualarm.fuzzy.system import rowdot
+from dualarm.fuzzy.bank import rowdot
 
 __all__ = ["AdaptiveFuzzyCompensator"]
 

@@ -32,7 +32,7 @@ from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
 from dualarm.control.sliding_mode import ScaledSwitch, SlidingMode, SlidingModeParams
 from dualarm.errors import ConfigError
-from dualarm.fuzzy.system import rowdot
+from dualarm.fuzzy.bank import rowdot
 from dualarm.robot.model import RobotModel
 
 __all__ = ["Composite", "CompositeParams"]

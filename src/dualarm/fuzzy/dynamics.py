@@ -51,25 +51,12 @@ the SDA10's full ranges ``M_hat`` is 23 % off (median), over +-0.5 rad 0.5 %.
 
 Evaluation
 ----------
-All term bases are read from one outer product of the stacked per-joint memberships and their
-derivatives; the elements and their derivatives are then one sparse matrix-vector product
-(:mod:`dualarm.fuzzy.tables`). The last state's evaluation is cached, so ``mass_matrix(q)``,
-``coriolis_matrix(q, v)`` and ``gravity(q)`` called on the same ``q`` cost little more than
-:meth:`FuzzyDynamics.evaluate`. A controller's torque ``M_hat a + C_hat v + g_hat`` is
-:meth:`FuzzyDynamics.rnea`, which never forms ``C_hat``: ``C_hat v = (dM_hat/dt) v -
-1/2 (v^T (dM_hat/dq_p) v)_p`` from the element derivatives directly. An :meth:`adapt` step
-costs about 0.1 ms for ``g_hat`` alone and 0.3 ms with ``M_hat``.
+One sparse product gives the elements and their derivatives (:mod:`dualarm.fuzzy.tables`);
+the last state's evaluation is cached for ``mass_matrix``, ``coriolis_matrix``, ``gravity``
+and :meth:`FuzzyDynamics.evaluate` on the same ``q``. A controller's torque is
+:meth:`FuzzyDynamics.rnea`, which never forms ``C_hat``.
 
-Online adaptation
------------------
-:meth:`FuzzyDynamics.adapt` is a Slotine-Li style gradient law on the parameters, driven by the
-sliding variable ``s = e' + Lambda e`` (``e = q - q_d``), with ``v_ref = q_d' - Lambda e`` and
-``a_ref = q_d'' - Lambda e'``. The model is linear in its parameters ``p``:
-``Y(q, v, v_ref, a_ref) p = M_hat(q) a_ref + C_hat(q, v) v_ref + g_hat(q)``, and one explicit
-Euler step of ``p' = -Gamma Y^T s`` is taken, with ``Gamma = gain_m I`` on the parameters of
-``M_hat`` (hence also of ``C_hat``) and ``gain_g I`` on those of ``g_hat``, followed by a
-projection of each group onto a ball of radius ``radius_m`` / ``radius_g`` around the offline
-fit, so the parameters stay bounded under persistent disturbance.
+Online adaptation: :meth:`FuzzyDynamics.adapt` (:mod:`dualarm.fuzzy.adaptation`).
 """
 
 from __future__ import annotations
@@ -93,14 +80,7 @@ from dualarm.fuzzy.adaptation import (
 )
 from dualarm.fuzzy.fit import FitOptions, fit_structure
 from dualarm.fuzzy.membership import GaussianGrid
-from dualarm.fuzzy.tables import (
-    EvaluationTables,
-    check_grids,
-    check_terms,
-    int_array,
-    term_inputs,
-    term_sizes,
-)
+from dualarm.fuzzy.tables import EvaluationTables, check_structure, term_inputs, term_sizes
 
 __all__ = ["DynamicsModel", "DynamicsTerms", "FitReport", "FuzzyDynamics"]
 
@@ -146,19 +126,10 @@ class FuzzyDynamics:
         fit_report: FitReport | None = None,
     ) -> None:
         grids = tuple(grids)
-        r = check_grids(grids)
-        n = len(grids)
-        elements = int_array(mass_elements, "mass_elements", 2)
-        if elements.size and (
-            np.any(elements < 0) or np.any(elements >= n) or np.any(elements[:, 0] > elements[:, 1])
-        ):
-            raise ConfigError(f"mass_elements must hold pairs (j, k) with 0 <= j <= k < {n}")
-        if np.unique(elements, axis=0).shape[0] != elements.shape[0]:
-            raise ConfigError("mass_elements must not repeat an element")
-        m_terms = int_array(mass_terms, "mass_terms", 3)
-        g_terms = int_array(gravity_terms, "gravity_terms", 3)
-        check_terms(m_terms, "mass_terms", elements.shape[0], n)
-        check_terms(g_terms, "gravity_terms", n, n)
+        elements, m_terms, g_terms = check_structure(
+            grids, mass_elements, mass_terms, gravity_terms
+        )
+        n, r = len(grids), grids[0].size
         n_par = int(
             term_sizes(m_terms, r).sum() + elements.shape[0] + term_sizes(g_terms, r).sum() + n
         )
@@ -288,19 +259,6 @@ class FuzzyDynamics:
         out: NDArray[np.float64] = cache[2]
         return out, cache
 
-    def _dmass(self, out: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``dfull[j, k, p] = d M_hat_jk / d q_p``, shape (nv, nv, nv)."""
-        t = self._tables
-        return out[t.deriv].reshape(-1, self._n)[t.sym]
-
-    def _coriolis(self, out: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        dfull = self._dmass(out)
-        c = v @ dfull  # c[j, k] = sum_i dM_ji/dq_k v_i = ((dM/dq_k) v)_j
-        c -= c.T.copy()
-        c += dfull @ v  # dM/dt
-        c *= 0.5
-        return c
-
     def mass_matrix(self, q: Any) -> NDArray[np.float64]:
         """Fuzzy inertia matrix ``M_hat(q)`` [kg m^2], shape (nv, nv), symmetric.
 
@@ -322,7 +280,7 @@ class FuzzyDynamics:
     def mass_matrix_derivative(self, q: Any) -> NDArray[np.float64]:
         """``dM_hat/dq``: array (nv, nv, nv) with ``[j, k, p] = d M_hat_jk / d q_p``."""
         out, _ = self._evaluated(self._vector(q, "q"))
-        return self._dmass(out)
+        return self._tables.mass_derivative(out)
 
     def coriolis_matrix(self, q: Any, v: Any) -> NDArray[np.float64]:
         """Christoffel Coriolis matrix of ``M_hat``: ``C_hat(q, v)`` [kg m^2/s], (nv, nv).
@@ -335,7 +293,7 @@ class FuzzyDynamics:
             v: joint velocities [rad/s], shape (nv,).
         """
         out, _ = self._evaluated(self._vector(q, "q"))
-        return self._coriolis(out, self._vector(v, "v"))
+        return self._tables.coriolis(out, self._vector(v, "v"))
 
     def evaluate(self, q: Any, v: Any) -> DynamicsTerms:
         """``M_hat(q)``, ``C_hat(q, v)`` and ``g_hat(q)`` together.
@@ -347,7 +305,7 @@ class FuzzyDynamics:
         out, _ = self._evaluated(self._vector(q, "q"))
         t = self._tables
         return DynamicsTerms(
-            out[t.sym], self._coriolis(out, self._vector(v, "v")), out[t.gravity].copy()
+            out[t.sym], t.coriolis(out, self._vector(v, "v")), out[t.gravity].copy()
         )
 
     def rnea(
@@ -367,16 +325,7 @@ class FuzzyDynamics:
             a: joint accelerations [rad/s^2], likewise.
         """
         t = self._tables
-        out = t.evaluate(t.features(q))
-        deriv = out[t.deriv].reshape(-1, self._n)  # row e: dM_e/dq; the last row is zero
-        quad = v.take(t.elem_j)
-        quad *= v.take(t.elem_k)
-        quad *= t.half_weight
-        tau: NDArray[np.float64] = out.take(t.sym).dot(a)
-        tau += deriv.dot(v).take(t.sym).dot(v)
-        tau -= quad.dot(deriv)
-        tau += out[t.gravity]
-        return tau
+        return t.inverse_dynamics(t.evaluate(t.features(q)), v, a)
 
     # -- adaptation -----------------------------------------------------------------------
 
@@ -394,21 +343,13 @@ class FuzzyDynamics:
         radius_g: float = math.inf,
         radius_m: float = math.inf,
     ) -> None:
-        """One step of the gradient adaptation law, in place.
+        """One step of the gradient adaptation law, in place (see :mod:`dualarm.fuzzy.adaptation`).
 
-        With the model linear in its parameters ``p``,
-        ``Y p = M_hat(q) a_ref + C_hat(q, v) v_ref + g_hat(q)``, the step is
-
-            p <- p - dt Gamma Y^T s,   Gamma = diag(gain_m I_m, gain_g I_g),
-
-        followed by projection of the ``M_hat`` and ``g_hat`` parameter groups onto balls of
-        radius ``radius_m`` and ``radius_g`` (Euclidean norm) around the offline fit. With
-        ``e = q - q_d``, ``s = e' + Lambda e``, ``v_ref = q_d' - Lambda e`` and
-        ``a_ref = q_d'' - Lambda e'``, this is the Slotine-Li law for ``tau = Y p - K s``.
-        Terms whose inputs are None are left out: with only ``q`` and ``s`` it adapts
-        ``g_hat`` alone, ``p_g' = -gain_g zeta_g(q)^T s`` (``zeta_g`` the gravity bases).
-
-        Large ``gain_m`` or ``radius_m`` can make ``M_hat`` indefinite; keep the M ball small.
+        ``p <- p - dt Gamma Y^T s`` with ``Gamma = diag(gain_m I_m, gain_g I_g)``, then the
+        ``M_hat`` and ``g_hat`` parameter groups are projected onto balls of radius
+        ``radius_m`` and ``radius_g`` around the offline fit. Terms whose inputs are None are
+        left out: with only ``q`` and ``s`` it adapts ``g_hat`` alone. Large ``gain_m`` or
+        ``radius_m`` can make ``M_hat`` indefinite; keep the M ball small.
 
         Args:
             q: joint positions [rad], shape (nv,).

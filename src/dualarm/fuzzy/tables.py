@@ -34,6 +34,7 @@ __all__ = [
     "EvaluationTables",
     "SparseTable",
     "check_grids",
+    "check_structure",
     "check_terms",
     "int_array",
     "term_inputs",
@@ -90,6 +91,30 @@ def check_grids(grids: tuple[GaussianGrid, ...]) -> int:
                 f"grids[{i}] has {g.size} memberships; every joint needs {r} (as grids[0])"
             )
     return r
+
+
+def check_structure(
+    grids: tuple[GaussianGrid, ...], mass_elements: Any, mass_terms: Any, gravity_terms: Any
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]:
+    """The validated ``(mass_elements, mass_terms, gravity_terms)`` of a FuzzyDynamics.
+
+    Raises:
+        ConfigError: naming what is wrong (see the FuzzyDynamics class docstring for the form).
+    """
+    check_grids(grids)
+    n = len(grids)
+    elements = int_array(mass_elements, "mass_elements", 2)
+    if elements.size and (
+        np.any(elements < 0) or np.any(elements >= n) or np.any(elements[:, 0] > elements[:, 1])
+    ):
+        raise ConfigError(f"mass_elements must hold pairs (j, k) with 0 <= j <= k < {n}")
+    if np.unique(elements, axis=0).shape[0] != elements.shape[0]:
+        raise ConfigError("mass_elements must not repeat an element")
+    m_terms = int_array(mass_terms, "mass_terms", 3)
+    g_terms = int_array(gravity_terms, "gravity_terms", 3)
+    check_terms(m_terms, "mass_terms", elements.shape[0], n)
+    check_terms(g_terms, "gravity_terms", n, n)
+    return elements, m_terms, g_terms
 
 
 def _entries(
@@ -359,3 +384,35 @@ class EvaluationTables:
             k = self._block_size
             _bsr_matvec(n_rows, n_cols // k, 1, k, m.indptr, m.indices, self._data, features, out)
         return out
+
+    def mass_derivative(self, out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``dfull[j, k, p] = d M_hat_jk / d q_p``, shape (nv, nv, nv), from ``out``."""
+        return out[self.deriv].reshape(-1, self.sym.shape[0])[self.sym]
+
+    def coriolis(self, out: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The Christoffel ``C_hat(q, v)`` (nv, nv) from ``out`` at q and the velocities v."""
+        dfull = self.mass_derivative(out)
+        c = v @ dfull  # c[j, k] = sum_i dM_ji/dq_k v_i = ((dM/dq_k) v)_j
+        c -= c.T.copy()
+        c += dfull @ v  # dM/dt
+        c *= 0.5
+        return c
+
+    def inverse_dynamics(
+        self, out: NDArray[np.float64], v: NDArray[np.float64], a: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``M_hat a + C_hat v + g_hat`` from ``out`` at q, without forming ``C_hat``.
+
+        With the element derivatives ``D[e, p] = dM_hat_e / dq_p``,
+        ``C_hat v = (dM_hat/dt) v - 1/2 (v^T (dM_hat/dq_p) v)_p`` and
+        ``dM_hat/dt = sum_p D_p v_p``.
+        """
+        deriv = out[self.deriv].reshape(-1, v.shape[0])  # row e: dM_e/dq; the last row is zero
+        quad = v.take(self.elem_j)
+        quad *= v.take(self.elem_k)
+        quad *= self.half_weight
+        tau: NDArray[np.float64] = out.take(self.sym).dot(a)
+        tau += deriv.dot(v).take(self.sym).dot(v)
+        tau -= quad.dot(deriv)
+        tau += out[self.gravity]
+        return tau
