@@ -85,7 +85,7 @@ def saturate(
     return limited, limited != tau
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, init=False)
 class ControlInfo:
     """What one :meth:`Controller.compute` call did (the simulation loop records it).
 
@@ -100,6 +100,19 @@ class ControlInfo:
     saturated: NDArray[np.bool_]
     accel_limited: NDArray[np.bool_]
     s: NDArray[np.float64] | None = None
+
+    def __init__(
+        self,
+        saturated: NDArray[np.bool_],
+        accel_limited: NDArray[np.bool_],
+        s: NDArray[np.float64] | None = None,
+    ) -> None:
+        # one record per control step: fill the instance dict directly, which skips the
+        # frozen dataclass's object.__setattr__ per field (half the construction time)
+        fields = self.__dict__
+        fields["saturated"] = saturated
+        fields["accel_limited"] = accel_limited
+        fields["s"] = s
 
 
 def torque_function(model: DynamicsModel) -> TorqueFunction:
@@ -245,14 +258,15 @@ class Controller(ABC):
         tau, self.info = self._compute(q, v, q_d, v_d, a_d)  # type: ignore[arg-type]
         return tau
 
-    def _plain_finite(self, *inputs: ArrayLike) -> bool:
+    def _plain_finite(
+        self, q: ArrayLike, v: ArrayLike, q_d: ArrayLike, v_d: ArrayLike, a_d: ArrayLike
+    ) -> bool:
         """Whether the inputs are finite float arrays of shape (nv,), used as they are.
 
         The 1 kHz check: no copies, and three dot products instead of a scan of every entry
         (a dot product is not finite when a factor has a non-finite entry; one that overflows
         only sends the inputs through :meth:`_validated`).
         """
-        q, v, q_d, v_d, a_d = inputs
         nd = np.ndarray
         if not (type(q) is nd and type(v) is nd and type(q_d) is nd and type(v_d) is nd):
             return False
