@@ -344,3 +344,21 @@ def test_composite_configurations_off_the_fast_step(sda10, sda10_dyn):
                    {"sigma": 0.1}, {"sync_gain": 2.0}, {"compensation": False}):  # fmt: skip
         ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, **kwargs)
         assert ctrl._fast_governor is None
+
+
+# ------------------------------------------------------------------------------ input check
+def test_inputs_other_than_float_arrays_are_converted(sda10):
+    a = make_controller("computed_torque", sda10, DT)
+    b = make_controller("computed_torque", sda10, DT)
+    q = sda10.pose("ready")
+    z = np.zeros(sda10.nv)
+    ints = np.arange(sda10.nv) % 3 - 1
+    expected = a.compute(0.0, q, ints.astype(float), q, z, ints.astype(float))
+    assert np.array_equal(b.compute(0.0, list(q), ints, tuple(q), list(z), ints), expected)
+    # finite but huge: the quick dot-product check overflows, the full check passes them
+    huge = np.full(sda10.nv, 1e200)
+    assert np.all(np.isfinite(a.compute(0.0, q, z, q, huge, huge)))
+    with pytest.raises(da.ConfigError, match="a_d must be finite; entry 2 is inf"):
+        bad = z.copy()
+        bad[2] = np.inf
+        a.compute(0.0, q, z, q, z, bad)

@@ -258,25 +258,22 @@ class Controller(ABC):
         tau, self.info = self._compute(q, v, q_d, v_d, a_d)  # type: ignore[arg-type]
         return tau
 
-    def _plain_finite(
-        self, q: ArrayLike, v: ArrayLike, q_d: ArrayLike, v_d: ArrayLike, a_d: ArrayLike
-    ) -> bool:
+    def _plain_finite(self, q: Any, v: Any, q_d: Any, v_d: Any, a_d: Any) -> bool:
         """Whether the inputs are finite float arrays of shape (nv,), used as they are.
 
         The 1 kHz check: no copies, and three dot products instead of a scan of every entry
         (a dot product is not finite when a factor has a non-finite entry; one that overflows
-        only sends the inputs through :meth:`_validated`).
+        only sends the inputs through :meth:`_validated`). Anything else (lists, integers, a
+        wrong shape) goes through :meth:`_validated` too.
         """
-        nd = np.ndarray
-        if not (type(q) is nd and type(v) is nd and type(q_d) is nd and type(v_d) is nd):
+        try:
+            if not (q.dtype is v.dtype is q_d.dtype is v_d.dtype is a_d.dtype is _F8):
+                return False
+            if not (q.shape == v.shape == q_d.shape == v_d.shape == a_d.shape == self._shape):
+                return False
+            return math.isfinite(q.dot(v) + q_d.dot(v_d) + a_d.dot(a_d))
+        except (AttributeError, RuntimeWarning):  # not arrays; an overflow raised as an error
             return False
-        if type(a_d) is not nd or not (q.dtype is v.dtype is q_d.dtype is v_d.dtype is _F8):
-            return False
-        if a_d.dtype is not _F8 or not (q.shape == v.shape == q_d.shape == v_d.shape):
-            return False
-        if a_d.shape != q.shape or q.shape != self._shape:
-            return False
-        return math.isfinite(q.dot(v) + q_d.dot(v_d) + a_d.dot(a_d))
 
     def _validated(self, *inputs: ArrayLike) -> NDArray[np.float64]:
         """The inputs as float rows of one array (5, nv), or ConfigError naming the bad one."""
