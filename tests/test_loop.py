@@ -206,3 +206,31 @@ def test_every_registered_task_meets_the_protocol():
         assert isinstance(task, Task)
         assert task.q0.shape == (task.robot.nv,)
         np.testing.assert_allclose(task.reference.sample(0.0).q, task.q0, atol=1e-9)
+
+
+class InfoLog(Hook):
+    def __init__(self):
+        self.limited = []
+
+    def on_step(self, episode, step):
+        if step.phase == "run":
+            self.limited.append(episode.controller.info.accel_limited.copy())
+
+
+def test_the_governors_activity_is_recorded_every_step():
+    """res.accel_limited is ctrl.info.accel_limited of each step: here, at the limit, it acts."""
+    scn = load_scenario("paper-nominal").with_overrides(
+        {
+            "task.waypoints": [[0.85, 0.0, 0.80, 0, 0, 0], [0.85, 0.0, 0.95, 0, 0, 0]],
+            "task.dwell_s": [0.2, 0.3],
+            "task.segment_duration_s": None,  # as fast as the planner allows
+            "planner.accel_scale": 1.0,
+            "timing.settle_s": 0.2,
+        }
+    )
+    task = build_task(scn)
+    log = InfoLog()
+    res = da.simulate(scn, "composite", task=task, hooks=[log])
+    np.testing.assert_array_equal(res.accel_limited, np.array(log.limited))
+    assert res.accel_limited.any()  # the reference at a_max leaves no room: it acts
+    assert not da.simulate(scn, "pid", task=task).accel_limited.any()  # PID has no governor

@@ -50,6 +50,7 @@ def make_result(n_steps=10, **series):
         a=zeros,
         tau=zeros,
         tau_saturated=np.zeros((n_steps, nv), dtype=bool),
+        accel_limited=np.zeros((n_steps, nv), dtype=bool),
         q_ref=zeros,
         v_ref=zeros,
         a_ref=zeros,

@@ -28,6 +28,7 @@ def make_result(n_steps=50, rng=None, **overrides):
         a=rng.normal(size=(n_steps, nv)),
         tau=rng.normal(size=(n_steps, nv)),
         tau_saturated=rng.random((n_steps, nv)) < 0.2,
+        accel_limited=rng.random((n_steps, nv)) < 0.1,
         q_ref=rng.normal(size=(n_steps, nv)),
         v_ref=rng.normal(size=(n_steps, nv)),
         a_ref=rng.normal(size=(n_steps, nv)),
@@ -261,8 +262,8 @@ def test_parquet_layout(tmp_path):
     table = pq.read_table(path)
     cols = table.column_names
     assert cols[0] == "t"
-    joint_series = ("q", "v", "a", "tau", "tau_saturated", "q_ref", "v_ref", "a_ref", "q_meas",
-                    "v_meas")  # fmt: skip
+    joint_series = ("q", "v", "a", "tau", "tau_saturated", "accel_limited", "q_ref", "v_ref",
+                    "a_ref", "q_meas", "v_meas")  # fmt: skip
     for key in joint_series:
         for name in NAMES:
             assert f"{key}__{name}" in cols
@@ -273,8 +274,9 @@ def test_parquet_layout(tmp_path):
         f"wrench_left__{s}" for s in WRENCH_COLUMNS
     ]
     assert {"tool_pos_left__x", "tool_pos_right__z", "compute_time_s"} <= set(cols)
-    assert len(cols) == 1 + 10 * 5 + 7 + 3 + 3 + 6 + 6 + 1
+    assert len(cols) == 1 + 11 * 5 + 7 + 3 + 3 + 6 + 6 + 1
     assert table.schema.field("tau_saturated__l1").type == pa.bool_()
+    assert table.schema.field("accel_limited__r2").type == pa.bool_()
     np.testing.assert_array_equal(table.column("q__r1").to_numpy(), res.q[:, 2])
     np.testing.assert_array_equal(
         table.column("wrench_right__mz").to_numpy(), res.channels["wrench_right"][:, 5]

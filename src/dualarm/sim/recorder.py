@@ -36,7 +36,8 @@ class Recorder(Hook):
         q, v, a = episode.plant.joint_views()
         self._rows.append(
             (q.copy(), v.copy(), a.copy(), np.array(step.tau), step.q_meas, step.v_meas,
-             episode.controller.info.saturated, step.compute_s, step.channels)
+             episode.controller.info.saturated, step.compute_s, step.channels,
+             episode.controller.info.accel_limited)
         )  # fmt: skip
 
     def _stacked(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -48,6 +49,9 @@ class Recorder(Hook):
             )
         series["tau_saturated"] = (
             np.array([r[6] for r in self._rows], dtype=bool) if n else np.zeros((0, nv), bool)
+        )
+        series["accel_limited"] = (
+            np.array([r[9] for r in self._rows], dtype=bool) if n else np.zeros((0, nv), bool)
         )
         series["compute_time_s"] = np.array([r[7] for r in self._rows], dtype=float)
         channels = {

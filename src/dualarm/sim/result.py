@@ -7,7 +7,8 @@ Parquet round trip gives back equal dicts).
 File layout written by :meth:`SimResult.to_parquet` (one Parquet file):
 
 - columns, one per scalar series, float64 unless noted, in this order:
-  ``t``; for each of ``q``, ``v``, ``a``, ``tau``, ``tau_saturated`` (bool), ``q_ref``,
+  ``t``; for each of ``q``, ``v``, ``a``, ``tau``, ``tau_saturated`` (bool),
+  ``accel_limited`` (bool), ``q_ref``,
   ``v_ref``, ``a_ref``, ``q_meas``, ``v_meas`` the columns ``<field>__<joint name>`` in joint
   order; for each task channel ``<channel>__<column>`` (e.g. ``box_pose__x``, as the task
   names its columns); ``compute_time_s``.
@@ -60,8 +61,10 @@ WRENCH_COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
 
 # Per-joint series, (T, nv), in file column order.
 _JOINT_SERIES = (
-    "q", "v", "a", "tau", "tau_saturated", "q_ref", "v_ref", "a_ref", "q_meas", "v_meas",
+    "q", "v", "a", "tau", "tau_saturated", "accel_limited", "q_ref", "v_ref", "a_ref", "q_meas",
+    "v_meas",
 )  # fmt: skip
+_BOOL_SERIES = ("tau_saturated", "accel_limited")
 _SEP = "__"
 _META_PREFIX = "dualarm."
 _FORMAT_NAME = "dualarm.SimResult"
@@ -95,6 +98,8 @@ class SimResult:
         a: the plant's true joint acceleration (MuJoCo ``qacc``) [rad/s^2 or m/s^2], (T, nv).
         tau: commanded joint torque [N m or N], shape (T, nv).
         tau_saturated: True where the command was clipped at +-tau_max, bool, shape (T, nv).
+        accel_limited: True where the controller's acceleration governor held the joint back
+            (``Controller.info.accel_limited``; all False without a governor), bool, (T, nv).
         q_ref: reference position [rad or m], shape (T, nv).
         v_ref: reference velocity [rad/s or m/s], shape (T, nv).
         a_ref: reference acceleration [rad/s^2 or m/s^2], shape (T, nv).
@@ -131,6 +136,7 @@ class SimResult:
     a: NDArray[np.float64]
     tau: NDArray[np.float64]
     tau_saturated: NDArray[np.bool_]
+    accel_limited: NDArray[np.bool_]
     q_ref: NDArray[np.float64]
     v_ref: NDArray[np.float64]
     a_ref: NDArray[np.float64]
@@ -162,7 +168,7 @@ class SimResult:
         n_steps = t.shape[0]
         arrays: dict[str, np.ndarray] = {"t": t}
         for key in _JOINT_SERIES:
-            dtype = bool if key == "tau_saturated" else float
+            dtype = bool if key in _BOOL_SERIES else float
             arrays[key] = _as_array(getattr(self, key), key, dtype, (n_steps, nv), "(T, nv)")
         self._check_channels(n_steps)
         arrays["compute_time_s"] = _as_array(
