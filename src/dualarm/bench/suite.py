@@ -19,6 +19,8 @@ SECTIONS = ("controllers", "planner", "simulation", "sweep")
 """The suite's sections, in the order they run."""
 
 TARGETS: tuple[tuple[str, str, str, float], ...] = (
+    ("composite (nominal) median / rnea", "x", "<=", 10.0),
+    ("composite (fuzzy) median / rnea", "x", "<=", 20.0),
     ("composite (nominal) median", "us", "<=", 60.0),
     ("composite (nominal) p99", "us", "<=", 200.0),
     ("composite (fuzzy) median", "us", "<=", 300.0),
@@ -65,6 +67,8 @@ def _targets(results: Mapping[str, Any]) -> list[dict[str, Any]]:
     sim = results["simulation"]["rows"]
     pid_step, comp_step = _row(sim, "pid (nominal)"), _row(sim, "composite (nominal)")
     values = {
+        "composite (nominal) median / rnea": nominal["ratio_to_rnea"] if nominal else None,
+        "composite (fuzzy) median / rnea": fuzzy["ratio_to_rnea"] if fuzzy else None,
         "composite (nominal) median": nominal["median_us"] if nominal else None,
         "composite (nominal) p99": nominal["p99_us"] if nominal else None,
         "composite (fuzzy) median": fuzzy["median_us"] if fuzzy else None,
