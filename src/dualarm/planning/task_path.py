@@ -228,6 +228,9 @@ def plan_box_path(
     u_fine = np.linspace(0.0, 1.0, _PEAK_SAMPLES)
     unit = BoxPathSegment(0.0, 1.0, CubicSpline(u_knots, u_knots), u_knots, np.empty(0))
     tu, du1, ddu1 = unit.path_parameter(u_fine)  # the T = 1 profile, sampled in time
+    # u'' switches from +4 to -4 at tau = T/2, and the acceleration Q'(u) u'' jumps with it:
+    # the sample there is the right-hand side, so add the left-hand limit
+    tu, du1, ddu1 = np.append(tu, 0.5), np.append(du1, 2.0), np.append(ddu1, 4.0)
     segments, waypoints = [], []
     q = np.asarray(q_seed, dtype=float)
     t = float(dwells[0])

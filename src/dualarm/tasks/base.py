@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol, runtime_checkable
 
 import numpy as np
 from pydantic import StrictStr, field_validator, model_validator
@@ -30,6 +30,7 @@ if TYPE_CHECKING:
     from dualarm.tasks.scenario import Scenario
 
 __all__ = [
+    "MIN_DURATION",
     "JointValues",
     "MotionSection",
     "Stop",
@@ -38,6 +39,9 @@ __all__ = [
     "joint_configuration",
     "named_or_joints",
 ]
+
+MIN_DURATION = "min"
+"""A segment duration that asks for the shortest the planner allows."""
 
 JointValues = StrictStr | tuple[Real, ...]
 """A named robot pose ("ready", "home") or one value per joint [rad or m]."""
@@ -57,20 +61,48 @@ class MotionSection(TaskSection):
     """A task that moves through waypoints, resting at each: the timing fields they share.
 
     Attributes:
-        segment_duration_s: one duration per segment [s], each > 0; None: each segment as fast
-            as the planner allows.
+        segment_duration_s: one duration per segment [s], each > 0 or "min" (the shortest the
+            planner allows at ``[planner] accel_scale``, so the limiting joint's reference
+            reaches ``accel_scale * a_max``, or its velocity limit); a plain "min" means every
+            segment; None: every segment as fast as the planner allows, as "min".
         dwell_s: rest [s] >= 0. A number rests that long at every intermediate waypoint (as
             ``plan_path(dwell=...)``); a list gives the rest at every waypoint (entry 0 before
             the first segment, the last entry holds the final pose at the end).
     """
 
-    segment_duration_s: tuple[PositiveReal, ...] | None = None
+    segment_duration_s: tuple[PositiveReal | Literal["min"], ...] | None = None
     dwell_s: NonNegativeReal | tuple[NonNegativeReal, ...] = 0.5
 
     @property
     def n_waypoints(self) -> int:
         """How many waypoints the task passes through (a subclass's ``waypoints``)."""
         return len(getattr(self, "waypoints", ()))
+
+    @model_validator(mode="before")
+    @classmethod
+    def _min_for_every_segment(cls, data: Any) -> Any:
+        if isinstance(data, Mapping) and data.get("segment_duration_s") == MIN_DURATION:
+            waypoints = data.get("waypoints")
+            if isinstance(waypoints, (list, tuple)) and len(waypoints) >= 2:
+                data = {**data, "segment_duration_s": [MIN_DURATION] * (len(waypoints) - 1)}
+        return data
+
+    @field_validator("segment_duration_s", mode="before")
+    @classmethod
+    def _numbers_or_min(cls, value: Any) -> Any:
+        if isinstance(value, (list, tuple)):
+            for i, item in enumerate(value):
+                if isinstance(item, str) and item != MIN_DURATION:
+                    raise ValueError(
+                        f"entry {i} is {item!r}: each entry is a duration [s] > 0 or "
+                        f"{MIN_DURATION!r}"
+                    )
+        elif isinstance(value, str):
+            raise ValueError(
+                f"must be a list of durations [s] > 0 and/or {MIN_DURATION!r}, or {MIN_DURATION!r} "
+                f"for every segment; got {value!r}"
+            )
+        return value
 
     @field_validator("dwell_s", mode="before")
     @classmethod
@@ -118,12 +150,19 @@ class MotionSection(TaskSection):
     def duration_s(self) -> float | None:
         """Total run time [s]: segment durations plus dwells.
 
-        None when the segments are planned as fast as the limits allow (the length is then
-        known only after planning).
+        None when a segment is planned as fast as the limits allow (the length is then known
+        only after planning).
         """
+        given = self.segment_duration_s
+        if given is None or any(isinstance(d, str) for d in given):
+            return None
+        return float(sum(float(d) for d in given) + sum(self.dwell_per_waypoint_s))
+
+    def planner_durations(self) -> list[float | None] | None:
+        """The segment durations as the planners take them: [s], None for "min"."""
         if self.segment_duration_s is None:
             return None
-        return float(sum(self.segment_duration_s) + sum(self.dwell_per_waypoint_s))
+        return [None if isinstance(d, str) else float(d) for d in self.segment_duration_s]
 
 
 def named_or_joints(value: Any) -> str | tuple[float, ...]:

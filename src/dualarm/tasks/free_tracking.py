@@ -101,9 +101,7 @@ class FreeTrackingTask:
             dwell=dwell if isinstance(dwell, (int, float)) else list(dwell),
             mode=scenario.planner.mode,
             accel_scale=scenario.planner.accel_scale,
-            durations=(
-                None if section.segment_duration_s is None else list(section.segment_duration_s)
-            ),
+            durations=section.planner_durations(),
         )
         return cls(robot, trajectory)
 

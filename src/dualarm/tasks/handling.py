@@ -169,9 +169,7 @@ class HandlingTask:
             robot.limits,
             dwell=dwell if isinstance(dwell, (int, float)) else list(dwell),
             accel_scale=planner.accel_scale,
-            durations=(
-                None if section.segment_duration_s is None else list(section.segment_duration_s)
-            ),
+            durations=section.planner_durations(),
         )
         return cls(
             robot=robot,
