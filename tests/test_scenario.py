@@ -34,6 +34,9 @@ from dualarm.tasks import __all__ as tasks_all
 SHIPPED = (
     "baxter-free-tracking",
     "baxter-handling",
+    "paper-at-limit",
+    "paper-fast-nominal",
+    "paper-fast-vibration",
     "paper-nominal",
     "paper-vibration",
     "sda10-free-tracking",
@@ -97,14 +100,14 @@ def test_every_shipped_scenario_loads(name):
     assert scn.timing.control_dt_s == 0.001
     assert scn.timing.substeps == 2
     assert scn.planner.mode == "min_accel"
-    assert scn.planner.accel_scale == 0.8
+    assert scn.planner.accel_scale == (1.0 if name == "paper-at-limit" else 0.8)
     if scn.robot.name == "sda10":  # one tuned set of gains for every SDA10 scenario
         assert set(scn.controllers) == {"composite", "smc", "pid", "computed_torque"}
         assert scn.controller_params("composite")["gamma"] == 5000.0
         assert scn.controller_params("pid")["omega_n"] == 30.0
     else:
         assert scn.controllers == {}
-    if name in HANDLING:
+    if name in HANDLING or name.startswith("paper-"):
         assert scn.task.kind == "handling"
         assert scn.task.grasp_right is None
     else:
