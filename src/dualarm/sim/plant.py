@@ -30,7 +30,14 @@ from dualarm.errors import ConfigError, SimulationDiverged
 from dualarm.robot.model import RobotModel
 from dualarm.sim.config import MismatchSection, VibrationSection
 
-__all__ = ["STANDARD_GRAVITY", "JointDisturbance", "Plant", "Vibration", "WorldBuilder"]
+__all__ = [
+    "STANDARD_GRAVITY",
+    "JointDisturbance",
+    "Plant",
+    "Vibration",
+    "WorldBuilder",
+    "index_or_slice",
+]
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.81])
 _BLOWUP_WARNINGS = tuple(
@@ -87,7 +94,7 @@ class WorldBuilder(Protocol):
         ...
 
 
-def _index(addresses: list[int]) -> slice | NDArray[np.int_]:
+def index_or_slice(addresses: ArrayLike) -> slice | NDArray[np.int_]:
     """The addresses as a slice when consecutive (indexing gives a view), else an index array."""
     arr = np.asarray(addresses, dtype=int)
     if arr.size and np.array_equal(arr, np.arange(arr[0], arr[0] + arr.size)):
@@ -132,9 +139,9 @@ class Plant:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         model = self.model
-        self._qadr = _index([model.joint(n).qposadr[0] for n in robot.joint_names])
-        self._dofadr = _index([model.joint(n).dofadr[0] for n in robot.joint_names])
-        self._act = _index([model.actuator(f"motor_{n}").id for n in robot.joint_names])
+        self._qadr = index_or_slice([model.joint(n).qposadr[0] for n in robot.joint_names])
+        self._dofadr = index_or_slice([model.joint(n).dofadr[0] for n in robot.joint_names])
+        self._act = index_or_slice([model.actuator(f"motor_{n}").id for n in robot.joint_names])
         self._scaled_bodies = np.array(
             [
                 b
@@ -260,12 +267,6 @@ class Plant:
         data = self.data
         return data.qpos[self._qadr], data.qvel[self._dofadr], data.qacc[self._dofadr]
 
-    def set_joint_state(self, q: ArrayLike, v: ArrayLike | None = None) -> None:
-        """Put the robot at ``q`` (and ``v``, default rest) and recompute the derived state."""
-        self.data.qpos[self._qadr] = q
-        self.data.qvel[self._dofadr] = 0.0 if v is None else v
-        mujoco.mj_forward(self.model, self.data)
-
     def step(self, tau: NDArray[np.float64], n_substeps: int) -> None:
         """Hold ``tau`` [N m] for ``n_substeps`` physics steps.
 
@@ -276,15 +277,10 @@ class Plant:
         """
         model, data = self.model, self.data
         data.ctrl[self._act] = tau
-        vib = self.vibration
-        mj_step = mujoco.mj_step
-        if self.joint_disturbance is not None:
+        if self.vibration.amplitude_mps2 > 0.0 or self.joint_disturbance is not None:
             self._disturbed_substeps(n_substeps)
-        elif vib.amplitude_mps2 > 0.0:
-            for _ in range(n_substeps):
-                model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
-                mj_step(model, data)
         else:
+            mj_step = mujoco.mj_step
             for _ in range(n_substeps):
                 mj_step(model, data)
         number = data.warning.number
@@ -299,16 +295,20 @@ class Plant:
             self._raise_fast(v)
 
     def _disturbed_substeps(self, n_substeps: int) -> None:
-        """Physics steps with :attr:`joint_disturbance` evaluated at the start of each."""
+        """Physics steps with the vibration's gravity and the joint disturbance applied.
+
+        Both are evaluated at the start of each physics step.
+        """
         model, data, vib = self.model, self.data, self.vibration
+        shaking = vib.amplitude_mps2 > 0.0
         disturbance = self.joint_disturbance
-        assert disturbance is not None
         for _ in range(n_substeps):
-            if vib.amplitude_mps2 > 0.0:
+            if shaking:
                 model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
-            data.qfrc_applied[self._dofadr] = disturbance(
-                float(data.time), data.qpos[self._qadr], data.qvel[self._dofadr]
-            )
+            if disturbance is not None:
+                data.qfrc_applied[self._dofadr] = disturbance(
+                    float(data.time), data.qpos[self._qadr], data.qvel[self._dofadr]
+                )
             mujoco.mj_step(model, data)
 
     def _raise_blowup(self, tau: NDArray[np.float64]) -> None:

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
+from dualarm.sim.plant import index_or_slice
 
 __all__ = ["BOX_BODY", "BoxSpec", "WeldedBox", "add_welded_box", "quat_from_matrix"]
 
@@ -135,12 +136,6 @@ def add_welded_box(  # noqa: PLR0913 - the box, where it is held, and how stiffl
         )
 
 
-def _rows_index(rows: NDArray[np.int_]) -> slice | NDArray[np.int_]:
-    if rows.size and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.size)):
-        return slice(int(rows[0]), int(rows[0]) + int(rows.size))
-    return rows
-
-
 class WeldedBox:
     """Reads the welded box of a compiled plant: pose, grasp points, weld wrenches.
 
@@ -162,7 +157,7 @@ class WeldedBox:
         self._qpos = int(joint.qposadr[0])
         self.tool_ids = {s: model.body(robot.tool_frames[s]).id for s in SIDES}
         self._eq_ids = {s: model.equality(f"weld_{s}").id for s in SIDES}
-        self._rows: dict[str, slice | NDArray[np.int_]] = {}
+        self._rows: slice | NDArray[np.int_] = slice(0, 0)
         self._rows_key: int | None = None
 
     def place_on_left_tool(self, data: mujoco.MjData) -> None:
@@ -180,59 +175,42 @@ class WeldedBox:
         """4x4 world pose of the box."""
         return _body_pose(self.model, data, BOX_BODY)
 
-    def _weld_rows(self, data: mujoco.MjData) -> dict[str, slice | NDArray[np.int_]]:
-        """Constraint rows of each weld, found again only when the equality rows change.
+    def _weld_rows(self, data: mujoco.MjData) -> slice | NDArray[np.int_]:
+        """The constraint rows of the left weld, then the right's (6 each).
 
-        MuJoCo puts the equality rows first in its constraint order, so their count
-        (``data.ne``) is all that can move them; each weld's rows are a slice when consecutive.
+        Found again only when the equality rows change: MuJoCo puts the equality rows first
+        in its constraint order, so their count (``data.ne``) is all that can move them. The
+        rows are a slice when consecutive.
+
+        Raises:
+            RuntimeError: a weld does not have its 6 rows (it is not active).
         """
         key = int(data.ne)
         if self._rows_key != key:
             n = int(data.nefc)
             ids, types = data.efc_id[:n], data.efc_type[:n]
             eq_rows = types == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-            self._rows = {
-                side: _rows_index(np.flatnonzero(eq_rows & (ids == eq)))
-                for side, eq in self._eq_ids.items()
-            }
+            rows = [np.flatnonzero(eq_rows & (ids == self._eq_ids[side])) for side in SIDES]
+            if any(r.size != 6 for r in rows):
+                raise RuntimeError(
+                    f"the box welds have {[r.size for r in rows]} constraint rows; each needs 6"
+                )
+            self._rows = index_or_slice(np.concatenate(rows))
             self._rows_key = key
         return self._rows
 
     def wrench_pair(self, data: mujoco.MjData) -> NDArray[np.float64]:
-        """The left then the right weld's wrench on the box, shape (2, 6) (see :meth:`wrenches`).
+        """The wrench each weld exerts on the box: left then right, shape (2, 6).
 
-        When the two welds' rows are consecutive, left then right (MuJoCo's usual layout), both
-        are mapped in one step.
+        World frame, about the box origin [N, N m]: the weld's constraint forces mapped
+        through its Jacobian onto the box's free joint, the linear part in the world frame and
+        the angular part (MuJoCo: box frame) rotated to the world.
         """
         rows = self._weld_rows(data)
-        left, right = rows["left"], rows["right"]
-        if not (isinstance(left, slice) and isinstance(right, slice) and left.stop == right.start
-                and left.stop - left.start == 6 and right.stop - right.start == 6):  # fmt: skip
-            w = self.wrenches(data)
-            return np.stack([w["left"], w["right"]])
         nv = self.model.nv
-        n = data.nefc
         dof = self._dof
-        block = data.efc_J[: n * nv].reshape(n, nv)[left.start : right.stop, dof : dof + 6]
-        force = data.efc_force[left.start : right.stop]
+        block = data.efc_J[: data.nefc * nv].reshape(-1, nv)[rows, dof : dof + 6]
+        force = data.efc_force[rows]
         gen = np.matmul(force.reshape(2, 1, 6), block.reshape(2, 6, 6)).reshape(2, 6)
         gen[:, 3:] = gen[:, 3:] @ data.xmat[self.body_id].reshape(3, 3).T
         return gen
-
-    def wrenches(self, data: mujoco.MjData) -> dict[str, NDArray[np.float64]]:
-        """Wrench each weld exerts on the box, world frame, about the box origin [N, N m].
-
-        The weld's constraint forces mapped through its Jacobian onto the box's free joint:
-        linear part in the world frame, angular part (MuJoCo: box frame) rotated to the world.
-        """
-        nv = self.model.nv
-        n = data.nefc
-        rot = data.xmat[self.body_id].reshape(3, 3)
-        jac = data.efc_J[: n * nv].reshape(n, nv)
-        force = data.efc_force
-        dof = self._dof
-        out = {}
-        for side, rows in self._weld_rows(data).items():
-            gen = jac[rows, dof : dof + 6].T @ force[rows]
-            out[side] = np.concatenate([gen[:3], rot @ gen[3:]])
-        return out
