@@ -57,14 +57,24 @@ class BoxPathSegment:
         self, tau: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """u, u', u'' at local times tau in [0, T] (triangle: +4/T^2 then -4/T^2)."""
-        big_t = self.duration
-        h = 0.5 * big_t
-        acc = 4.0 / big_t**2
-        first = tau < h
-        u = np.where(first, 0.5 * acc * tau**2, 1.0 - 0.5 * acc * (big_t - tau) ** 2)
-        du = np.where(first, acc * tau, acc * (big_t - tau))
-        ddu = np.where(first, acc, -acc)
-        return u, du, ddu
+        return _time_law(tau, self.duration)
+
+
+def _time_law(
+    tau: NDArray[np.float64], big_t: float, left: bool = False
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """u, u', u'' of a segment of duration T at local times tau in [0, T].
+
+    u'' is +4/T^2 before T/2 and -4/T^2 after; at T/2 itself it is the right-hand value
+    (-4/T^2), or with ``left`` the left-hand one (+4/T^2).
+    """
+    h = 0.5 * big_t
+    acc = 4.0 / big_t**2
+    first = tau <= h if left else tau < h
+    u = np.where(first, 0.5 * acc * tau**2, 1.0 - 0.5 * acc * (big_t - tau) ** 2)
+    du = np.where(first, acc * tau, acc * (big_t - tau))
+    ddu = np.where(first, acc, -acc)
+    return u, du, ddu
 
 
 @dataclass(frozen=True, eq=False)
@@ -225,12 +235,11 @@ def plan_box_path(
     u_knots = np.linspace(0.0, 1.0, n_knots)
     a_lim = accel_scale * np.asarray(limits.a_max)
     v_lim = np.asarray(limits.v_max)
-    u_fine = np.linspace(0.0, 1.0, _PEAK_SAMPLES)
-    unit = BoxPathSegment(0.0, 1.0, CubicSpline(u_knots, u_knots), u_knots, np.empty(0))
-    tu, du1, ddu1 = unit.path_parameter(u_fine)  # the T = 1 profile, sampled in time
-    # u'' switches from +4 to -4 at tau = T/2, and the acceleration Q'(u) u'' jumps with it:
-    # the sample there is the right-hand side, so add the left-hand limit
-    tu, du1, ddu1 = np.append(tu, 0.5), np.append(du1, 2.0), np.append(ddu1, 4.0)
+    # the T = 1 profile, sampled in time; u'' switches from +4 to -4 at tau = 1/2, and the
+    # acceleration Q'(u) u'' jumps with it, so both sides of the switch are samples
+    right = _time_law(np.linspace(0.0, 1.0, _PEAK_SAMPLES), 1.0)
+    left = _time_law(np.array([0.5]), 1.0, left=True)
+    tu, du1, ddu1 = (np.concatenate(pair) for pair in zip(right, left))
     segments, waypoints = [], []
     q = np.asarray(q_seed, dtype=float)
     t = float(dwells[0])
