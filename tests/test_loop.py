@@ -234,3 +234,10 @@ def test_the_governors_activity_is_recorded_every_step():
     np.testing.assert_array_equal(res.accel_limited, np.array(log.limited))
     assert res.accel_limited.any()  # the reference at a_max leaves no room: it acts
     assert not da.simulate(scn, "pid", task=task).accel_limited.any()  # PID has no governor
+
+
+def test_a_task_built_from_another_kind_of_scenario_is_a_config_error():
+    with pytest.raises(da.ConfigError, match=r"HandlingTask needs \[task\] kind = 'handling'"):
+        HandlingTask.from_scenario(load_scenario("sda10-free-tracking"))
+    with pytest.raises(da.ConfigError, match=r"needs \[task\] kind = 'free_tracking'"):
+        FreeTrackingTask.from_scenario(load_scenario("paper-nominal"))

@@ -50,8 +50,10 @@ class Hook:
     """Something that watches the loop: override any of the three methods.
 
     ``on_step`` sees every control step, the settle phase included (``step.phase``). A hook
-    may end the run early with ``episode.request_stop(Stop(...))``. A hook that raises stops
-    the run with a :class:`~dualarm.errors.HookError` naming the hook, the step and the error.
+    may report an event with ``episode.request_stop(Stop(...))``: it is recorded like a
+    safety event, and ends the run when the safety rules stop on events. A hook that raises
+    stops the run with a :class:`~dualarm.errors.HookError` naming the hook, the step and the
+    error.
     """
 
     def on_reset(self, episode: Episode) -> None:

@@ -147,6 +147,11 @@ class Episode:
         return self._stopped or self.k >= self.n_steps
 
     @property
+    def last_t_s(self) -> float:
+        """Time of the last recorded step taken [s] (0 before the first)."""
+        return float(self.t_grid[min(max(self.k - 1, 0), self.n_steps - 1)])
+
+    @property
     def completed(self) -> bool:
         """Whether every step of the record was taken (no stop)."""
         return self.k >= self.n_steps and not self._stopped
@@ -172,11 +177,15 @@ class Episode:
         self._is_reset = True
 
     def request_stop(self, stop: Stop) -> None:
-        """Record a safety or task event; end the episode if the safety rules say so."""
+        """Record a safety or task event (the first is kept in ``safety_event``).
+
+        The episode ends there when its safety rules stop on events (``safety.stop``, as
+        ``simulate(..., stop_on_safety=True)``); otherwise the run goes on.
+        """
         if self.safety_event is None:
             self.safety_event = {
                 "reason": stop.reason,
-                "t": float(self.t_grid[min(max(self.k - 1, 0), self.n_steps - 1)]),
+                "t": self.last_t_s,
                 "joint": stop.where,
                 "value": float(stop.value),
             }
@@ -226,8 +235,7 @@ def _hook_error(hook: Hook, method: str, episode: Episode, exc: Exception) -> Ho
     at = f"step {episode.k - 1}" if method == "on_step" else method
     return HookError(
         f"hook {type(hook).__name__}.{method} raised {type(exc).__name__} at {at} "
-        f"(t = {float(episode.t_grid[min(max(episode.k - 1, 0), episode.n_steps - 1)]):.4f} s): "
-        f"{exc}"
+        f"(t = {episode.last_t_s:.4f} s): {exc}"
     )
 
 

@@ -15,6 +15,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Recorder"]
 
+_FIELDS = ("q", "v", "a", "tau", "q_meas", "v_meas", "tau_saturated", "accel_limited",
+           "compute_time_s", "channels")  # fmt: skip
+
 
 class Recorder(Hook):
     """Records every step of the run phase into arrays and builds the :class:`SimResult`.
@@ -25,8 +28,8 @@ class Recorder(Hook):
     def __init__(self, episode: Episode) -> None:
         self._nv = episode.plant.robot.nv
         self._columns = {k: tuple(v) for k, v in episode.task.channels.items()}
-        # one tuple per recorded step, stacked into arrays once at the end: appending is
-        # cheaper on the 1 kHz path than writing a dozen array rows
+        # one tuple per recorded step (in _FIELDS order), stacked into arrays once at the end:
+        # appending is cheaper on the 1 kHz path than writing a dozen array rows
         self._rows: list[tuple[Any, ...]] = []
 
     def on_step(self, episode: Episode, step: Step) -> None:
@@ -34,30 +37,26 @@ class Recorder(Hook):
         if step.phase != RUN:
             return
         q, v, a = episode.plant.joint_views()
+        info = episode.controller.info
         self._rows.append(
             (q.copy(), v.copy(), a.copy(), np.array(step.tau), step.q_meas, step.v_meas,
-             episode.controller.info.saturated, step.compute_s, step.channels,
-             episode.controller.info.accel_limited)
+             info.saturated, info.accel_limited, step.compute_s, step.channels)
         )  # fmt: skip
 
     def _stacked(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        n, nv = len(self._rows), self._nv
+        rows, nv = self._rows, self._nv
+        columns = list(zip(*rows)) if rows else [()] * len(_FIELDS)
         series: dict[str, Any] = {}
-        for i, name in enumerate(("q", "v", "a", "tau", "q_meas", "v_meas")):
-            series[name] = (
-                np.array([r[i] for r in self._rows], dtype=float) if n else np.zeros((0, nv))
-            )
-        series["tau_saturated"] = (
-            np.array([r[6] for r in self._rows], dtype=bool) if n else np.zeros((0, nv), bool)
-        )
-        series["accel_limited"] = (
-            np.array([r[9] for r in self._rows], dtype=bool) if n else np.zeros((0, nv), bool)
-        )
-        series["compute_time_s"] = np.array([r[7] for r in self._rows], dtype=float)
+        for name, column in zip(_FIELDS, columns):
+            if name == "channels":
+                continue
+            dtype = bool if name in ("tau_saturated", "accel_limited") else float
+            shape = (0,) if name == "compute_time_s" else (0, nv)
+            series[name] = np.array(column, dtype=dtype) if rows else np.zeros(shape, dtype)
         channels = {
             name: (
-                np.array([r[8][name] for r in self._rows], dtype=float)
-                if n
+                np.array([r[-1][name] for r in rows], dtype=float)
+                if rows
                 else np.zeros((0, len(cols)))
             )
             for name, cols in self._columns.items()

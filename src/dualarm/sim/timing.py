@@ -52,7 +52,7 @@ class Timing:
             physics_dt_s=float(section.physics_dt_s),
             control_dt_s=float(section.control_dt_s),
             settle_s=float(section.settle_s),
-            n_substeps=n_substeps(section.control_dt_s, section.physics_dt_s),
+            n_substeps=section.substeps,
         )
 
     @property

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from pydantic import Field, field_validator
 
 from dualarm.dynamics import Dynamics
+from dualarm.errors import ConfigError
 from dualarm.planning.path import PathTrajectory, plan_path
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import Plant
@@ -87,7 +88,9 @@ class FreeTrackingTask:
         robot = robot or scenario.load_robot()
         section = scenario.task
         if not isinstance(section, FreeTrackingSection):
-            raise TypeError(f"FreeTrackingTask needs a free_tracking [task], got {section.kind!r}")
+            raise ConfigError(
+                f"FreeTrackingTask needs [task] kind = 'free_tracking', got kind {section.kind!r}"
+            )
         waypoints = np.array(
             [
                 joint_configuration(w, robot, f"task.waypoints[{i}]")

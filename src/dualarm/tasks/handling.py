@@ -24,6 +24,7 @@ from pydantic import Field, field_validator
 
 from dualarm._schema import Pose6, PositiveReal, Vector3
 from dualarm.dynamics import Dynamics
+from dualarm.errors import ConfigError
 from dualarm.planning.ik import DualArmIK, pose_from_xyzrpy
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot.model import RobotModel
@@ -155,7 +156,9 @@ class HandlingTask:
         robot = robot or scenario.load_robot()
         section = scenario.task
         if not isinstance(section, HandlingSection):
-            raise TypeError(f"HandlingTask needs a handling [task], got kind {section.kind!r}")
+            raise ConfigError(
+                f"HandlingTask needs [task] kind = 'handling', got kind {section.kind!r}"
+            )
         grasp_left = pose_from_xyzrpy(section.grasp_left)
         grasp_right = None if section.grasp_right is None else pose_from_xyzrpy(section.grasp_right)
         ik = DualArmIK(robot, grasp_left, grasp_right)
