@@ -4,9 +4,10 @@ Each controller runs the first 5 s of paper-nominal (the 1 s rest and the 4 s li
 scenario overrides; the settle phase before t = 0 as in the scenario) through
 ``dualarm.simulate`` with a probe hook. Reported per controller: the real-time factor
 (simulated s / wall s) of the control loop and of the whole ``simulate`` call, the wall time
-per control step [us], and its ratio to the work it must do, ``substeps x mj_step`` (bare, on
-a copy of the run's model, timed in the same run) plus the controller's ``compute()``; the
-same from CPU time (steadier on a loaded machine). The measuring code is
+per control step [us], and its ratio to the work it must do: the physics of the same motion
+alone (the run's recorded torques replayed with ``substeps`` bare ``mj_step`` each on a copy
+of the plant, in the same run) plus the controller's ``compute()``; the same from CPU time
+(steadier on a loaded machine). The measuring code is
 :func:`dualarm.bench.bench_simulation` (also run by ``dualarm bench``).
 
     python benchmarks/bench_simulation.py [--segments N] [--controllers pid,composite]

@@ -4,12 +4,14 @@ import importlib.util
 import json
 import math
 
+import numpy as np
 import pytest
 from rich.console import Console
 
 import dualarm as da
 from dualarm import bench
 from dualarm.bench import suite
+from dualarm.bench.simulation import StepProbe
 from dualarm.cli.bench import bench_main
 
 SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "ratios", "targets")
@@ -79,7 +81,23 @@ def test_simulation_has_rtf_and_the_mj_step_ratio(results):
         # a control step holds two physics steps and the controller call
         assert row["step_us"] > sim["mj_step"]["median_us"]
         assert row["step_us"] > row["controller_median_us"]
-        assert row["ratio_to_physics_and_control"] < row["ratio_to_mj_step"]
+        assert _positive(row["physics_replay_us"]) and _positive(row["physics_replay_cpu_us"])
+
+
+@pytest.mark.parametrize("scenario", ["paper-nominal", "paper-vibration"])
+def test_the_physics_baseline_replays_the_runs_own_motion(scenario):
+    # the baseline must be the run's physics: the same states, step for step (vibration too)
+    scn = da.load_scenario(scenario)
+    scn = scn.with_overrides(bench.tiny_run_overrides(scn))
+    probe = StepProbe()
+    res = da.simulate(scn, "pid", seed=0, hooks=[probe])
+    n_sub = scn.timing.substeps
+    times, cpu_us, end = probe.replay(res.tau[1:], n_sub)
+    assert len(times) == len(res.t) - 1 and _positive(cpu_us)
+    qadr = [probe.model.joint(name).qposadr[0] for name in res.joint_names]
+    np.testing.assert_array_equal(end.qpos[qadr], res.q[-1])
+    # the copy it starts from is left as it was: a second replay gives the same end state
+    np.testing.assert_array_equal(probe.replay(res.tau[1:], n_sub)[2].qpos, end.qpos)
 
 
 def test_sweep_has_throughput_for_one_and_two_workers(results):

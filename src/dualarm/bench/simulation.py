@@ -4,8 +4,9 @@ A probe :class:`~dualarm.sim.loop.Hook` timestamps every control step of a run (
 and CPU time), so the time of one step is the time between consecutive ``on_step`` calls:
 sensing, the controller, ``n_substeps`` physics steps, the task's channels, the safety checks,
 the recorder and the hooks. It is compared with what it cannot avoid, measured in the same
-run: ``n_substeps`` bare ``mujoco.mj_step`` calls on a copy of the same model (from the
-state the recorded run starts in) plus the controller's own compute time
+run: the physics of the same control period alone (the run's recorded torques replayed with
+``n_substeps`` bare ``mujoco.mj_step`` calls each on a copy of the plant, from its state at
+the first recorded step: :meth:`StepProbe.replay`) plus the controller's own compute time
 (``SimResult.compute_time_s``). The ratio is the loop's overhead factor; target <= 1.5.
 """
 
@@ -27,7 +28,6 @@ from dualarm.errors import ConfigError
 from dualarm.run import simulate
 from dualarm.sim.loop import Episode, Hook, Step
 from dualarm.sim.plant import Vibration
-from dualarm.sim.timing import n_substeps
 from dualarm.tasks.handling import HandlingSection
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
@@ -134,7 +134,11 @@ class StepProbe(Hook):
         wall_ns: ``perf_counter_ns`` at each recorded step's ``on_step``.
         cpu_s: ``process_time`` at each recorded step's ``on_step``.
         model: a copy of the plant's MuJoCo model (taken at the first recorded step).
-        data: a ``MjData`` of ``model`` holding the plant's state at that step.
+        data: a ``MjData`` of ``model`` holding the plant's state at that step (kept as it
+            is: :meth:`replay` and :meth:`bare_steps` each start from their own copy).
+        actuators: where the joint torques go in ``data.ctrl`` (``Plant.actuators``).
+        gravity0: the plant's gravity without vibration (``Plant.gravity0``).
+        vibration: the plant's base vibration (``Plant.vibration``).
     """
 
     def __init__(self) -> None:
@@ -143,6 +147,8 @@ class StepProbe(Hook):
         self.model: Any = None
         self.data: Any = None
         self.actuators: Any = None
+        self.gravity0: NDArray[np.float64] = np.zeros(3)
+        self.vibration: Vibration = Vibration.none()
 
     def on_step(self, episode: Episode, step: Step) -> None:
         """Timestamp a recorded step; at the first, copy the model and its state."""
@@ -153,6 +159,8 @@ class StepProbe(Hook):
         if self.model is None:
             plant = episode.plant
             self.actuators = plant.actuators
+            self.gravity0 = np.array(plant.gravity0)
+            self.vibration = plant.vibration
             self.model = copy.deepcopy(plant.model)
             self.data = mujoco.MjData(self.model)
             mujoco.mj_copyData(self.data, self.model, plant.data)
@@ -168,51 +176,69 @@ class StepProbe(Hook):
         cpu_us = 1e6 * (self.cpu_s[-1] - self.cpu_s[1]) / wall.size
         return wall, cpu_us
 
+    def _start(self) -> Any:
+        """A fresh ``MjData`` holding the state copied at the first recorded step."""
+        data = mujoco.MjData(self.model)
+        mujoco.mj_copyData(data, self.model, self.data)
+        return data
 
-def _bare_steps(probe: StepProbe, n_mj_steps: int) -> tuple[NDArray[np.float64], float]:
-    """Time ``n_mj_steps`` bare ``mj_step`` on the probe's copy (after 50 warm-up steps)."""
-    model, data = probe.model, probe.data
-    for _ in range(50):
-        mujoco.mj_step(model, data)
-    return timed_cpu_us(lambda _k: mujoco.mj_step(model, data), n_mj_steps)
+    def replay(
+        self, tau: NDArray[np.float64], n_sub: int
+    ) -> tuple[NDArray[np.float64], float, Any]:
+        """The physics alone of the steps after the first recorded one, on their own motion.
 
+        From the state copied at the first recorded step, each row of ``tau`` (the recorded
+        torques of the later steps) is held for ``n_sub`` bare ``mj_step`` calls, with the
+        vibration's gravity update as the plant does it: the same states as the run, so the
+        same constraint-solver work, without the loop around it.
 
-def _replayed_physics(probe: StepProbe, res: Any, n_sub: int, vibration: Vibration) -> float:
-    """Median wall time [us] of one control period's physics alone, on the run's own motion.
+        Returns:
+            Wall time of each control period's physics [us], their mean CPU time [us], and the
+            ``MjData`` at the end of the replay.
+        """
+        model, data = self.model, self._start()
+        gravity0, vibration = self.gravity0, self.vibration
+        shaking = vibration.amplitude_mps2 > 0.0
+        times = np.empty(len(tau))
+        cpu0 = time.process_time()
+        for k, row in enumerate(tau):
+            t0 = time.perf_counter_ns()
+            data.ctrl[self.actuators] = row
+            for _ in range(n_sub):
+                if shaking:
+                    model.opt.gravity[:] = gravity0 - vibration.base_acceleration(data.time)
+                mujoco.mj_step(model, data)
+            times[k] = time.perf_counter_ns() - t0
+        cpu_us = 1e6 * (time.process_time() - cpu0) / max(len(tau), 1)
+        model.opt.gravity[:] = gravity0
+        return times / 1e3, cpu_us, data
 
-    From the probe's copy of the plant at the first recorded step, the recorded torques of the
-    later steps are replayed with ``n_sub`` bare ``mj_step`` each (the vibration's gravity
-    update included, as the plant does it): the same states, so the same constraint-solver
-    work as in the run, without the loop around it.
-    """
-    model, data = probe.model, probe.data
-    gravity0 = np.array(model.opt.gravity)
-    shaking = vibration.amplitude_mps2 > 0.0
-    times = np.empty(max(len(res.tau) - 1, 1))
-    for k, tau in enumerate(res.tau[1:]):
-        t0 = time.perf_counter_ns()
-        data.ctrl[probe.actuators] = tau
-        for _ in range(n_sub):
-            if shaking:
-                model.opt.gravity[:] = gravity0 - vibration.base_acceleration(data.time)
+    def bare_steps(self, n_mj_steps: int) -> tuple[NDArray[np.float64], float]:
+        """``n_mj_steps`` bare ``mj_step`` from the first recorded state, held (after 50 more).
+
+        The torques stay those of the first recorded step and the gravity nominal: the robot
+        at rest, cheaper than the moving run (fewer solver iterations).
+        """
+        model, data = self.model, self._start()
+        model.opt.gravity[:] = self.gravity0
+        for _ in range(50):
             mujoco.mj_step(model, data)
-        times[k] = time.perf_counter_ns() - t0
-    return float(np.median(times)) / 1e3
+        return timed_cpu_us(lambda _k: mujoco.mj_step(model, data), n_mj_steps)
 
 
 def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
           n_mj_steps: int) -> tuple[dict[str, Any], NDArray[np.float64], float]:  # fmt: skip
     """One case: the run with a probe, then the bare steps right after it."""
     timing = scn.timing
-    n_sub = n_substeps(timing.control_dt_s, timing.physics_dt_s)
+    n_sub = timing.substeps
     probe = StepProbe()
     t0 = time.perf_counter()
     res = simulate(scn, controller, seed=seed, task=task, model=model, hooks=[probe])
     wall_s = time.perf_counter() - t0
     steps, cpu_step_us = probe.step_times()
-    physics_us = _replayed_physics(probe, res, n_sub,
-                                   Vibration.from_section(scn.disturbance.vibration))  # fmt: skip
-    mj, mj_cpu_us = _bare_steps(probe, n_mj_steps)
+    physics, physics_cpu_us, _ = probe.replay(res.tau[1:], n_sub)
+    physics_us = float(np.median(physics))
+    mj, mj_cpu_us = probe.bare_steps(n_mj_steps)
     mj_med = float(np.median(mj))
     ctrl_us = float(1e6 * np.median(res.compute_time_s))
     step_us = float(np.median(steps))
@@ -229,11 +255,12 @@ def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
         "controller_median_us": ctrl_us,
         "mj_step_adjacent_median_us": mj_med,
         "physics_replay_us": physics_us,
+        "physics_replay_cpu_us": physics_cpu_us,
         "ratio_to_bare_physics_at_rest_and_control": step_us / (n_sub * mj_med + ctrl_us),
         "ratio_to_physics_and_control": step_us / work_us,
         "ratio_to_mj_step": step_us / physics_us,
         "cpu_step_us": cpu_step_us,
-        "cpu_ratio_to_physics_and_control": cpu_step_us / (n_sub * mj_cpu_us + ctrl_us),
+        "cpu_ratio_to_physics_and_control": cpu_step_us / (physics_cpu_us + ctrl_us),
         "rtf": timing.control_dt_s / (float(np.mean(steps)) / 1e6),
         "rtf_end_to_end": simulated_s / wall_s,
         "wall_s": wall_s,
@@ -249,7 +276,7 @@ def bench_simulation(
     n_mj_steps: int = 5000,
     seed: int = 0,
 ) -> dict[str, Any]:
-    """One control step per controller against ``n_substeps`` bare ``mj_step`` + its control.
+    """One control step per controller against its physics (replayed) + its control.
 
     Each case is one :func:`dualarm.simulate` call (the task prebuilt once) on the scenario
     with ``overrides``, by default its first move (:func:`short_run_overrides`; for
@@ -266,7 +293,8 @@ def bench_simulation(
       with ``n_mj_steps`` bare ``mj_step`` from the first recorded state held still (cheaper
       than the moving run: fewer solver iterations), timed right after each case,
     - ``cpu_step_us``, ``cpu_ratio_to_physics_and_control``: the same from CPU time
-      (``process_time``), which leaves out time lost to other processes,
+      (``process_time``; the replay's mean CPU time per control period), which leaves out
+      time lost to other processes,
     - ``rtf`` = control period / mean step time: the real-time factor of the loop alone,
     - ``rtf_end_to_end`` = (settle + run) simulated time / wall time of the whole
       ``simulate`` call (building the plant and controller, fitting a fuzzy model, the
@@ -295,7 +323,7 @@ def bench_simulation(
     if not mj_blocks:  # no cases: the baseline alone
         probe = StepProbe()
         simulate(scn, "pid", seed=seed, task=task, hooks=[probe])
-        mj, mj_cpu_us = _bare_steps(probe, n_mj_steps)
+        mj, mj_cpu_us = probe.bare_steps(n_mj_steps)
         mj_blocks.append(mj)
         mj_cpu.append(mj_cpu_us)
     mj_stats = stats_us(np.concatenate(mj_blocks), float(np.mean(mj_cpu)))
@@ -305,8 +333,8 @@ def bench_simulation(
         "overrides": overrides,
         "control_dt_s": timing.control_dt_s,
         "physics_dt_s": timing.physics_dt_s,
-        "substeps": n_substeps(timing.control_dt_s, timing.physics_dt_s),
-        "settle_s": float(getattr(timing, "settle_s", 0.0)),
+        "substeps": timing.substeps,
+        "settle_s": float(timing.settle_s),
         "mj_step": {**mj_stats, "calls": n_mj_steps},
         "rows": rows,
     }
