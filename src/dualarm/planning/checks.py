@@ -7,6 +7,7 @@ number of seconds) raise :class:`~dualarm.errors.ConfigError`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -19,9 +20,11 @@ __all__ = [
     "broadcast",
     "check_accel_scale",
     "check_mode",
+    "dwell_per_waypoint",
     "finite_array",
     "first_true",
     "seconds",
+    "segment_durations",
 ]
 
 MODES = ("min_accel", "fixed_accel")
@@ -89,3 +92,44 @@ def seconds(value: Any, name: str) -> float:
     if not math.isfinite(out) or out < 0.0:
         raise ConfigError(f"{name} must be a finite number of seconds >= 0, got {value!r}")
     return out
+
+
+def dwell_per_waypoint(dwell: Any, k: int) -> Array:
+    """Per-waypoint dwell [s], shape (K,): a scalar applies to intermediate waypoints only."""
+    if np.ndim(dwell) == 0:
+        out = np.full(k, seconds(dwell, "dwell"))
+        out[0] = out[-1] = 0.0
+        return out
+    try:
+        out = np.array(dwell, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"dwell must be numbers of seconds >= 0, got {dwell!r}") from exc
+    if out.shape != (k,):
+        raise ConfigError(
+            f"dwell must be a scalar or have one entry per waypoint, shape ({k},); got shape "
+            f"{out.shape}"
+        )
+    i = first_true(~np.isfinite(out) | (out < 0.0))
+    if i is not None:
+        raise ConfigError(f"dwell[{i}] must be a finite number of seconds >= 0, got {out[i]}")
+    return out
+
+
+def segment_durations(durations: Any, n_segments: int) -> list[float | None]:
+    """One requested duration per segment (None for the least), or ConfigError on the count.
+
+    The entries themselves are checked by the planner that uses them.
+    """
+    if durations is None:
+        return [None] * n_segments
+    if isinstance(durations, (str, bytes)) or not isinstance(durations, Sequence | np.ndarray):
+        raise ConfigError(
+            f"durations must be None or a sequence of {n_segments} segment durations [s] "
+            f"(None entries use the minimum), got {durations!r}"
+        )
+    items = list(durations)
+    if len(items) != n_segments:
+        raise ConfigError(
+            f"durations must have one entry per segment ({n_segments}), got {len(items)}"
+        )
+    return items

@@ -21,7 +21,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
 from dualarm.planning.base import Trajectory, TrajectoryBase, TrajectorySample
-from dualarm.planning.checks import check_accel_scale, check_mode, first_true, seconds
+from dualarm.planning.checks import (
+    check_accel_scale,
+    check_mode,
+    dwell_per_waypoint,
+    segment_durations,
+)
 from dualarm.planning.profile import FIELDS, ThreePhaseProfile
 from dualarm.planning.sync import plan_synchronized
 from dualarm.robot.limits import JointLimits
@@ -170,43 +175,6 @@ def _waypoint_array(waypoints: Any, limits: JointLimits) -> Array:
     return wp
 
 
-def _dwell_array(dwell: Any, k: int) -> Array:
-    """Per-waypoint dwell [s], shape (K,): a scalar applies to intermediate waypoints only."""
-    if np.ndim(dwell) == 0:
-        out = np.full(k, seconds(dwell, "dwell"))
-        out[0] = out[-1] = 0.0
-        return out
-    try:
-        out = np.array(dwell, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"dwell must be numbers of seconds >= 0, got {dwell!r}") from exc
-    if out.shape != (k,):
-        raise ConfigError(
-            f"dwell must be a scalar or have one entry per waypoint, shape ({k},); got shape "
-            f"{out.shape}"
-        )
-    i = first_true(~np.isfinite(out) | (out < 0.0))
-    if i is not None:
-        raise ConfigError(f"dwell[{i}] must be a finite number of seconds >= 0, got {out[i]}")
-    return out
-
-
-def _durations_list(durations: Any, n_segments: int) -> list[float | None]:
-    if durations is None:
-        return [None] * n_segments
-    if isinstance(durations, (str, bytes)) or not isinstance(durations, Sequence | np.ndarray):
-        raise ConfigError(
-            f"durations must be None or a sequence of {n_segments} segment durations [s] "
-            f"(None entries use the minimum), got {durations!r}"
-        )
-    items = list(durations)
-    if len(items) != n_segments:
-        raise ConfigError(
-            f"durations must have one entry per segment ({n_segments}), got {len(items)}"
-        )
-    return items
-
-
 def plan_path(
     waypoints: ArrayLike,
     limits: JointLimits,
@@ -243,8 +211,8 @@ def plan_path(
     scale = check_accel_scale(accel_scale)
     wp = _waypoint_array(waypoints, limits)
     k = wp.shape[0]
-    dwells = _dwell_array(dwell, k)
-    seg_durations = _durations_list(durations, k - 1)
+    dwells = dwell_per_waypoint(dwell, k)
+    seg_durations = segment_durations(durations, k - 1)
 
     segments = []
     for i in range(k - 1):

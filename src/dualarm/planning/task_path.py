@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
 from dualarm.planning.base import TrajectoryBase, TrajectorySample
+from dualarm.planning.checks import check_accel_scale, dwell_per_waypoint, segment_durations
 from dualarm.planning.ik import DualArmIK, as_pose
 from dualarm.robot.limits import JointLimits
 
@@ -151,19 +152,6 @@ def _interpolate_box(
     return poses
 
 
-def _dwell_times(dwell: float | Sequence[float], k: int) -> NDArray[np.float64]:
-    """Rest at each of the ``k`` waypoints [s]: a scalar applies to the intermediate ones."""
-    if isinstance(dwell, (int, float)):
-        dwells = np.array([0.0] + [float(dwell)] * (k - 2) + [0.0]) if k > 2 else np.zeros(2)
-    else:
-        dwells = np.asarray(dwell, dtype=float)
-        if dwells.shape != (k,):
-            raise ConfigError(f"dwell must be a scalar or have {k} entries, got {dwells.shape}")
-    if np.any(dwells < 0) or not np.all(np.isfinite(dwells)):
-        raise ConfigError(f"dwell must be finite and >= 0, got {dwells.tolist()}")
-    return dwells
-
-
 def _segment_duration(
     i: int,
     need: NDArray[np.float64],
@@ -225,13 +213,11 @@ def plan_box_path(
     k = len(poses)
     if k < 2:
         raise ConfigError(f"box_waypoints needs at least 2 poses, got {k}")
-    if not (0.0 < accel_scale <= 1.0):
-        raise ConfigError(f"accel_scale must be in (0, 1], got {accel_scale!r}")
+    accel_scale = check_accel_scale(accel_scale)
     if n_knots < 4:
         raise ConfigError(f"n_knots must be >= 4, got {n_knots}")
-    dwells = _dwell_times(dwell, k)
-    if durations is not None and len(durations) != k - 1:
-        raise ConfigError(f"durations must have {k - 1} entries, got {len(durations)}")
+    dwells = dwell_per_waypoint(dwell, k)
+    given = segment_durations(durations, k - 1)
     u_knots = np.linspace(0.0, 1.0, n_knots)
     a_lim = accel_scale * np.asarray(limits.a_max)
     v_lim = np.asarray(limits.v_max)
@@ -259,8 +245,7 @@ def plan_box_path(
         vel1 = np.abs(dq * du1[:, None]).max(axis=0) / v_lim
         acc1 = np.abs(ddq * (du1**2)[:, None] + dq * ddu1[:, None]).max(axis=0) / a_lim
         need = np.maximum(vel1, np.sqrt(acc1))
-        given = None if durations is None else durations[i]
-        seg_t = _segment_duration(i, need, given, limits.names, accel_scale)
+        seg_t = _segment_duration(i, need, given[i], limits.names, accel_scale)
         segments.append(BoxPathSegment(t, seg_t, spline, u_knots, q_knots))
         t += seg_t + float(dwells[i + 1])
     return BoxPathTrajectory(
@@ -268,5 +253,5 @@ def plan_box_path(
         waypoints=np.array(waypoints),
         total_duration=t,
         names=tuple(limits.names),
-        accel_scale=float(accel_scale),
+        accel_scale=accel_scale,
     )
