@@ -12,15 +12,16 @@ controller ``compute()`` per call [us] of each controller on the      one Pinocc
 planner    ``plan_synchronized`` on 15 joints (median, p99 [us]);    Ruckig's ``calculate`` of
            ``Trajectory.sample`` of 20,000 times; ``plan_path``       the same move (if
                                                                     installed)
-simulation real-time factor (simulated s / wall s) of a shortened    one bare ``mujoco.mj_step``
-           paper-nominal run per controller; wall time per control   on the same plant model
-           step [us]
+simulation real-time factor (simulated s / wall s) of a shortened    the same motion's physics
+           paper-nominal run per controller; wall time per control   (recorded torques replayed
+           step [us]                                                 with bare ``mj_step``) +
+                                                                    the run's ``compute()``
 sweep      trials per second of a sweep run with 1 and 2 workers     the 1-worker throughput
 fuzzy      the fuzzy bank and FuzzyDynamics (not in the suite)       one ``rnea``, one ufunc
 ========== ======================================================== ===========================
 
-The ratios reported: controller step / one RNEA; simulated control step / (substeps x bare
-``mj_step``); ours / Ruckig; 2-worker / 1-worker throughput. :data:`TARGETS` are checked and
+The ratios reported: controller step / one RNEA; simulated control step / (replayed physics +
+control); ours / Ruckig; 2-worker / 1-worker throughput. :data:`TARGETS` are checked and
 reported, never asserted (timings are never tests).
 
 Modules: :mod:`~dualarm.bench.timing` (the harness), :mod:`~dualarm.bench.machine`, one module

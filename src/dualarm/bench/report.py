@@ -69,11 +69,12 @@ def _simulation(section: Mapping[str, Any]) -> pd.DataFrame:
     mj = section["mj_step"]
     rows: list[dict[str, Any]] = [
         {"case": "bare mj_step", "step": mj["median_us"], "cpu": mj.get("cpu_mean_us"),
-         "ctrl": None, "x work": None, "cpu x": None, "RTF": None, "RTF e2e": None}
+         "physics": None, "ctrl": None, "x work": None, "cpu x": None, "RTF": None,
+         "RTF e2e": None}
     ]  # fmt: skip
     for r in section["rows"]:
         rows.append({"case": r["case"], "step": r["step_us"], "cpu": r["cpu_step_us"],
-                     "ctrl": r["controller_median_us"],
+                     "physics": r["physics_replay_us"], "ctrl": r["controller_median_us"],
                      "x work": r["ratio_to_physics_and_control"],
                      "cpu x": r["cpu_ratio_to_physics_and_control"],
                      "RTF": r["rtf"], "RTF e2e": r["rtf_end_to_end"]})  # fmt: skip
@@ -104,15 +105,17 @@ def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
 
     Returns:
         title -> frame: the controllers (wall-clock median and p99, mean CPU time [us], ratio
-        to one RNEA call), the planner (ratio to Ruckig), the simulation (one control step
-        [us] and its ratio to substeps x bare ``mj_step``, the real-time factors of the loop
-        and end to end), the sweep (throughput per worker count) and the targets.
+        to one RNEA call), the planner (ratio to Ruckig), the simulation (bare ``mj_step``,
+        one control step [us] and its ratio to the replayed physics + control, the real-time
+        factors of the loop and end to end), the sweep (throughput per worker count) and the
+        targets.
     """
     sim = results["simulation"]
     return {
         "controllers: compute() per call, SDA10": _controllers(results["controllers"]),
         "planner: 15 joints": _planner(results["planner"]),
-        f"simulation [us]: one control step vs work = {sim['substeps']} mj_step + ctrl":
+        f"simulation [us]: one control step vs work = physics ({sim['substeps']} mj_step, "
+        "replayed) + ctrl":
             _simulation(sim),
         "sweep: throughput": _sweep(results["sweep"]),
         "targets": _targets(results["targets"]),

@@ -99,11 +99,9 @@ def _ratios(results: Mapping[str, Any]) -> dict[str, float]:
         out[f"controller {row['case']} / rnea"] = row["ratio_to_rnea"]
     for row in results["simulation"]["rows"]:
         step = f"control step {row['case']}"
-        out[f"{step} / (substeps x mj_step + control)"] = row["ratio_to_physics_and_control"]
-        out[f"{step} / (substeps x mj_step + control) (cpu)"] = row[
-            "cpu_ratio_to_physics_and_control"
-        ]
-        out[f"{step} / substeps x mj_step"] = row["ratio_to_mj_step"]
+        out[f"{step} / (physics + control)"] = row["ratio_to_physics_and_control"]
+        out[f"{step} / (physics + control) (cpu)"] = row["cpu_ratio_to_physics_and_control"]
+        out[f"{step} / physics"] = row["ratio_to_mj_step"]
         out[f"real-time factor {row['case']}, loop"] = row["rtf"]
         out[f"real-time factor {row['case']}, end to end"] = row["rtf_end_to_end"]
     planner = results["planner"]
