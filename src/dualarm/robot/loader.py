@@ -87,9 +87,9 @@ def load_robot(
         raw_body = raw.split("?>", 1)[1]
     else:
         raw_body = raw
-    if "<mujoco" in raw_body.split(">", 1)[0]:
-        return _load_mjcf(name, path, raw, groups, carrier, tools, sidecar)
-    return _load_urdf(name, path, raw, groups, carrier, tools, sidecar)
+    mjcf = "<mujoco" in raw_body.split(">", 1)[0]
+    parse = _parse_mjcf if mjcf else _parse_urdf
+    return _assemble(parse(name, path, raw, groups, carrier), tools, sidecar)
 
 
 def _builtin_description(ref: str) -> Path:
@@ -141,19 +141,23 @@ def _resolve_groups(
     return found
 
 
-def _load_urdf(
+def _controlled(found: Mapping[str, Sequence[str]]) -> set[str]:
+    """The joints the robot model keeps: the arms' and the torso's (the rest are locked)."""
+    return set(found["left"]) | set(found["right"]) | set(found["torso"])
+
+
+def _parse_urdf(
     name: str,
     path: Path,
     raw: str,
     groups: Mapping[str, Sequence[str]] | None,
     carrier: str | None,
-    tools: Mapping[str, str] | None,
-    sidecar: Mapping[str, Any],
-) -> RobotModel:
+) -> _Parsed:
+    """The URDF description ``raw`` read into a Pinocchio model of the controlled joints."""
     root = urdf_xml.parse_urdf(raw, str(path))
     movable = [str(j.get("name")) for j in urdf_xml.joint_elements(root)]
     found = _resolve_groups(movable, groups)
-    keep = set(found["left"]) | set(found["right"]) | set(found["torso"])
+    keep = _controlled(found)
     locked = urdf_xml.lock_joints(root, keep)
     joint_extra: dict[str, dict[str, float]] = {}
     if carrier == "planar":
@@ -174,19 +178,17 @@ def _load_urdf(
                 f"{path}: joint {model.names[jid]!r} has {model.joints[jid].nq} position "
                 "coordinates; only 1-DoF revolute and prismatic joints are supported"
             )
-    parsed = _Parsed(name, path, "urdf", description, model, found, locked, carrier, joint_extra)
-    return _assemble(parsed, tools, sidecar)
+    return _Parsed(name, path, "urdf", description, model, found, locked, carrier, joint_extra)
 
 
-def _load_mjcf(
+def _parse_mjcf(
     name: str,
     path: Path,
     raw: str,
     groups: Mapping[str, Sequence[str]] | None,
     carrier: str | None,
-    tools: Mapping[str, str] | None,
-    sidecar: Mapping[str, Any],
-) -> RobotModel:
+) -> _Parsed:
+    """The MJCF description ``raw`` read into a Pinocchio model of the controlled joints."""
     if carrier is not None:
         raise ModelError(
             f"carrier={carrier!r} is supported for URDF descriptions only; {path} is MJCF"
@@ -197,11 +199,11 @@ def _load_mjcf(
         raise ModelError(f"{path}: Pinocchio cannot read this MJCF ({exc})") from exc
     movable = [str(n) for n in full.names[1:]]
     found = _resolve_groups(movable, groups)
-    keep = set(found["left"]) | set(found["right"]) | set(found["torso"])
+    keep = _controlled(found)
     locked = [n for n in movable if n not in keep]
     ids = [full.getJointId(n) for n in locked]
     model = pin.buildReducedModel(full, ids, pin.neutral(full)) if ids else full
-    return _assemble(_Parsed(name, path, "mjcf", raw, model, found, locked), tools, sidecar)
+    return _Parsed(name, path, "mjcf", raw, model, found, locked)
 
 
 @dataclass(frozen=True, eq=False)
