@@ -117,21 +117,31 @@ def _trajectory_figure(ours: SimResult, title: str) -> Figure:
     return fig
 
 
+_TRACKING = ("tracking_error_mean_rad", "tracking_error_max_rad")
+"""The tracking-error metrics E2 and E3 set beside the paper's mean and max."""
+
+
+def _tracking_table(ours: SimResult, experiment: str, targets: tuple[float, float]) -> pd.DataFrame:
+    """Mean and max tracking error (one row each): the paper's, ours and our target.
+
+    ``experiment`` ("e2", "e3") picks the paper's figures, ``PAPER["<experiment>_mean_rad"]``
+    and ``PAPER["<experiment>_max_rad"]``.
+    """
+    papers = (PAPER[f"{experiment}_mean_rad"], PAPER[f"{experiment}_max_rad"])
+    return pd.DataFrame([
+        {"measure": k, "paper": paper, "ours": ours.metrics[k], "target": target}
+        for k, paper, target in zip(_TRACKING, papers, targets)
+    ])  # fmt: skip
+
+
 def experiment_e2(ours: SimResult) -> ExperimentOutput:
     """E2 (Fig. 5): desired vs actual trajectories; mean and max tracking error."""
     out = ExperimentOutput("E2: trajectories and tracking error, nominal (Fig. 5)")
     out.figures["fig5_trajectories"] = _trajectory_figure(
         ours, "Fig. 5: desired and actual trajectories, nominal handling (composite)"
     )
-    m = ours.metrics
-    out.tables["E2 tracking error (nominal)"] = pd.DataFrame([
-        {"measure": "tracking_error_mean_rad", "paper": PAPER["e2_mean_rad"],
-         "ours": m["tracking_error_mean_rad"], "target": 0.006},
-        {"measure": "tracking_error_max_rad", "paper": PAPER["e2_max_rad"],
-         "ours": m["tracking_error_max_rad"], "target": 0.02},
-    ])  # fmt: skip
-    out.summary = {"tracking_error_mean_rad": m["tracking_error_mean_rad"],
-                   "tracking_error_max_rad": m["tracking_error_max_rad"]}  # fmt: skip
+    out.tables["E2 tracking error (nominal)"] = _tracking_table(ours, "e2", (0.006, 0.02))
+    out.summary = {k: ours.metrics[k] for k in _TRACKING}
     return out
 
 
@@ -152,18 +162,12 @@ def experiment_e3(pid: SimResult, ours: SimResult) -> ExperimentOutput:
             row[f"ours_{cols[c]}_rad"] = float(our_v)
         rows.append(row)
     out.tables["table2_vibration_errors"] = pd.DataFrame(rows)
-    m = ours.metrics
-    out.tables["E3 tracking error (vibration)"] = pd.DataFrame([
-        {"measure": "tracking_error_mean_rad", "paper": PAPER["e3_mean_rad"],
-         "ours": m["tracking_error_mean_rad"], "target": 0.008},
-        {"measure": "tracking_error_max_rad", "paper": PAPER["e3_max_rad"],
-         "ours": m["tracking_error_max_rad"], "target": 0.03},
-    ])  # fmt: skip
+    out.tables["E3 tracking error (vibration)"] = _tracking_table(ours, "e3", (0.008, 0.03))
     out.tables["E3 lower-joint accelerations (vibration)"] = _accel_table(
         {"PID": pid, "composite": ours}
     )
-    out.summary = {"tracking_error_mean_rad": m["tracking_error_mean_rad"],
-                   "tracking_error_max_rad": m["tracking_error_max_rad"],
+    m = ours.metrics
+    out.summary = {**{k: m[k] for k in _TRACKING},
                    "accel_limit_violations": m["accel_limit_violations"],
                    "pid_accel_limit_violations": pid.metrics["accel_limit_violations"],
                    "lr_accel_mismatch_rms": m["lr_accel_mismatch_rms"],
