@@ -15,15 +15,10 @@ from pydantic import BeforeValidator
 from dualarm._schema import format_value
 from dualarm.control.registry import CONTROLLERS
 
-__all__ = ["ControllerTables", "ParamValue", "check_controller_tables", "controller_registry"]
+__all__ = ["ControllerTables", "ParamValue", "check_controller_tables"]
 
 ParamValue = bool | int | float | str | list[bool | int | float | str]
 """One controller parameter: a TOML scalar or a list of them."""
-
-
-def controller_registry() -> dict[str, Any]:
-    """The registered controllers, by name (a copy of :data:`dualarm.control.CONTROLLERS`)."""
-    return dict(CONTROLLERS)
 
 
 def _scalar(value: Any) -> bool | int | float | str | None:
@@ -49,14 +44,14 @@ def _param(ctrl: str, key: str, item: Any) -> ParamValue:
     )
 
 
-def _params(ctrl: str, table: Any, registry: Mapping[str, Any]) -> dict[str, ParamValue]:
-    if ctrl not in registry:
-        raise ValueError(f"controllers.{ctrl}: unknown controller; valid: {', '.join(registry)}")
+def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
+    if ctrl not in CONTROLLERS:
+        raise ValueError(f"controllers.{ctrl}: unknown controller; valid: {', '.join(CONTROLLERS)}")
     if not isinstance(table, Mapping):
         raise ValueError(
             f"controllers.{ctrl}: must be a table of parameters; got {format_value(table)}"
         )
-    valid = registry[ctrl].Params.field_names()
+    valid = CONTROLLERS[ctrl].Params.field_names()
     for key in table:
         if key not in valid:
             raise ValueError(
@@ -76,8 +71,7 @@ def check_controller_tables(value: Any) -> dict[str, dict[str, ParamValue]]:
     """
     if not isinstance(value, Mapping):
         raise ValueError(f"must be a table of controller tables; got {format_value(value)}")
-    registry = controller_registry()
-    return {str(ctrl): _params(str(ctrl), table, registry) for ctrl, table in value.items()}
+    return {str(ctrl): _params(str(ctrl), table) for ctrl, table in value.items()}
 
 
 ControllerTables = Annotated[

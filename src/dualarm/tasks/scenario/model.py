@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Annotated, Any, Union
 from pydantic import Field, PrivateAttr, StrictStr, ValidationError, model_validator
 
 from dualarm._schema import Section, format_value
+from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.sim.config import (
     DisturbanceSection,
@@ -26,7 +27,7 @@ from dualarm.sim.config import (
 )
 from dualarm.tasks.base import TaskSection
 from dualarm.tasks.registry import DEFAULT_TASK, TASKS
-from dualarm.tasks.scenario.controllers import ControllerTables, controller_registry
+from dualarm.tasks.scenario.controllers import ControllerTables
 from dualarm.tasks.scenario.messages import format_errors
 from dualarm.tasks.scenario.overrides import apply_overrides
 from dualarm.tasks.scenario.sections import PlannerSection, RobotSection, SuccessSection
@@ -154,9 +155,8 @@ class Scenario(Section):
         Raises:
             ConfigError: ``name`` is not a registered controller (the message lists them).
         """
-        registry = controller_registry()
-        if name not in registry:
-            raise ConfigError(f"unknown controller {name!r}; valid: {', '.join(registry)}")
+        if name not in CONTROLLERS:
+            raise ConfigError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
         params: dict[str, Any] = deep_copy(self.controllers.get(name, {}))
         return params
 

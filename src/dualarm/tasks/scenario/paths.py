@@ -13,8 +13,8 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from dualarm.control.registry import CONTROLLERS
 from dualarm.tasks.registry import DEFAULT_TASK, TASKS
-from dualarm.tasks.scenario.controllers import controller_registry
 
 __all__ = ["dotted", "section_at", "task_kind", "valid_children", "without_task_tag"]
 
@@ -74,9 +74,7 @@ def valid_children(
     if section is not None:
         return tuple(section.model_fields)
     if path == ("controllers",):
-        return tuple(controller_registry())
-    if len(path) == 2 and path[0] == "controllers":
-        registry = controller_registry()
-        if path[1] in registry:
-            return tuple(registry[path[1]].Params.field_names())
+        return tuple(CONTROLLERS)
+    if len(path) == 2 and path[0] == "controllers" and path[1] in CONTROLLERS:
+        return tuple(CONTROLLERS[path[1]].Params.field_names())
     return None
