@@ -42,8 +42,6 @@ def is_number(value: Any) -> bool:
 
 def format_value(value: Any) -> str:
     """A short, readable rendering of an input value for error messages."""
-    if isinstance(value, float):
-        return repr(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(format_value(v) for v in value) + "]"
     return repr(value)
