@@ -48,10 +48,10 @@ def test_box_path_limits_endpoints_and_least_duration(sda10, ik):
     ts = np.linspace(0.0, traj.duration, 20001)
     q, v, a = traj.sample(ts)
     assert np.all(np.abs(v) <= lim.v_max * (1 + 1e-6))
-    assert np.all(np.abs(a) <= 0.8 * lim.a_max * (1 + 1e-3))
+    assert np.all(np.abs(a) <= 0.8 * lim.a_max * (1 + 1e-6))
     # the least duration is tight: some joint reaches its velocity or acceleration bound
     use = np.maximum(np.abs(v).max(0) / lim.v_max, np.abs(a).max(0) / (0.8 * lim.a_max))
-    assert use.max() == pytest.approx(1.0, abs=2e-3)
+    assert use.max() == pytest.approx(1.0, abs=1e-6)
     # rest at the waypoints, exactly on the IK solutions
     for t_end, q_wp in zip(np.cumsum(traj.segment_durations), traj.waypoints[1:]):
         qs, vs, _ = traj.sample(t_end)
