@@ -39,6 +39,7 @@ from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.experiments.engine import Trial, canonical, trial_id
 from dualarm.tasks.scenario import Scenario, list_scenarios, load_scenario
+from dualarm.tasks.scenario.tables import names_a_file
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -173,7 +174,7 @@ class Sweep:
             if key not in data:
                 raise ConfigError(f"{label}: missing required field {key!r}")
         scenario = data["scenario"]
-        if isinstance(scenario, str) and _looks_like_path(scenario):
+        if isinstance(scenario, str) and names_a_file(scenario):
             folder = Path(source).expanduser().resolve().parent if source is not None else None
             path = Path(scenario).expanduser()
             if folder is not None and not path.is_absolute():
@@ -192,8 +193,8 @@ class Sweep:
             scenario=scenario,
             controllers=data["controllers"],
             seeds=data.get("seeds", (0,)),
-            base=_flatten(data.get("base", {})),
-            grid=_flatten(data.get("grid", {})),
+            base=data.get("base", {}),
+            grid=data.get("grid", {}),
             source=None if source is None else str(source),
         )
 
@@ -210,7 +211,7 @@ class Sweep:
                 f"{label}: scenario must be a shipped scenario name ({', '.join(shipped)}) or "
                 f"a path to a .toml file, got {value!r}"
             )
-        if _looks_like_path(value):
+        if names_a_file(value):
             path = Path(value).expanduser().resolve()
             if not path.is_file():
                 raise ConfigError(f"{label}: scenario: file not found: {str(path)!r}")
@@ -382,7 +383,3 @@ class Sweep:
             f"controllers={self.controllers}, seeds={self.seeds}, grid={list(self.grid)}, "
             f"trials={len(self._trials)})"
         )
-
-
-def _looks_like_path(text: str) -> bool:
-    return text.endswith(".toml") or "/" in text or "\\" in text
