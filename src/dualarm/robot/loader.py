@@ -33,6 +33,8 @@ __all__ = ["BUILTIN_ROBOTS", "load_robot"]
 
 DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
 BUILTIN_ROBOTS = ("sda10", "baxter")
+DESCRIPTION_SUFFIXES = (".urdf", ".xml")
+"""The file name endings of a description named by path (URDF, MJCF)."""
 CARRIERS = ("planar",)
 SIDECAR_JOINT_KEYS = frozenset({"q_min", "q_max", "v_max", "a_max", "tau_max", "armature"})
 DEFAULT_ACCEL_PER_VEL = 2.0  # [1/s]: a_max = 2 v_max where no acceleration limit is given
@@ -70,7 +72,7 @@ def load_robot(
         name = text
     else:
         path = Path(name_or_path)
-        if path.suffix.lower() not in (".urdf", ".xml"):
+        if path.suffix.lower() not in DESCRIPTION_SUFFIXES:
             raise ModelError(
                 f"unknown robot {text!r}; valid built-in names: {', '.join(BUILTIN_ROBOTS)}, "
                 "or a path to a .urdf or MJCF .xml file"

@@ -13,20 +13,17 @@ from pydantic import Field, StrictStr, field_validator
 
 from dualarm._schema import PositiveReal, Section
 from dualarm.robot import load_robot
-from dualarm.robot.loader import BUILTIN_ROBOTS
+from dualarm.robot.loader import BUILTIN_ROBOTS, DESCRIPTION_SUFFIXES
 
 if TYPE_CHECKING:
     from dualarm.robot.model import RobotModel
 
-__all__ = ["ROBOT_FILE_SUFFIXES", "PlannerSection", "RobotSection", "SuccessSection"]
-
-ROBOT_FILE_SUFFIXES = (".urdf", ".xml")
-"""The file name endings of a robot description named by path (URDF, MJCF)."""
+__all__ = ["PlannerSection", "RobotSection", "SuccessSection", "is_robot_file"]
 
 
 def is_robot_file(name: str) -> bool:
     """Whether a ``[robot] name`` is a path to a description file (not a built-in name)."""
-    return Path(name).suffix.lower() in ROBOT_FILE_SUFFIXES
+    return Path(name).suffix.lower() in DESCRIPTION_SUFFIXES
 
 
 class RobotSection(Section):
