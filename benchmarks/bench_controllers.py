@@ -1,9 +1,9 @@
 """compute() per call of every controller on the SDA10, against one Pinocchio RNEA call.
 
-Inputs are states along the paper-nominal reference with small errors, so every call does real
-work (changing errors, adaptation). Ratios to the RNEA call measured in the same run are what
-to compare across machines. The measuring code is :func:`dualarm.bench.bench_controllers`
-(also run by ``dualarm bench``).
+Inputs are states along a synchronised move from the ready pose with small errors, so every
+call does real work (changing errors, adaptation). Ratios to the RNEA call measured in the same
+run are what to compare across machines. The measuring code is
+:func:`dualarm.bench.bench_controllers` (also run by ``dualarm bench``).
 
     python benchmarks/bench_controllers.py [--calls N] [--json out.json]
 """
@@ -11,9 +11,8 @@ to compare across machines. The measuring code is :func:`dualarm.bench.bench_con
 from __future__ import annotations
 
 import argparse
-import json
 
-from dualarm.bench import bench_controllers
+from dualarm.bench import bench_controllers, write_results
 
 
 def run(n_calls: int = 5000, seed: int = 0) -> dict:
@@ -32,8 +31,7 @@ def main() -> None:
         print(f"{row['case']:28s} {row['median_us']:10.1f} {row['p99_us']:10.1f} "
               f"{row['ratio_to_rnea']:8.1f}")  # fmt: skip
     if args.json:
-        with open(args.json, "w") as handle:
-            json.dump(result, handle, indent=2)
+        write_results(result, args.json)
 
 
 if __name__ == "__main__":

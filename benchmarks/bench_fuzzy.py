@@ -8,10 +8,9 @@ same run) is :func:`dualarm.bench.bench_fuzzy`, on the package's timing harness.
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
-from dualarm.bench import bench_fuzzy
+from dualarm.bench import bench_fuzzy, write_results
 
 
 def run(n_repeats: int = 5000, seed: int = 0) -> dict[str, Any]:
@@ -41,5 +40,4 @@ if __name__ == "__main__":
     out = run(args.repeats, args.seed)
     print(_table(out))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(out, fh, indent=2)
+        write_results(out, args.json)

@@ -9,9 +9,8 @@ measuring code is :func:`dualarm.bench.bench_planner` (also run by ``dualarm ben
 from __future__ import annotations
 
 import argparse
-import json
 
-from dualarm.bench import PLANNER_JOINTS, bench_planner
+from dualarm.bench import PLANNER_JOINTS, bench_planner, write_results
 
 N_JOINTS = PLANNER_JOINTS
 
@@ -40,5 +39,4 @@ if __name__ == "__main__":
     out = run(args.repeats, args.seed)
     print(_table(out))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(out, fh, indent=2)
+        write_results(out, args.json)

@@ -17,9 +17,8 @@ of the plant, in the same run) plus the controller's ``compute()``; the same fro
 from __future__ import annotations
 
 import argparse
-import json
 
-from dualarm.bench import SIMULATION_CASES, bench_simulation, short_run_overrides
+from dualarm.bench import SIMULATION_CASES, bench_simulation, short_run_overrides, write_results
 
 
 def run(n_segments: int = 1, cases=SIMULATION_CASES, n_mj_steps: int = 5000, seed: int = 0) -> dict:
@@ -61,8 +60,7 @@ def main() -> None:
     result = run(args.segments, cases)
     print(_table(result))
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as handle:
-            json.dump(result, handle, indent=2)
+        write_results(result, args.json)
 
 
 if __name__ == "__main__":

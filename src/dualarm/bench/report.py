@@ -10,6 +10,7 @@ from typing import Any
 
 import pandas as pd
 
+from dualarm._io import atomic_write_bytes
 from dualarm.bench.planner import PLAN_CASE, RUCKIG_CASE, RUCKIG_RATIO
 
 __all__ = ["results_tables", "short_case", "title", "write_results"]
@@ -123,8 +124,7 @@ def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
 
 
 def write_results(results: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:
-    """Write the results as pretty JSON (parent folders created); returns the path."""
+    """Write the results as pretty JSON, atomically (parent folders created); returns the path."""
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    atomic_write_bytes(out, (json.dumps(results, indent=2) + "\n").encode())
     return out

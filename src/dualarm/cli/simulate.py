@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from dualarm._io import atomic_write_bytes
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
@@ -50,6 +51,7 @@ def simulate(
     if out:
         folder = Path(out)
         files = res.write(folder)
-        (folder / "scenario.json").write_text(json.dumps(scn.to_dict(), indent=2) + "\n")
+        atomic_write_bytes(folder / "scenario.json",
+                           (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
         terminal.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}",
                        highlight=False)  # fmt: skip
