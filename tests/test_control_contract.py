@@ -301,51 +301,6 @@ def test_model_based_controllers_need_a_model(sda10):
         CONTROLLERS["smc"](sda10, DT, None, params)
 
 
-# ------------------------------------------------------------------------------ composite paths
-@pytest.mark.parametrize(
-    "kwargs",
-    [
-        {},
-        {"freeze_when_limited": False},
-        {"governor": "scale"},
-        {"gamma": [5000.0] * 7 + [100.0] * 8},
-    ],
-)
-def test_composite_fast_step_equals_the_general_path(sda10, sda10_dyn, kwargs):
-    """The written-out default step and the step through the components agree."""
-    fast = make_controller("composite", sda10, DT, model=sda10_dyn, **kwargs)
-    general = make_controller("composite", sda10, DT, model=sda10_dyn, **kwargs)
-    assert fast._fast_governor is not None
-    general._fast_governor = None  # through surface, compensator.estimate / adapt
-    rng = np.random.default_rng(9)
-    lim = sda10.limits
-    q0 = sda10.pose("ready")
-    limited = saturated = 0
-    for k in range(80):
-        q_d = q0 + 0.2 * np.sin(0.05 * k)
-        v_d = np.full(sda10.nv, 0.01 * np.cos(0.05 * k))
-        a_d = rng.uniform(-1.0, 1.0, sda10.nv) * lim.a_max * (3.0 if 20 <= k < 30 else 0.5)
-        err = 0.3 if 50 <= k < 55 else 2e-3  # a few steps off the torque limits too
-        x = (q_d + rng.normal(0.0, err, sda10.nv), v_d + rng.normal(0.0, 10 * err, sda10.nv),
-             q_d, v_d, a_d)  # fmt: skip
-        a, b = fast.compute(0.0, *x), general.compute(0.0, *x)
-        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-9)
-        assert np.array_equal(fast.info.saturated, general.info.saturated)
-        assert np.array_equal(fast.info.accel_limited, general.info.accel_limited)
-        limited += bool(fast.info.accel_limited.any())
-        saturated += bool(fast.info.saturated.any())
-    np.testing.assert_allclose(fast.theta, general.theta, rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(fast.xi, general.xi, rtol=1e-10, atol=1e-15)
-    assert limited and saturated
-
-
-def test_composite_configurations_off_the_fast_step(sda10, sda10_dyn):
-    for kwargs in ({"switching": "tanh"}, {"limited_adaptation": "freeze"}, {"governor": "off"},
-                   {"sigma": 0.1}, {"sync_gain": 2.0}, {"compensation": False}):  # fmt: skip
-        ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, **kwargs)
-        assert ctrl._fast_governor is None
-
-
 # ------------------------------------------------------------------------------ input check
 def test_inputs_other_than_float_arrays_are_converted(sda10):
     a = make_controller("computed_torque", sda10, DT)

@@ -32,7 +32,6 @@ from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
 from dualarm.control.sliding_mode import ScaledSwitch, SlidingMode, SlidingModeParams
 from dualarm.errors import ConfigError
-from dualarm.fuzzy.bank import rowdot
 from dualarm.robot.model import RobotModel
 
 __all__ = ["Composite", "CompositeParams"]
@@ -156,8 +155,9 @@ class Composite(SlidingMode):
         # compensator's input clip are one min/max pass over the rows of a work array:
         # (K/Phi s, K/Phi (s - xi), e, e') between (-K, -K, lo) and (K, K, hi).
         self._fused_clip = self.switching == "sat" and self.use_compensation
-        self._work = np.empty((4, nv))
         if self._fused_clip:
+            self._work = np.empty((4, nv))
+            self._switch_rows = self._work[0:2]
             self._errors = self._work[2:4]  # the error rows live in the work array
             self._e_row, self._de_row = self._errors
             lo, hi = self.compensator.input_bounds
@@ -167,36 +167,6 @@ class Composite(SlidingMode):
         # every joint adapts unless a torque saturates (freeze_when_limited) or the governor
         # holds joints back with limited_adaptation = "freeze"
         self._all_adapt = self._hedge and not self.freeze_when_limited
-        # the default configuration's step, written out (see _fast_step)
-        bank = self.compensator.bank
-        linear_form = bank.linear_form
-        self._fast = (
-            self._fused_clip
-            and self._hedge
-            and self.governor is not None
-            and params.sigma == 0.0
-            and params.sync_gain == 0.0
-            and linear_form is not None
-        )
-        # the governor when the step takes the written-out path, else None
-        self._fast_governor = self.governor if self._fast else None
-        if self._fast:
-            assert linear_form is not None
-            self._fast_arrays = (
-                self._e_row,
-                self._de_row,
-                self._errors,
-                self.surface.lam_rows,
-                self._k_over_phi_rows,
-                self._work,
-                self._work[0:2],
-                self._work_lo,
-                self._work_hi,
-                linear_form[2],  # log-weight slopes K
-                linear_form[3],  # and offsets gamma
-                np.ones(bank.n_rules),
-            )
-            self._learn_gain = self.control_dt_s * self.compensator.gamma
         self._xi_rows = np.zeros((2, nv))
         self._xi_active: bool | None = False  # None: not yet evaluated since xi last changed
         self._xi_tol = np.full(nv, _XI_TOL)
@@ -227,102 +197,22 @@ class Composite(SlidingMode):
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], ControlInfo]:
-        """One step; the default configuration's written out for the 1 kHz loop.
-
-        Saturation switching, hedging, a governor, sigma = 0 and no sync coupling take this
-        path: the same law in the same floating-point operations as :meth:`_general_step`
-        (the sliding surface, ``AdaptiveFuzzyCompensator.estimate`` and ``.adapt``; tested
-        equal), with the same governor and torque-limit calls. Other configurations go
-        through :meth:`_general_step`.
-        """
-        governor = self._fast_governor
-        if governor is None:
-            return self._general_step(q, v, q_d, v_d, a_d)
-        (
-            e_row,
-            de_row,
-            errors,
-            lam_rows,
-            kphi_rows,
-            work,
-            switch_rows,
-            lo,
-            hi,
-            slopes,
-            offsets,
-            ones,
-        ) = self._fast_arrays
-        np.subtract(q, q_d, out=e_row)  # rows e = q - q_d, e' = v - v_d
-        np.subtract(v, v_d, out=de_row)
-        lam_errors = lam_rows * errors  # rows Lambda e, Lambda e'
-        s = de_row + lam_errors[0]
-        # work rows K/Phi s, K/Phi (s - xi), e, e' -> K sw(s), K sw(s - xi), clipped e, e'
-        xi_rows = self._xi_rows
-        np.multiply(s - xi_rows, kphi_rows, out=switch_rows)
-        both = np.minimum(np.maximum(work, lo), hi)
-        a_ref = a_d - lam_errors[1]  # the sliding law's acceleration before switching
-        a_nom = a_ref - both[0]
-        a_gov, limited, any_limited = governor.apply(a_nom)
-        # compensation: rule weights w (bases w / total) and theta_hat = zeta . Theta
-        w = both[2:4].T.dot(slopes)
-        w += offsets
-        np.exp(w, out=w)
-        total = w.dot(ones)
-        compensator = self.compensator
-        theta = compensator.theta
-        theta_hat = rowdot(w, theta)
-        theta_hat /= total
-        self.theta_hat = theta_hat
-        tau, info = self._limited(self._torque(q, v, a_gov - theta_hat), s, limited)
-        if any_limited or self._xi_is_active():  # the hedge (see _general_step)
-            step = a_gov - a_ref
-            step += both[1]
-            step *= self._dt_rows
-            xi = xi_rows[1]
-            xi += step
-            self._xi_active = None
-            s = s - xi
-        # the adaptation: Theta_i += dt Gamma_i zeta_i s_i on the clipped s, then projection
-        gain = np.minimum(np.maximum(s, self._s_learn_min), self._s_learn_max)
-        gain *= self._learn_gain
-        saturated = info.saturated
-        if self.freeze_when_limited and np.count_nonzero(saturated):
-            gain *= ~saturated
-        gain /= total
-        theta += np.multiply(w, gain[:, None], out=w)
-        norms2 = rowdot(theta, theta)
-        over = norms2 > compensator.rho_squared
-        if np.count_nonzero(over):
-            theta[over] *= (compensator.rho[over] / np.sqrt(norms2[over]))[:, None]
-        return tau, info
-
-    def _general_step(
-        self,
-        q: NDArray[np.float64],
-        v: NDArray[np.float64],
-        q_d: NDArray[np.float64],
-        v_d: NDArray[np.float64],
-        a_d: NDArray[np.float64],
-    ) -> tuple[NDArray[np.float64], ControlInfo]:
-        """The step through the components: every configuration (see :meth:`_compute`)."""
-        np.subtract(q, q_d, out=self._e_row)  # rows e = q - q_d, e' = v - v_d
-        np.subtract(v, v_d, out=self._de_row)
-        s, r = self.surface.of_errors(self._errors)
+        s, r = self.surface.of_errors(self._errors_of(q, v, q_d, v_d))
         if self._fused_clip:
-            # work rows K/Phi s, K/Phi (s - xi), e, e' (the error rows above)
-            work = self._work
-            np.multiply(s - self._xi_rows, self._k_over_phi_rows, out=work[0:2])
-            both = np.minimum(np.maximum(work, self._work_lo), self._work_hi)
+            # work rows K/Phi s, K/Phi (s - xi), e, e' (_errors_of wrote the error rows there)
+            np.multiply(s - self._xi_rows, self._k_over_phi_rows, out=self._switch_rows)
+            both = np.minimum(np.maximum(self._work, self._work_lo), self._work_hi)
             k_sw, errors = both[0:2], both[2:4]  # rows K sw(s), K sw(s - xi); clipped e, e'
         else:
             k_sw = self._k_switch_rows(s - self._xi_rows)  # rows K sw(s), K sw(s - xi)
             errors = self._errors
         a_ref = a_d - r  # the sliding law's acceleration before switching
         a_nom = a_ref - k_sw[0]
-        if self.governor is None:
+        governor = self.governor
+        if governor is None:
             a_gov, limited, any_limited = a_nom, self._not_limited, False
         else:
-            a_gov, limited, any_limited = self.governor.apply(a_nom)
+            a_gov, limited, any_limited = governor.apply(a_nom)
         if not self.use_compensation:
             return self._limited(self._torque(q, v, a_gov), s, limited)
         compensator = self.compensator

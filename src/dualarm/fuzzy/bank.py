@@ -169,15 +169,6 @@ class FuzzyBank:
         return w
 
     @property
-    def linear_form(self) -> tuple[NDArray[np.float64], ...] | None:
-        """``(lo, hi, K, gamma)`` of the fast path, or None (see the class docstring).
-
-        The rule weights of inputs ``x`` (n_systems, n_in) within ``[lo, hi]`` are
-        ``exp(x K + gamma)``; ``gamma`` has shape (n_systems, n_rules).
-        """
-        return self._fast
-
-    @property
     def input_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(lo, hi)``, each (n_systems, n_in): the saturation points inputs are clipped to.
 
