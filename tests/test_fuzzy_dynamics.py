@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from dualarm.bench.fuzzy import PinocchioModel
 from dualarm.errors import ConfigError
 from dualarm.fuzzy import DynamicsTerms, FitReport, FuzzyDynamics
 
@@ -69,27 +70,6 @@ TREE5 = (
 )
 
 
-class PinocchioModel:
-    """The nominal-model interface FuzzyDynamics.fit expects, on a Pinocchio model."""
-
-    def __init__(self, urdf: str) -> None:
-        self.model = pin.buildModelFromXML(urdf)
-        self.data = self.model.createData()
-        self.nv = self.model.nv
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        m = pin.crba(self.model, self.data, np.asarray(q, dtype=float))
-        return np.triu(m) + np.triu(m, 1).T
-
-    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
-        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
-
-    def gravity(self, q: np.ndarray) -> np.ndarray:
-        q = np.asarray(q, dtype=float)
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
-
-
 class TwoLinkPlanar:
     """Closed-form planar two-link arm in a vertical plane (Spong's textbook model)."""
 
@@ -125,7 +105,7 @@ HALF = 0.8
 
 @pytest.fixture(scope="module")
 def arm() -> PinocchioModel:
-    return PinocchioModel(ARM4)
+    return PinocchioModel(pin.buildModelFromXML(ARM4))
 
 
 @pytest.fixture(scope="module")
@@ -261,7 +241,7 @@ def test_inputs_outside_the_grid_are_clipped(arm_fit: FuzzyDynamics) -> None:
 
 
 def test_tree_cross_branch_elements_are_structural_zeros() -> None:
-    tree = PinocchioModel(TREE5)
+    tree = PinocchioModel(pin.buildModelFromXML(TREE5))
     n = tree.nv  # torso, l1, l2, r1, r2
     fd = FuzzyDynamics.fit(tree, np.full(n, Q0 - HALF), np.full(n, Q0 + HALF), np.full(n, 2.0))
     modelled = {tuple(e) for e in fd.mass_elements.tolist()}

@@ -25,7 +25,7 @@ from dualarm.dynamics import Dynamics
 from dualarm.fuzzy import FuzzyBank, FuzzyDynamics, GaussianGrid
 from dualarm.robot import load_robot
 
-__all__ = ["bench_fuzzy"]
+__all__ = ["PinocchioModel", "bench_fuzzy"]
 
 
 # The 4-joint spatial test arm of tests/test_fuzzy_dynamics.py.
@@ -64,8 +64,12 @@ def _arm4_urdf() -> str:
     return "".join(parts)
 
 
-class _PinocchioModel:
-    """The nominal-model interface of FuzzyDynamics.fit, on a bare Pinocchio model."""
+class PinocchioModel:
+    """The nominal-model interface of FuzzyDynamics.fit, on a bare Pinocchio model.
+
+    For models that are not a :class:`~dualarm.robot.RobotModel` (the test arms); a robot's
+    own is :class:`dualarm.Dynamics`.
+    """
 
     def __init__(self, model: pin.Model) -> None:
         self.model = model
@@ -73,14 +77,17 @@ class _PinocchioModel:
         self.nv = int(model.nv)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``M(q)`` [kg m^2], symmetric (Pinocchio's crba fills the upper triangle)."""
         m = pin.crba(self.model, self.data, np.asarray(q, dtype=float))
         return np.triu(m) + np.triu(m, 1).T
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The Christoffel ``C(q, v)`` [kg m^2/s]."""
         q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
         return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
+        """``g(q)`` [N m]."""
         q = np.asarray(q, dtype=float)
         return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
 
@@ -120,7 +127,7 @@ def _dynamics_cases(
         i = nxt()
         return pin.rnea(model, data, qs[i], vs[i], acc[i])
 
-    nominal = _PinocchioModel(model)
+    nominal = PinocchioModel(model)
 
     def nominal_mcg() -> object:
         i = nxt()
@@ -201,7 +208,7 @@ def bench_fuzzy(n_repeats: int = 5000, seed: int = 0) -> dict[str, Any]:
     # FuzzyDynamics on the 4-joint test arm.
     arm = pin.buildModelFromXML(_arm4_urdf())
     lo4, hi4, vmax4 = np.full(4, 0.3 - 0.8), np.full(4, 0.3 + 0.8), np.full(4, 2.0)
-    fuzzy4 = FuzzyDynamics.fit(_PinocchioModel(arm), lo4, hi4, vmax4, seed=seed)
+    fuzzy4 = FuzzyDynamics.fit(PinocchioModel(arm), lo4, hi4, vmax4, seed=seed)
     results.update(_dynamics_cases("arm4 (nv=4)", fuzzy4, arm, lo4, hi4, vmax4, n_repeats, rng))
 
     # FuzzyDynamics on the project's SDA10 (15 joints), over a +-0.5 rad box around mid-range.
