@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from dualarm.experiments.engine import Trial, trial_id
+from dualarm.experiments.engine import Trial
 from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import Scenario, load_scenario
@@ -88,6 +88,5 @@ def ablation_trials(
         overrides = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
         for name in SCENARIOS:
             scn = scns[name].with_overrides(overrides)
-            trial = Trial(trial_id(controller, seed, scn), controller, seed, overrides, name)
-            out.append(((label, name), trial))
+            out.append(((label, name), Trial.for_scenario(controller, seed, scn, overrides, name)))
     return out

@@ -77,6 +77,29 @@ class Trial:
     def __hash__(self) -> int:
         return hash(self.trial_id)
 
+    @classmethod
+    def for_scenario(
+        cls,
+        controller: str,
+        seed: int,
+        scenario: Scenario,
+        overrides: dict[str, Any],
+        label: str,
+        stop_on_safety: bool = False,
+    ) -> Trial:
+        """The trial of ``controller`` and ``seed`` on ``scenario``, its id derived from them.
+
+        Args:
+            controller: the controller's registry name.
+            seed: the run's seed.
+            scenario: the resolved scenario the trial runs (its base with ``overrides``).
+            overrides: the overrides on the base scenario ``label`` that give ``scenario``.
+            label: the base scenario's label (``Trial.scenario``).
+            stop_on_safety: end the run at its first safety-stop condition.
+        """
+        tid = trial_id(controller, seed, scenario, stop_on_safety)
+        return cls(tid, controller, seed, overrides, label, stop_on_safety)
+
 
 def trial_id(controller: str, seed: int, scenario: Scenario, stop_on_safety: bool = False) -> str:
     """``<controller>-s<seed>-<12 hex digits>``: a SHA-256 of what the run depends on.

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from dualarm.errors import ConfigError, DualArmError
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials, trial_id
+from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import PAPER, ExperimentOutput
 from dualarm.experiments.store import TrialStore
 from dualarm.tasks.scenario import Scenario, load_scenario
@@ -156,8 +156,8 @@ def e4_trials(
         scn = base.with_overrides(overrides)
         run_seed = int(seed) + int(p["trial"])
         for controller in controllers:
-            tid = trial_id(controller, run_seed, scn, stop_on_safety=True)
-            trial = Trial(tid, controller, run_seed, overrides, E4_SCENARIO, stop_on_safety=True)
+            trial = Trial.for_scenario(controller, run_seed, scn, overrides, E4_SCENARIO,
+                                       stop_on_safety=True)  # fmt: skip
             out.append((trial, p))
     return out
 

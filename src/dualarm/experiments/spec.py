@@ -37,7 +37,7 @@ from typing import Any
 
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
-from dualarm.experiments.engine import Trial, canonical, trial_id
+from dualarm.experiments.engine import Trial, canonical
 from dualarm.tasks.scenario import Scenario, list_scenarios, load_scenario
 from dualarm.tasks.scenario.tables import names_a_file
 
@@ -336,14 +336,15 @@ class Sweep:
                 raise fail(f"[grid] point ({text})" if keys else "[base]", exc) from None
             for controller in self.controllers:
                 for seed in self.seeds:
-                    tid = trial_id(controller, seed, resolved)
-                    if tid in owner:
+                    trial = Trial.for_scenario(controller, seed, resolved, _plain(overrides),
+                                               self.scenario)  # fmt: skip
+                    if trial.trial_id in owner:
                         raise ConfigError(
-                            f"{label}: grid points ({owner[tid]}) and ({text}) give the "
-                            "same scenario; remove one of the values"
+                            f"{label}: grid points ({owner[trial.trial_id]}) and ({text}) give "
+                            "the same scenario; remove one of the values"
                         )
-                    owner[tid] = text
-                    trials.append(Trial(tid, controller, seed, _plain(overrides), self.scenario))
+                    owner[trial.trial_id] = text
+                    trials.append(trial)
         return scn, tuple(trials)
 
     # ------------------------------------------------------------------ use
