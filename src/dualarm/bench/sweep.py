@@ -64,15 +64,14 @@ def bench_sweep(
 
         with tempfile.TemporaryDirectory(prefix="dualarm-bench-sweep-") as out:
             summary = run_sweep(sweep, out, backend="local", workers=n_workers, progress=mark)
+            store = TrialStore(summary.out_dir)
             if summary.n_error:
-                store = TrialStore(summary.out_dir)
                 rec = store.record(summary.failed[0])
                 raise ConfigError(
                     f"bench_sweep: {summary.n_error} of {n_trials} trials failed; first: "
                     f"{rec.error_type if rec else '?'}: {rec.error if rec else ''}"
                 )
-            store = TrialStore(summary.out_dir)
-            trial_s = [store.record(t.trial_id).wall_time_s for t in sweep.trials()]  # type: ignore[union-attr]
+            trial_s = [rec.wall_time_s for rec in store.records(t.trial_id for t in sweep.trials())]
         pool_s = marks[-1] - marks[0]
         rows.append(
             {
