@@ -233,6 +233,23 @@ def test_rnea_is_the_inverse_dynamics_of_the_matrices(arm_fit: FuzzyDynamics) ->
         np.testing.assert_array_equal(tau, kept)
 
 
+def test_the_private_sparse_kernel_equals_scipys_public_product(arm_fit: FuzzyDynamics) -> None:
+    """The evaluation calls scipy's private BSR kernel unchecked: it must be ``bias + S @ x``."""
+    adapted = arm_fit.with_parameters(arm_fit.parameters)
+    qs, vs = _states(4, 6, seed=11)
+    for q, v in zip(qs, vs):
+        adapted.adapt(q, 0.1 * v, 1e-2, gain_g=1.0, gain_m=0.1, a_ref=v)  # new parameters
+    far = np.array([50.0, -50.0, 0.3, 0.0])
+    for model in (arm_fit, adapted):
+        tables = model._tables
+        for q in [*qs, far]:
+            features = tables.features(q)
+            expected = tables.bias + tables.matrix @ features
+            np.testing.assert_allclose(
+                tables.evaluate(features), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max()
+            )
+
+
 def test_inputs_outside_the_grid_are_clipped(arm_fit: FuzzyDynamics) -> None:
     far = np.full(4, 50.0)
     edge = np.array([g.centres[-1] for g in arm_fit.grids])
