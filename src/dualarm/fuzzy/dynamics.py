@@ -251,13 +251,13 @@ class FuzzyDynamics:
         self._cache = cache
         return cache
 
-    def _evaluated(self, qa: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[Any]]:
-        """The evaluation vector at ``qa`` (layout: :class:`EvaluationTables`) and the cache."""
-        cache = self._features(qa)
+    def _evaluated(self, q: Any) -> NDArray[np.float64]:
+        """The evaluation vector at the checked ``q`` (layout: :class:`EvaluationTables`)."""
+        cache = self._features(self._vector(q, "q"))
         if cache[2] is None:
             cache[2] = self._tables.evaluate(cache[1])
         out: NDArray[np.float64] = cache[2]
-        return out, cache
+        return out
 
     def mass_matrix(self, q: Any) -> NDArray[np.float64]:
         """Fuzzy inertia matrix ``M_hat(q)`` [kg m^2], shape (nv, nv), symmetric.
@@ -265,7 +265,7 @@ class FuzzyDynamics:
         Args:
             q: joint positions [rad], shape (nv,).
         """
-        out, _ = self._evaluated(self._vector(q, "q"))
+        out = self._evaluated(q)
         return out[self._tables.sym]
 
     def gravity(self, q: Any) -> NDArray[np.float64]:
@@ -274,12 +274,12 @@ class FuzzyDynamics:
         Args:
             q: joint positions [rad], shape (nv,).
         """
-        out, _ = self._evaluated(self._vector(q, "q"))
+        out = self._evaluated(q)
         return out[self._tables.gravity].copy()
 
     def mass_matrix_derivative(self, q: Any) -> NDArray[np.float64]:
         """``dM_hat/dq``: array (nv, nv, nv) with ``[j, k, p] = d M_hat_jk / d q_p``."""
-        out, _ = self._evaluated(self._vector(q, "q"))
+        out = self._evaluated(q)
         return self._tables.mass_derivative(out)
 
     def coriolis_matrix(self, q: Any, v: Any) -> NDArray[np.float64]:
@@ -292,7 +292,7 @@ class FuzzyDynamics:
             q: joint positions [rad], shape (nv,).
             v: joint velocities [rad/s], shape (nv,).
         """
-        out, _ = self._evaluated(self._vector(q, "q"))
+        out = self._evaluated(q)
         return self._tables.coriolis(out, self._vector(v, "v"))
 
     def evaluate(self, q: Any, v: Any) -> DynamicsTerms:
@@ -302,7 +302,7 @@ class FuzzyDynamics:
             q: joint positions [rad], shape (nv,).
             v: joint velocities [rad/s], shape (nv,).
         """
-        out, _ = self._evaluated(self._vector(q, "q"))
+        out = self._evaluated(q)
         t = self._tables
         return DynamicsTerms(
             out[t.sym], t.coriolis(out, self._vector(v, "v")), out[t.gravity].copy()
