@@ -127,40 +127,19 @@ def test_payload_copy_changes_gravity_by_jacobian_weight(sda10, dyn_cache, rng):
     assert dyn.total_mass() == pytest.approx(99.0)
 
 
-def perturbed(robot, seed, mass_scale_range=(0.9, 1.1)):
-    """A fresh Dynamics whose link masses and rotational inertias are scaled by seeded factors.
-
-    Each moving body's mass and rotational inertia are multiplied by one factor drawn
-    uniformly from ``mass_scale_range``; centres of mass stay where they are.
-    """
-    lo, hi = mass_scale_range
-    if not 0 < lo <= hi:
-        raise da.ConfigError(
-            f"mass_scale_range must satisfy 0 < low <= high, got {mass_scale_range}"
-        )
-    rng = np.random.default_rng(seed)
-    new = da.Dynamics(robot)
-    model = new.model
-    for j, k in enumerate(rng.uniform(lo, hi, size=model.njoints - 1), start=1):
-        body = model.inertias[j]
-        model.inertias[j] = pin.Inertia(body.mass * k, body.lever, body.inertia * k)
-    return new
-
-
-def test_perturbed_copy_is_seeded(sda10, dyn_cache, rng):
+def test_each_dynamics_owns_its_pinocchio_model(sda10, dyn_cache, rng):
+    """Scaling one Dynamics' link inertias (a mismatched belief) leaves any other untouched."""
     dyn = dynamics(sda10, dyn_cache)
     q = rng.uniform(sda10.limits.q_min, sda10.limits.q_max)
-    a = perturbed(sda10, seed=3).mass_matrix(q)
-    b = perturbed(sda10, seed=3).mass_matrix(q)
-    c = perturbed(sda10, seed=4).mass_matrix(q)
-    assert np.array_equal(a, b)
-    assert not np.allclose(a, c)
-    assert not np.allclose(a, dyn.mass_matrix(q))
-    ratio = perturbed(sda10, seed=3).total_mass() / dyn.total_mass()
-    assert 0.9 <= ratio <= 1.1
-    with pytest.raises(da.ConfigError, match="mass_scale_range"):
-        perturbed(sda10, seed=1, mass_scale_range=(1.2, 1.0))
-    # the nominal model is untouched
+    nominal = dyn.mass_matrix(q)
+    other = da.Dynamics(sda10)
+    model = other.model
+    for j in range(1, model.njoints):
+        body = model.inertias[j]
+        model.inertias[j] = pin.Inertia(body.mass * 1.1, body.lever, body.inertia * 1.1)
+    assert other.total_mass() == pytest.approx(1.1 * dyn.total_mass())
+    assert not np.allclose(other.mass_matrix(q), nominal)
+    assert np.array_equal(dyn.mass_matrix(q), nominal)
     assert dyn.total_mass() == pytest.approx(99.0)
 
 
