@@ -152,6 +152,13 @@ def test_unchecked_paths_return_fresh_arrays(sda10, dyn_cache, rng):
     dyn.rnea(qs[1], vs[1], acc[1])
     assert np.array_equal(tau, kept)
     assert tau == pytest.approx(dyn.inverse_dynamics(qs[0], vs[0], acc[0]), rel=1e-12, abs=1e-12)
+    a = dyn.aba(qs[0], vs[0], tau)
+    kept = a.copy()
+    assert not np.shares_memory(a, dyn.data.ddq)
+    dyn.aba(qs[1], vs[1], tau)
+    assert np.array_equal(a, kept)
+    assert a == pytest.approx(dyn.forward_dynamics(qs[0], vs[0], tau), rel=1e-12, abs=1e-12)
+    assert a == pytest.approx(acc[0], rel=1e-8, abs=1e-8)
 
 
 def test_dynamics_rejects_bad_input(sda10, dyn_cache):

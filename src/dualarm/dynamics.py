@@ -176,8 +176,9 @@ class Dynamics:
     def aba(
         self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
     ) -> NDArray[np.float64]:
-        """M^-1 (tau - C v - g) without input checks (see :meth:`rnea`)."""
-        return pin.aba(self.model, self.data, q, v, tau).copy()
+        """M^-1 (tau - C v - g) without input checks (see :meth:`rnea`), a fresh array."""
+        a: NDArray[np.float64] = pin.aba(self.model, self.data, q, v, tau)
+        return a
 
     def forward_dynamics(self, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> NDArray[np.float64]:
         """Q'' = M(q)^-1 (tau - C(q, v) v - g(q)) [rad/s^2] (articulated-body algorithm)."""
