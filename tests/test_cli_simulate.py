@@ -1,6 +1,7 @@
 import json
 
 import pandas as pd
+import pytest
 from typer.testing import CliRunner
 
 from dualarm.cli import app
@@ -41,7 +42,8 @@ def test_simulate_writes_results(tmp_path):
     scenario = json.loads((out / "scenario.json").read_text())
     assert scenario["task"]["segment_duration_s"] == [2.0, 3.0, 2.0]
     frame = pd.read_parquet(out / "timeseries.parquet")
-    assert frame["t"].iloc[-1] == 7.4  # 2 + 3 + 2 s of motion and two 0.2 s dwells
+    # 2 + 3 + 2 s of motion and two 0.2 s dwells, recorded over (0, 7.4 s]
+    assert frame["t"].iloc[-1] == pytest.approx(7.4) and frame["t"].iloc[0] == pytest.approx(1e-3)
     assert "q__arm_left_joint_2_l" in frame.columns
 
 

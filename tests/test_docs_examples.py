@@ -42,7 +42,7 @@ def test_the_documented_task_and_controller_run_in_the_loop(scenario):
                                  np.random.default_rng(0))  # fmt: skip
     episode = Episode(build_plant(scenario, task), ctrl, task, sensor, timing)
     res = run(episode)
-    assert res.n_steps == 1001 and res.controller == "pd_gravity"
+    assert res.n_steps == 1000 and res.controller == "pd_gravity"
     # PD plus exact gravity compensation holds the pose: the error is the friction and mass
     # mismatch the integral-free law leaves, a few milliradians at most
     err = task.metrics(res)["final_joint_error_max_rad"]

@@ -190,7 +190,8 @@ def test_a_task_can_stop_the_run_with_a_named_reason(short_tracking):
     res = da.simulate(scn, "pid", task=tired, stop_on_safety=True)
     assert res.info["safety_stop"]["reason"] == "tired"
     assert res.info["safety_stop"]["t"] == pytest.approx(0.1)
-    assert not res.info["completed"] and res.n_steps == 101
+    # the step ending at t = 0.1 s is the last one recorded: rows end at 0.001 ... 0.1 s
+    assert not res.info["completed"] and res.n_steps == 100 and res.t[-1] == pytest.approx(0.1)
     # recorded, not stopped, when the safety rules only record
     res = da.simulate(scn, "pid", task=tired)
     assert res.info["safety_stop"]["reason"] == "tired" and res.info["completed"]

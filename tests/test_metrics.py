@@ -96,10 +96,13 @@ def test_tracking_error_constant_offsets():
     offset = np.array([0.1, -0.2, 0.3, -0.4, 5.0])
     q_ref = np.linspace(0, 1, n)[:, None] * np.ones(5)
     res = make_result(n, q=q_ref + offset, q_ref=q_ref)
-    assert m.tracking_error_mean_rad(res) == pytest.approx(0.25)
-    assert m.tracking_error_max_rad(res) == pytest.approx(0.4)
-    assert m.tracking_error_rms_rad(res) == pytest.approx(math.sqrt(0.075))
-    # the torso joint only when asked for
+    # every joint by default, the torso's 5 rad included
+    assert m.tracking_error_mean_rad(res) == pytest.approx((1.0 + 5.0) / 5)
+    assert m.tracking_error_max_rad(res) == pytest.approx(5.0)
+    assert m.tracking_error_rms_rad(res) == pytest.approx(math.sqrt((0.3 + 25.0) / 5))
+    assert m.tracking_error_mean_rad(res, "arm") == pytest.approx(0.25)
+    assert m.tracking_error_max_rad(res, "arm") == pytest.approx(0.4)
+    assert m.tracking_error_rms_rad(res, "arm") == pytest.approx(math.sqrt(0.075))
     assert m.tracking_error_max_rad(res, "torso") == pytest.approx(5.0)
     assert m.tracking_error_mean_rad(res, "all") == pytest.approx((1.0 + 5.0) / 5)
     assert m.tracking_error_mean_rad(res, "left") == pytest.approx(0.15)
@@ -115,11 +118,15 @@ def test_tracking_error_sinusoid_rms_is_amplitude_over_sqrt2():
     q_ref = np.tile(np.linspace(-1, 1, 5), (n, 1))
     q = q_ref + err[:, None] * np.array([1.0, 1.0, 1.0, 1.0, 0.0])
     res = make_result(n, t=t, q=q, q_ref=q_ref)
-    assert m.tracking_error_rms_rad(res) == pytest.approx(amp / math.sqrt(2), rel=1e-12)
-    assert m.tracking_error_max_rad(res) == pytest.approx(amp, rel=1e-6)
-    assert m.tracking_error_mean_rad(res) == pytest.approx(
+    arm = "arm"  # the torso tracks exactly here
+    assert m.tracking_error_rms_rad(res, arm) == pytest.approx(amp / math.sqrt(2), rel=1e-12)
+    assert m.tracking_error_max_rad(res, arm) == pytest.approx(amp, rel=1e-6)
+    assert m.tracking_error_mean_rad(res, arm) == pytest.approx(
         2 * amp / math.pi, rel=1e-4
     )  # discrete mean of |sin|
+    # over every joint the torso's zero error counts in the averages
+    assert m.tracking_error_rms_rad(res) == pytest.approx(amp * math.sqrt(4 / 5 / 2), rel=1e-12)
+    assert m.tracking_error_max_rad(res) == pytest.approx(amp, rel=1e-6)
 
 
 # ---------------------------------------------------------------------- acceleration
@@ -130,11 +137,14 @@ def test_single_acceleration_spike():
     a = np.zeros((n, 5))
     a[40, 1] = -1.5 * A_MAX[1]  # spike on l2
     a[10, 0] = A_MAX[0]  # exactly at the limit: not a violation (strict)
-    a[20, 4] = 10 * A_MAX[4]  # torso, outside the default selection
+    a[20, 4] = 10 * A_MAX[4]  # torso: counted by default
     res = make_result(n, a=a)
-    assert m.accel_limit_violations(res) == 1
+    assert m.accel_limit_violations(res) == 2
     assert isinstance(m.accel_limit_violations(res), int)
-    assert m.accel_peak_ratio(res) == pytest.approx(1.5)
+    assert m.accel_peak_ratio(res) == pytest.approx(10.0)
+    assert m.accel_limit_violations(res, "arm") == 1
+    assert m.accel_peak_ratio(res, "arm") == pytest.approx(1.5)
+    assert m.accel_limit_violations(res, "torso") == 1
     assert m.accel_limit_violations(res, "all") == 2
     assert m.accel_peak_ratio(res, "all") == pytest.approx(10.0)
     assert m.accel_limit_violations(res, "right") == 0
@@ -237,9 +247,11 @@ def test_torque_rms_and_saturation():
     sat[:5, 1] = True  # half the samples of l2
     sat[:, 4] = True
     res = make_result(n, tau=tau, tau_saturated=sat)
-    assert m.torque_rms_nm(res) == pytest.approx(math.sqrt((9 + 16) / 4))
+    assert m.torque_rms_nm(res) == pytest.approx(math.sqrt((9 + 16 + 100**2) / 5))
+    assert m.torque_rms_nm(res, "arm") == pytest.approx(math.sqrt((9 + 16) / 4))
     assert m.torque_rms_nm(res, ["l1", "l2"]) == pytest.approx(math.sqrt(12.5))
-    assert m.torque_saturation_fraction(res) == pytest.approx(5 / 40)
+    assert m.torque_saturation_fraction(res) == pytest.approx((5 + 10) / 50)
+    assert m.torque_saturation_fraction(res, "arm") == pytest.approx(5 / 40)
     assert m.torque_saturation_fraction(res, "left") == pytest.approx(0.25)
     assert m.torque_saturation_fraction(res, "torso") == 1.0
 
@@ -248,9 +260,10 @@ def test_chattering_index_alternating_torque():
     n = 11
     tau = np.zeros((n, 5))
     tau[:, 0] = 30.0 * (-1.0) ** np.arange(n)  # |dtau| = 60 every step, tau_max 300
-    tau[:, 4] = np.arange(n) * 1000.0  # torso ramps, excluded by default
+    tau[:, 4] = np.arange(n) * 1000.0  # torso ramps
     res = make_result(n, tau=tau)
-    assert m.chattering_index(res) == pytest.approx((60.0 / 300.0) / 4)
+    assert m.chattering_index(res) == pytest.approx((60.0 / 300.0 + 1000.0 / 600.0) / 5)
+    assert m.chattering_index(res, "arm") == pytest.approx((60.0 / 300.0) / 4)
     assert m.chattering_index(res, ["l1"]) == pytest.approx(0.2)
     assert m.chattering_index(res, "torso") == pytest.approx(1000.0 / 600.0)
     smooth = make_result(n, tau=np.full((n, 5), 50.0))
@@ -339,17 +352,24 @@ def test_metrics_registry_and_compute_all():
     offset = np.array([0.1, 0.1, 0.1, 0.1, 0.0])
     res = make_result(n, a=a, q=np.tile(offset, (n, 1)))
     out = m.compute_all(res)
-    assert list(out) == list(m.METRIC_NAMES)
+    breakdown = [f"{k}_{g}" for k in m.BREAKDOWN_METRICS for g in ("left", "right", "torso")]
+    assert list(out) == [*m.METRIC_NAMES, *breakdown]
     assert all(type(v) is float for v in out.values())
     assert out["accel_limit_violations"] == 2.0
     assert out["accel_limit_violations"].is_integer()
-    assert out["tracking_error_mean_rad"] == pytest.approx(0.1)
+    assert out["accel_limit_violations_right"] == 2.0
+    assert out["accel_limit_violations_left"] == out["accel_limit_violations_torso"] == 0.0
+    assert out["accel_peak_ratio_right"] == pytest.approx(4.0 / 3.0)  # r1: 4 of 3
+    assert out["tracking_error_max_rad_left"] == pytest.approx(0.1)
+    assert out["tracking_error_max_rad_torso"] == 0.0
+    assert out["tracking_error_mean_rad"] == pytest.approx(0.4 / 5)
     assert out["control_compute_us_p50"] == pytest.approx(20.0)
     task = hm.compute_all(res)
     assert list(task) == list(hm.HANDLING_METRICS)
     assert task["object_position_error_final_m"] == 0.0
     assert task["internal_force_max_n"] == 0.0
-    for name, value in out.items():
+    for name in m.METRICS:
+        value = out[name]
         assert value == m.METRICS[name](res) or (math.isnan(value) and name.startswith("lr"))
     torso = m.compute_all(res, "torso")
     assert torso["accel_limit_violations"] == 0.0
@@ -372,7 +392,9 @@ def test_empty_record_gives_nan_without_warnings():
     assert all(math.isnan(v) for v in hm.compute_all(res).values())
     out = m.compute_all(res)
     assert out["accel_limit_violations"] == 0.0
-    assert all(math.isnan(v) for k, v in out.items() if k != "accel_limit_violations")
+    counts = [k for k in out if k.startswith("accel_limit_violations")]
+    assert all(out[k] == 0.0 for k in counts)
+    assert all(math.isnan(v) for k, v in out.items() if k not in counts)
     assert math.isnan(m.chattering_index(make_result(1)))
 
 
@@ -381,7 +403,7 @@ def test_empty_record_gives_nan_without_warnings():
 
 def test_selection_by_group_names_and_indices():
     res = make_result(2)
-    assert m.select_joints(res) == (0, 1, 2, 3)
+    assert m.select_joints(res) == (0, 1, 2, 3, 4)
     assert m.select_joints(res, "arm") == (0, 1, 2, 3)
     assert m.select_joints(res, "all") == (0, 1, 2, 3, 4)
     assert m.select_joints(res, "left") == (0, 1)

@@ -202,7 +202,7 @@ def test_the_closed_chain_is_real(nominal_task, nominal_runs):
 def test_result_records_every_series(nominal_runs, nominal_task):
     res = nominal_runs["composite"]
     n = res.t.shape[0]
-    assert n == 20001
+    assert n == 20000  # (0, 20 s] at 1 kHz
     assert res.q.shape == res.q_ref.shape == res.a.shape == res.tau.shape == (n, 15)
     assert res.channels["box_pose"].shape == (n, 7)
     assert res.channels["wrench_left"].shape == (n, 6)

@@ -3,7 +3,8 @@
 Every metric has the signature ``metric(res, joints=None) -> float`` (``accel_limit_violations``
 returns an int) and reads nothing but ``res``. ``joints`` selects the joints a metric looks at:
 
-- ``None`` (default): the arm joints, left then right (``res.arm_joints``);
+- ``None`` (default): every joint, in joint order (the same as ``"all"``): torso included,
+  since a metric that skips a joint cannot show that joint's limit broken;
 - a group name: ``"arm"`` (left + right), ``"all"`` (every joint), or any key of
   ``res.groups`` (``"left"``, ``"right"``, ``"torso"``, maybe ``"carrier"``);
 - a joint name, a joint index, or a sequence of joint names and/or indices.
@@ -12,7 +13,8 @@ Unknown names raise :class:`~dualarm.errors.ConfigError` listing the valid ones.
 
 Pair-based metrics (``lr_*``) use the pairs ``(left_i, right_i)`` with at least one joint in
 the selection, so ``"left"``, ``"right"``, ``"arm"`` and ``None`` all give every pair and a
-subset of left joints (or of right joints) gives the matching subset of pairs. When no pair
+subset of left joints (or of right joints) gives the matching subset of pairs; ``None`` and
+``"all"`` give every pair. When no pair
 is selected (e.g. ``"torso"``) they return NaN ("does not apply").
 
 The compute-time metrics do not depend on joints; they accept ``joints`` for a uniform
@@ -40,7 +42,9 @@ __all__ = [
     "JointSelection",
     "accel_limit_violations",
     "accel_peak_ratio",
+    "BREAKDOWN_METRICS",
     "chattering_index",
+    "group_breakdown",
     "compute_all",
     "control_compute_us_p50",
     "control_compute_us_p99",
@@ -72,8 +76,8 @@ def select_joints(res: SimResult, joints: JointSelection = None) -> tuple[int, .
 
     """
     if joints is None:
-        selected = res.arm_joints
-        what = "the arm joints"
+        selected = tuple(range(res.nv))
+        what = "every joint"
     elif isinstance(joints, str):
         selected = _group_or_joint(res, joints)
         what = f"joints={joints!r}"
@@ -176,7 +180,11 @@ def _accel_ratio(res: SimResult, joints: JointSelection) -> NDArray[np.float64]:
 
 
 def accel_limit_violations(res: SimResult, joints: JointSelection = None) -> int:
-    """Count of joint-samples with measured ``|a| > a_max`` (strict), over time and joints."""
+    """Count of joint-samples with executed ``|a| > a_max`` (strict), over time and joints.
+
+    ``res.a`` holds each period's substep of largest magnitude, so a period counts once per
+    joint when any of its physics substeps broke that joint's limit.
+    """
     idx = list(select_joints(res, joints))
     return int(np.count_nonzero(np.abs(res.a[:, idx]) > res.a_max[idx]))
 
@@ -299,12 +307,36 @@ METRIC_NAMES: tuple[str, ...] = tuple(METRICS)
 """The metric names, in :data:`METRICS` order."""
 
 
+BREAKDOWN_METRICS = ("accel_limit_violations", "accel_peak_ratio", "tracking_error_max_rad")
+"""The metrics :func:`group_breakdown` gives per joint group."""
+
+
+def group_breakdown(res: SimResult) -> dict[str, float]:
+    """:data:`BREAKDOWN_METRICS` on each joint group alone, as ``<metric>_<group>``.
+
+    The groups are ``res.groups`` ("left", "right", "torso", maybe "carrier"), e.g.
+    ``accel_limit_violations_torso``: where over all joints a limit was broken.
+    """
+    return {
+        f"{name}_{group}": float(METRICS[name](res, group))
+        for name in BREAKDOWN_METRICS
+        for group in res.groups
+        if res.groups[group]
+    }
+
+
 def compute_all(res: SimResult, joints: JointSelection = None) -> dict[str, float]:
-    """Every metric of :data:`METRICS` on ``res``, as floats (the violation count stays whole).
+    """Every metric of :data:`METRICS` on ``res``, as floats, and the per-group breakdown.
+
+    With the default selection (every joint) :func:`group_breakdown` is added; with another
+    selection only the metrics of :data:`METRICS` are computed on it.
 
     Raises:
         ConfigError: ``joints`` is not a valid selection (checked once, up front).
 
     """
     select_joints(res, joints)
-    return {name: float(fn(res, joints)) for name, fn in METRICS.items()}
+    out = {name: float(fn(res, joints)) for name, fn in METRICS.items()}
+    if joints is None:
+        out.update(group_breakdown(res))
+    return out

@@ -7,10 +7,13 @@ controller and the task never step the physics. Each control step::
     q_meas, v_meas = sensor(q)                      what the controller sees
     tau = controller.compute(t, q_meas, v_meas, q_ref[k], v_ref[k], a_ref[k])
     plant.step(tau, n_substeps)                     MuJoCo, held torque
-    channels = task.after_step(plant, t)            the task's own recorded channels
-    stop = safety(a, saturated) or task.should_stop(plant, t)
+    channels = task.after_step(plant, t + dt)       the task's own recorded channels
+    stop = safety(a, saturated) or task.should_stop(plant, t + dt)
     hook.on_step(episode, step) for every hook      recording, video, probes, ...
 
+Step k starts at ``t = k dt`` and is recorded at its end, ``t + dt``: the true state then,
+the reference at that same time, and the executed acceleration of its physics substeps (each
+joint's substep of largest magnitude, :attr:`Plant.a`), so the record covers ``(0, duration]``.
 Before t = 0 the controller may hold the reference's start for ``settle_s`` (simulated, not
 recorded, no safety checks). :func:`run` drives an episode to its end with the hooks and
 returns the :class:`~dualarm.sim.result.SimResult`; :meth:`Episode.step` is the same loop one
@@ -65,7 +68,10 @@ class LoopTask(Protocol):
         ...
 
     def after_step(self, plant: Plant, t_s: float) -> Mapping[str, NDArray[np.float64]]:
-        """The task's channels after a control step, name -> array of its columns."""
+        """The task's channels after a control step, name -> array of its columns.
+
+        ``t_s`` is the time at the end of the step, the time the record gives this row.
+        """
         ...
 
     def should_stop(self, plant: Plant, t_s: float) -> Stop | str | None:
@@ -119,9 +125,13 @@ class Episode:
         duration = reference.duration if duration_s is None else float(duration_s)
         if not (np.isfinite(duration) and duration > 0):
             raise ConfigError(f"duration_s must be > 0 [s], got {duration_s!r}")
-        self.n_steps = int(round(duration / timing.control_dt_s)) + 1
+        # the record covers (0, duration]: row k is the end of control period k
+        self.n_steps = max(int(round(duration / timing.control_dt_s)), 1)
         self.t_grid = np.arange(self.n_steps, dtype=np.float64) * np.float64(timing.control_dt_s)
         self.ref = reference.sample(self.t_grid)
+        # step k is recorded at the end of its period, with the reference at that time
+        self.t_record = self.t_grid + np.float64(timing.control_dt_s)
+        self.ref_record = reference.sample(self.t_record)
         self._monitor = SafetyMonitor(
             self.safety, plant.robot.limits.a_max, timing.control_dt_s, plant.robot.joint_names
         )
@@ -148,8 +158,10 @@ class Episode:
 
     @property
     def last_t_s(self) -> float:
-        """Time of the last recorded step taken [s] (0 before the first)."""
-        return float(self.t_grid[min(max(self.k - 1, 0), self.n_steps - 1)])
+        """Time at the end of the last recorded step taken [s] (0 before the first)."""
+        if self.k <= 0:
+            return 0.0
+        return float(self.t_record[min(self.k - 1, self.n_steps - 1)])
 
     @property
     def completed(self) -> bool:
@@ -220,12 +232,13 @@ class Episode:
         self.k = k + 1
         if k < 0:
             return Step(k, t, SETTLE, q_m, v_m, tau, compute_s, {}, None)
-        channels = self.task.after_step(plant, t)
+        t_end = float(self.t_record[k])  # the task reads the state at the period's end
+        channels = self.task.after_step(plant, t_end)
         stop = None
         if self.safety_event is None:
             stop = self._monitor.check(
                 plant.joint_views()[2], self.controller.info.saturated
-            ) or as_stop(self.task.should_stop(plant, t), "the task's should_stop")
+            ) or as_stop(self.task.should_stop(plant, t_end), "the task's should_stop")
             if stop is not None:
                 self.request_stop(stop)
         return Step(k, t, RUN, q_m, v_m, tau, compute_s, channels, stop)

@@ -161,6 +161,12 @@ class Plant:
             if consecutive
             else None
         )
+        self._inv_dt = 1.0 / float(model.opt.timestep)
+        # the executed acceleration of the last step() call, and its per-substep work arrays
+        self._a_peak = np.zeros(robot.nv)
+        self._v_before = np.zeros(robot.nv)
+        self._a_sub = np.zeros(robot.nv)
+        self._larger = np.zeros(robot.nv, dtype=bool)
         self.mass_factors: dict[str, float] = {}
         self.joint_disturbance: JointDisturbance | None = None
         self.reset(np.zeros(robot.nv))
@@ -228,6 +234,7 @@ class Plant:
         self.data.qpos[self._qadr] = q0
         model.opt.gravity[:] = self.gravity0
         mujoco.mj_forward(model, self.data)
+        self._a_peak[:] = 0.0
 
     @property
     def actuators(self) -> slice | NDArray[np.int_]:
@@ -251,21 +258,28 @@ class Plant:
 
     @property
     def a(self) -> NDArray[np.float64]:
-        """True joint accelerations of the last physics step [rad/s^2] (MuJoCo qacc), a copy."""
-        return np.array(self.data.qacc[self._dofadr])
+        """The executed joint accelerations of the last :meth:`step` [rad/s^2], a copy.
+
+        Per joint, the physics substep of largest magnitude, with its sign: the velocity change
+        of that substep over the physics step, ``(v[n+1] - v[n]) / dt``, which is what the
+        integrator did (MuJoCo's ``qacc`` leaves out the implicit damping term). Zero after
+        :meth:`reset`.
+        """
+        return self._a_peak.copy()
 
     def joint_views(
         self,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """The true q, v and a (see :attr:`q`, :attr:`v`, :attr:`a`) without copying.
+        """The true q, v and executed a (see :attr:`q`, :attr:`v`, :attr:`a`) without copying.
 
-        Views into MuJoCo's state when the robot's joints are consecutive (copies otherwise):
-        read them before the next :meth:`step`, do not keep or change them.
+        q and v are views into MuJoCo's state when the robot's joints are consecutive (copies
+        otherwise), a the plant's own array: read them before the next :meth:`step`, do not
+        keep or change them.
         """
         if self._views is not None:
-            return self._views
+            return self._views[0], self._views[1], self._a_peak
         data = self.data
-        return data.qpos[self._qadr], data.qvel[self._dofadr], data.qacc[self._dofadr]
+        return data.qpos[self._qadr], data.qvel[self._dofadr], self._a_peak
 
     def step(self, tau: NDArray[np.float64], n_substeps: int) -> None:
         """Hold ``tau`` [N m] for ``n_substeps`` physics steps.
@@ -281,8 +295,10 @@ class Plant:
             self._disturbed_substeps(n_substeps)
         else:
             mj_step = mujoco.mj_step
-            for _ in range(n_substeps):
+            for i in range(n_substeps):
+                self._before_substep()
                 mj_step(model, data)
+                self._after_substep(i)
         number = data.warning.number
         if (
             number[_BLOWUP_WARNINGS[0]]
@@ -302,14 +318,33 @@ class Plant:
         model, data, vib = self.model, self.data, self.vibration
         shaking = vib.amplitude_mps2 > 0.0
         disturbance = self.joint_disturbance
-        for _ in range(n_substeps):
+        for i in range(n_substeps):
             if shaking:
                 model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
             if disturbance is not None:
                 data.qfrc_applied[self._dofadr] = disturbance(
                     float(data.time), data.qpos[self._qadr], data.qvel[self._dofadr]
                 )
+            self._before_substep()
             mujoco.mj_step(model, data)
+            self._after_substep(i)
+
+    def _before_substep(self) -> None:
+        v = self.data.qvel[self._dofadr] if self._views is None else self._views[1]
+        self._v_before[:] = v
+
+    def _after_substep(self, i: int) -> None:
+        """Fold this substep's executed acceleration into the period's signed peak."""
+        v = self.data.qvel[self._dofadr] if self._views is None else self._views[1]
+        a = self._a_sub
+        np.subtract(v, self._v_before, out=a)
+        a *= self._inv_dt
+        if i == 0:
+            self._a_peak[:] = a
+            return
+        larger = self._larger
+        np.greater(np.abs(a), np.abs(self._a_peak), out=larger)
+        np.copyto(self._a_peak, a, where=larger)
 
     def _raise_blowup(self, tau: NDArray[np.float64]) -> None:
         number = self.data.warning.number

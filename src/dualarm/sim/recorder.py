@@ -68,10 +68,10 @@ class Recorder(Hook):
         robot = episode.plant.robot
         lim = robot.limits
         cut = slice(0, len(self._rows))
-        ref = episode.ref
+        ref = episode.ref_record
         series, channels = self._stacked()
         return SimResult(
-            t=episode.t_grid[cut],
+            t=episode.t_record[cut],
             q_ref=ref.q[cut],
             v_ref=ref.v[cut],
             a_ref=ref.a[cut],

@@ -92,19 +92,22 @@ class SimResult:
     are in controller joint order.
 
     Attributes:
-        t: time of each step [s], shape (T,).
-        q: true joint position after the step (the plant's) [rad or m], shape (T, nv).
-        v: true joint velocity [rad/s or m/s], shape (T, nv).
-        a: the plant's true joint acceleration (MuJoCo ``qacc``) [rad/s^2 or m/s^2], (T, nv).
-        tau: commanded joint torque [N m or N], shape (T, nv).
+        t: the end of each recorded control period [s], shape (T,): row k is the state after
+            period k (``t = (k + 1) control_dt_s``) and the reference at that same time.
+        q: true joint position at ``t`` (the plant's) [rad or m], shape (T, nv).
+        v: true joint velocity at ``t`` [rad/s or m/s], shape (T, nv).
+        a: the plant's executed joint acceleration over the period ending at ``t``: per joint,
+            the physics substep of largest magnitude, with its sign (``Plant.a``)
+            [rad/s^2 or m/s^2], shape (T, nv).
+        tau: joint torque commanded for (and held over) the period [N m or N], shape (T, nv).
         tau_saturated: True where the command was clipped at +-tau_max, bool, shape (T, nv).
         accel_limited: True where the controller's acceleration governor held the joint back
             (``Controller.info.accel_limited``; all False without a governor), bool, (T, nv).
-        q_ref: reference position [rad or m], shape (T, nv).
+        q_ref: reference position at ``t`` [rad or m], shape (T, nv).
         v_ref: reference velocity [rad/s or m/s], shape (T, nv).
         a_ref: reference acceleration [rad/s^2 or m/s^2], shape (T, nv).
-        q_meas: the joint position the controller saw at that step (the sensor's reading:
-            noise and delay included) [rad or m], shape (T, nv).
+        q_meas: the joint position the controller saw at the start of the period (the
+            sensor's reading: noise and delay included) [rad or m], shape (T, nv).
         v_meas: the joint velocity the controller saw [rad/s or m/s], shape (T, nv).
         channels: the task's recorded channels, name -> array of shape (T, k) (for the
             handling task: ``box_pose``, ``tool_pos_left``, ``tool_pos_right``,
