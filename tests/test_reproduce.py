@@ -11,6 +11,8 @@ from dualarm.experiments import TrialOutcome, count_outcomes, make_trials
 from dualarm.report.outputs import FIGURES, TABLES
 
 runner = CliRunner()
+# every figure the report shows: report.outputs.FIGURES and E4's error histogram
+SHOWN = (*FIGURES, "e4_final_errors")
 
 
 def _reproduce(out):
@@ -30,12 +32,12 @@ def quick_run(tmp_path_factory):
 @pytest.mark.slow
 def test_quick_reproduce_writes_everything(quick_run):
     out, output = quick_run
-    for stem in FIGURES:
+    for stem in SHOWN:
         assert (out / "figures" / f"{stem}.png").stat().st_size > 20_000, stem
     html = (out / "report.html").read_text()
     for number in ("0.062", "0.078", "96.4"):
         assert number in html
-    assert html.count('src="data:image/png;base64,') == len(FIGURES)
+    assert html.count('src="data:image/png;base64,') == len(SHOWN)
     assert "mujoco" in html and "Run time" in html
     table2 = pd.read_csv(out / "tables" / "table2_vibration_errors.csv")
     assert list(table2["time_s"]) == [2, 4, 6, 8, 10, 12, 14, 16, 18]
@@ -157,7 +159,7 @@ def test_report_opens_in_a_real_browser(quick_run):
         widths = browser.execute_script(
             "return Array.from(document.images).map(i => i.complete ? i.naturalWidth : 0)"
         )
-        assert len(widths) == len(FIGURES) and all(w > 0 for w in widths), widths
+        assert len(widths) == len(SHOWN) and all(w > 0 for w in widths), widths
         n_tables = browser.execute_script("return document.querySelectorAll('table').length")
         assert n_tables >= 8
         text = browser.execute_script("return document.body.innerText")

@@ -1,10 +1,25 @@
-"""E4 (Table 3): randomised handling trials, run on the trial engine; placed / correct, F1.
+"""E4 (Table 3): randomised handling trials on binding references, run on the trial engine.
 
 Each trial draws a box (mass, centre-of-mass offset), a place pose and whether the base
-vibrates (:func:`make_trials`); every controller runs it on paper-nominal with those
-overrides (:func:`trial_overrides`), ending at the first safety-stop condition. A run is one
-engine trial (:mod:`dualarm.experiments.engine`), stored with its metrics, so a rerun of
+vibrates (:func:`make_trials`); every controller runs it on paper-fast-nominal with those
+overrides (:func:`trial_overrides`): every segment at the shortest duration the planner allows
+(``"min"``), so the limiting joint's reference reaches ``accel_scale * a_max``, and the run ends
+at the first safety-stop condition. A run is one engine trial
+(:mod:`dualarm.experiments.engine`), stored with its metrics, so a rerun of
 ``dualarm reproduce`` into the same folder runs only the trials it has not finished.
+
+Of ``N`` trials of a controller, ``placed`` ran to the end without a safety stop or a failure,
+and ``correct`` were placed with the final box error within the scenario's ``[success]``
+tolerance (5 mm and 1 deg, the paper's sense). The rates (:func:`count_outcomes`):
+
+- completion = placed / N;
+- success = correct / N, at that tolerance and at :data:`STRICT_TOLERANCE` (1 mm, 0.2 deg);
+- the paper's measures: precision = correct / placed (its "accuracy rate"),
+  recall = correct / N (the success rate under another name), F1 = 2 P R / (P + R).
+
+The final box errors of the placed trials are reported as distributions (p50, p95, max:
+:func:`error_percentiles`; a histogram: :func:`error_histogram`), since a success rate at a
+tolerance far above them says little about them.
 """
 
 from __future__ import annotations
@@ -15,31 +30,39 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import PAPER, ExperimentOutput
 from dualarm.experiments.store import TrialStore
-from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.tasks.scenario import Scenario, SuccessSection, load_scenario
 
 __all__ = [
     "E4_CONTROLLERS",
     "E4_SCENARIO",
     "E4_TIMING",
+    "STRICT_TOLERANCE",
     "TrialOutcome",
     "count_outcomes",
     "e4_trials",
+    "error_histogram",
+    "error_percentiles",
     "experiment_e4",
     "make_trials",
     "run_e4",
     "trial_overrides",
 ]
 
-E4_SCENARIO = "paper-nominal"
-"""The scenario every E4 trial overrides."""
+E4_SCENARIO = "paper-fast-nominal"
+"""The scenario every E4 trial overrides (paper-nominal with every segment at "min")."""
 
 E4_CONTROLLERS = ("composite", "pid")
 """The controllers of Table 3, in its order."""
+
+STRICT_TOLERANCE = SuccessSection(position_tol_m=0.001, orientation_tol_deg=0.2)
+"""A strict success tolerance: 1 mm and 0.2 deg (the paper's sense is 5 mm and 1 deg)."""
 
 
 @dataclass(frozen=True)
@@ -49,8 +72,9 @@ class TrialOutcome:
     Attributes:
         trial: trial index; controller: name.
         placed: ran to the end without a safety stop.
-        correct: placed, final box error within the position and orientation tolerances.
-        position_error_m, orientation_error_deg: final box error.
+        correct: placed, final box error within the scenario's ``[success]`` tolerances.
+        position_error_m: final box position error [m] (NaN: the run failed).
+        orientation_error_deg: final box orientation error [deg] (NaN: the run failed).
         stop_reason: the safety stop ("acceleration", "torque_saturation", "grip_force") or
             an error type (e.g. "SimulationDiverged"), or "".
         params: the trial's parameters (box mass, offset, place pose, vibration).
@@ -65,25 +89,141 @@ class TrialOutcome:
     stop_reason: str
     params: dict[str, Any]
 
+    def within(self, tolerance: SuccessSection) -> bool:
+        """Placed, with the final box error within ``tolerance`` (a NaN error is not)."""
+        return _within(self.placed, self.position_error_m, self.orientation_error_deg, tolerance)
+
+    @property
+    def correct_strict(self) -> bool:
+        """Correct, and within :data:`STRICT_TOLERANCE` too."""
+        return self.correct and self.within(STRICT_TOLERANCE)
+
+
+def _within(placed: bool, position_error_m: float, orientation_error_deg: float,
+            tolerance: SuccessSection) -> bool:  # fmt: skip
+    return bool(placed and position_error_m <= tolerance.position_tol_m
+                and orientation_error_deg <= tolerance.orientation_tol_deg)  # fmt: skip
+
+
+def _by_controller(outcomes: Sequence[TrialOutcome]) -> dict[str, list[TrialOutcome]]:
+    """The outcomes of each controller, controllers in the order they first appear."""
+    out: dict[str, list[TrialOutcome]] = {}
+    for o in outcomes:
+        out.setdefault(o.controller, []).append(o)
+    return out
+
 
 def count_outcomes(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
-    """Precision = correct / placed (the paper's "accuracy rate"), recall = correct / N, F1.
+    """The counts and rates of each controller's trials.
 
-    One row per controller: n, placed, correct, precision_pct, recall_pct, f1_pct.
+    Of ``n`` trials, ``placed`` ran to the end, ``correct`` were placed within the scenario's
+    tolerance, ``correct_strict`` within :data:`STRICT_TOLERANCE` as well. Rates [%]:
+    completion = placed / n; success = correct / n; success_strict = correct_strict / n;
+    precision = correct / placed (the paper's "accuracy rate"); recall = correct / n;
+    F1 = 2 precision recall / (precision + recall). A rate with a zero denominator is 0.
+
+    Returns:
+        One row per controller: n, placed, correct, correct_strict, completion_pct,
+        success_pct, success_strict_pct, precision_pct, recall_pct, f1_pct.
     """
     rows = []
-    for controller in dict.fromkeys(o.controller for o in outcomes):
-        mine = [o for o in outcomes if o.controller == controller]
+    for controller, mine in _by_controller(outcomes).items():
         n = len(mine)
         placed = sum(o.placed for o in mine)
         correct = sum(o.correct for o in mine)
+        strict = sum(o.correct_strict for o in mine)
         precision = correct / placed if placed else 0.0
-        recall = correct / n if n else 0.0
+        recall = correct / n
         f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
         rows.append({"controller": controller, "n": n, "placed": placed, "correct": correct,
+                     "correct_strict": strict, "completion_pct": 100 * placed / n,
+                     "success_pct": 100 * correct / n, "success_strict_pct": 100 * strict / n,
                      "precision_pct": 100 * precision, "recall_pct": 100 * recall,
                      "f1_pct": 100 * f1})  # fmt: skip
     return pd.DataFrame(rows)
+
+
+def _placed_errors(mine: Sequence[TrialOutcome]) -> tuple[np.ndarray, np.ndarray]:
+    """The final position [m] and orientation [deg] errors of the placed trials (finite)."""
+    dp = np.array([o.position_error_m for o in mine if o.placed], dtype=float)
+    dr = np.array([o.orientation_error_deg for o in mine if o.placed], dtype=float)
+    return dp[np.isfinite(dp)], dr[np.isfinite(dr)]
+
+
+def _p50_p95_max(values: np.ndarray) -> tuple[float, float, float]:
+    if not len(values):
+        return (float("nan"),) * 3
+    p50, p95 = np.percentile(values, [50.0, 95.0])
+    return float(p50), float(p95), float(values.max())
+
+
+def error_percentiles(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
+    """The final box error of each controller's placed trials: p50, p95 and max.
+
+    Trials not placed (a safety stop, where the box is not at its place pose, or a failed
+    run, whose errors are NaN) are left out; percentiles as ``numpy.percentile`` (linear), NaN
+    when no trial was placed.
+
+    Returns:
+        One row per controller: n_placed, position_error_{p50,p95,max}_mm [mm],
+        orientation_error_{p50,p95,max}_deg [deg].
+    """
+    rows = []
+    for controller, mine in _by_controller(outcomes).items():
+        dp_m, dr_deg = _placed_errors(mine)
+        row: dict[str, Any] = {"controller": controller, "n_placed": int(len(dp_m))}
+        for stat, value in zip(("p50", "p95", "max"), _p50_p95_max(1e3 * dp_m)):
+            row[f"position_error_{stat}_mm"] = value
+        for stat, value in zip(("p50", "p95", "max"), _p50_p95_max(dr_deg)):
+            row[f"orientation_error_{stat}_deg"] = value
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def error_histogram(
+    outcomes: Sequence[TrialOutcome], tolerance: SuccessSection, strict: SuccessSection
+) -> Figure:
+    """Histograms of the placed trials' final box errors per controller, on log-x bins.
+
+    Args:
+        outcomes: the trials.
+        tolerance: the scenario's success tolerance (a dashed line).
+        strict: the strict tolerance (a dotted line).
+    """
+    fig = Figure(figsize=(11, 4.2))
+    axes = fig.subplots(1, 2)
+    groups = _by_controller(outcomes)
+    errors = {c: _placed_errors(mine) for c, mine in groups.items()}
+    shown = ((0, 1e3, "mm", "position", tolerance.position_tol_m * 1e3,
+              strict.position_tol_m * 1e3),
+             (1, 1.0, "deg", "orientation", tolerance.orientation_tol_deg,
+              strict.orientation_tol_deg))  # fmt: skip
+    for ax, (k, scale, unit, what, tol, tol_strict) in zip(axes, shown):
+        values = {c: scale * e[k] for c, e in errors.items()}
+        pooled = np.concatenate([*values.values(), [tol, tol_strict]])
+        positive = pooled[pooled > 0]
+        bins = np.geomspace(positive.min() / 2, positive.max() * 2, 31)
+        for controller, v in values.items():  # an error of 0 goes into the lowest bin
+            ax.hist(np.clip(v, bins[0], None), bins=bins, histtype="step", lw=1.5,
+                    label=f"{controller} ({len(v)} placed)")  # fmt: skip
+        ax.set_ylim(0.0, None if any(len(v) for v in values.values()) else 1.0)
+        if not any(len(v) for v in values.values()):
+            ax.text(0.5, 0.5, "no trial was placed", transform=ax.transAxes, ha="center")
+        ax.axvline(tol, color="tab:red", ls="--", lw=1.0, label=f"success: {tol:g} {unit}")
+        ax.axvline(tol_strict, color="tab:orange", ls=":", lw=1.2,
+                   label=f"strict: {tol_strict:g} {unit}")  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_xlim(bins[0], bins[-1])
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel(f"final box {what} error [{unit}] (log scale)")
+        ax.set_ylabel("placed trials")
+        ax.set_title(f"final box {what} error [{unit}]", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    n = ", ".join(f"{c} {len(mine)}" for c, mine in groups.items())
+    fig.suptitle(f"E4: final box error of the placed trials (trials: {n})")
+    fig.tight_layout()
+    return fig
 
 
 def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
@@ -113,12 +253,13 @@ def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
     return trials
 
 
-#: The E4 task: pick, lift, carry to the trial's place pose (from above), lower, place.
-E4_TIMING = {"task.segment_duration_s": [3.0, 4.0, 3.0], "task.dwell_s": [0.5, 0.75, 0.75, 1.0]}
+#: The E4 task: pick, lift, carry to the trial's place pose (from above), lower, place; every
+#: segment at the shortest duration the planner allows (the references bind), short rests.
+E4_TIMING = {"task.segment_duration_s": "min", "task.dwell_s": [0.5, 0.75, 0.75, 1.0]}
 
 
 def trial_overrides(params: dict[str, Any]) -> dict[str, Any]:
-    """The scenario overrides of one E4 trial (on top of paper-nominal)."""
+    """The scenario overrides of one E4 trial (on top of :data:`E4_SCENARIO`)."""
     x, y, z, yaw = params["place_xyz_yaw"]
     overrides: dict[str, Any] = {
         "task.box_mass_kg": params["box_mass_kg"],
@@ -162,7 +303,9 @@ def e4_trials(
     return out
 
 
-def _outcome(store: TrialStore, trial: Trial, params: dict[str, Any], tol: Any) -> TrialOutcome:
+def _outcome(
+    store: TrialStore, trial: Trial, params: dict[str, Any], tol: SuccessSection
+) -> TrialOutcome:
     """The outcome of a finished E4 trial, from its record and metrics."""
     rec = store.record(trial.trial_id)
     if rec is None:
@@ -175,11 +318,10 @@ def _outcome(store: TrialStore, trial: Trial, params: dict[str, Any], tol: Any) 
     metrics = store.metrics(trial.trial_id)
     placed = rec.safety_stop is None and bool(rec.completed)
     # the final box error against the place pose is a metric of the run
-    dp = metrics["object_position_error_final_m"]
-    dr_deg = metrics["object_orientation_error_final_deg"]
-    correct = placed and dp <= tol.position_tol_m and dr_deg <= tol.orientation_tol_deg
-    return TrialOutcome(k, trial.controller, placed, bool(correct), dp, dr_deg,
-                        rec.safety_stop or "", params)  # fmt: skip
+    dp = float(metrics["object_position_error_final_m"])
+    dr_deg = float(metrics["object_orientation_error_final_deg"])
+    return TrialOutcome(k, trial.controller, placed, _within(placed, dp, dr_deg, tol), dp,
+                        dr_deg, rec.safety_stop or "", params)  # fmt: skip
 
 
 def run_e4(
@@ -188,19 +330,28 @@ def run_e4(
     seed: int = 0,
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
+    controllers: Sequence[str] = E4_CONTROLLERS,
 ) -> tuple[list[TrialOutcome], TrialRun]:
     """Run the unfinished E4 trials into ``store`` (hold its lock) and read every outcome.
 
     Only the metrics of each run are stored (no time series). A failure of the library
     (``UnreachablePose``, ``SimulationDiverged``, ...) is that trial's outcome, not placed;
-    any other exception ends the run.
+    any other exception ends the run. ``correct`` is judged at the scenario's ``[success]``
+    tolerance.
+
+    Args:
+        store: the trial store (its lock held: :func:`~dualarm.experiments.engine.open_store`).
+        n_trials: trials drawn by :func:`make_trials`, each run by every controller.
+        seed: seeds the trial generator; trial ``k`` runs with seed ``seed + k``.
+        backend: where the trials run (default: a local pool).
+        progress: called as ``progress(done, total)``.
+        controllers: the controllers (default: :data:`E4_CONTROLLERS`).
 
     Returns:
-        The outcomes, trial by trial and :data:`E4_CONTROLLERS` in order, and what the
-        engine ran.
+        The outcomes, trial by trial and controllers in order, and what the engine ran.
     """
     base = load_scenario(E4_SCENARIO)
-    pairs = e4_trials(make_trials(n_trials, seed), seed, base=base)
+    pairs = e4_trials(make_trials(n_trials, seed), seed, controllers, base=base)
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
     ran = run_trials(store, [t for t, _ in pairs], {E4_SCENARIO: base}, backend, options,
                      progress)  # fmt: skip
@@ -208,13 +359,46 @@ def run_e4(
     return outcomes, ran
 
 
-def experiment_e4(outcomes: Sequence[TrialOutcome]) -> ExperimentOutput:
-    """E4 (Table 3): handling accuracy over the randomised trials."""
+def _rates_table(counts: pd.DataFrame, tol: SuccessSection) -> pd.DataFrame:
+    """One row per rate: its definition and each controller's value [%]."""
+    paper = f"{1e3 * tol.position_tol_m:g} mm, {tol.orientation_tol_deg:g} deg"
+    strict = (f"{1e3 * STRICT_TOLERANCE.position_tol_m:g} mm, "
+              f"{STRICT_TOLERANCE.orientation_tol_deg:g} deg")  # fmt: skip
+    measures = (
+        ("completion", "placed / N (ran to the end, no safety stop)", "completion_pct"),
+        (f"success ({paper})", f"correct / N, final box error within {paper}", "success_pct"),
+        (f"success ({strict})", f"correct / N, final box error within {strict}",
+         "success_strict_pct"),
+        ("precision (paper's accuracy rate)", f"correct / placed, at {paper}", "precision_pct"),
+        ("recall (paper)", f"correct / N, at {paper}: the success rate", "recall_pct"),
+        ("F1 (paper)", "2 precision recall / (precision + recall)", "f1_pct"),
+    )  # fmt: skip
+    rows = []
+    for measure, definition, column in measures:
+        row: dict[str, Any] = {"measure": measure, "definition": definition}
+        for controller in counts.index:
+            row[f"{controller}_pct"] = float(counts.loc[controller, column])
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def experiment_e4(
+    outcomes: Sequence[TrialOutcome], tolerance: SuccessSection | None = None
+) -> ExperimentOutput:
+    """E4 (Table 3): completion and success rates, the paper's measures, the error spread.
+
+    Args:
+        outcomes: the trials (:func:`run_e4`).
+        tolerance: the tolerance ``correct`` was judged at, for the labels and the figure
+            (default: the ``[success]`` table of :data:`E4_SCENARIO`).
+    """
+    tol = tolerance if tolerance is not None else load_scenario(E4_SCENARIO).success
     out = ExperimentOutput("E4: randomised handling trials (Table 3)")
     counts = count_outcomes(outcomes).set_index("controller")
     rows = []
-    for measure, column, k in (("precision (accuracy rate)", "precision_pct", 0),
-                               ("recall", "recall_pct", 1), ("F1", "f1_pct", 2)):  # fmt: skip
+    for measure, column, k in (("precision = correct / placed (accuracy rate)", "precision_pct", 0),
+                               ("recall = correct / N", "recall_pct", 1),
+                               ("F1 = 2PR / (P + R)", "f1_pct", 2)):  # fmt: skip
         row: dict[str, Any] = {"measure": measure}
         for controller in ("composite", "pid"):
             row[f"paper_{controller}_pct"] = PAPER["table3"][controller][k]
@@ -223,13 +407,37 @@ def experiment_e4(outcomes: Sequence[TrialOutcome]) -> ExperimentOutput:
             )
         rows.append(row)
     out.tables["table3_handling_accuracy"] = pd.DataFrame(rows)
-    out.tables["E4 trial counts"] = counts.reset_index()
-    stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
+    out.tables["E4 rates"] = _rates_table(counts, tol)
+    tallies = ["n", "placed", "correct", "correct_strict"]
+    out.tables["E4 trial counts"] = counts[tallies].reset_index()
+    errors = error_percentiles(outcomes).set_index("controller")
+    out.tables["E4 final box error (placed trials)"] = errors.reset_index()
+    out.figures["e4_final_errors"] = error_histogram(outcomes, tol, STRICT_TOLERANCE)
     out.summary = {
-        c: {k: float(counts.loc[c, k]) for k in ("n", "placed", "correct", "precision_pct",
-                                                 "recall_pct", "f1_pct")}
+        c: {**{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
+            "n_placed": int(errors.loc[c, "n_placed"]),
+            **{k: float(v) for k, v in errors.loc[c].drop("n_placed").items()}}
         for c in counts.index
     }  # fmt: skip
+    out.summary["tolerances"] = {"success": tol.model_dump(),
+                                 "success_strict": STRICT_TOLERANCE.model_dump()}  # fmt: skip
+    out.notes += [
+        'Every trial\'s segments run at the shortest duration the planner allows ("min"), '
+        "so each segment's reference reaches accel_scale a_max on its limiting joint.",
+        "Completion = placed / N: the share of trials that ran to the end without a safety "
+        "stop or a failed run.",
+        f"Success = correct / N: the share of trials placed with the final box error within "
+        f"{1e3 * tol.position_tol_m:g} mm and {tol.orientation_tol_deg:g} deg (the paper's "
+        f"sense), or within {1e3 * STRICT_TOLERANCE.position_tol_m:g} mm and "
+        f"{STRICT_TOLERANCE.orientation_tol_deg:g} deg (strict).",
+        'Precision (the paper\'s "accuracy rate") = correct / placed: success among the '
+        "trials that completed.",
+        "Recall = correct / N is the success rate under the paper's name; F1 = 2 precision "
+        "recall / (precision + recall).",
+        "The final box error percentiles and histogram are over the placed trials only (a "
+        "stopped or failed run has no final placement).",
+    ]
+    stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
     if len(stops):
         out.notes.append("Safety stops and failures: " + ", ".join(
             f"{reason} x{count}" for reason, count in stops.value_counts().items()))  # fmt: skip

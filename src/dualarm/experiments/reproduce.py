@@ -58,7 +58,11 @@ class Reproduction:
     trial_runs: dict[str, TrialRun] = field(default_factory=dict)
 
     def results_frame(self) -> pd.DataFrame:
-        """One row per simulation run and per E4 trial outcome (for results.parquet)."""
+        """One row per simulation run and per E4 trial outcome (for results.parquet).
+
+        An E4 row's ``correct`` is at the scenario's ``[success]`` tolerance,
+        ``correct_strict`` at :data:`~dualarm.experiments.handling.STRICT_TOLERANCE` too.
+        """
         rows = []
         for (label, scenario), res in self.runs.items():
             metrics = {k: v for k, v in res.metrics.items() if k not in WALL_CLOCK}
@@ -69,6 +73,7 @@ class Reproduction:
             rows.append({"experiment": "E4", "variant": o.controller, "scenario": E4_SCENARIO,
                          "controller": o.controller, "seed": -1, "trial": o.trial,
                          "placed": o.placed, "correct": o.correct,
+                         "correct_strict": o.correct_strict,
                          "object_position_error_final_m": o.position_error_m,
                          "object_orientation_error_final_deg": o.orientation_error_deg,
                          "stop_reason": o.stop_reason,
