@@ -36,7 +36,7 @@ NO_MISMATCH = MismatchSection(mass_scale_range=(1.0, 1.0))
 
 
 def handling_plant(task, vibration=None, mismatch=NO_MISMATCH):
-    """The handling task's plant at its pick pose, the box on the grippers."""
+    """The handling task's plant at its pick pose, the box on the table (or the grippers)."""
     plant = Plant(task.robot, 5e-4, mismatch, vibration=vibration, world=task)
     plant.reset(task.q0)
     task.initialize(plant, np.random.default_rng(0))
@@ -54,17 +54,24 @@ def nominal_task(nominal):
 
 
 @pytest.fixture(scope="module")
+def held_task(nominal):
+    """paper-nominal without the table: the box welded to both grippers from the start."""
+    return build_handling_task(nominal.with_overrides({"task.table": False}))
+
+
+@pytest.fixture(scope="module")
 def nominal_runs(nominal, nominal_task):
     return {c: da.simulate(nominal, c, seed=0, task=nominal_task) for c in ("pid", "composite")}
 
 
-def test_vibration_adds_m_box_times_a_to_the_weld_forces(nominal_task):
+def test_vibration_adds_m_box_times_a_to_the_weld_forces(held_task):
     """Held still, the welds carry m g + m A sin(2 pi f t): the vibration is a real base motion.
 
     "Still" needs a controller that cancels the vibration: computed torque on the exact model
-    including the box, whose gravity vector follows the same g_eff(t) as the plant.
+    including the box, whose gravity vector follows the same g_eff(t) as the plant. The box is
+    held from the start (no table: on the table the welds would carry nothing here).
     """
-    task = nominal_task
+    task = held_task
     amp, freq = 0.5, 5.0
     vib = Vibration.from_section(VibrationSection(amplitude_mps2=amp, frequency_hz=freq))
     plant = handling_plant(task, vibration=vib)
@@ -190,10 +197,12 @@ def test_the_closed_chain_is_real(nominal_task, nominal_runs):
     consistent = squeeze_after_hold(task, task.q0)
     pushing = squeeze_after_hold(task, q_pushing)
     assert pushing - consistent > 30.0, f"{consistent:.1f} N -> {pushing:.1f} N"
-    # the welds carry the box's weight throughout a handling run
+    # the welds carry the box's weight throughout a handling run, once it is off the table
     res = nominal_runs["composite"]
-    weight = (res.channels["wrench_left"][:, 2] + res.channels["wrench_right"][:, 2]).mean()
-    assert weight == pytest.approx(12.0 * 9.81, rel=0.05)
+    lifted = res.channels["table_force"][:, 2] == 0.0
+    assert 0.9 * res.n_steps < lifted.sum() < res.n_steps - 1000  # the 1 s pick dwell on it
+    weld_z = res.channels["wrench_left"][:, 2] + res.channels["wrench_right"][:, 2]
+    assert weld_z[lifted].mean() == pytest.approx(12.0 * 9.81, rel=0.05)
     # both controllers' squeeze figures are finite and recorded (reported in the docs)
     for result in nominal_runs.values():
         assert 0.0 < result.metrics["internal_force_max_n"] < 200.0
@@ -236,7 +245,8 @@ def test_control_period_must_divide_the_physics_step():
 def test_waypoint_outside_the_workspace(nominal):
     far = nominal.with_overrides(
         {
-            "task.waypoints": [[0.85, 0.0, 0.8, 0, 0, 0], [2.5, 0.0, 0.8, 0, 0, 0]],
+            # lifted (off the table), and far out of reach
+            "task.waypoints": [[0.85, 0.0, 0.8, 0, 0, 0], [2.5, 0.0, 1.0, 0, 0, 0]],
             "task.segment_duration_s": [4.0],
             "task.dwell_s": [1.0, 1.0],
         }

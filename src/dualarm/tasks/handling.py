@@ -7,20 +7,50 @@ box, each seeded from the previous one. Between waypoints the box moves on a str
 parameter (``plan_box_path``), so the closed chain is respected along the whole motion and all
 joints arrive together (see :mod:`dualarm.planning.task_path` for why not ``plan_path``).
 
-In the plant the box is a free body welded to both tool frames (:mod:`dualarm.tasks.box`).
-Each step the task records the box pose, both grasp points and both weld wrenches, and stops
-the run (when the safety rules say so) if a gripper's force exceeds the grip limit.
+In the plant the box is a free body with one weld to each tool frame (:mod:`dualarm.tasks.box`).
+
+The pick (``[task] table = true``, the default). The box starts resting on a table
+(:mod:`dualarm.tasks.table`): a fixed geom whose top is the box's bottom face at the pick pose
+(waypoint 0), the only contact pair in the world. The grasp is closed when the record starts:
+
+- ``initialize`` puts the box on the table with both welds open; during the unrecorded settle
+  (``timing.settle_s``) the robot holds the pick pose, the box settles on the table (about
+  0.1 mm into it) and the table carries its whole weight;
+- after the first recorded step the welds are switched on at the box's current pose relative
+  to each tool (:meth:`WeldedBox.grasp`), so the grasp closes without a jump and carries next
+  to nothing: the box stays on the table through the recorded pick dwell (an arm still
+  settling, as PID's integrator after a 2 s settle, lifts a percent or two of the weight);
+- the first segment lifts it: the load moves from the table to the grippers in the record,
+  while the controller (which does not know the box unless ``payload_known``) meets its
+  weight. The table holds the box by friction too (MuJoCo's default contact: condim 3,
+  friction 1), so an arm that sags sideways under the new load drags on it until the box
+  comes off, and that drag lets go at once.
+
+Why not welds active from the start with the box on the table: a weld plus a contact makes the
+box statically indeterminate, so how its weight splits between the table and the grippers
+would depend on the weld's and the contact's softness and on how the arms sag, not on the
+task; and a settle with the welds on lets the grippers take the load unrecorded, which is what
+the table is there to show. Opening the welds until the record starts gives the physical
+sequence: the box stands on the table, the grippers close on it, the arms lift.
+
+With ``table = false`` the box is welded to both tools from the start (the weight appears in
+the unrecorded settle), as before the table.
+
+Each step the task records the box pose, both grasp points, both weld wrenches and, with the
+table, the table's force on the box (channel ``table_force``); it stops the run (when the
+safety rules say so) if a gripper's force exceeds the grip limit.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import Field, field_validator
+from pydantic import Field, StrictBool, field_validator
 
 from dualarm._schema import Pose6, PositiveReal, Vector3
 from dualarm.dynamics import Dynamics
@@ -38,12 +68,28 @@ from dualarm.sim.result import (
 from dualarm.sim.stop import Stop
 from dualarm.tasks import handling_metrics
 from dualarm.tasks.base import JointValues, MotionSection, joint_configuration, named_or_joints
-from dualarm.tasks.box import BoxSpec, WeldedBox, add_welded_box, quat_from_matrix
+from dualarm.tasks.box import (
+    BoxSpec,
+    WeldedBox,
+    add_box,
+    add_welded_box,
+    add_welds,
+    quat_from_matrix,
+)
+from dualarm.tasks.table import (
+    TableContact,
+    TableSpec,
+    add_table,
+    check_clear_of_table,
+    table_under_box,
+)
 
 if TYPE_CHECKING:
     from dualarm.tasks.scenario import Scenario
 
 __all__ = [
+    "BOX_CHANNELS",
+    "TABLE_FORCE_COLUMNS",
     "HandlingSection",
     "HandlingTask",
     "box_pose_vector",
@@ -52,6 +98,20 @@ __all__ = [
 ]
 
 WELD_TIMECONST_S = 0.002
+
+BOX_CHANNELS: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {
+        "box_pose": POSE_COLUMNS,
+        "tool_pos_left": POSITION_COLUMNS,
+        "tool_pos_right": POSITION_COLUMNS,
+        "wrench_left": WRENCH_COLUMNS,
+        "wrench_right": WRENCH_COLUMNS,
+    }
+)
+"""The channels of every handling run: box pose, grasp points, weld wrenches on the box."""
+
+TABLE_FORCE_COLUMNS = WRENCH_COLUMNS[:3]
+"""Columns of ``table_force``: the table's force on the box, world frame [N]."""
 
 
 class HandlingSection(MotionSection):
@@ -70,6 +130,14 @@ class HandlingSection(MotionSection):
             least 2: the first is the pick pose where the run starts, the last the place pose.
         start_pose: a named robot pose ("ready", "home") or joint values [rad or m]: the IK
             seed, so the run starts in this configuration's neighbourhood.
+        table: whether the box starts resting on a table under the pick pose, taken by the
+            grippers when the record starts (see the module docstring); False: the box is
+            welded to both grippers from the start. The pick pose must then be upright, above
+            the floor, and the path must lift the box off the table and keep it clear.
+        table_top_m: edge lengths of the table top along the box's x and y axes at the pick
+            pose [m], each > 0; None: 0.6 of the box's footprint (the box overhangs it, so the
+            grippers on its sides stay clear). Its height is the box's bottom at the pick pose.
+            Ignored without a table.
         (segment_duration_s, dwell_s: see :class:`~dualarm.tasks.base.MotionSection`.)
     """
 
@@ -81,6 +149,8 @@ class HandlingSection(MotionSection):
     grasp_left: Pose6
     grasp_right: Pose6 | None = None
     waypoints: tuple[Pose6, ...] = Field(min_length=2)
+    table: StrictBool = True
+    table_top_m: tuple[PositiveReal, PositiveReal] | None = None
 
     @field_validator("start_pose", mode="before")
     @classmethod
@@ -112,17 +182,16 @@ class HandlingTask:
         box_waypoints: 4x4 box poses, shape (K, 4, 4).
         trajectory: the synchronised joint reference through the IK solutions.
         grip_force_limit_n: a weld force above this is a safety event (the grip would slip).
+        table: the table the box starts on, under ``box_waypoints[0]``; None: no table, the
+            box is welded to both tools from the start.
+
+    Attributes:
+        channels: :data:`BOX_CHANNELS`, plus ``table_force`` (:data:`TABLE_FORCE_COLUMNS`)
+            with a table.
     """
 
     kind: ClassVar[str] = "handling"
     Section: ClassVar[type[HandlingSection]] = HandlingSection
-    channels: Mapping[str, tuple[str, ...]] = {
-        "box_pose": POSE_COLUMNS,
-        "tool_pos_left": POSITION_COLUMNS,
-        "tool_pos_right": POSITION_COLUMNS,
-        "wrench_left": WRENCH_COLUMNS,
-        "wrench_right": WRENCH_COLUMNS,
-    }
 
     def __init__(  # noqa: PLR0913 - what the task is made of
         self,
@@ -132,7 +201,14 @@ class HandlingTask:
         box_waypoints: NDArray[np.float64],
         trajectory: BoxPathTrajectory,
         grip_force_limit_n: float,
+        table: TableSpec | None = None,
     ) -> None:
+        self.table = table
+        self.channels: Mapping[str, tuple[str, ...]] = (
+            BOX_CHANNELS
+            if table is None
+            else MappingProxyType({**BOX_CHANNELS, "table_force": TABLE_FORCE_COLUMNS})
+        )
         self.robot = robot
         self.box = box
         self.grasp = {side: np.asarray(grasp[side], dtype=float) for side in ("left", "right")}
@@ -142,6 +218,8 @@ class HandlingTask:
         self._grip_limit2 = self.grip_force_limit_n**2
         self.box_target = box_pose_vector(self.box_waypoints[-1])
         self._box: WeldedBox | None = None
+        self._table_contact: TableContact | None = None
+        self._grasp_pending = False
         self._wrench = np.zeros((2, 6))
 
     # ----------------------------------------------------------------- what it is
@@ -152,6 +230,9 @@ class HandlingTask:
         Raises:
             UnreachablePose: a box waypoint cannot be held within the joint limits.
             InfeasibleTrajectory: a segment duration is shorter than the limits allow.
+            ConfigError: with the table, the pick pose cannot rest on one or the path does
+                not clear it (:func:`~dualarm.tasks.table.table_under_box`,
+                :func:`~dualarm.tasks.table.check_clear_of_table`).
         """
         robot = robot or scenario.load_robot()
         section = scenario.task
@@ -161,6 +242,14 @@ class HandlingTask:
             )
         grasp_left = pose_from_xyzrpy(section.grasp_left)
         grasp_right = None if section.grasp_right is None else pose_from_xyzrpy(section.grasp_right)
+        box = BoxSpec(
+            _vec3(section.box_size_m), float(section.box_mass_kg), _vec3(section.box_com_offset_m)
+        )
+        box_waypoints = np.array([pose_from_xyzrpy(w) for w in section.waypoints])
+        table = None
+        if section.table:
+            table = table_under_box(box, box_waypoints[0], section.table_top_m)
+            check_clear_of_table(table, box, box_waypoints)
         ik = DualArmIK(robot, grasp_left, grasp_right)
         seed = section.start_configuration(robot)
         planner = scenario.planner
@@ -176,15 +265,12 @@ class HandlingTask:
         )
         return cls(
             robot=robot,
-            box=BoxSpec(
-                _vec3(section.box_size_m),
-                float(section.box_mass_kg),
-                _vec3(section.box_com_offset_m),
-            ),
+            box=box,
             grasp=ik.grasp,
-            box_waypoints=np.array([pose_from_xyzrpy(w) for w in section.waypoints]),
+            box_waypoints=box_waypoints,
             trajectory=trajectory,
             grip_force_limit_n=scenario.safety.grip_force_limit_n,
+            table=table,
         )
 
     @property
@@ -218,15 +304,31 @@ class HandlingTask:
 
     # ----------------------------------------------------------------- in the loop
     def build(self, spec: mujoco.MjSpec) -> None:
-        """Add the box, held by both tools at the pick pose, and its two welds."""
-        add_welded_box(spec, self.robot, self.box, self.grasp, self.q0, WELD_TIMECONST_S)
+        """Add the box and its two welds; with a table, the table and its contact too.
+
+        Without a table the box is held by both tools at the pick pose, the welds active.
+        With one, the box is at the pick waypoint on the table, the welds open.
+        """
+        if self.table is None:
+            add_welded_box(spec, self.robot, self.box, self.grasp, self.q0, WELD_TIMECONST_S)
+            return
+        add_box(spec, self.box, self.box_waypoints[0])
+        add_welds(spec, self.robot, self.grasp, WELD_TIMECONST_S, active=False)
+        add_table(spec, self.table)
 
     def initialize(self, plant: Plant, rng: np.random.Generator) -> None:
-        """Put the box on the grippers (the robot is at q0, at rest)."""
+        """Put the box on the grippers, or on the table with the welds open (robot at q0)."""
         del rng  # the handling task draws nothing at reset
-        self._box = WeldedBox(plant.model, self.robot, self.grasp["left"])
-        self._box.place_on_left_tool(plant.data)
-        mujoco.mj_forward(plant.model, plant.data)
+        model, data = plant.model, plant.data
+        self._box = WeldedBox(model, self.robot, self.grasp["left"])
+        if self.table is None:
+            self._box.place_on_left_tool(data)
+        else:
+            self._box.release(data)
+            self._box.place(data, self.box_waypoints[0])
+            self._table_contact = TableContact(model)
+        self._grasp_pending = self.table is not None
+        mujoco.mj_forward(model, data)
         self._wrench = np.zeros((2, 6))
 
     def _welded(self) -> WeldedBox:
@@ -235,19 +337,29 @@ class HandlingTask:
         return self._box
 
     def after_step(self, plant: Plant, t_s: float) -> dict[str, NDArray[np.float64]]:
-        """Box pose, grasp points and weld wrenches after the step (see :attr:`channels`)."""
+        """Box pose, grasp points, weld wrenches and table force after the step.
+
+        With a table, the grippers close on the box after the first recorded step (its
+        channels are read before: the welds are still open there).
+        """
         box = self._welded()
         data = plant.data
         wrench = box.wrench_pair(data)
         self._wrench = wrench
         xpos = data.xpos
-        return {
+        channels = {
             "box_pose": box.pose(data),
             "tool_pos_left": xpos[box.tool_ids["left"]].copy(),
             "tool_pos_right": xpos[box.tool_ids["right"]].copy(),
             "wrench_left": wrench[0],
             "wrench_right": wrench[1],
         }
+        if self._table_contact is not None:
+            channels["table_force"] = self._table_contact.force_on_box(data)
+        if self._grasp_pending:
+            box.grasp(data)
+            self._grasp_pending = False
+        return channels
 
     def should_stop(self, plant: Plant, t_s: float) -> Stop | None:
         """A gripper force above the grip limit (the grip would slip), else None."""

@@ -3,6 +3,12 @@
 They read the channels the handling task records (``box_pose``, ``tool_pos_left``,
 ``tool_pos_right``, ``wrench_left``, ``wrench_right``) and the target pose in
 ``res.info["task"]["box_target"]``. A record of T = 0 steps gives NaN.
+
+With a table (``table_force`` recorded) the squeeze is taken over the whole record, the pick
+dwell on the table included: the grippers are closed on the box there, and whatever they
+squeeze it with is a real squeeze (the table pushes up and holds it by friction, which changes
+the net gripper force, not its squeezing part ``0.5 (f_R - f_L) . u``). On the table the welds
+carry next to nothing, so that part of the record adds small values to the RMS.
 """
 
 from __future__ import annotations
