@@ -44,6 +44,7 @@ class AdaptiveFuzzyCompensator:
         gamma: NDArray[np.float64],
         rho: NDArray[np.float64],
         sigma: float = 0.0,
+        bias: bool = False,
     ) -> None:
         grids = (
             GaussianGrid.uniform(-e_range, e_range, n_sets),
@@ -56,6 +57,8 @@ class AdaptiveFuzzyCompensator:
         self.rho_squared = rho * rho
         self.sigma = float(sigma)
         self.theta = np.zeros((nv, self.bank.n_rules))
+        self.use_bias = bool(bias)
+        self.bias = np.zeros(nv)
         self._step_dt = np.nan  # the dt the per-step gains below were computed for
         self._step_gain = np.zeros(nv)
         self._step_leak = np.zeros((nv, 1))
@@ -63,6 +66,7 @@ class AdaptiveFuzzyCompensator:
     def reset(self) -> None:
         """Parameters back to zero."""
         self.theta = np.zeros_like(self.theta)
+        self.bias = np.zeros_like(self.bias)
 
     @property
     def input_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -85,6 +89,8 @@ class AdaptiveFuzzyCompensator:
         w, total = self._weights(x, clipped)
         theta_hat = rowdot(w, self.theta)
         theta_hat /= total
+        if self.use_bias:
+            theta_hat += self.bias
         return theta_hat, w, total
 
     def adapt(
@@ -111,6 +117,10 @@ class AdaptiveFuzzyCompensator:
         gain = self._step_gain * s
         if active is not None:
             gain *= active
+        if self.use_bias:
+            bias = self.bias
+            bias += gain
+            np.clip(bias, -self.rho, self.rho, out=bias)
         gain /= total  # gain_i zeta_i = (gain_i / total_i) w_i
         theta = self.theta
         if self.sigma > 0.0:

@@ -2,8 +2,8 @@
 
     e = q - q_d,   s = e' + Lambda e (+ sync coupling),
     a_nom   = a_d - Lambda e' - K sat(s / Phi)                   (eq. 20, the sliding law)
-    a_gov   = governor(a_nom)                  |a_gov| <= a_max  (section 2.2, last paragraph)
     theta_i = zeta(e_i, e'_i)^T Theta_i                          (eq. 25-26, the compensation)
+    a_gov   = governor(a_nom)     |a_gov - theta + delta_hat| <= (1 - margin) a_max
     tau     = M_hat(q) (a_gov - theta) + C_hat(q, v) v + g_hat(q),  clipped to +-tau_max
     Theta_i' = Gamma_i zeta(e_i, e'_i) s_i, projected onto ||Theta_i|| <= rho_i
 
@@ -12,7 +12,14 @@ unmodelled torques); subtracting it makes the plant's real acceleration approach
 The governor therefore limits the sliding law's acceleration *before* the compensation: that
 is the acceleration the joints will actually perform once the uncertainty is compensated,
 while the compensation itself may need more model acceleration than a_max (holding an
-unknown 12 kg box needs it). Adaptation is frozen on joints whose torque saturated in that
+unknown 12 kg box needs it). The compensation is not exact, so the governor also hears what
+the joints really do: a disturbance observer (:mod:`dualarm.control.observer`) estimates
+``delta``, the executed acceleration beyond the commanded ``a_gov - theta``, and the governor
+bounds the predicted executed acceleration ``a_gov - theta + delta_hat`` (with a margin for
+noise and lag). Where theta is right, ``delta_hat = theta`` and this is the plain bound on
+``a_gov``; where it is wrong (the fuzzy rules of another error cell take over), the observer
+holds the joint within its limit, ahead of tracking. ``observer_bandwidth = 0`` turns the
+observer off (the governor then bounds ``a_gov`` alone). Adaptation is frozen on joints whose torque saturated in that
 step, and frozen or hedged (``limited_adaptation``) on joints the governor held back, since
 their s then grows for a reason no estimate can fix.
 
@@ -30,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from dualarm.control.base import ControlInfo, DynamicsModel, per_joint
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
+from dualarm.control.observer import AccelerationObserver
 from dualarm.control.sliding_mode import ScaledSwitch, SlidingMode, SlidingModeParams
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
@@ -62,6 +70,10 @@ class CompositeParams(SlidingModeParams):
             layer), so a large start-up
             or reaching error (which says nothing about the uncertainty) cannot teach the
             compensator a bias; inf turns it off.
+        observer_bandwidth: bandwidth of the governor's disturbance observer [rad/s], in
+            [0, 1 / dt); 0 turns the observer off.
+        governor_margin: fraction of a_max the governor keeps free for what the observer
+            cannot predict, in [0, 1).
     """
 
     gamma: float | ArrayLike = 5000.0
@@ -75,6 +87,12 @@ class CompositeParams(SlidingModeParams):
     freeze_when_limited: bool = True
     learn_limit: float = 1.0
     limited_adaptation: str = "hedge"
+    observer_bandwidth: float | ArrayLike = 0.0
+    observer_order: int = 2
+    governor_margin: float | ArrayLike = 0.0
+    compensator_bias: bool = False
+    prediction_weight_s: float = 0.0
+    governor_reserve: float | ArrayLike = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -137,13 +155,28 @@ class Composite(SlidingMode):
             gamma=per_joint(params.gamma, "gamma", nv, allow_zero=True),
             rho=per_joint(rho, "rho", nv),
             sigma=params.sigma,
+            bias=params.compensator_bias,
         )
         self.use_compensation = bool(params.compensation)
         self.governor = (
             None
             if params.governor == "off"
-            else AccelerationGovernor(robot.limits.a_max, params.governor)
+            else AccelerationGovernor(
+                robot.limits.a_max,
+                params.governor,
+                per_joint(params.governor_margin, "governor_margin", nv, allow_zero=True),
+            )
         )
+        bandwidth = per_joint(params.observer_bandwidth, "observer_bandwidth", nv, allow_zero=True)
+        self.observer = (
+            AccelerationObserver(nv, bandwidth, dt, params.observer_order)
+            if self.governor is not None and np.any(bandwidth > 0)
+            else None
+        )
+        self._prediction_weight = float(params.prediction_weight_s)
+        reserve = per_joint(params.governor_reserve, "governor_reserve", nv, allow_zero=True)
+        self._reserve = reserve if np.any(reserve > 0) else None
+        self._unobserved = None if self.observer is None else ~self.observer.observed
         self.freeze_when_limited = bool(params.freeze_when_limited)
         self.limited_adaptation = params.limited_adaptation
         self._hedge = params.limited_adaptation == "hedge"
@@ -174,6 +207,8 @@ class Composite(SlidingMode):
         self.theta_hat = np.zeros(nv)
 
     def _reset(self) -> None:
+        if self.observer is not None:
+            self.observer.reset()
         self.compensator.reset()
         self.theta_hat = np.zeros(self.nv)
         self._xi_rows = np.zeros((2, self.nv))
@@ -208,17 +243,30 @@ class Composite(SlidingMode):
             errors = self._errors
         a_ref = a_d - r  # the sliding law's acceleration before switching
         a_nom = a_ref - k_sw[0]
-        governor = self.governor
+        compensator = self.compensator
+        if self.use_compensation:
+            theta_hat, w, total = compensator.estimate(errors.T, self._fused_clip)
+            self.theta_hat = theta_hat
+        governor, observer = self.governor, self.observer
         if governor is None:
             a_gov, limited, any_limited = a_nom, self._not_limited, False
-        else:
+        elif observer is None:
             a_gov, limited, any_limited = governor.apply(a_nom)
+        else:
+            # the executed acceleration predicted beyond a_gov: delta_hat - theta
+            offset = observer.estimate(v)
+            if self.use_compensation:
+                offset = offset - theta_hat
+            offset[self._unobserved] = 0.0  # joints without an observer: the plain bound
+            a_gov, limited, any_limited = governor.apply(a_nom, offset, self._reserve)
         if not self.use_compensation:
+            if observer is not None:
+                observer.commanded(a_gov)
             return self._limited(self._torque(q, v, a_gov), s, limited)
-        compensator = self.compensator
-        theta_hat, w, total = compensator.estimate(errors.T, self._fused_clip)
-        self.theta_hat = theta_hat
-        tau, info = self._limited(self._torque(q, v, a_gov - theta_hat), s, limited)
+        a_cmd = a_gov - theta_hat
+        if observer is not None:
+            observer.commanded(a_cmd)
+        tau, info = self._limited(self._torque(q, v, a_cmd), s, limited)
         # the adaptation, on s hedged where the governor acted and clipped to the layer
         if self._hedge and (any_limited or self._xi_is_active()):
             # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
@@ -236,6 +284,9 @@ class Composite(SlidingMode):
         # reaching phase) says nothing about the uncertainty, and learning from it would leave
         # a bias behind
         s = np.minimum(np.maximum(s, self._s_learn_min), self._s_learn_max)
+        if observer is not None and self._prediction_weight > 0.0:
+            # composite adaptation: the observer's measured uncertainty teaches theta too
+            s = s + self._prediction_weight * (observer.delta_hat - theta_hat)
         saturated = info.saturated
         if self._all_adapt or (self._hedge and not np.count_nonzero(saturated)):
             active = None  # the common case: every joint adapts
