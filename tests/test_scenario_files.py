@@ -13,7 +13,7 @@ from dualarm.tasks.scenario import GAINS_DIR, list_gains
 from dualarm.tasks.scenario.tables import read_toml
 
 # The [controllers.*] tables of paper-nominal.toml and paper-vibration.toml at the commit before
-# the gains moved to robot/descriptions/sda10-gains.toml (baxter-handling.toml had none).
+# the gains moved to robot/descriptions/sda10-gains.toml (baxter-handling.toml had none), ...
 SDA10_GAINS = {
     "composite": {
         "lam": 20.0,
@@ -29,6 +29,15 @@ SDA10_GAINS = {
     "pid": {"omega_n": 30.0, "zeta": 1.0, "t_i": 0.5},
     "computed_torque": {"omega_n": 25.0, "zeta": 1.0},
 }
+# ... plus what the governor that bounds the executed acceleration added to the composite's
+_ARM = (1.0,) * 14
+SDA10_GAINS["composite"].update(
+    compensator_bias=True,
+    observer_bandwidth=[10.0, *(150.0 * x for x in _ARM)],
+    governor_margin=[0.15, *(0.05 * x for x in _ARM)],
+    governor_reserve=[0.0, *_ARM],
+    prediction_weight_s=0.05,
+)
 BEFORE = {"paper-nominal": SDA10_GAINS, "paper-vibration": SDA10_GAINS, "baxter-handling": {}}
 
 PARENT = """\

@@ -2,26 +2,42 @@
 
     e = q - q_d,   s = e' + Lambda e (+ sync coupling),
     a_nom   = a_d - Lambda e' - K sat(s / Phi)                   (eq. 20, the sliding law)
-    theta_i = zeta(e_i, e'_i)^T Theta_i                          (eq. 25-26, the compensation)
-    a_gov   = governor(a_nom)     |a_gov - theta + delta_hat| <= (1 - margin) a_max
+    theta_i = b_i + zeta(e_i, e'_i)^T Theta_i                    (eq. 25-26, the compensation)
+    a_gov   = governor(a_nom):  |a_gov - theta + delta_hat| <= (1 - margin) a_max - reserve
     tau     = M_hat(q) (a_gov - theta) + C_hat(q, v) v + g_hat(q),  clipped to +-tau_max
-    Theta_i' = Gamma_i zeta(e_i, e'_i) s_i, projected onto ||Theta_i|| <= rho_i
+    Theta_i' = Gamma_i zeta(e_i, e'_i) sigma_i,  b_i' = Gamma_i sigma_i,  both projected
+    sigma_i = clip(s~_i, +-learn_limit Phi) + T_p (delta_hat_i - theta_i)
 
 ``theta`` estimates, in joint-acceleration units, what the model misses (``M^-1`` times the
 unmodelled torques); subtracting it makes the plant's real acceleration approach ``a_gov``.
 The governor therefore limits the sliding law's acceleration *before* the compensation: that
 is the acceleration the joints will actually perform once the uncertainty is compensated,
 while the compensation itself may need more model acceleration than a_max (holding an
-unknown 12 kg box needs it). The compensation is not exact, so the governor also hears what
-the joints really do: a disturbance observer (:mod:`dualarm.control.observer`) estimates
-``delta``, the executed acceleration beyond the commanded ``a_gov - theta``, and the governor
-bounds the predicted executed acceleration ``a_gov - theta + delta_hat`` (with a margin for
-noise and lag). Where theta is right, ``delta_hat = theta`` and this is the plain bound on
-``a_gov``; where it is wrong (the fuzzy rules of another error cell take over), the observer
-holds the joint within its limit, ahead of tracking. ``observer_bandwidth = 0`` turns the
-observer off (the governor then bounds ``a_gov`` alone). Adaptation is frozen on joints whose torque saturated in that
-step, and frozen or hedged (``limited_adaptation``) on joints the governor held back, since
-their s then grows for a reason no estimate can fix.
+unknown 12 kg box needs it).
+
+Three additions to the paper's law make that bound hold on the executed acceleration, not
+only on a_nom (docs/paper-mapping.md gives the measurements and the stability argument):
+
+- **A constant basis** ``b_i`` beside the fuzzy rules (``compensator_bias``). The rules live
+  on the error (e, e'), so a load that depends on the configuration (the box's weight) is
+  learned by the rules of the error cell the joint happens to be in; when the error moves to
+  another cell, theta collapses and the joint drops. The constant basis carries the load in
+  every cell.
+- **An observer-fed governor.** A disturbance observer (:mod:`dualarm.control.observer`)
+  estimates ``delta``, the executed acceleration beyond the commanded ``a_gov - theta``, from
+  the measured velocity. The governor bounds the predicted executed acceleration
+  ``a_gov - theta + delta_hat`` (where theta is right, ``delta_hat = theta`` and this is the
+  paper's bound on a_gov); ``margin`` (a fraction of a_max) and ``reserve`` (an absolute
+  amount, for the observer's noise) keep room for what the prediction misses. A joint with
+  observer bandwidth 0 keeps the plain bound on a_gov.
+- **Composite adaptation** (Slotine and Li's term): the observer's measured uncertainty
+  teaches theta too, through the prediction error ``delta_hat - theta`` weighted by
+  ``T_p = prediction_weight_s``; it is not distorted by the governor, as s is.
+
+Adaptation is frozen on joints whose torque saturated in that step, and frozen or hedged
+(``limited_adaptation``, ``s~ = s - xi``) on joints the governor held back, since their s then
+grows for a reason no estimate can fix. With every addition off (the defaults) the law is the
+paper's as first implemented here.
 
 Here ``q``, ``v`` are the measured state, ``q_d``, ``v_d``, ``a_d`` the reference, Phi the
 boundary layer [rad/s] and ``M_hat``, ``C_hat``, ``g_hat`` the controller's model.
@@ -70,10 +86,15 @@ class CompositeParams(SlidingModeParams):
             layer), so a large start-up
             or reaching error (which says nothing about the uncertainty) cannot teach the
             compensator a bias; inf turns it off.
-        observer_bandwidth: bandwidth of the governor's disturbance observer [rad/s], in
-            [0, 1 / dt); 0 turns the observer off.
-        governor_margin: fraction of a_max the governor keeps free for what the observer
-            cannot predict, in [0, 1).
+        observer_bandwidth: bandwidth of the governor's disturbance observer [rad/s], one
+            or per joint, each in [0, 1 / dt); 0 leaves a joint unobserved (all 0: off).
+        governor_margin: fraction of a_max the governor keeps free, one or per joint, in
+            [0, 1).
+        governor_reserve: what the governor keeps free besides, [rad/s^2] >= 0, one or per
+            joint (for the observer's noise: it is absolute, the same on every joint).
+        compensator_bias: add the constant basis b_i to the fuzzy rules.
+        prediction_weight_s: T_p [s] >= 0, the weight of the observer's prediction error in
+            the adaptation (0: off; needs the observer).
     """
 
     gamma: float | ArrayLike = 5000.0
@@ -88,7 +109,6 @@ class CompositeParams(SlidingModeParams):
     learn_limit: float = 1.0
     limited_adaptation: str = "hedge"
     observer_bandwidth: float | ArrayLike = 0.0
-    observer_order: int = 2
     governor_margin: float | ArrayLike = 0.0
     compensator_bias: bool = False
     prediction_weight_s: float = 0.0
@@ -115,6 +135,14 @@ class CompositeParams(SlidingModeParams):
             raise ConfigError(f"learn_limit must be > 0 (inf: off), got {self.learn_limit!r}")
         if not (np.isfinite(self.sigma) and self.sigma >= 0):
             raise ConfigError(f"sigma must be >= 0, got {self.sigma!r}")
+        if not (np.isfinite(self.prediction_weight_s) and self.prediction_weight_s >= 0):
+            raise ConfigError(
+                f"prediction_weight_s must be >= 0 [s] (0: off), got {self.prediction_weight_s!r}"
+            )
+        if not isinstance(self.compensator_bias, (bool, np.bool_)):
+            raise ConfigError(
+                f"compensator_bias must be true or false, got {self.compensator_bias!r}"
+            )
 
 
 class Composite(SlidingMode):
@@ -169,7 +197,7 @@ class Composite(SlidingMode):
         )
         bandwidth = per_joint(params.observer_bandwidth, "observer_bandwidth", nv, allow_zero=True)
         self.observer = (
-            AccelerationObserver(nv, bandwidth, dt, params.observer_order)
+            AccelerationObserver(nv, bandwidth, dt)
             if self.governor is not None and np.any(bandwidth > 0)
             else None
         )
@@ -177,6 +205,9 @@ class Composite(SlidingMode):
         reserve = per_joint(params.governor_reserve, "governor_reserve", nv, allow_zero=True)
         self._reserve = reserve if np.any(reserve > 0) else None
         self._unobserved = None if self.observer is None else ~self.observer.observed
+        self._prediction_error_gain = self._prediction_weight * (
+            np.zeros(nv) if self.observer is None else self.observer.observed.astype(float)
+        )
         self.freeze_when_limited = bool(params.freeze_when_limited)
         self.limited_adaptation = params.limited_adaptation
         self._hedge = params.limited_adaptation == "hedge"
@@ -286,7 +317,8 @@ class Composite(SlidingMode):
         s = np.minimum(np.maximum(s, self._s_learn_min), self._s_learn_max)
         if observer is not None and self._prediction_weight > 0.0:
             # composite adaptation: the observer's measured uncertainty teaches theta too
-            s = s + self._prediction_weight * (observer.delta_hat - theta_hat)
+            # (on observed joints; an unobserved joint's delta_hat is no measurement)
+            s = s + self._prediction_error_gain * (observer.delta_hat - theta_hat)
         saturated = info.saturated
         if self._all_adapt or (self._hedge and not np.count_nonzero(saturated)):
             active = None  # the common case: every joint adapts

@@ -67,7 +67,6 @@ class AccelerationGovernor:
             raise ConfigError(f"governor margin must be in [0, 1) per joint, got {m.tolist()}")
         self.margin = m.copy()
         self.a_max = np.asarray(a_max, dtype=float) * (1.0 - self.margin)
-        self._neg_a_max = -self.a_max
         self.mode = mode
 
     def apply(
@@ -80,25 +79,22 @@ class AccelerationGovernor:
 
         With ``offset`` [rad/s^2] (the executed acceleration predicted beyond ``a``), the
         bound applies to ``a + offset``: the result keeps ``|a_limited + offset|`` within the
-        bound. ``reserve`` [rad/s^2], >= 0 per joint, lowers the bound further for this call
-        (in ``clip`` mode; never below 0).
+        bound. ``reserve`` [rad/s^2], >= 0 per joint, lowers the bound further, to
+        ``max((1 - margin) a_max - reserve, 0)``.
         """
         if offset is not None:
             governed = self.apply(a + offset, reserve=reserve)
             if not governed.any_limited:
                 return GovernedAcceleration(a, governed.limited, False)
             return GovernedAcceleration(governed.a - offset, governed.limited, True)
+        bound = self.a_max if reserve is None else np.maximum(self.a_max - reserve, 0.0)
         if self.mode == "clip":
-            if reserve is not None:
-                hi = np.maximum(self.a_max - reserve, 0.0)
-                clipped = np.minimum(np.maximum(a, -hi), hi)
-                limited = clipped != a
-                return GovernedAcceleration(clipped, limited, bool(np.count_nonzero(limited)))
-            clipped = np.minimum(np.maximum(a, self._neg_a_max), self.a_max)
+            clipped = np.minimum(np.maximum(a, -bound), bound)
             limited = clipped != a
             return GovernedAcceleration(clipped, limited, bool(np.count_nonzero(limited)))
         magnitude = np.abs(a)
-        limited = magnitude > self.a_max
+        limited = magnitude > bound
         if not np.count_nonzero(limited):
             return GovernedAcceleration(a, limited, False)
-        return GovernedAcceleration(a / (magnitude / self.a_max).max(), np.ones_like(limited), True)
+        ratio = np.divide(magnitude, bound, out=np.full_like(magnitude, np.inf), where=bound > 0)
+        return GovernedAcceleration(a / ratio.max(), np.ones_like(limited), True)
