@@ -9,12 +9,15 @@ from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.planning.ik import DualArmIK, pose_error
 from dualarm.run import build_plant, prepare_run
 from dualarm.sim import (
+    Disturbance,
     Episode,
     Hook,
     MismatchSection,
+    PayloadStep,
     Plant,
     SensingSection,
     Sensor,
+    Shock,
     Timing,
     TimingSection,
     Vibration,
@@ -37,7 +40,8 @@ NO_MISMATCH = MismatchSection(mass_scale_range=(1.0, 1.0))
 
 def handling_plant(task, vibration=None, mismatch=NO_MISMATCH):
     """The handling task's plant at its pick pose, the box on the grippers."""
-    plant = Plant(task.robot, 5e-4, mismatch, vibration=vibration, world=task)
+    disturbance = Disturbance(vibration, Shock.none(), PayloadStep.none()) if vibration else None
+    plant = Plant(task.robot, 5e-4, mismatch, disturbance=disturbance, world=task)
     plant.reset(task.q0)
     task.initialize(plant, np.random.default_rng(0))
     return plant

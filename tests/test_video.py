@@ -83,7 +83,6 @@ def test_frames_are_due_at_k_over_fps_of_run_time(short_scenario):
     taken = []
     hook = FrameHook(25.0, 12, lambda k, t: taken.append((k, t, setup.plant.data.time)))
     episode = setup.episode
-    settle = episode.timing.settle_steps * episode.timing.control_dt_s
     # the same parts, filmed for 0.5 s only
     short = Episode(episode.plant, episode.controller, setup.task, episode.sensor,
                     episode.timing, episode.safety, duration_s=0.5)  # fmt: skip
@@ -91,9 +90,10 @@ def test_frames_are_due_at_k_over_fps_of_run_time(short_scenario):
     assert [k for k, _, _ in taken] == list(range(12))
     for k, t_run, sim_time in taken:
         assert t_run == pytest.approx(k / 25.0)
-        # the plant's time is the frame's time (to half a physics step), except the last frame,
-        # taken at the end of the 0.5 s record when 11 / 25 s < 0.5 s is already reached
-        assert sim_time == pytest.approx(settle + t_run, abs=2.6e-4)
+        # the plant's time (the record time) is the frame's time (to half a physics step),
+        # except the last frame, taken at the end of the 0.5 s record when 11 / 25 s < 0.5 s
+        # is already reached
+        assert sim_time == pytest.approx(t_run, abs=2.6e-4)
 
 
 def test_free_tracking_is_filmed_too(tmp_path):

@@ -21,8 +21,9 @@ from dualarm.control.registry import fit_fuzzy_model, make_controller
 from dualarm.dynamics import DynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.metrics import compute_all
+from dualarm.sim.disturbance import Disturbance
 from dualarm.sim.loop import Episode, Hook, run
-from dualarm.sim.plant import Plant, Vibration
+from dualarm.sim.plant import Plant
 from dualarm.sim.result import SimResult
 from dualarm.sim.safety import SafetyLimits
 from dualarm.sim.sensing import IdealSensor, Sensor
@@ -49,7 +50,7 @@ def build_plant(scenario: Scenario, task: Task) -> Plant:
         task.robot,
         scenario.timing.physics_dt_s,
         scenario.mismatch,
-        vibration=Vibration.from_section(scenario.disturbance.vibration),
+        disturbance=Disturbance.from_section(scenario.disturbance),
         world=task,
     )
 

@@ -26,8 +26,8 @@ from dualarm.bench.controllers import CONTROLLER_CASES
 from dualarm.bench.timing import check_count, stats_us, timed_cpu_us
 from dualarm.errors import ConfigError
 from dualarm.run import simulate
+from dualarm.sim.disturbance import Vibration
 from dualarm.sim.loop import Episode, Hook, Step
-from dualarm.sim.plant import Vibration
 from dualarm.tasks.handling import HandlingSection
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario

@@ -90,14 +90,11 @@ class FrameHook(Hook):
         self.n_frames = int(n_frames)
         self.on_frame = on_frame
         self.frames_done = 0
-        self._t0_s = 0.0
         self._tol_s = 0.0
 
     def on_reset(self, episode: Episode) -> None:
-        """Start counting frames at the end of the settle phase."""
-        timing = episode.timing
-        self._t0_s = timing.settle_steps * timing.control_dt_s
-        self._tol_s = 0.5 * timing.physics_dt_s
+        """Start counting frames at the end of the settle phase (the plant's time 0)."""
+        self._tol_s = 0.5 * episode.timing.physics_dt_s
         self.frames_done = 0
         self._capture(episode)
 
@@ -115,7 +112,7 @@ class FrameHook(Hook):
         time_s = episode.plant.data.time
         while self.frames_done < self.n_frames:
             t_run = self.frames_done / self.fps
-            if time_s + self._tol_s < self._t0_s + t_run:
+            if time_s + self._tol_s < t_run:  # the plant's clock is the record time
                 return
             self.on_frame(self.frames_done, t_run)
             self.frames_done += 1

@@ -6,13 +6,16 @@ The loop knows no task beyond :class:`~dualarm.sim.loop.LoopTask` and computes n
 from dualarm.sim.config import (
     DisturbanceSection,
     MismatchSection,
+    PayloadStepSection,
     SafetySection,
     SensingSection,
+    ShockSection,
     TimingSection,
     VibrationSection,
 )
+from dualarm.sim.disturbance import Disturbance, PayloadStep, Shock, Vibration
 from dualarm.sim.loop import Episode, Hook, LoopTask, ProgressHook, Step, run
-from dualarm.sim.plant import STANDARD_GRAVITY, JointDisturbance, Plant, Vibration, WorldBuilder
+from dualarm.sim.plant import STANDARD_GRAVITY, JointDisturbance, Plant, WorldBuilder
 from dualarm.sim.result import ResultFiles, SimResult
 from dualarm.sim.safety import SafetyLimits, SafetyMonitor
 from dualarm.sim.sensing import IdealSensor, Sensor
@@ -21,6 +24,7 @@ from dualarm.sim.timing import Timing, n_substeps
 
 __all__ = [
     "STANDARD_GRAVITY",
+    "Disturbance",
     "DisturbanceSection",
     "Episode",
     "JointDisturbance",
@@ -28,6 +32,8 @@ __all__ = [
     "IdealSensor",
     "LoopTask",
     "MismatchSection",
+    "PayloadStep",
+    "PayloadStepSection",
     "Plant",
     "ProgressHook",
     "ResultFiles",
@@ -36,6 +42,8 @@ __all__ = [
     "SafetySection",
     "SensingSection",
     "Sensor",
+    "Shock",
+    "ShockSection",
     "SimResult",
     "Step",
     "Stop",

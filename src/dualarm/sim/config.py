@@ -3,9 +3,13 @@
 The plant, the sensor, the loop's timing and the safety rules are built from these tables.
 
 Each table is read once (pydantic, strict) and the runtime objects are built from it with
-``from_section`` (:class:`~dualarm.sim.plant.Vibration`, :class:`~dualarm.sim.sensing.Sensor`,
-:class:`~dualarm.sim.timing.Timing`, :class:`~dualarm.sim.safety.SafetyLimits`): the defaults
-and the checks live here only.
+``from_section`` (:class:`~dualarm.sim.disturbance.Disturbance` and its parts,
+:class:`~dualarm.sim.sensing.Sensor`, :class:`~dualarm.sim.timing.Timing`,
+:class:`~dualarm.sim.safety.SafetyLimits`): the defaults and the checks live here only.
+
+Times of events (``at_s``) are record times: t = 0 is the start of the recording, after the
+unrecorded settle phase (``[timing] settle_s``), and the plant's clock runs on the same time
+(:meth:`~dualarm.sim.loop.Episode.reset` starts it at ``-settle_s``).
 """
 
 from __future__ import annotations
@@ -13,15 +17,18 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
-from pydantic import Field, StrictBool, StrictInt, field_validator, model_validator
+from pydantic import Field, StrictBool, StrictInt, StrictStr, field_validator, model_validator
 
 from dualarm._schema import NonNegativeReal, PositiveReal, Section, Vector3, format_value
 
 __all__ = [
+    "PAYLOAD_BODY",
     "DisturbanceSection",
     "MismatchSection",
+    "PayloadStepSection",
     "SafetySection",
     "SensingSection",
+    "ShockSection",
     "TimingSection",
     "VibrationSection",
 ]
@@ -29,8 +36,24 @@ __all__ = [
 _DT_MULTIPLE_RTOL = 1e-9
 
 
+def _nonzero_direction(value: tuple[float, float, float]) -> tuple[float, float, float]:
+    """A direction of nonzero length, as given (the shared check of ``direction`` fields)."""
+    if math.hypot(*value) <= 1e-12:
+        raise ValueError(f"must have a nonzero length; got {format_value(value)}")
+    return value
+
+
+def _unit(value: tuple[float, float, float]) -> tuple[float, float, float]:
+    """``value`` scaled to unit length."""
+    n = math.hypot(*value)
+    x, y, z = (c / n for c in value)
+    return (x, y, z)
+
+
 class VibrationSection(Section):
     """``[disturbance.vibration]``: base vibration ``a_base(t) = A sin(2 pi f t) d``.
+
+    ``t`` is the record time (the phase is zero at the start of the recording).
 
     Attributes:
         amplitude_mps2: A [m/s^2] >= 0 (0 switches the vibration off).
@@ -43,25 +66,79 @@ class VibrationSection(Section):
     frequency_hz: PositiveReal = 5.0
     direction: Vector3 = (0.0, 0.0, 1.0)
 
-    @field_validator("direction")
-    @classmethod
-    def _nonzero(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
-        if math.hypot(*value) <= 1e-12:
-            raise ValueError(f"must have a nonzero length; got {format_value(value)}")
-        return value
+    _nonzero = field_validator("direction")(_nonzero_direction)
 
     @property
     def unit_direction(self) -> tuple[float, float, float]:
         """``direction`` scaled to unit length."""
-        n = math.hypot(*self.direction)
-        x, y, z = (c / n for c in self.direction)
-        return (x, y, z)
+        return _unit(self.direction)
+
+
+class ShockSection(Section):
+    """``[disturbance.shock]``: one half-sine pulse of base acceleration.
+
+    ``a_base(t) = A sin(pi (t - t0) / T) d`` for ``t0 <= t <= t0 + T``, zero otherwise (a
+    base that is knocked and comes to rest again: its velocity changes by ``2 A T / pi``).
+
+    Attributes:
+        peak_mps2: A [m/s^2] >= 0 (0, the default, switches the shock off).
+        duration_s: T [s] > 0.
+        at_s: t0 [s] >= 0, the record time the pulse starts.
+        direction: d in the world frame (default vertical, up), any nonzero length
+            (normalised when used; see :attr:`unit_direction`).
+    """
+
+    peak_mps2: NonNegativeReal = 0.0
+    duration_s: PositiveReal = 0.05
+    at_s: NonNegativeReal = 0.0
+    direction: Vector3 = (0.0, 0.0, 1.0)
+
+    _nonzero = field_validator("direction")(_nonzero_direction)
+
+    @property
+    def unit_direction(self) -> tuple[float, float, float]:
+        """``direction`` scaled to unit length."""
+        return _unit(self.direction)
+
+
+PAYLOAD_BODY = "box"
+"""The default body of ``[disturbance.payload_step]``: the handling task's box
+(:data:`dualarm.tasks.box.BOX_BODY`)."""
+
+
+class PayloadStepSection(Section):
+    """``[disturbance.payload_step]``: a body's mass and inertia change at one instant.
+
+    At the first physics step that starts at or after ``at_s`` the plant multiplies the body's
+    mass and its rotational inertia by ``mass_factor`` (a uniform change of density: the
+    centre of mass and the principal axes stay); :meth:`~dualarm.sim.plant.Plant.reset` puts
+    them back. The controller's model is not told.
+
+    Attributes:
+        body: the name of a body of the plant's MuJoCo model with mass > 0 (default
+            ``"box"``, the handling task's box).
+        mass_factor: the factor [-] > 0 (1, the default, switches the step off; 1.5: the
+            box gains half its mass).
+        at_s: the record time of the step [s] >= 0.
+    """
+
+    body: Annotated[StrictStr, Field(min_length=1)] = PAYLOAD_BODY
+    mass_factor: PositiveReal = 1.0
+    at_s: NonNegativeReal = 0.0
 
 
 class DisturbanceSection(Section):
-    """``[disturbance]``: disturbances acting on the plant (only ``vibration`` so far)."""
+    """``[disturbance]``: disturbances acting on the plant, each off by default.
+
+    Attributes:
+        vibration: sinusoidal base vibration (``[disturbance.vibration]``).
+        shock: a half-sine base shock (``[disturbance.shock]``).
+        payload_step: a step in a body's mass (``[disturbance.payload_step]``).
+    """
 
     vibration: VibrationSection = VibrationSection()
+    shock: ShockSection = ShockSection()
+    payload_step: PayloadStepSection = PayloadStepSection()
 
 
 class MismatchSection(Section):

@@ -15,9 +15,10 @@ Step k starts at ``t = k dt`` and is recorded at its end, ``t + dt``: the true s
 the reference at that same time, and the executed acceleration of its physics substeps (each
 joint's substep of largest magnitude, :attr:`Plant.a`), so the record covers ``(0, duration]``.
 Before t = 0 the controller may hold the reference's start for ``settle_s`` (simulated, not
-recorded, no safety checks). :func:`run` drives an episode to its end with the hooks and
-returns the :class:`~dualarm.sim.result.SimResult`; :meth:`Episode.step` is the same loop one
-step at a time (for environments).
+recorded, no safety checks); the plant's clock runs on the same time, from ``-settle_s``.
+:func:`run` drives an episode to its end with the hooks and returns the
+:class:`~dualarm.sim.result.SimResult`; :meth:`Episode.step` is the same loop one step at a
+time (for environments).
 """
 
 from __future__ import annotations
@@ -174,11 +175,17 @@ class Episode:
         The seed is split into three independent streams (plant, sensor noise, task), so the
         same seed always gives the same episode. The settle phase is not run here: the first
         :meth:`step` calls run it (``k < 0``).
+
+        The plant's clock starts at ``-settle_steps * control_dt_s``: it is the record time,
+        the controller's ``t`` of each step, so t = 0 is the start of the recording for the
+        disturbances too (a shock or payload step ``at_s`` is a record time).
         """
         self.seed = int(seed)
         plant_seq, noise_seq, task_seq = np.random.SeedSequence(self.seed).spawn(3)
         plant, task = self.plant, self.task
-        plant.reset(task.q0, np.random.default_rng(plant_seq))
+        timing = self.timing
+        plant.reset(task.q0, np.random.default_rng(plant_seq),
+                    time_s=-timing.settle_steps * timing.control_dt_s)  # fmt: skip
         task.initialize(plant, np.random.default_rng(task_seq))
         self.controller.reset()
         self.sensor.reset(plant.q, plant.v, rng=np.random.default_rng(noise_seq))

@@ -8,8 +8,13 @@ Built with ``mujoco.MjSpec`` from the same description as the controller's Pinoc
 - armature from the description, viscous damping and Coulomb friction loss from the scenario;
 - link masses and rotational inertias scaled by seeded factors (the plant only), drawn anew
   at every :meth:`Plant.reset`;
-- base vibration as a time-varying gravity ``g_eff(t) = g - A sin(2 pi f t) d``, exact for a
-  translating base (everything in the world is inside the vibrating frame).
+- the disturbances of ``[disturbance]`` (:mod:`dualarm.sim.disturbance`), evaluated at the
+  start of every physics step: base motion (vibration, shock) as a time-varying gravity
+  ``g_eff(t) = g - a_base(t)``, exact for a translating base (everything in the world is
+  inside the moving frame), and a step in a body's mass and inertia.
+
+The plant's clock (``data.time``) is the record time: :meth:`Plant.reset` sets it, and the
+loop starts it at ``-settle_s`` so that t = 0 is the start of the recording.
 
 Whatever a task adds to the world (a held box and its grasp constraints, a table, a payload)
 it adds through its ``build(spec)`` hook, before the model is compiled.
@@ -18,7 +23,6 @@ it adds through its ``build(spec)`` hook, before the model is compiled.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Protocol
 
 import mujoco
@@ -28,13 +32,13 @@ from numpy.typing import ArrayLike, NDArray
 from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError, SimulationDiverged
 from dualarm.robot.model import RobotModel
-from dualarm.sim.config import MismatchSection, VibrationSection
+from dualarm.sim.config import MismatchSection
+from dualarm.sim.disturbance import Disturbance, PayloadStep, Vibration
 
 __all__ = [
     "STANDARD_GRAVITY",
     "JointDisturbance",
     "Plant",
-    "Vibration",
     "WorldBuilder",
     "index_or_slice",
 ]
@@ -48,38 +52,6 @@ _BLOWUP_WARNINGS = tuple(
         mujoco.mjtWarning.mjWARN_BADQPOS,
     )
 )
-
-
-@dataclass(frozen=True)
-class Vibration:
-    """Base vibration ``a_base(t) = A sin(2 pi f t) d`` (built by :meth:`from_section`).
-
-    Attributes:
-        amplitude_mps2: A [m/s^2], >= 0 (0: none).
-        frequency_hz: f [Hz], > 0.
-        direction: d, a unit vector in the world frame.
-    """
-
-    amplitude_mps2: float
-    frequency_hz: float
-    direction: tuple[float, float, float]
-
-    @classmethod
-    def from_section(cls, section: VibrationSection) -> Vibration:
-        """The vibration a validated ``[disturbance.vibration]`` table describes."""
-        return cls(
-            float(section.amplitude_mps2), float(section.frequency_hz), section.unit_direction
-        )
-
-    @classmethod
-    def none(cls) -> Vibration:
-        """No vibration."""
-        return cls.from_section(VibrationSection(amplitude_mps2=0.0))
-
-    def base_acceleration(self, t: float) -> NDArray[np.float64]:
-        """a_base(t) [m/s^2] in the world frame."""
-        d = np.asarray(self.direction, dtype=float)
-        return self.amplitude_mps2 * np.sin(2.0 * np.pi * self.frequency_hz * t) * d
 
 
 JointDisturbance = Callable[[float, NDArray[np.float64], NDArray[np.float64]], ArrayLike]
@@ -109,12 +81,17 @@ class Plant:
         robot: the robot.
         physics_dt_s: physics step [s].
         mismatch: the plant's friction, damping and mass scaling (``[mismatch]``).
-        vibration: base vibration (None: none).
+        disturbance: base motion and payload step (``[disturbance]``; None: none).
         world: adds the task's parts to the spec (None: the robot alone).
 
     Attributes:
+        disturbance: what disturbs the plant.
         joint_disturbance: an extra joint torque ``d(t_s, q, v)`` [N m], evaluated on the true
             state at the start of every physics step (None: none); for disturbance studies.
+
+    Raises:
+        ConfigError: an active payload step names a body the model does not have, or one
+            without mass (the message lists the bodies it may name).
     """
 
     def __init__(
@@ -122,11 +99,11 @@ class Plant:
         robot: RobotModel,
         physics_dt_s: float,
         mismatch: MismatchSection,
-        vibration: Vibration | None = None,
+        disturbance: Disturbance | None = None,
         world: WorldBuilder | None = None,
     ) -> None:
         self.robot = robot
-        self.vibration = vibration or Vibration.none()
+        self.disturbance = disturbance or Disturbance.none()
         self._mass_scale_range = (
             float(mismatch.mass_scale_range[0]),
             float(mismatch.mass_scale_range[1]),
@@ -152,6 +129,7 @@ class Plant:
         )
         self._mass0 = model.body_mass[self._scaled_bodies].copy()
         self._inertia0 = model.body_inertia[self._scaled_bodies].copy()
+        self._payload = _PayloadBody(model, self.disturbance.payload_step)
         self.gravity0 = np.array(model.opt.gravity)
         self._v_limit = 10.0 * np.asarray(robot.limits.v_max)
         # MjData's arrays are allocated once, so views of consecutive joints stay valid
@@ -206,18 +184,26 @@ class Plant:
         return spec
 
     # ------------------------------------------------------------------------- running
-    def reset(self, q0: ArrayLike, rng: np.random.Generator | None = None) -> None:
-        """Back to ``q0`` at rest, time 0; new link mass factors drawn from ``rng``.
+    def reset(
+        self, q0: ArrayLike, rng: np.random.Generator | None = None, time_s: float = 0.0
+    ) -> None:
+        """Back to ``q0`` at rest at ``time_s``; new link mass factors drawn from ``rng``.
+
+        The payload step's body gets its built mass and inertia back (the step is due again).
 
         Args:
             q0: joint configuration [rad or m], shape (nv,).
             rng: draws the mass and inertia factors from ``[mismatch] mass_scale_range``
                 (None: the nominal masses).
+            time_s: the clock's start, a record time [s] (the loop gives ``-settle_s``).
 
         The task then puts its own parts in place (``Task.initialize``).
         """
         q0 = as_finite_vector(q0, "q0", size=self.robot.nv, error=ConfigError)
+        if not np.isfinite(time_s):
+            raise ConfigError(f"time_s must be finite [s], got {time_s!r}")
         model = self.model
+        self._payload.restore()
         lo, hi = self._mass_scale_range
         factors = (
             np.ones(len(self._scaled_bodies))
@@ -231,6 +217,7 @@ class Plant:
         }
         mujoco.mj_setConst(model, self.data)
         mujoco.mj_resetData(model, self.data)
+        self.data.time = float(time_s)
         self.data.qpos[self._qadr] = q0
         model.opt.gravity[:] = self.gravity0
         mujoco.mj_forward(model, self.data)
@@ -243,8 +230,18 @@ class Plant:
 
     @property
     def time_s(self) -> float:
-        """Simulated time [s]."""
+        """Simulated time [s], a record time (negative while the loop settles)."""
         return float(self.data.time)
+
+    @property
+    def vibration(self) -> Vibration:
+        """The base vibration (``disturbance.vibration``)."""
+        return self.disturbance.vibration
+
+    @property
+    def payload_stepped(self) -> bool:
+        """Whether the payload step has changed its body's mass since the last reset."""
+        return self._payload.applied
 
     @property
     def q(self) -> NDArray[np.float64]:
@@ -291,7 +288,11 @@ class Plant:
         """
         model, data = self.model, self.data
         data.ctrl[self._act] = tau
-        if self.vibration.amplitude_mps2 > 0.0 or self.joint_disturbance is not None:
+        if (
+            self.disturbance.moves_base
+            or self._payload.pending
+            or self.joint_disturbance is not None
+        ):
             self._disturbed_substeps(n_substeps)
         else:
             mj_step = mujoco.mj_step
@@ -311,16 +312,21 @@ class Plant:
             self._raise_fast(v)
 
     def _disturbed_substeps(self, n_substeps: int) -> None:
-        """Physics steps with the vibration's gravity and the joint disturbance applied.
+        """Physics steps with the disturbances applied, each evaluated at the step's start.
 
-        Both are evaluated at the start of each physics step.
+        The base motion sets the gravity ``g - a_base(t)``; the payload step changes its
+        body's mass in the first step that starts at or after its time; the joint
+        disturbance sets ``qfrc_applied``.
         """
-        model, data, vib = self.model, self.data, self.vibration
-        shaking = vib.amplitude_mps2 > 0.0
+        model, data, dist = self.model, self.data, self.disturbance
+        moves_base = dist.moves_base
+        payload = self._payload
         disturbance = self.joint_disturbance
         for i in range(n_substeps):
-            if shaking:
-                model.opt.gravity[:] = self.gravity0 - vib.base_acceleration(data.time)
+            if moves_base:
+                model.opt.gravity[:] = self.gravity0 - dist.base_acceleration(data.time)
+            if payload.pending and payload.step.is_due(data.time):
+                payload.apply()
             if disturbance is not None:
                 data.qfrc_applied[self._dofadr] = disturbance(
                     float(data.time), data.qpos[self._qadr], data.qvel[self._dofadr]
@@ -375,3 +381,66 @@ class Plant:
     def tool_pose_matrix(self, side: str) -> NDArray[np.float64]:
         """4x4 world pose of a tool frame ("left" or "right")."""
         return self.body_pose(self.robot.tool_frames[side])
+
+
+class _PayloadBody:
+    """The body of a payload step in a compiled model: its built mass, and the step itself.
+
+    Args:
+        model: the plant's compiled model.
+        step: the payload step (an inactive one is never due and checks nothing).
+
+    Raises:
+        ConfigError: an active step names no body of ``model`` or one without mass.
+    """
+
+    def __init__(self, model: mujoco.MjModel, step: PayloadStep) -> None:
+        self.model = model
+        self.step = step
+        self.applied = False
+        self._id = -1
+        self._mass0 = 0.0
+        self._inertia0 = np.zeros(3)
+        self._scratch: mujoco.MjData | None = None
+        if not step.active:
+            return
+        massive = [model.body(b).name for b in range(1, model.nbody) if model.body_mass[b] > 0]
+        bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, step.body)
+        if bid < 1 or model.body_mass[bid] <= 0:
+            what = "has no such body" if bid < 1 else "gives that body no mass"
+            raise ConfigError(
+                f"disturbance.payload_step.body = {step.body!r}: the plant's model {what}; "
+                f"valid: a body with mass > 0: {', '.join(massive)}"
+            )
+        self._id = int(bid)
+        self._mass0 = float(model.body_mass[bid])
+        self._inertia0 = model.body_inertia[bid].copy()
+        # mj_setConst overwrites the qpos of the data it is given: a data of its own
+        self._scratch = mujoco.MjData(model)
+
+    @property
+    def pending(self) -> bool:
+        """Whether an active step has not happened yet since the last :meth:`restore`."""
+        return self.step.active and not self.applied
+
+    def restore(self) -> None:
+        """The body's built mass and inertia back; the step is due again."""
+        self.applied = False
+        if self._id >= 0:
+            self.model.body_mass[self._id] = self._mass0
+            self.model.body_inertia[self._id] = self._inertia0
+
+    def apply(self) -> None:
+        """Multiply the body's mass and inertia by the factor; MuJoCo's constants follow.
+
+        ``body_mass`` and ``body_inertia`` enter the dynamics at the next step directly (the
+        composite inertias are built from them). ``mj_setConst`` recomputes what the compiler
+        derived from them (``body_subtreemass``, ``body_invweight0``, which sets the welds'
+        constraint regularisation, ``dof_invweight0``, ``dof_M0``, the mean inertia), so the
+        model is the one compiled with the new mass; it runs on the plant's own scratch data.
+        """
+        model, f = self.model, self.step.mass_factor
+        model.body_mass[self._id] = model.body_mass[self._id] * f
+        model.body_inertia[self._id] = model.body_inertia[self._id] * f
+        mujoco.mj_setConst(model, self._scratch)
+        self.applied = True
