@@ -4,6 +4,7 @@ The loop knows no task beyond :class:`~dualarm.sim.loop.LoopTask` and computes n
 """
 
 from dualarm.sim.config import (
+    PAYLOAD_BODY,
     DisturbanceSection,
     MismatchSection,
     PayloadStepSection,
@@ -23,6 +24,7 @@ from dualarm.sim.stop import Stop
 from dualarm.sim.timing import Timing, n_substeps
 
 __all__ = [
+    "PAYLOAD_BODY",
     "STANDARD_GRAVITY",
     "Disturbance",
     "DisturbanceSection",

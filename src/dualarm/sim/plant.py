@@ -415,7 +415,6 @@ class _PayloadBody:
         self._id = int(bid)
         self._mass0 = float(model.body_mass[bid])
         self._inertia0 = model.body_inertia[bid].copy()
-        # mj_setConst overwrites the qpos of the data it is given: a data of its own
         self._scratch = mujoco.MjData(model)
 
     @property
@@ -436,8 +435,10 @@ class _PayloadBody:
         ``body_mass`` and ``body_inertia`` enter the dynamics at the next step directly (the
         composite inertias are built from them). ``mj_setConst`` recomputes what the compiler
         derived from them (``body_subtreemass``, ``body_invweight0``, which sets the welds'
-        constraint regularisation, ``dof_invweight0``, ``dof_M0``, the mean inertia), so the
-        model is the one compiled with the new mass; it runs on the plant's own scratch data.
+        constraint regularisation, ``dof_invweight0``, ``dof_M0``), so the model is the one
+        compiled with the new mass (but for ``stat.meaninertia``, the compiler's statistic,
+        which ``mj_setConst`` leaves as it does after every reset's mass factors). It runs on
+        a scratch data of its own: ``mj_setConst`` overwrites the ``qpos`` it is given.
         """
         model, f = self.model, self.step.mass_factor
         model.body_mass[self._id] = model.body_mass[self._id] * f
