@@ -323,7 +323,7 @@ def stress_figure(table: pd.DataFrame, title: str) -> Figure:
     ax.set_xticks(range(len(variants)), variants, rotation=20, ha="right", fontsize=9)
     ax.set_yticks(range(len(cells)), cells, fontsize=9)
     bar = fig.colorbar(image, ax=ax)
-    ticks = np.arange(-math.floor(span), math.floor(span) + 1)
+    ticks = [float(k) for k in range(-math.floor(span), math.floor(span) + 1)]
     bar.set_ticks(ticks, labels=[f"{2.0**k:g}" for k in ticks])
     bar.set_label("peak executed |a| / a_max (1 = the limit)")
     ax.set_title(title, fontsize=10)
