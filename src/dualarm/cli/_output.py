@@ -45,11 +45,13 @@ def fail(message: str) -> None:
 def num(value: Any) -> str:
     """A table cell: floats to 3 significant digits, ints and text as they are.
 
-    NaN is "-", None is "". Magnitudes in [1e3, 1e5) are written as rounded integers
+    NaN and pandas' NA are "-", None is "". Magnitudes in [1e3, 1e5) are written as rounded integers
     (1234.5 -> "1230"), smaller or larger ones in scientific notation.
     """
     if value is None:
         return ""
+    if value is pd.NA:
+        return "-"
     if isinstance(value, bool) or not isinstance(value, float):
         return str(value)
     if math.isnan(value):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
+import pandas as pd
 import typer
 from rich.console import Console
 
@@ -27,6 +28,7 @@ _SHORT = {
     "peak_abs_accel_rad_s2": "peak |a| [rad/s^2]",
     "samples_over_a_max": "n > a_max",
     "precision_pct": "precision [%]",
+    "completed": "done",
 }
 _UNITS = (("_pct", " [%]"), ("_rad_s2", " [rad/s^2]"), ("_rad", " [rad]"))
 
@@ -45,23 +47,39 @@ def header(column: str) -> str:
     return name
 
 
+def _keys(frame: pd.DataFrame) -> int:
+    """How many leading text columns name a row (repeated in every part of a split table)."""
+    n = 0
+    for column in frame.columns:
+        if pd.api.types.is_numeric_dtype(frame[column]):
+            break
+        n += 1
+    return max(n, 1)
+
+
 def print_reproduction(out: Console, rep: Reproduction) -> None:
-    """Every table of every experiment (one per scenario where it has several), and notes."""
+    """Every table of every experiment (one per scenario where it has several), and notes.
+
+    A table too wide for the terminal is split by columns; its leading text columns (e.g.
+    E5's controller and cell) are repeated in every part.
+    """
     for exp in rep.experiments:
         for name, frame in exp.tables.items():
             if "scenario" in frame.columns:  # one table per scenario keeps it readable
                 for scenario, part in frame.groupby("scenario", sort=False):
-                    print_frame(out, f"{exp.name}: {name}, {scenario}",
-                                part.drop(columns="scenario"), header)  # fmt: skip
+                    rest = part.drop(columns="scenario")
+                    print_frame(out, f"{exp.name}: {name}, {scenario}", rest, header,
+                                _keys(rest))  # fmt: skip
             else:
-                print_frame(out, f"{exp.name}: {name}", frame, header)
+                print_frame(out, f"{exp.name}: {name}", frame, header, _keys(frame))
         for note in exp.notes:
             out.print(f"[yellow]{exp.name}:[/yellow] {note}", highlight=False)
 
 
 def reproduce(
     quick: Annotated[
-        bool, typer.Option(help="20 E4 trials instead of 200 (about 2-4 min).")
+        bool,
+        typer.Option(help="20 E4 trials instead of 200 and a reduced E5 grid (about 3-5 min)."),
     ] = False,
     out: Annotated[
         str, typer.Option(help="Output folder; a rerun into it runs only unfinished trials.")
@@ -70,7 +88,7 @@ def reproduce(
     trials: Annotated[int | None, typer.Option(help="Number of E4 trials.")] = None,
     seed: Annotated[int, typer.Option(help="Seed of the runs and the E4 trials.")] = 0,
 ) -> None:
-    """Run the paper's experiments E1-E4 and the ablation; print and write every table."""
+    """Run the paper's experiments E1-E4, the ablation and the E5 stress suite; print all."""
     terminal = console()
     try:
         with stage_bars(terminal) as progress:

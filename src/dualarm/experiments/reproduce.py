@@ -1,9 +1,10 @@
-"""``dualarm reproduce``: every simulation of E1-E4 and the ablation, then every experiment.
+"""``dualarm reproduce``: every simulation of E1-E5 and the ablation, then every experiment.
 
 All runs go through the trial engine (:mod:`dualarm.experiments.engine`) into the trial store
 of the output folder (``out_dir/trials/``): the 12 runs of E1-E3 and the ablation with their
-time series (the figures are drawn from them), the E4 trials with their metrics only. A rerun
-into the same folder runs only what is not finished yet, like a sweep.
+time series (the figures are drawn from them), the E4 trials and the E5 stress cells with
+their metrics only. A rerun into the same folder runs only what is not finished yet, like a
+sweep.
 """
 
 from __future__ import annotations
@@ -25,13 +26,14 @@ from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_sto
 from dualarm.experiments.handling import E4_SCENARIO, E4_TIMING, TrialOutcome, experiment_e4, run_e4
 from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
 from dualarm.experiments.store import TrialStore
+from dualarm.experiments.stress import E5_SCENARIO, StressOutcome, experiment_e5, run_e5
 from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["STAGES", "Reproduction", "run_paper_experiments"]
 
-STAGES = ("simulations", "E4 trials")
+STAGES = ("simulations", "E4 trials", "E5 trials")
 """The stages :func:`run_paper_experiments` reports progress of, in order."""
 
 WALL_CLOCK = ("control_compute_us_p50", "control_compute_us_p99")
@@ -42,12 +44,13 @@ class Reproduction:
     """Everything ``dualarm reproduce`` produced.
 
     Attributes:
-        experiments: E1, E2, E3, E4 and the ablation.
+        experiments: E1, E2, E3, E4, the ablation and E5.
         runs: (variant label, scenario) -> the run's result (E1-E3 and the ablation).
         outcomes: the E4 outcomes, trial by trial.
         config: the run's parameters.
         wall_time_s: wall time of the whole call [s].
         trial_runs: stage -> what the engine ran of it (and skipped, already finished).
+        stress: the E5 outcomes, variant by variant and cell by cell.
     """
 
     experiments: list[ExperimentOutput]
@@ -56,9 +59,10 @@ class Reproduction:
     config: dict[str, Any]
     wall_time_s: float = 0.0
     trial_runs: dict[str, TrialRun] = field(default_factory=dict)
+    stress: list[StressOutcome] = field(default_factory=list)
 
     def results_frame(self) -> pd.DataFrame:
-        """One row per simulation run and per E4 trial outcome (for results.parquet)."""
+        """One row per simulation run, E4 trial outcome and E5 cell (for results.parquet)."""
         rows = []
         for (label, scenario), res in self.runs.items():
             metrics = {k: v for k, v in res.metrics.items() if k not in WALL_CLOCK}
@@ -74,6 +78,15 @@ class Reproduction:
                          "stop_reason": o.stop_reason,
                          "box_mass_kg": o.params["box_mass_kg"],
                          "vibration": o.params["vibration"]})  # fmt: skip
+        for c in self.stress:
+            rows.append({"experiment": "E5", "variant": c.variant, "scenario": E5_SCENARIO,
+                         "controller": c.controller, "seed": self.config.get("seed", -1),
+                         "trial": -1, "cell": c.cell, "completed": c.completed,
+                         "accel_limit_violations": c.violations,
+                         "accel_peak_ratio": c.peak_ratio,
+                         "tracking_error_mean_rad": c.error_mean_rad,
+                         "tracking_error_max_rad": c.error_max_rad,
+                         "stop_reason": c.stop_reason})  # fmt: skip
         return pd.DataFrame(rows)
 
 
@@ -115,10 +128,10 @@ def run_paper_experiments(
     progress: Callable[[str, int, int], None] | None = None,
     out_dir: str | os.PathLike[str] | None = None,
 ) -> Reproduction:
-    """Run E1-E4 and the ablation on the trial engine.
+    """Run E1-E5 and the ablation on the trial engine.
 
     Args:
-        quick: 20 E4 trials instead of 200.
+        quick: 20 E4 trials instead of 200, and E5's reduced grid (one vibration cell of 9).
         trials: override the number of E4 trials.
         jobs: worker processes (default: the number of CPUs).
         seed: seeds the plants' mass factors and noise, and the E4 trial generator.
@@ -144,14 +157,17 @@ def run_paper_experiments(
     with _folder(out_dir) as folder, open_store(folder) as (store, _):
         runs, ran_runs = _run_simulations(store, seed, backend, stage(STAGES[0]))
         outcomes, ran_e4 = run_e4(store, n_trials, seed, backend, stage(STAGES[1]))
+        stress, ran_e5 = run_e5(store, quick, seed, backend, stage(STAGES[2]))
     experiments = [
         experiment_e1(runs[("PID", "paper-nominal")], runs[("composite", "paper-nominal")]),
         experiment_e2(runs[("composite", "paper-nominal")]),
         experiment_e3(runs[("PID", "paper-vibration")], runs[("composite", "paper-vibration")]),
         experiment_e4(outcomes),
         ablation(runs),
+        experiment_e5(stress),
     ]
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
-              "scenarios": list(SCENARIOS), "e4_timing": E4_TIMING}  # fmt: skip
+              "scenarios": [*SCENARIOS, E5_SCENARIO], "e4_timing": E4_TIMING,
+              "e5_grid": "quick" if quick else "full"}  # fmt: skip
     return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
-                        dict(zip(STAGES, (ran_runs, ran_e4))))  # fmt: skip
+                        dict(zip(STAGES, (ran_runs, ran_e4, ran_e5))), stress)  # fmt: skip

@@ -341,30 +341,31 @@ def _cmap() -> Any:
 
 
 def _notes(outcomes: Sequence[StressOutcome]) -> list[str]:
-    """Per variant: the cells where it exceeds a_max, its worst, what stopped or failed."""
+    """Per variant: in how many cells it exceeds a_max, its worst, how many it completed."""
     notes = []
-    n_cells = len(dict.fromkeys(o.cell for o in outcomes))
     for variant in dict.fromkeys(o.variant for o in outcomes):
         mine = [o for o in outcomes if o.variant == variant]
-        over = [o for o in mine if o.violations > 0]
+        over = sum(o.violations > 0 for o in mine)
+        done = sum(o.completed for o in mine)
+        text = f"{variant}: |a| > a_max in {over} of {len(mine)} cells"
         ran = [o for o in mine if math.isfinite(o.peak_ratio)]
-        text = f"{variant}: executed |a| over a_max in {len(over)} of {n_cells} cells"
         if ran:
             worst = max(ran, key=lambda o: o.peak_ratio)
-            text += f" (worst {worst.peak_ratio:.2f} a_max, {worst.cell})"
+            text += f", worst {worst.peak_ratio:.2f} a_max ({worst.cell})"
         base = next((o for o in mine if o.cell == BASELINE), None)
         if base is not None and base.violations > 0:
-            text += f"; already {int(base.violations)} samples without a disturbance"
-        stops = [o for o in mine if not o.completed]
-        if stops:
-            text += "; not completed: " + ", ".join(f"{o.cell} ({o.stop_reason})" for o in stops)
+            text += f", {int(base.violations)} samples over with no disturbance"
+        text += f"; completed {done} of {len(mine)}"
+        reasons = pd.Series([o.stop_reason for o in mine if o.stop_reason], dtype=object)
+        if len(reasons):
+            text += " (" + ", ".join(f"{r} x{k}" for r, k in reasons.value_counts().items()) + ")"
         notes.append(text + ".")
     return notes
 
 
 def experiment_e5(outcomes: Sequence[StressOutcome]) -> ExperimentOutput:
     """E5: the stress suite's table (long form), heat map, summary and notes."""
-    out = ExperimentOutput("E5: stress suite on the binding reference")
+    out = ExperimentOutput("E5: stress suite")
     table = _table(outcomes)
     out.tables["e5_stress"] = table
     out.figures["e5_stress"] = stress_figure(

@@ -14,8 +14,9 @@ from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["FIGURES", "TABLES", "write_reproduction"]
 
-FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "ablation")
-TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "ablation")
+FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "ablation",
+           "e5_stress")  # fmt: skip
+TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "ablation", "e5_stress")
 
 
 def _jsonable(value: Any) -> Any:
