@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib import colormaps
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
@@ -242,6 +243,7 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
     variants: Mapping[str, Variant] = E5_VARIANTS,
+    cells: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[list[StressOutcome], TrialRun]:
     """Run the unfinished E5 trials into ``store`` (hold its lock) and read every outcome.
 
@@ -252,12 +254,15 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
         backend: where the trials run (default: a local pool).
         progress: ``progress(done, total)`` over the trials.
         variants: the controller variants, label -> (controller, parameters).
+        cells: the grid, cell name -> overrides (default: :func:`e5_cells` at the carry's
+            midpoint, quick or full).
 
     Returns:
         The outcomes, variant by variant, cells in grid order; and what the engine ran.
     """
     base = load_scenario(E5_SCENARIO)
-    pairs = e5_trials(e5_cells(carry_midpoint_s(base), quick), variants, seed, base)
+    grid = e5_cells(carry_midpoint_s(base), quick) if cells is None else cells
+    pairs = e5_trials(grid, variants, seed, base)
     unique = list({t.trial_id: t for _, t in pairs}.values())
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
     ran = run_trials(store, unique, {E5_SCENARIO: base}, backend, options, progress)
@@ -333,11 +338,7 @@ def stress_figure(table: pd.DataFrame, title: str) -> Figure:
 
 def _cmap() -> Any:
     """The heat map's colour map: diverging blue-white-red, failed runs grey."""
-    from matplotlib import colormaps  # noqa: PLC0415 - only the figure needs it
-
-    cmap = colormaps["RdBu_r"].copy()
-    cmap.set_bad("0.75")
-    return cmap
+    return colormaps["RdBu_r"].with_extremes(bad="0.75")
 
 
 def _notes(outcomes: Sequence[StressOutcome]) -> list[str]:
