@@ -170,3 +170,25 @@ def test_one_cell_end_to_end_on_the_engine(tmp_path, mid_carry):
     assert math.isnan(unreachable.peak_ratio)
     out = experiment_e5(outcomes)
     assert out.figures["e5_stress"].axes[0].texts[-1].get_text() == "failed"
+
+
+def test_the_terminal_table_fits_80_columns_and_repeats_controller_and_cell(mid_carry):
+    import io
+
+    from rich.console import Console
+
+    from dualarm.cli.reproduce import print_reproduction
+    from dualarm.experiments.reproduce import Reproduction
+
+    outcomes = [_outcome(label, cell, 21695, 10.3, "acceleration", False)
+                for label in E5_VARIANTS for cell in e5_cells(mid_carry)]  # fmt: skip
+    rep = Reproduction([experiment_e5(outcomes)], {}, [], {})
+    buffer = io.StringIO()
+    print_reproduction(Console(file=buffer, width=80), rep)
+    lines = buffer.getvalue().splitlines()
+    assert max(len(line) for line in lines) <= 80
+    parts = [line for line in lines if "e5_stress (" in line]
+    assert len(parts) == 2
+    headers = [line for line in lines if "|a|>a_max" in line or "e max [rad]" in line]
+    assert all(line.split()[:2] == ["controller", "cell"] for line in headers)
+    assert sum("shock 5 m/s^2 50 ms" in line for line in lines) == 2 * len(E5_VARIANTS)
