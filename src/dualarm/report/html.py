@@ -75,7 +75,8 @@ def render_report(
         '<html lang="en"><head><meta charset="utf-8">',
         f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>",
         f"<h1>{html.escape(title)}</h1>",
-        f"<p>Run time {run_time_s:.1f} s. Paper numbers are shown beside ours in every table.</p>",
+        f"<p>Run time {run_time_s:.1f} s. Paper numbers are shown beside ours wherever the "
+        "paper reports them.</p>",
     ]
     for section in sections:
         parts.append(f"<h2>{html.escape(section['name'])}</h2>")
