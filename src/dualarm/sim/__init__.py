@@ -4,15 +4,19 @@ The loop knows no task beyond :class:`~dualarm.sim.loop.LoopTask` and computes n
 """
 
 from dualarm.sim.config import (
+    PAYLOAD_BODY,
     DisturbanceSection,
     MismatchSection,
+    PayloadStepSection,
     SafetySection,
     SensingSection,
+    ShockSection,
     TimingSection,
     VibrationSection,
 )
+from dualarm.sim.disturbance import Disturbance, PayloadStep, Shock, Vibration
 from dualarm.sim.loop import Episode, Hook, LoopTask, ProgressHook, Step, run
-from dualarm.sim.plant import STANDARD_GRAVITY, JointDisturbance, Plant, Vibration, WorldBuilder
+from dualarm.sim.plant import STANDARD_GRAVITY, JointDisturbance, Plant, WorldBuilder
 from dualarm.sim.result import ResultFiles, SimResult
 from dualarm.sim.safety import SafetyLimits, SafetyMonitor
 from dualarm.sim.sensing import IdealSensor, Sensor
@@ -20,7 +24,9 @@ from dualarm.sim.stop import Stop
 from dualarm.sim.timing import Timing, n_substeps
 
 __all__ = [
+    "PAYLOAD_BODY",
     "STANDARD_GRAVITY",
+    "Disturbance",
     "DisturbanceSection",
     "Episode",
     "JointDisturbance",
@@ -28,6 +34,8 @@ __all__ = [
     "IdealSensor",
     "LoopTask",
     "MismatchSection",
+    "PayloadStep",
+    "PayloadStepSection",
     "Plant",
     "ProgressHook",
     "ResultFiles",
@@ -36,6 +44,8 @@ __all__ = [
     "SafetySection",
     "SensingSection",
     "Sensor",
+    "Shock",
+    "ShockSection",
     "SimResult",
     "Step",
     "Stop",
