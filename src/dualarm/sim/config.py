@@ -187,8 +187,10 @@ class TimingSection(Section):
         physics_dt_s: MuJoCo time step [s] > 0.
         control_dt_s: control period [s] > 0, an integer multiple of ``physics_dt_s``.
         settle_s: the controller holds the start pose this long before t = 0 [s] >= 0,
-            simulated but not recorded: the run starts from the robot holding the box at
-            rest, as the paper's task does, not from the instant its weight appears.
+            simulated but not recorded: the run starts from the robot at rest at its start
+            pose. A task whose load appears during the run must take it after the settle
+            (the handling task's box rests on a table until the grippers close at t = 0,
+            so its weight comes onto the arms in the recorded lift).
     """
 
     physics_dt_s: PositiveReal = 0.0005
