@@ -231,8 +231,11 @@ def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
 
     Box mass uniform in [2, 18] kg; centre-of-mass offset uniform in a ball of 0.1 m; the place
     pose uniform over a sector in front of the robot (distance 0.75-0.95 m from the torso
-    axis, bearing 20-60 deg to the left, height 0.78-0.95 m, box turned to face the torso);
-    vibration (0.5 m/s^2, 5 Hz, vertical) on in every other trial.
+    axis, bearing 20-60 deg to the left, height 0.83-0.95 m, box turned to face the torso);
+    vibration (0.5 m/s^2, 5 Hz, vertical) on in every other trial. The box starts on a table
+    (its top at 0.675 m): the place height keeps the box's bottom 3 cm or more above the
+    table top wherever the place pose is, and :data:`E4_TABLE_TOP_M` keeps every drawn centre
+    of mass over the table, so no trial conflicts with the world it runs in.
     """
     if n < 1:
         raise ConfigError(f"trials must be >= 1, got {n}")
@@ -247,7 +250,7 @@ def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
             "box_mass_kg": float(rng.uniform(2.0, 18.0)),
             "box_com_offset_m": [float(x) for x in offset],
             "place_xyz_yaw": [float(radius * np.cos(bearing)), float(radius * np.sin(bearing)),
-                              float(rng.uniform(0.78, 0.95)), float(bearing)],
+                              float(rng.uniform(0.83, 0.95)), float(bearing)],
             "vibration": k % 2 == 1,
         })  # fmt: skip
     return trials
@@ -258,12 +261,18 @@ def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
 E4_TIMING = {"task.segment_duration_s": "min", "task.dwell_s": [0.5, 0.75, 0.75, 1.0]}
 
 
+E4_TABLE_TOP_M = (0.27, 0.36)
+"""The table top under the E4 box [m], 0.9 of its 0.3 x 0.4 m footprint: wide enough that a
+centre of mass anywhere in the 0.1 m ball of :func:`make_trials` rests over it."""
+
+
 def trial_overrides(params: dict[str, Any]) -> dict[str, Any]:
     """The scenario overrides of one E4 trial (on top of :data:`E4_SCENARIO`)."""
     x, y, z, yaw = params["place_xyz_yaw"]
     overrides: dict[str, Any] = {
         "task.box_mass_kg": params["box_mass_kg"],
         "task.box_com_offset_m": params["box_com_offset_m"],
+        "task.table_top_m": list(E4_TABLE_TOP_M),
         "task.waypoints": [[0.85, 0.0, 0.80, 0.0, 0.0, 0.0], [0.85, 0.0, 1.05, 0.0, 0.0, 0.0],
                            [x, y, z + 0.2, 0.0, 0.0, yaw], [x, y, z, 0.0, 0.0, yaw]],
         **E4_TIMING,
