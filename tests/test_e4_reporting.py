@@ -194,7 +194,7 @@ def test_every_e4_segment_is_planned_at_min_and_binds():
         task = build_task(scn)
         ref, a_max = task.reference, np.asarray(task.robot.limits.a_max)
         for seg in ref.segments:
-            tau = np.append(np.linspace(0.0, 1.0, 4001), 0.5 * (1.0 - 1e-12))  # left of the switch
+            tau = np.append(np.linspace(0.0, 1.0, 20001), 0.5 * (1.0 - 1e-12))  # left of the switch
             s = ref.sample(seg.t_start + seg.duration * tau)
             peak = (np.abs(s.a).max(axis=0) / (scale * a_max)).max()
             # the limiting joint on its limit (the carry of trial 20 sits 2.2e-5 over it)
