@@ -18,6 +18,7 @@ import pytest
 from dualarm.bench.fuzzy import PinocchioModel
 from dualarm.errors import ConfigError
 from dualarm.fuzzy import DynamicsTerms, FitReport, FuzzyDynamics
+from dualarm.fuzzy.term_blocks import TermBlocks
 
 
 def _link(name: str, mass: float, com: tuple, inertia: tuple) -> str:
@@ -335,6 +336,46 @@ def test_adapt_is_the_exact_gradient_law(arm_fit: FuzzyDynamics) -> None:
     g0 = float(s @ fd.with_parameters(p0).gravity(q))
     g1 = float(s @ fd.with_parameters(p0 + delta).gravity(q))
     assert g1 - g0 == pytest.approx(g_grad @ delta, rel=1e-8, abs=1e-9)
+
+
+def test_per_joint_gravity_gains_are_the_law_joint_by_joint(arm_fit: FuzzyDynamics) -> None:
+    """gain_g per joint: g_hat_j's parameters move by gain_g[j] times their scalar-gain step."""
+    rng = np.random.default_rng(21)
+    q, _ = _states(4, 1, seed=22)
+    s = rng.normal(size=4)
+    p0 = arm_fit.parameters
+    unit = arm_fit.with_parameters(p0)
+    unit.adapt(q[0], s, 1e-3, gain_g=1.0)
+    step = unit.parameters - p0
+    gains = np.array([0.0, 2.0, 0.5, 3.0])
+    per_joint = arm_fit.with_parameters(p0)
+    per_joint.adapt(q[0], s, 1e-3, gain_g=gains)
+    # each g_hat_j's parameters see s_j alone: scaling s_j scales exactly their step
+    scaled = arm_fit.with_parameters(p0)
+    scaled.adapt(q[0], s * gains, 1e-3, gain_g=1.0)
+    np.testing.assert_allclose(per_joint.parameters, scaled.parameters, rtol=0, atol=1e-15)
+    # the joint with gain 0 keeps its gravity exactly, the others move
+    g0, g1 = arm_fit.gravity(q[0]), per_joint.gravity(q[0])
+    assert g1[0] == g0[0] and np.all(g1[1:] != g0[1:])
+    assert np.any(step != 0.0)
+    with pytest.raises(ConfigError, match="gain_g"):
+        arm_fit.with_parameters(p0).adapt(q[0], s, 1e-3, gain_g=[1.0, -1.0, 1.0, 1.0])
+    with pytest.raises(ConfigError, match="gain_g"):
+        arm_fit.with_parameters(p0).adapt(q[0], s, 1e-3, gain_g=np.ones(3))
+
+
+def test_block_parameter_copy_equals_the_entry_by_entry_copy(arm_fit: FuzzyDynamics) -> None:
+    """The adaptation writes parameters by term blocks; the tables' own copy agrees."""
+    fd = arm_fit.with_parameters(arm_fit.parameters)
+    tables = fd._tables
+    blocks = TermBlocks(tables)
+    p = np.random.default_rng(23).normal(size=fd.n_parameters)
+    tables.set_parameters(p)
+    data, bias = tables.data.copy(), tables.bias.copy()
+    tables.set_parameters(np.zeros_like(p))
+    blocks.copy_parameters(p)
+    np.testing.assert_array_equal(tables.data, data)
+    np.testing.assert_array_equal(tables.bias, bias)
 
 
 def test_adapt_projects_onto_the_balls(arm_fit: FuzzyDynamics) -> None:

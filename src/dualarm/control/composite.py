@@ -6,6 +6,7 @@
     theta_i = zeta(e_i, e'_i)^T Theta_i                          (eq. 25-26, the compensation)
     tau     = M_hat(q) (a_gov - theta) + C_hat(q, v) v + g_hat(q),  clipped to +-tau_max
     Theta_i' = Gamma_i zeta(e_i, e'_i) s_i, projected onto ||Theta_i|| <= rho_i
+    p' = -Gamma_p Y(q, v, a_gov - theta)^T s      (model_adaptation: a fuzzy model's own law)
 
 ``theta`` estimates, in joint-acceleration units, what the model misses (``M^-1`` times the
 unmodelled torques); subtracting it makes the plant's real acceleration approach ``a_gov``.
@@ -15,6 +16,10 @@ while the compensation itself may need more model acceleration than a_max (holdi
 unknown 12 kg box needs it). Adaptation is frozen on joints whose torque saturated in that
 step, and frozen or hedged (``limited_adaptation``) on joints the governor held back, since
 their s then grows for a reason no estimate can fix.
+
+With ``model_adaptation`` on, a fuzzy model (``M_hat``, ``C_hat``, ``g_hat`` a
+:class:`~dualarm.fuzzy.FuzzyDynamics`) adapts its own parameters ``p`` online on the same
+learning signal (paper section 3 (1); :mod:`dualarm.control.model_adaptation`).
 
 Here ``q``, ``v`` are the measured state, ``q_d``, ``v_d``, ``a_d`` the reference, Phi the
 boundary layer [rad/s] and ``M_hat``, ``C_hat``, ``g_hat`` the controller's model.
@@ -30,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from dualarm.control.base import ControlInfo, DynamicsModel, per_joint
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
+from dualarm.control.model_adaptation import ModelAdaptation, check_model_adaptation
 from dualarm.control.sliding_mode import ScaledSwitch, SlidingMode, SlidingModeParams
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
@@ -58,6 +64,17 @@ class CompositeParams(SlidingModeParams):
         limited_adaptation: what adaptation does on joints the governor holds back:
             "freeze" (stop adapting them) or "hedge" (adapt on s minus the part of s the
             governor caused).
+        model_adaptation: adapt the parameters of a fuzzy model (``model="fuzzy"``) online
+            with the paper's adaptive law (:mod:`dualarm.control.model_adaptation`); needs a
+            FuzzyDynamics model and ``compensation``.
+        model_gain_g: its gain on the ``g_hat`` parameters in acceleration units [1/s^2]
+            (times each joint's inertia), >= 0.
+        model_gain_m: its gain on the ``M_hat`` (hence ``C_hat``) parameters
+            [kg m^2 s^2/rad^2], >= 0.
+        model_radius_g: projection radius of the ``g_hat`` parameters around the offline fit
+            [N m], > 0 (inf: none).
+        model_radius_m: projection radius of the ``M_hat`` parameters [kg m^2], > 0; keep it
+            small, a large one can make ``M_hat`` indefinite.
         learn_limit: the adaptation sees s clipped to +-learn_limit * Phi (Phi the boundary
             layer), so a large start-up
             or reaching error (which says nothing about the uncertainty) cannot teach the
@@ -75,9 +92,17 @@ class CompositeParams(SlidingModeParams):
     freeze_when_limited: bool = True
     learn_limit: float = 1.0
     limited_adaptation: str = "hedge"
+    model_adaptation: bool = False
+    model_gain_g: float = 1000.0
+    model_gain_m: float = 0.05
+    model_radius_g: float = 150.0
+    model_radius_m: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        check_model_adaptation(self.model_adaptation, (self.model_gain_g, self.model_gain_m),
+                               (self.model_radius_g, self.model_radius_m),
+                               self.compensation)  # fmt: skip
         if self.governor not in (*GOVERNOR_MODES, "off"):
             raise ConfigError(
                 f"governor must be one of {', '.join((*GOVERNOR_MODES, 'off'))}; "
@@ -172,8 +197,16 @@ class Composite(SlidingMode):
         self._xi_tol = np.full(nv, _XI_TOL)
         self._dt_rows = np.full(nv, self.control_dt_s)
         self.theta_hat = np.zeros(nv)
+        self.model_adaptation = (
+            ModelAdaptation(model, self.control_dt_s, params.model_gain_g, params.model_gain_m,
+                            params.model_radius_g, params.model_radius_m)
+            if params.model_adaptation
+            else None
+        )  # fmt: skip
 
     def _reset(self) -> None:
+        if self.model_adaptation is not None:
+            self.model_adaptation.reset()
         self.compensator.reset()
         self.theta_hat = np.zeros(self.nv)
         self._xi_rows = np.zeros((2, self.nv))
@@ -242,6 +275,8 @@ class Composite(SlidingMode):
         else:
             active = self._adapting(limited, saturated)
         compensator.adapt(w, total, s, self.control_dt_s, active)
+        if self.model_adaptation is not None:  # the fuzzy model's own law, on the same s
+            self.model_adaptation.step(q, v, a_gov - theta_hat, s, active)
         return tau, info
 
     def _adapting(

@@ -10,11 +10,13 @@ and one explicit Euler step of ``p' = -Gamma Y^T s`` is taken, with ``Gamma = ga
 parameters of ``M_hat`` (hence also of ``C_hat``) and ``gain_g I`` on those of ``g_hat``,
 followed by a projection of each group onto a ball of radius ``radius_m`` / ``radius_g``
 around the offline fit, so the parameters stay bounded under persistent disturbance: the
-Slotine-Li law for ``tau = Y p - K s``. An adaptation step costs about 0.1 ms for ``g_hat``
-alone and 0.3 ms with ``M_hat``.
+Slotine-Li law for ``tau = Y p - K s``.
 
-The functions here give the parts of ``Y^T s`` (the gradient of ``s^T Y p``) from the features
-at ``q`` (:mod:`dualarm.fuzzy.tables`).
+The functions here give ``Y^T s`` (the gradient of ``s^T Y p``) from the features at ``q``
+(:mod:`dualarm.fuzzy.tables`): ``g_hat`` alone by :func:`gravity_gradient`, every parameter by
+:func:`model_gradient`, which weights the rows of the evaluation vector (``M_hat`` elements,
+``g_hat`` entries, the derivatives ``dM_hat_e/dq_p`` behind ``C_hat``) and reads the gradient
+from the term blocks (:mod:`dualarm.fuzzy.term_blocks`).
 """
 
 from __future__ import annotations
@@ -26,8 +28,15 @@ from numpy.typing import NDArray
 
 from dualarm.errors import ConfigError
 from dualarm.fuzzy.tables import EvaluationTables
+from dualarm.fuzzy.term_blocks import TermBlocks
 
-__all__ = ["check_adaptation", "coriolis_gradient", "gravity_gradient", "mass_gradient"]
+__all__ = [
+    "check_adaptation",
+    "coriolis_weights",
+    "gravity_gradient",
+    "mass_weights",
+    "model_gradient",
+]
 
 
 def gravity_gradient(
@@ -46,35 +55,23 @@ def gravity_gradient(
     return grad_g
 
 
-def mass_gradient(
-    tables: EvaluationTables,
-    o: NDArray[np.float64],
-    sa: NDArray[np.float64],
-    ar: NDArray[np.float64],
+def mass_weights(
+    tables: EvaluationTables, sa: NDArray[np.float64], ar: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """The gradient of ``s^T M_hat a_ref`` in the parameters of ``M_hat``."""
-    t = tables
-    vt, n_el = t.values, tables.n_elements
+    """The weights of the ``M_hat`` elements in ``s^T M_hat a_ref``, shape (E,)."""
     j, k = tables.elements[:, 0], tables.elements[:, 1]
     # s^T M_hat a_ref: element (j, k) enters as s_j a_k + s_k a_j (once if j == k).
-    w = sa[j] * ar[k] + np.where(j != k, sa[k] * ar[j], 0.0)
-    sl = slice(None, t.n_mass_values)
-    grad = np.asarray(
-        np.bincount(vt.params[sl], w[vt.rows[sl]] * o[vt.cols[sl]], minlength=t.n_mass_parameters),
-        dtype=np.float64,
-    )
-    grad[t.bias_index[:n_el]] += w
-    return grad
+    w: NDArray[np.float64] = sa[j] * ar[k] + np.where(j != k, sa[k] * ar[j], 0.0)
+    return w
 
 
-def coriolis_gradient(
+def coriolis_weights(
     tables: EvaluationTables,
-    o: NDArray[np.float64],
     sa: NDArray[np.float64],
     va: NDArray[np.float64],
     vr: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """The gradient of ``s^T C_hat(q, v) v_ref`` in the parameters of ``M_hat``."""
+    """The weights of the ``dM_hat_e/dq_p`` in ``s^T C_hat(q, v) v_ref``, (E n,): row e n + p."""
     j, k = tables.elements[:, 0], tables.elements[:, 1]
     # s^T C_hat v_ref = sum_{p,a,b} coef[p, a, b] dM_ab/dq_p, with
     # coef = 1/2 (s_a v_p vr_b + s_a v_b vr_p - s_p v_b vr_a); element (j, k) gets
@@ -83,12 +80,42 @@ def coriolis_gradient(
     wd = np.multiply.outer(half * (sa[j] * vr[k] + sa[k] * vr[j]), va)
     wd += np.multiply.outer(half * (sa[j] * va[k] + sa[k] * va[j]), vr)
     wd -= np.multiply.outer(half * (va[k] * vr[j] + va[j] * vr[k]), sa)
-    wd = wd.ravel()  # (n_el * n,): row e*n + p
-    dtab = tables.derivs
-    grad = np.bincount(
-        dtab.params, wd[dtab.rows] * o[dtab.cols], minlength=tables.n_mass_parameters
-    )
-    return np.asarray(grad, dtype=np.float64)
+    out: NDArray[np.float64] = wd.ravel()
+    return out
+
+
+def model_gradient(  # noqa: PLR0913 - the regressor's inputs, each optional
+    blocks: TermBlocks,
+    o: NDArray[np.float64],
+    sa: NDArray[np.float64],
+    sa_g: NDArray[np.float64] | None,
+    ar: NDArray[np.float64] | None,
+    velocities: tuple[NDArray[np.float64], NDArray[np.float64]] | None,
+) -> NDArray[np.float64]:
+    """``Y^T s`` in every parameter, one pass over the term blocks.
+
+    The gradient of ``s^T (M_hat a_ref + C_hat(q, v) v_ref) + s_g^T g_hat``: the rows of the
+    evaluation vector weighted (``M_hat`` elements, ``g_hat`` entries, the ``dM_hat_e/dq_p``
+    behind ``C_hat``), then :meth:`TermBlocks.gradient`.
+
+    Args:
+        blocks: the model's term blocks.
+        o: the features at q.
+        sa: the sliding variable of the ``M_hat`` terms.
+        sa_g: that of the ``g_hat`` terms (per-joint gains folded in); None: no g part.
+        ar: ``a_ref``; None: no ``M_hat a_ref`` part.
+        velocities: ``(v, v_ref)``; None: no ``C_hat v_ref`` part.
+    """
+    tables = blocks.tables
+    n_el, n = tables.n_elements, sa.shape[0]
+    lam = np.zeros(blocks.n_weights)
+    if ar is not None:
+        lam[:n_el] = mass_weights(tables, sa, ar)
+    if sa_g is not None:
+        lam[n_el : n_el + n] = sa_g
+    if velocities is not None:
+        lam[n_el + n : -1] = coriolis_weights(tables, sa, *velocities)
+    return blocks.gradient(o, lam)
 
 
 def check_adaptation(

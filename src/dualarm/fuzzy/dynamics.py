@@ -72,15 +72,11 @@ from dualarm._validation import as_finite_vector
 from dualarm.dynamics import DynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.fuzzy.accuracy import FitReport, fit_report
-from dualarm.fuzzy.adaptation import (
-    check_adaptation,
-    coriolis_gradient,
-    gravity_gradient,
-    mass_gradient,
-)
+from dualarm.fuzzy.adaptation import check_adaptation, gravity_gradient, model_gradient
 from dualarm.fuzzy.fit import FitOptions, fit_structure
 from dualarm.fuzzy.membership import GaussianGrid
 from dualarm.fuzzy.tables import EvaluationTables, check_structure, term_inputs, term_sizes
+from dualarm.fuzzy.term_blocks import TermBlocks
 
 __all__ = ["DynamicsModel", "DynamicsTerms", "FitReport", "FuzzyDynamics"]
 
@@ -149,12 +145,16 @@ class FuzzyDynamics:
         self._reference.setflags(write=False)
         self._fit_report = fit_report
         self._tables = EvaluationTables(grids, elements, m_terms, g_terms)
+        self._blocks = TermBlocks(self._tables)
         self._cache: list[Any] | None = None  # [key of q, features, evaluation or None]
         self._refresh()
 
     def _refresh(self, mass: bool = True, gravity: bool = True) -> None:
         """Copy the parameters into the evaluation tables; drop the cached evaluation."""
-        self._tables.set_parameters(self._params, mass=mass, gravity=gravity)
+        if mass and gravity:
+            self._blocks.copy_parameters(self._params)
+        else:
+            self._tables.set_parameters(self._params, mass=mass, gravity=gravity)
         if self._cache is not None:
             self._cache[2] = None  # the features stay valid, the evaluation does not
 
@@ -324,8 +324,10 @@ class FuzzyDynamics:
             v: joint velocities [rad/s], likewise.
             a: joint accelerations [rad/s^2], likewise.
         """
-        t = self._tables
-        return t.inverse_dynamics(t.evaluate(t.features(q)), v, a)
+        cache = self._features(q)  # kept for :meth:`adapt` at the same q
+        if cache[2] is None:
+            cache[2] = self._tables.evaluate(cache[1])
+        return self._tables.inverse_dynamics(cache[2], v, a)
 
     # -- adaptation -----------------------------------------------------------------------
 
@@ -335,7 +337,7 @@ class FuzzyDynamics:
         s: Any,
         dt: float,
         *,
-        gain_g: float,
+        gain_g: float | NDArray[np.float64],
         gain_m: float = 0.0,
         v: Any = None,
         v_ref: Any = None,
@@ -345,7 +347,9 @@ class FuzzyDynamics:
     ) -> None:
         """One step of the gradient adaptation law, in place (see :mod:`dualarm.fuzzy.adaptation`).
 
-        ``p <- p - dt Gamma Y^T s`` with ``Gamma = diag(gain_m I_m, gain_g I_g)``, then the
+        ``p <- p - dt Gamma Y^T s`` with ``Gamma = diag(gain_m I_m, Gamma_g)``, ``Gamma_g``
+        ``gain_g`` on every parameter of ``g_hat`` or, per joint, ``gain_g[j]`` on those of
+        ``g_hat_j`` (their gradient involves ``s_j`` alone), then the
         ``M_hat`` and ``g_hat`` parameter groups are projected onto balls of radius
         ``radius_m`` and ``radius_g`` around the offline fit. Terms whose inputs are None are
         left out: with only ``q`` and ``s`` it adapts ``g_hat`` alone. Large ``gain_m`` or
@@ -355,7 +359,8 @@ class FuzzyDynamics:
             q: joint positions [rad], shape (nv,).
             s: sliding variable [rad/s], shape (nv,).
             dt: time step [s], > 0.
-            gain_g: adaptation gain of the gravity parameters, >= 0 [N m / rad].
+            gain_g: adaptation gain of the gravity parameters, >= 0 [N m / rad]: a number,
+                or one per joint, shape (nv,).
             gain_m: adaptation gain of the inertia parameters, >= 0 (needs ``a_ref``, or
                 ``v`` with ``v_ref``).
             v: joint velocities [rad/s], for the ``C_hat v_ref`` term.
@@ -365,25 +370,42 @@ class FuzzyDynamics:
             radius_m: ball radius of the inertia parameters [kg m^2], > 0.
         """
         sa = self._vector(s, "s")
+        gain_g, sa_g = self._gravity_signal(gain_g, sa)
         check_adaptation(dt, gain_g, gain_m, radius_g, radius_m)
         use_c = v is not None and v_ref is not None
         if gain_m > 0.0 and a_ref is None and not use_c:
             raise ConfigError("gain_m > 0 needs a_ref, or v and v_ref, to form the M_hat regressor")
         o = self._features(self._vector(q, "q"))[1]
         n_m = self._tables.n_mass_parameters
-        if gain_g > 0.0:
-            self._params[n_m:] -= (dt * gain_g) * gravity_gradient(self._tables, o, sa)
-            self._project(slice(n_m, None), radius_g)
         if gain_m > 0.0 and self._elements.shape[0]:
-            grad: NDArray[np.float64] = np.zeros(n_m)
-            if a_ref is not None:
-                grad += mass_gradient(self._tables, o, sa, self._vector(a_ref, "a_ref"))
-            if use_c:
-                va, vr = self._vector(v, "v"), self._vector(v_ref, "v_ref")
-                grad += coriolis_gradient(self._tables, o, sa, va, vr)
-            self._params[:n_m] -= (dt * gain_m) * grad
+            ar = None if a_ref is None else self._vector(a_ref, "a_ref")
+            vel = (self._vector(v, "v"), self._vector(v_ref, "v_ref")) if use_c else None
+            lam_g = gain_g * sa_g if gain_g > 0.0 else None
+            grad = model_gradient(self._blocks, o, sa, lam_g, ar, vel)  # g part: gains in
+            self._params[:n_m] -= (dt * gain_m) * grad[:n_m]
             self._project(slice(None, n_m), radius_m)
+            if gain_g > 0.0:
+                self._params[n_m:] -= dt * grad[n_m:]
+                self._project(slice(n_m, None), radius_g)
+        elif gain_g > 0.0:
+            self._params[n_m:] -= (dt * gain_g) * gravity_gradient(self._tables, o, sa_g)
+            self._project(slice(n_m, None), radius_g)
         self._refresh(mass=gain_m > 0.0, gravity=gain_g > 0.0)
+
+    def _gravity_signal(
+        self, gain_g: Any, sa: NDArray[np.float64]
+    ) -> tuple[float, NDArray[np.float64]]:
+        """``(gain, s_g)``: a scalar gain_g and ``s``, or per-joint gains folded into ``s``.
+
+        The parameters of ``g_hat_j`` see ``s_j`` alone, so ``gain_g[j] s_j`` with gain 1 is
+        the per-joint law (gain 0 when every joint's is 0).
+        """
+        if np.ndim(gain_g) == 0:
+            return gain_g, sa
+        gains = self._vector(gain_g, "gain_g")
+        if np.any(gains < 0.0):
+            raise ConfigError(f"gain_g must be >= 0 on every joint, got {gains.tolist()}")
+        return (1.0 if np.any(gains > 0.0) else 0.0), sa * gains
 
     def _project(self, sl: slice, radius: float) -> None:
         dev = self._params[sl] - self._reference[sl]

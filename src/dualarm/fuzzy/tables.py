@@ -329,6 +329,28 @@ class EvaluationTables:
         self._factor_dmu = self._factors[r * n : 2 * r * n].reshape(r, n)
         self._data = self.matrix.data.reshape(-1)  # a view: set_parameters writes through it
         self._block_size = r * r
+        if np.unique(self._data_position).shape[0] != self._data_position.shape[0]:
+            raise ConfigError("two terms of one element share a feature block")  # pragma: no cover
+
+    @property
+    def n_features(self) -> int:
+        """The length of :meth:`features`: the ``r x r`` feature blocks, flat."""
+        return int(self._factor_x.shape[0])
+
+    @property
+    def data(self) -> NDArray[np.float64]:
+        """The sparse matrix's values, flat (n_blocks r^2,): a view, writable."""
+        return self._data
+
+    @property
+    def data_position(self) -> NDArray[np.intp]:
+        """Where each entry of ``values`` then ``derivs`` sits in :attr:`data`."""
+        return self._data_position
+
+    @property
+    def bias_rows(self) -> NDArray[np.intp]:
+        """The rows of the evaluation vector that hold the biases of :attr:`bias_index`."""
+        return self._bias_rows
 
     def set_parameters(
         self, parameters: NDArray[np.float64], mass: bool = True, gravity: bool = True
