@@ -16,7 +16,10 @@ from dualarm.fuzzy import FuzzyDynamics
 from dualarm.planning import plan_synchronized
 from dualarm.robot import load_robot
 
-__all__ = ["CONTROLLER_CASES", "bench_controllers"]
+__all__ = ["ADAPTED", "CONTROLLER_CASES", "bench_controllers"]
+
+ADAPTED = "fuzzy, adapted"
+"""The model of a case that runs on the fuzzy model adapted online (``model_adaptation``)."""
 
 CONTROLLER_CASES: tuple[tuple[str, str], ...] = (
     ("pid", "nominal"),
@@ -24,6 +27,7 @@ CONTROLLER_CASES: tuple[tuple[str, str], ...] = (
     ("smc", "nominal"),
     ("composite", "nominal"),
     ("composite", "fuzzy"),
+    ("composite", ADAPTED),
     ("slotine_li", "nominal"),
 )
 """(controller, model) pairs timed by :func:`bench_controllers`."""
@@ -45,8 +49,10 @@ def bench_controllers(
     Args:
         n_calls: timed calls per case (after 50 warm-up calls).
         seed: seeds the move and the errors.
-        cases: (controller, model) pairs, model "nominal" (Pinocchio) or "fuzzy" (a
-            FuzzyDynamics fitted over the ready pose +- 0.6 rad, once; it takes seconds).
+        cases: (controller, model) pairs, model "nominal" (Pinocchio), "fuzzy" (a
+            FuzzyDynamics fitted over the ready pose +- 0.6 rad, once; it takes seconds) or
+            :data:`ADAPTED` (a copy of that fit, adapted online by the composite's
+            ``model_adaptation`` with its default gains; composite only).
 
     Returns:
         ``{"benchmark": "controllers", "robot", "nv", "calls", "rows": [{"case",
@@ -73,10 +79,16 @@ def bench_controllers(
     rows: list[dict[str, Any]] = []
     models: dict[str, Any] = {"nominal": dyn}
     for name, model in cases:
-        if model == "fuzzy" and model not in models:  # fitted once: it takes seconds
-            models[model] = FuzzyDynamics.fit(dyn, ready - 0.6, ready + 0.6, lim.v_max, seed=0)
-        ctrl_model = models.get(model, dyn)
-        ctrl = make_controller(name, robot, 1e-3, model=ctrl_model)
+        if model in ("fuzzy", ADAPTED) and "fuzzy" not in models:  # fitted once: seconds
+            models["fuzzy"] = FuzzyDynamics.fit(dyn, ready - 0.6, ready + 0.6, lim.v_max, seed=0)
+        params: dict[str, Any] = {}
+        if model == ADAPTED:  # its own copy: adaptation changes the model
+            fit = models["fuzzy"]
+            ctrl_model = fit.with_parameters(fit.parameters)
+            params["model_adaptation"] = True
+        else:
+            ctrl_model = models.get(model, dyn)
+        ctrl = make_controller(name, robot, 1e-3, model=ctrl_model, **params)
         for k in range(50):  # warm up
             ctrl.compute(t[k], q[k], v[k], ref.q[k], ref.v[k], ref.a[k])
         ctrl.reset()

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from dualarm.bench.controllers import CONTROLLER_CASES
+from dualarm.bench.controllers import ADAPTED, CONTROLLER_CASES
 from dualarm.bench.timing import check_count, stats_us, timed_cpu_us
 from dualarm.errors import ConfigError
 from dualarm.run import simulate
@@ -41,7 +41,7 @@ __all__ = [
     "tiny_run_overrides",
 ]
 
-SIMULATION_CASES = CONTROLLER_CASES
+SIMULATION_CASES = tuple(case for case in CONTROLLER_CASES if case[1] != ADAPTED)
 """(controller, model) pairs whose closed loop :func:`bench_simulation` times."""
 
 OVERHEAD_CASES = (("pid", "nominal"), ("composite", "nominal"))

@@ -1,9 +1,16 @@
-"""The ablation: every controller variant on both paper scenarios, key metrics and a chart."""
+"""The ablation: every controller variant on both paper scenarios, key metrics and a chart.
+
+The three composites differ only in the dynamics they believe in and whether it adapts:
+:data:`PAPER_VARIANT` (the fuzzy model, adapted online: the paper's method as written),
+:data:`RIGID_VARIANT` (Pinocchio's rigid-body model without the box) and
+:data:`FIXED_VARIANT` (the fuzzy model as fitted offline). All three use the gains file's
+composite table, left/right coupling included.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -14,16 +21,62 @@ from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import Scenario, load_scenario
 
-__all__ = ["ABLATION", "ablation", "ablation_trials"]
+__all__ = [
+    "ABLATION",
+    "COMPOSITE_VARIANTS",
+    "FIXED_VARIANT",
+    "PAPER_PARAMS",
+    "PAPER_VARIANT",
+    "RIGID_VARIANT",
+    "Variant",
+    "ablation",
+    "ablation_trials",
+]
 
-#: Ablation variants: label -> (controller, extra parameters).
-ABLATION: dict[str, tuple[str, dict[str, Any]]] = {
-    "composite": ("composite", {}),
-    "composite, no governor": ("composite", {"governor": "off"}),
-    "sliding mode alone": ("smc", {}),
-    "computed torque": ("computed_torque", {}),
-    "Slotine-Li": ("slotine_li", {}),
-    "PID": ("pid", {}),
+
+class Variant(NamedTuple):
+    """One ablation row: a controller, its parameters and the dynamics model it believes in.
+
+    Attributes:
+        controller: the controller's registry name.
+        params: parameters on top of the scenario's ``[controllers.NAME]`` table.
+        model: the controller's dynamics, the ``model`` of ``simulate``: "nominal" (Pinocchio
+            on the robot, without the box) or "fuzzy" (a FuzzyDynamics fitted to it).
+    """
+
+    controller: str
+    params: dict[str, Any]
+    model: str = "nominal"
+
+
+PAPER_VARIANT = "composite, fuzzy model (paper)"
+"""The paper's method as written: the fuzzy model, adapted online, left/right coupling on."""
+RIGID_VARIANT = "composite, rigid-body model"
+"""The composite on Pinocchio's rigid-body model of the robot (without the box), not adapted."""
+FIXED_VARIANT = "composite, fuzzy model fixed"
+"""The composite on the offline-fitted fuzzy model, not adapted online."""
+COMPOSITE_VARIANTS = (PAPER_VARIANT, RIGID_VARIANT, FIXED_VARIANT)
+"""The three composites E1-E3 set side by side (the first is the headline "ours")."""
+
+PAPER_PARAMS: dict[str, Any] = {"model_adaptation": True, "sigma": 4e-4}
+"""The paper variant's parameters on top of the gains file's composite table (which holds the
+coupling and the model adaptation's gains): the fuzzy model adapts online (paper section 3
+(1)), and the compensation leaks (sigma) so that the persistent part of the uncertainty moves
+into the adapted model instead of staying in the faster compensation (docs/paper-mapping.md)."""
+
+#: Ablation variants: label -> Variant.
+ABLATION: dict[str, Variant] = {
+    PAPER_VARIANT: Variant("composite", PAPER_PARAMS, "fuzzy"),
+    RIGID_VARIANT: Variant("composite", {}),
+    FIXED_VARIANT: Variant("composite", {}, "fuzzy"),
+    "composite, fuzzy model (paper), no coupling": Variant(
+        "composite", {**PAPER_PARAMS, "sync_gain": 0.0}, "fuzzy"
+    ),
+    "composite, rigid-body model, no governor": Variant("composite", {"governor": "off"}),
+    "sliding mode alone": Variant("smc", {}),
+    "computed torque": Variant("computed_torque", {}),
+    "Slotine-Li": Variant("slotine_li", {}),
+    "PID": Variant("pid", {}),
 }
 
 
@@ -31,7 +84,8 @@ def ablation(results: dict[tuple[str, str], SimResult]) -> ExperimentOutput:
     """Every ablation variant on both scenarios: key metrics and a bar chart."""
     out = ExperimentOutput("Ablation")
     keys = ("tracking_error_mean_rad", "tracking_error_max_rad", "accel_limit_violations",
-            "accel_peak_ratio", "lr_accel_mismatch_rms", "internal_force_max_n",
+            "accel_peak_ratio", "lr_accel_mismatch_rms", "lr_sync_error_rms_rad",
+            "internal_force_max_n",
             "torque_saturation_fraction", "chattering_index",
             "object_position_error_final_m")  # fmt: skip
     rows = []
@@ -40,7 +94,7 @@ def ablation(results: dict[tuple[str, str], SimResult]) -> ExperimentOutput:
                      **{k: res.metrics[k] for k in keys}})  # fmt: skip
     table = pd.DataFrame(rows)
     out.tables["ablation"] = table
-    fig = Figure(figsize=(12, 7))
+    fig = Figure(figsize=(13, 8))
     axes = fig.subplots(2, 2)
     shown = (("tracking_error_max_rad", "max tracking error [rad]", True),
              ("accel_peak_ratio", "peak |a| / a_max", False),
@@ -73,7 +127,8 @@ def ablation_trials(
     """The engine trials of every :data:`ABLATION` variant on both :data:`SCENARIOS`.
 
     A variant's extra parameters become overrides of its scenario's ``[controllers.NAME]``
-    table (what ``controller_params`` on top of that table would give).
+    table (what ``controller_params`` on top of that table would give); its model is the
+    trial's (and part of its id).
 
     Args:
         seed: every run's seed.
@@ -84,9 +139,10 @@ def ablation_trials(
     """
     scns = dict(scenarios) if scenarios is not None else {s: load_scenario(s) for s in SCENARIOS}
     out = []
-    for label, (controller, params) in ABLATION.items():
+    for label, (controller, params, model) in ABLATION.items():
         overrides = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
         for name in SCENARIOS:
             scn = scns[name].with_overrides(overrides)
-            out.append(((label, name), Trial.for_scenario(controller, seed, scn, overrides, name)))
+            trial = Trial.for_scenario(controller, seed, scn, overrides, name, model=model)
+            out.append(((label, name), trial))
     return out

@@ -1,6 +1,7 @@
 """The trial engine: every simulation of a sweep or of ``dualarm reproduce`` runs here.
 
-A :class:`Trial` is one run: a controller, a seed and scenario overrides on a base scenario.
+A :class:`Trial` is one run: a controller (and the dynamics model it believes in), a seed and
+scenario overrides on a base scenario.
 Its id is derived from its content (:func:`trial_id`), so a rerun, a reordered grid or an
 extended one finds its finished trials again. :func:`run_trials` runs the unfinished trials of
 a :class:`~dualarm.experiments.store.TrialStore` on a pool of spawned local processes or on a
@@ -26,7 +27,7 @@ from typing import Any
 
 from dualarm.errors import ConfigError
 from dualarm.experiments.store import TrialRecord, TrialStore
-from dualarm.run import simulate
+from dualarm.run import MODELS, simulate
 from dualarm.tasks.scenario import Scenario
 
 __all__ = [
@@ -55,7 +56,7 @@ def canonical(value: Any) -> str:
 
 @dataclass(frozen=True)
 class Trial:
-    """One run: a controller, a seed and the scenario overrides.
+    """One run: a controller, its model, a seed and the scenario overrides.
 
     Attributes:
         trial_id: content-derived id ``<controller>-s<seed>-<hex>`` (:func:`trial_id`).
@@ -65,6 +66,8 @@ class Trial:
         scenario: the base scenario's label (a shipped name or a file path): its key in the
             ``scenarios`` given to :func:`run_trials`, and the record's ``scenario``.
         stop_on_safety: end the run at its first safety-stop condition.
+        model: the controller's dynamics, one of :data:`dualarm.run.MODELS` ("nominal":
+            Pinocchio, "fuzzy": a fitted FuzzyDynamics), the ``model`` of ``simulate``.
     """
 
     trial_id: str
@@ -73,6 +76,11 @@ class Trial:
     overrides: dict[str, Any] = field(default_factory=dict)
     scenario: str = ""
     stop_on_safety: bool = False
+    model: str = "nominal"
+
+    def __post_init__(self) -> None:
+        if self.model not in MODELS:
+            raise ConfigError(f"unknown model {self.model!r}; valid: {', '.join(MODELS)}")
 
     def __hash__(self) -> int:
         return hash(self.trial_id)
@@ -86,6 +94,7 @@ class Trial:
         overrides: dict[str, Any],
         label: str,
         stop_on_safety: bool = False,
+        model: str = "nominal",
     ) -> Trial:
         """The trial of ``controller`` and ``seed`` on ``scenario``, its id derived from them.
 
@@ -96,16 +105,25 @@ class Trial:
             overrides: the overrides on the base scenario ``label`` that give ``scenario``.
             label: the base scenario's label (``Trial.scenario``).
             stop_on_safety: end the run at its first safety-stop condition.
+            model: the controller's dynamics ("nominal" or "fuzzy").
         """
-        tid = trial_id(controller, seed, scenario, stop_on_safety)
-        return cls(tid, controller, seed, overrides, label, stop_on_safety)
+        tid = trial_id(controller, seed, scenario, stop_on_safety, model)
+        return cls(tid, controller, seed, overrides, label, stop_on_safety, model)
 
 
-def trial_id(controller: str, seed: int, scenario: Scenario, stop_on_safety: bool = False) -> str:
+def trial_id(
+    controller: str,
+    seed: int,
+    scenario: Scenario,
+    stop_on_safety: bool = False,
+    model: str = "nominal",
+) -> str:
     """``<controller>-s<seed>-<12 hex digits>``: a SHA-256 of what the run depends on.
 
     The digits hash the controller, the seed and the fully resolved scenario (its name and
-    description left out), and ``stop_on_safety`` when it is set.
+    description left out), ``stop_on_safety`` when it is set and ``model`` when it is not
+    "nominal" (so the ids of nominal-model trials are those they had before trials carried a
+    model).
     """
     content = scenario.to_dict()
     content.pop("name", None)
@@ -113,6 +131,8 @@ def trial_id(controller: str, seed: int, scenario: Scenario, stop_on_safety: boo
     data: dict[str, Any] = {"controller": controller, "seed": seed, "scenario": content}
     if stop_on_safety:
         data["stop_on_safety"] = True
+    if model != "nominal":
+        data["model"] = model
     digest = hashlib.sha256(canonical(data).encode()).hexdigest()[:_ID_DIGITS]
     return f"{controller}-s{seed}-{digest}"
 
@@ -248,13 +268,14 @@ def run_trial(
         "seed": trial.seed,
         "overrides": trial.overrides,
         "scenario": trial.scenario,
+        "model": trial.model,
     }
     t0 = time.perf_counter()
     try:
         scn = Scenario.from_dict(scenario, source=trial.scenario or None,
                                  overrides=trial.overrides)  # fmt: skip
         result = simulate(scn, trial.controller, seed=trial.seed,
-                          stop_on_safety=trial.stop_on_safety)  # fmt: skip
+                          stop_on_safety=trial.stop_on_safety, model=trial.model)  # fmt: skip
     except opts.errors as exc:  # a failure of the run is this trial's outcome
         record = TrialRecord(
             **common,

@@ -1,7 +1,7 @@
 """``dualarm reproduce``: every simulation of E1-E4 and the ablation, then every experiment.
 
 All runs go through the trial engine (:mod:`dualarm.experiments.engine`) into the trial store
-of the output folder (``out_dir/trials/``): the 12 runs of E1-E3 and the ablation with their
+of the output folder (``out_dir/trials/``): the 18 runs of E1-E3 and the ablation with their
 time series (the figures are drawn from them), the E4 trials with their metrics only. A rerun
 into the same folder runs only what is not finished yet, like a sweep.
 """
@@ -20,7 +20,7 @@ from typing import Any
 import pandas as pd
 
 from dualarm.errors import ConfigError
-from dualarm.experiments.ablation import ablation, ablation_trials
+from dualarm.experiments.ablation import COMPOSITE_VARIANTS, ablation, ablation_trials
 from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_store, run_trials
 from dualarm.experiments.handling import E4_SCENARIO, E4_TIMING, TrialOutcome, experiment_e4, run_e4
 from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
@@ -144,10 +144,12 @@ def run_paper_experiments(
     with _folder(out_dir) as folder, open_store(folder) as (store, _):
         runs, ran_runs = _run_simulations(store, seed, backend, stage(STAGES[0]))
         outcomes, ran_e4 = run_e4(store, n_trials, seed, backend, stage(STAGES[1]))
+    nominal, vibration = SCENARIOS
+    composites = {s: {v: runs[(v, s)] for v in COMPOSITE_VARIANTS} for s in SCENARIOS}
     experiments = [
-        experiment_e1(runs[("PID", "paper-nominal")], runs[("composite", "paper-nominal")]),
-        experiment_e2(runs[("composite", "paper-nominal")]),
-        experiment_e3(runs[("PID", "paper-vibration")], runs[("composite", "paper-vibration")]),
+        experiment_e1(runs[("PID", nominal)], composites[nominal]),
+        experiment_e2(composites[nominal]),
+        experiment_e3(runs[("PID", vibration)], composites[vibration]),
         experiment_e4(outcomes),
         ablation(runs),
     ]

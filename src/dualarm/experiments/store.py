@@ -94,6 +94,8 @@ class TrialRecord:
         completed: for status "ok": the run reached the end of its reference.
         safety_stop: for status "ok": the reason of the run's first safety-stop condition
             ("acceleration", "torque_saturation", "grip_force"), or None.
+        model: the controller's dynamics model ("nominal" or "fuzzy"; records written
+            before trials carried one read as "nominal").
     """
 
     trial_id: str
@@ -111,6 +113,7 @@ class TrialRecord:
     pid: int = field(default_factory=os.getpid)
     completed: bool | None = None
     safety_stop: str | None = None
+    model: str = "nominal"
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
