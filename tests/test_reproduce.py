@@ -45,7 +45,7 @@ def test_quick_reproduce_writes_everything(quick_run):
                                     "paper_pid_pct", "ours_pid_pct"]  # fmt: skip
     assert table3["paper_composite_pct"].tolist() == [96.4, 95.8, 96.1]
     ablation = pd.read_csv(out / "tables" / "ablation.csv")
-    assert len(ablation) == 12 and set(ablation["scenario"]) == {"paper-nominal", "paper-vibration"}
+    assert len(ablation) == 18 and set(ablation["scenario"]) == {"paper-nominal", "paper-vibration"}
     results = pd.read_parquet(out / "results.parquet")
     assert (results["experiment"] == "E4").sum() == 40  # 20 trials x 2 controllers
     metrics = json.loads((out / "metrics.json").read_text())
@@ -67,14 +67,14 @@ def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
 @pytest.mark.slow
 def test_rerun_into_the_same_folder_resumes(quick_run):
     out, first_output = quick_run
-    assert "simulations: 12 run, 0 already finished" in first_output
+    assert "simulations: 18 run, 0 already finished" in first_output
     assert "E4 trials: 40 run, 0 already finished" in first_output
     trials = sorted((out / "trials").iterdir())
-    assert len(trials) == 12 + 40
+    assert len(trials) == 18 + 40
     before = {p.name: (p / "trial.json").read_bytes() for p in trials}
     tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
     output = _reproduce(out).output
-    assert "simulations: 0 run, 12 already finished" in output
+    assert "simulations: 0 run, 18 already finished" in output
     assert "E4 trials: 0 run, 40 already finished" in output
     assert {p.name: (p / "trial.json").read_bytes() for p in (out / "trials").iterdir()} == before
     for name, text in tables.items():

@@ -122,12 +122,13 @@ class TermBlocks:
         stacked = self._stacked  # rows: the feature blocks, then each transposed
         stacked[:nf] = o.reshape(-1, r * r)
         stacked[nf:].reshape(-1, r, r)[:] = stacked[:nf].reshape(-1, r, r).transpose(0, 2, 1)
-        pair = lam.take(self._pair_rows)[:, :, None] * stacked.take(self._pair_fblocks, axis=0)
+        # sum over a term's blocks k of its weight times its features (einsum: ~2x a product)
+        pair = np.einsum("kt,ktj->tj", lam.take(self._pair_rows),
+                         stacked.take(self._pair_fblocks, axis=0))  # fmt: skip
         single_source = stacked[:nf, ::r]  # a single term's features: its block's first column
-        single = lam.take(self._single_rows)[:, :, None] * single_source.take(
-            self._single_fblocks, axis=0
-        )
-        parts = (pair.sum(0).ravel(), single.sum(0).ravel(), lam[self._bias_weights])
+        single = np.einsum("kt,ktj->tj", lam.take(self._single_rows),
+                           single_source.take(self._single_fblocks, axis=0))  # fmt: skip
+        parts = (pair.ravel(), single.ravel(), lam[self._bias_weights])
         grad: NDArray[np.float64] = np.concatenate(parts).take(self._assemble)
         return grad
 
