@@ -13,7 +13,8 @@ from dualarm.tasks.scenario import GAINS_DIR, list_gains
 from dualarm.tasks.scenario.tables import read_toml
 
 # The [controllers.*] tables of paper-nominal.toml and paper-vibration.toml at the commit before
-# the gains moved to robot/descriptions/sda10-gains.toml (baxter-handling.toml had none), ...
+# the gains moved to robot/descriptions/sda10-gains.toml (baxter-handling.toml had none), with
+# the model adaptation's gains of the paper's variant, ...
 SDA10_GAINS = {
     "composite": {
         "lam": 20.0,
@@ -24,6 +25,10 @@ SDA10_GAINS = {
         "de_range": 1.0,
         "learn_limit": 1.0,
         "governor": "clip",
+        "model_gain_g": 1000.0,
+        "model_gain_m": 0.05,
+        "model_radius_g": 150.0,
+        "model_radius_m": 0.5,
     },
     "smc": {"lam": 20.0, "k": 4.0, "boundary_layer": 0.05},
     "pid": {"omega_n": 30.0, "zeta": 1.0, "t_i": 0.5},

@@ -7,6 +7,7 @@
     tau     = M_hat(q) (a_gov - theta) + C_hat(q, v) v + g_hat(q),  clipped to +-tau_max
     Theta_i' = Gamma_i zeta(e_i, e'_i) sigma_i,  b_i' = Gamma_i sigma_i,  both projected
     sigma_i = clip(s~_i, +-learn_limit Phi) + T_p (delta_hat_i - theta_i)
+    p' = -Gamma_p Y(q, v, a_gov - theta)^T sigma  (model_adaptation: a fuzzy model's own law)
 
 ``theta`` estimates, in joint-acceleration units, what the model misses (``M^-1`` times the
 unmodelled torques); subtracting it makes the plant's real acceleration approach ``a_gov``.
@@ -39,6 +40,10 @@ Adaptation is frozen on joints whose torque saturated in that step, and frozen o
 grows for a reason no estimate can fix. With every addition off (the defaults) the law is the
 paper's as first implemented here.
 
+With ``model_adaptation`` on, a fuzzy model (``M_hat``, ``C_hat``, ``g_hat`` a
+:class:`~dualarm.fuzzy.FuzzyDynamics`) adapts its own parameters ``p`` online on the same
+learning signal (paper section 3 (1); :mod:`dualarm.control.model_adaptation`).
+
 Here ``q``, ``v`` are the measured state, ``q_d``, ``v_d``, ``a_d`` the reference, Phi the
 boundary layer [rad/s] and ``M_hat``, ``C_hat``, ``g_hat`` the controller's model.
 """
@@ -53,6 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 from dualarm.control.base import ControlInfo, DynamicsModel, per_joint
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
+from dualarm.control.model_adaptation import ModelAdaptation, check_model_adaptation
 from dualarm.control.observer import AccelerationObserver
 from dualarm.control.sliding_mode import ScaledSwitch, SlidingMode, SlidingModeParams
 from dualarm.errors import ConfigError
@@ -82,6 +88,17 @@ class CompositeParams(SlidingModeParams):
         limited_adaptation: what adaptation does on joints the governor holds back:
             "freeze" (stop adapting them) or "hedge" (adapt on s minus the part of s the
             governor caused).
+        model_adaptation: adapt the parameters of a fuzzy model (``model="fuzzy"``) online
+            with the paper's adaptive law (:mod:`dualarm.control.model_adaptation`); needs a
+            FuzzyDynamics model and ``compensation``.
+        model_gain_g: its gain on the ``g_hat`` parameters in acceleration units [1/s^2]
+            (times each joint's inertia), >= 0.
+        model_gain_m: its gain on the ``M_hat`` (hence ``C_hat``) parameters
+            [kg m^2 s^2/rad^2], >= 0.
+        model_radius_g: projection radius of the ``g_hat`` parameters around the offline fit
+            [N m], > 0 (inf: none).
+        model_radius_m: projection radius of the ``M_hat`` parameters [kg m^2], > 0; keep it
+            small, a large one can make ``M_hat`` indefinite.
         learn_limit: the adaptation sees s clipped to +-learn_limit * Phi (Phi the boundary
             layer), so a large start-up
             or reaching error (which says nothing about the uncertainty) cannot teach the
@@ -113,9 +130,17 @@ class CompositeParams(SlidingModeParams):
     compensator_bias: bool = False
     prediction_weight_s: float = 0.0
     governor_reserve: float | ArrayLike = 0.0
+    model_adaptation: bool = False
+    model_gain_g: float = 1000.0
+    model_gain_m: float = 0.05
+    model_radius_g: float = 150.0
+    model_radius_m: float = 0.5
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        check_model_adaptation(self.model_adaptation, (self.model_gain_g, self.model_gain_m),
+                               (self.model_radius_g, self.model_radius_m),
+                               self.compensation)  # fmt: skip
         if self.governor not in (*GOVERNOR_MODES, "off"):
             raise ConfigError(
                 f"governor must be one of {', '.join((*GOVERNOR_MODES, 'off'))}; "
@@ -236,10 +261,18 @@ class Composite(SlidingMode):
         self._xi_tol = np.full(nv, _XI_TOL)
         self._dt_rows = np.full(nv, self.control_dt_s)
         self.theta_hat = np.zeros(nv)
+        self.model_adaptation = (
+            ModelAdaptation(model, self.control_dt_s, params.model_gain_g, params.model_gain_m,
+                            params.model_radius_g, params.model_radius_m)
+            if params.model_adaptation
+            else None
+        )  # fmt: skip
 
     def _reset(self) -> None:
         if self.observer is not None:
             self.observer.reset()
+        if self.model_adaptation is not None:
+            self.model_adaptation.reset()
         self.compensator.reset()
         self.theta_hat = np.zeros(self.nv)
         self._xi_rows = np.zeros((2, self.nv))
@@ -278,18 +311,10 @@ class Composite(SlidingMode):
         if self.use_compensation:
             theta_hat, w, total = compensator.estimate(errors.T, self._fused_clip)
             self.theta_hat = theta_hat
-        governor, observer = self.governor, self.observer
-        if governor is None:
-            a_gov, limited, any_limited = a_nom, self._not_limited, False
-        elif observer is None:
-            a_gov, limited, any_limited = governor.apply(a_nom)
-        else:
-            # the executed acceleration predicted beyond a_gov: delta_hat - theta
-            offset = observer.estimate(v)
-            if self.use_compensation:
-                offset = offset - theta_hat
-            offset[self._unobserved] = 0.0  # joints without an observer: the plain bound
-            a_gov, limited, any_limited = governor.apply(a_nom, offset, self._reserve)
+        observer = self.observer
+        a_gov, limited, any_limited = self._governed(
+            a_nom, v, theta_hat if self.use_compensation else None
+        )
         if not self.use_compensation:
             if observer is not None:
                 observer.commanded(a_gov)
@@ -298,34 +323,68 @@ class Composite(SlidingMode):
         if observer is not None:
             observer.commanded(a_cmd)
         tau, info = self._limited(self._torque(q, v, a_cmd), s, limited)
-        # the adaptation, on s hedged where the governor acted and clipped to the layer
-        if self._hedge and (any_limited or self._xi_is_active()):
-            # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
-            # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
-            # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi)) = a_gov - a_ref + K sw(s - xi),
-            # as a_nom = a_ref - K sw(s)
-            step = a_gov - a_ref
-            step += k_sw[1]
-            step *= self._dt_rows  # an array: numpy's scalar operands cost more per call
-            xi = self._xi_rows[1]
-            xi += step
-            self._xi_active = None
-            s = s - xi
-        # learn at most at the boundary layer's rate: a large s (a start-up error or a
-        # reaching phase) says nothing about the uncertainty, and learning from it would leave
-        # a bias behind
-        s = np.minimum(np.maximum(s, self._s_learn_min), self._s_learn_max)
-        if observer is not None and self._prediction_weight > 0.0:
-            # composite adaptation: the observer's measured uncertainty teaches theta too
-            # (on observed joints; an unobserved joint's delta_hat is no measurement)
-            s = s + self._prediction_error_gain * (observer.delta_hat - theta_hat)
+        s = self._learning_signal(s, a_gov - a_ref + k_sw[1], any_limited, theta_hat)
         saturated = info.saturated
         if self._all_adapt or (self._hedge and not np.count_nonzero(saturated)):
             active = None  # the common case: every joint adapts
         else:
             active = self._adapting(limited, saturated)
         compensator.adapt(w, total, s, self.control_dt_s, active)
+        if self.model_adaptation is not None:  # the fuzzy model's own law, on the same s
+            self.model_adaptation.step(q, v, a_gov - theta_hat, s, active)
         return tau, info
+
+    def _learning_signal(
+        self,
+        s: NDArray[np.float64],
+        xi_rate: NDArray[np.float64],
+        any_limited: bool,
+        theta_hat: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """What the adaptation learns from: s hedged, clipped, plus the prediction error.
+
+        ``xi_rate`` is ``a_gov - a_ref + K sw(s - xi)`` (a fresh array, consumed).
+        """
+        # the adaptation, on s hedged where the governor acted and clipped to the layer
+        if self._hedge and (any_limited or self._xi_is_active()):
+            # xi = s - s~, where s~ obeys the unconstrained sliding dynamics
+            # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
+            # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi)) = a_gov - a_ref + K sw(s - xi),
+            # as a_nom = a_ref - K sw(s)
+            xi_rate *= self._dt_rows  # an array: numpy's scalar operands cost more per call
+            xi = self._xi_rows[1]
+            xi += xi_rate
+            self._xi_active = None
+            s = s - xi
+        # learn at most at the boundary layer's rate: a large s (a start-up error or a
+        # reaching phase) says nothing about the uncertainty, and learning from it would leave
+        # a bias behind
+        s = np.minimum(np.maximum(s, self._s_learn_min), self._s_learn_max)
+        observer = self.observer
+        if observer is not None and self._prediction_weight > 0.0:
+            # composite adaptation: the observer's measured uncertainty teaches theta too
+            # (on observed joints; an unobserved joint's delta_hat is no measurement)
+            s = s + self._prediction_error_gain * (observer.delta_hat - theta_hat)
+        return s
+
+    def _governed(
+        self,
+        a_nom: NDArray[np.float64],
+        v: NDArray[np.float64],
+        theta_hat: NDArray[np.float64] | None,
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], bool]:
+        """The governor's ``(a_gov, limited, any_limited)`` (the law as is without one)."""
+        governor, observer = self.governor, self.observer
+        if governor is None:
+            return a_nom, self._not_limited, False
+        if observer is None:
+            return governor.apply(a_nom)
+        # the executed acceleration predicted beyond a_gov: delta_hat - theta
+        offset = observer.estimate(v)
+        if theta_hat is not None:
+            offset = offset - theta_hat
+        offset[self._unobserved] = 0.0  # joints without an observer: the plain bound
+        return governor.apply(a_nom, offset, self._reserve)
 
     def _adapting(
         self, accel_limited: NDArray[np.bool_], saturated: NDArray[np.bool_]
