@@ -51,12 +51,12 @@ def test_quick_reproduce_writes_everything(quick_run):
     results = pd.read_parquet(out / "results.parquet")
     assert (results["experiment"] == "E4").sum() == 40  # 20 trials x 2 controllers
     stress = pd.read_csv(out / "tables" / "e5_stress.csv")
-    assert len(stress) == 30  # quick grid: 6 cells x 5 controllers
+    assert len(stress) == 36  # quick grid: 6 cells x 6 variants
     assert stress["cell"].iloc[0] == "no disturbance"
-    assert (results["experiment"] == "E5").sum() == 30
+    assert (results["experiment"] == "E5").sum() == 36
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["E4"]["composite"]["n"] == 20
-    assert metrics["E5"]["composite"]["cells"] == 6
+    assert metrics["E5"]["composite, rigid-body model"]["cells"] == 6
     assert "E5: stress suite" in html and "E5: stress suite" in output
     # the terminal shows the paper's figure beside ours
     assert "paper" in output and "96.4" in output
@@ -77,15 +77,15 @@ def test_rerun_into_the_same_folder_resumes(quick_run):
     out, first_output = quick_run
     assert "simulations: 18 run, 0 already finished" in first_output
     assert "E4 trials: 40 run, 0 already finished" in first_output
-    assert "E5 trials: 30 run, 0 already finished" in first_output
+    assert "E5 trials: 36 run, 0 already finished" in first_output
     trials = sorted((out / "trials").iterdir())
-    assert len(trials) == 18 + 40 + 30
+    assert len(trials) == 18 + 40 + 36
     before = {p.name: (p / "trial.json").read_bytes() for p in trials}
     tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
     output = _reproduce(out).output
     assert "simulations: 0 run, 18 already finished" in output
     assert "E4 trials: 0 run, 40 already finished" in output
-    assert "E5 trials: 0 run, 30 already finished" in output
+    assert "E5 trials: 0 run, 36 already finished" in output
     assert {p.name: (p / "trial.json").read_bytes() for p in (out / "trials").iterdir()} == before
     for name, text in tables.items():
         assert (out / "tables" / f"{name}.csv").read_text() == text, name

@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 
 import dualarm as da
 from dualarm.errors import ConfigError
+from dualarm.experiments.ablation import Variant
 from dualarm.experiments.engine import Backend, open_store
 from dualarm.experiments.stress import (
     BASELINE,
@@ -89,13 +90,16 @@ def test_every_cell_resolves_to_a_valid_scenario_with_its_disturbance(base, mid_
 
 
 def test_a_variant_is_a_controller_with_parameter_overrides(base, mid_carry):
-    variants = {"composite, no governor": ("composite", {"governor": "off"})}
+    variants = {"composite, no governor": Variant("composite", {"governor": "off"})}
     pairs = e5_trials({"noise x10": e5_cells(mid_carry)["noise x10"]}, variants, base=base)
     [((label, cell), trial)] = pairs
     assert (label, cell, trial.controller) == ("composite, no governor", "noise x10", "composite")
     assert trial.overrides["controllers.composite.governor"] == "off"
     assert trial.overrides["sensing.encoder_noise_rad"] == 1e-4
-    bad = {"composite": ("composite", {"no_such_gain": 1.0})}
+    assert trial.model == "nominal"
+    fuzzy = e5_trials({"noise x10": {}}, {"f": Variant("composite", {}, "fuzzy")}, base=base)
+    assert fuzzy[0][1].model == "fuzzy" and fuzzy[0][1].trial_id != trial.trial_id
+    bad = {"composite": Variant("composite", {"no_such_gain": 1.0})}
     with pytest.raises(ConfigError, match=r"E5 cell 'noise x10', variant 'composite'"):
         e5_trials({"noise x10": {}}, bad, base=base)
     with pytest.raises(ConfigError, match="at_s"):
@@ -156,9 +160,9 @@ def test_one_cell_end_to_end_on_the_engine(tmp_path, mid_carry):
            "task.dwell_s": [0.5, 0.5], "task.segment_duration_s": ["min"]}  # fmt: skip
     cells = {"payload +50 %": e5_cells(mid_carry)["payload +50 %"], "unreachable": far}
     with open_store(tmp_path) as (store, _):
-        outcomes, ran = run_e5(store, variants={"PID": ("pid", {})}, cells=cells,
+        outcomes, ran = run_e5(store, variants={"PID": Variant("pid", {})}, cells=cells,
                                backend=Backend("local", workers=1))  # fmt: skip
-        again, rerun = run_e5(store, variants={"PID": ("pid", {})}, cells=cells,
+        again, rerun = run_e5(store, variants={"PID": Variant("pid", {})}, cells=cells,
                               backend=Backend("local", workers=1))  # fmt: skip
     assert (ran.n_run, rerun.n_run, rerun.n_skipped) == (2, 0, 2)
     assert again[0] == outcomes[0] and repr(again[1]) == repr(outcomes[1])  # NaN != NaN
@@ -188,7 +192,7 @@ def test_the_terminal_table_fits_80_columns_and_repeats_controller_and_cell(mid_
     lines = buffer.getvalue().splitlines()
     assert max(len(line) for line in lines) <= 80
     parts = [line for line in lines if "e5_stress (" in line]
-    assert len(parts) == 2
+    assert len(parts) >= 2  # split to fit, each part with the leading columns
     headers = [line for line in lines if "|a|>a_max" in line or "e max [rad]" in line]
     assert all(line.split()[:2] == ["controller", "cell"] for line in headers)
-    assert sum("shock 5 m/s^2 50 ms" in line for line in lines) == 2 * len(E5_VARIANTS)
+    assert sum("shock 5 m/s^2 50 ms" in line for line in lines) == len(parts) * len(E5_VARIANTS)

@@ -33,6 +33,13 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
 from dualarm.errors import ConfigError, DualArmError
+from dualarm.experiments.ablation import (
+    ABLATION,
+    FIXED_VARIANT,
+    PAPER_VARIANT,
+    RIGID_VARIANT,
+    Variant,
+)
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import ExperimentOutput
 from dualarm.experiments.store import TrialStore
@@ -45,9 +52,9 @@ __all__ = [
     "CARRY_SEGMENT",
     "E5_METRICS",
     "E5_SCENARIO",
+    "E5_QUICK_VARIANTS",
     "E5_VARIANTS",
     "StressOutcome",
-    "Variant",
     "carry_midpoint_s",
     "e5_cells",
     "e5_trials",
@@ -59,17 +66,18 @@ __all__ = [
 E5_SCENARIO = "paper-fast-nominal"
 """The binding reference every E5 cell overrides."""
 
-Variant = tuple[str, Mapping[str, Any]]
-"""A controller variant: (registry name, parameters over its ``[controllers.NAME]`` table)."""
-
 E5_VARIANTS: dict[str, Variant] = {
-    "composite": ("composite", {}),
-    "PID": ("pid", {}),
-    "computed torque": ("computed_torque", {}),
-    "sliding mode": ("smc", {}),
-    "Slotine-Li": ("slotine_li", {}),
+    label: ABLATION[label]
+    for label in (RIGID_VARIANT, PAPER_VARIANT, FIXED_VARIANT, "PID", "computed torque",
+                  "sliding mode alone", "Slotine-Li")  # fmt: skip
 }
-"""The controller variants of E5, label -> (controller, parameters), as :data:`ABLATION`."""
+"""The controller variants of E5, label -> :class:`~dualarm.experiments.ablation.Variant`: the
+three composites and the four baselines of the ablation, with the same labels."""
+
+E5_QUICK_VARIANTS: dict[str, Variant] = {
+    k: v for k, v in E5_VARIANTS.items() if k != FIXED_VARIANT
+}
+"""The variants of the quick grid: all but the fixed fuzzy model (a fuzzy run costs ~10x)."""
 
 E5_METRICS = (
     "accel_limit_violations",
@@ -180,7 +188,7 @@ def e5_trials(
     """
     base = base or load_scenario(E5_SCENARIO)
     out = []
-    for label, (controller, params) in variants.items():
+    for label, (controller, params, model) in variants.items():
         own = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
         for cell, overrides in cells.items():
             both = {**overrides, **own}
@@ -188,7 +196,7 @@ def e5_trials(
                 scn = base.with_overrides(both)
             except ConfigError as exc:
                 raise ConfigError(f"E5 cell {cell!r}, variant {label!r}: {exc}") from None
-            trial = Trial.for_scenario(controller, seed, scn, both, E5_SCENARIO)
+            trial = Trial.for_scenario(controller, seed, scn, both, E5_SCENARIO, model=model)
             out.append(((label, cell), trial))
     return out
 
@@ -242,7 +250,7 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
     seed: int = 0,
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
-    variants: Mapping[str, Variant] = E5_VARIANTS,
+    variants: Mapping[str, Variant] | None = None,
     cells: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[list[StressOutcome], TrialRun]:
     """Run the unfinished E5 trials into ``store`` (hold its lock) and read every outcome.
@@ -253,7 +261,8 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
         seed: every run's seed (the same plant mass factors and noise in every cell).
         backend: where the trials run (default: a local pool).
         progress: ``progress(done, total)`` over the trials.
-        variants: the controller variants, label -> (controller, parameters).
+        variants: the controller variants, label -> Variant (default:
+            :data:`E5_QUICK_VARIANTS` when quick, else :data:`E5_VARIANTS`).
         cells: the grid, cell name -> overrides (default: :func:`e5_cells` at the carry's
             midpoint, quick or full).
 
@@ -262,6 +271,8 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
     """
     base = load_scenario(E5_SCENARIO)
     grid = e5_cells(carry_midpoint_s(base), quick) if cells is None else cells
+    if variants is None:
+        variants = E5_QUICK_VARIANTS if quick else E5_VARIANTS
     pairs = e5_trials(grid, variants, seed, base)
     unique = list({t.trial_id: t for _, t in pairs}.values())
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
