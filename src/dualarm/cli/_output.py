@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
@@ -15,6 +14,8 @@ from rich.markup import escape
 from rich.measure import Measurement
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+
+from dualarm._format import num
 
 __all__ = [
     "WIDTH",
@@ -40,30 +41,6 @@ def fail(message: str) -> None:
     """Print an error and exit with code 2."""
     console().print(f"[red]error:[/red] {escape(message)}")
     raise typer.Exit(code=2)
-
-
-def num(value: Any) -> str:
-    """A table cell: floats to 3 significant digits, ints and text as they are.
-
-    NaN and pandas' NA are "-", None is "". Magnitudes in [1e3, 1e5) are written as rounded integers
-    (1234.5 -> "1230"), smaller or larger ones in scientific notation.
-    """
-    if value is None:
-        return ""
-    if value is pd.NA:
-        return "-"
-    if isinstance(value, bool) or not isinstance(value, float):
-        return str(value)
-    if math.isnan(value):
-        return "-"
-    if value == 0.0 or not math.isfinite(value):
-        return f"{value:g}"
-    magnitude = abs(value)
-    if magnitude >= 1e5 or magnitude < 1e-3:
-        return f"{value:.2e}"
-    if magnitude >= 1e3:
-        return f"{float(f'{value:.3g}'):.0f}"
-    return f"{value:#.3g}".rstrip(".")
 
 
 def _table(title: str, headers: Sequence[str], rows: Sequence[Sequence[str]],

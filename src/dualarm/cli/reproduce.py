@@ -1,16 +1,20 @@
-"""``dualarm reproduce``: the paper's experiments, every table printed and written."""
+"""``dualarm reproduce``: the paper's experiments; a compact summary printed, everything written."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import pandas as pd
 import typer
 from rich.console import Console
+from rich.markup import escape
 
-from dualarm.cli._output import console, fail, print_frame, stage_bars
+from dualarm.cli._output import console, fail, print_frame, print_rows, stage_bars
 from dualarm.errors import DualArmError
 from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
+from dualarm.experiments.scorecard import SCORECARD_NOTES
+from dualarm.report.brief import brief_tables, scorecard_brief
 from dualarm.report.outputs import write_reproduction
 
 __all__ = ["header", "print_reproduction", "reproduce"]
@@ -26,7 +30,10 @@ _SHORT = {
     "chattering_index": "chatter",
     "object_position_error_final_m": "box err [m]",
     "peak_abs_accel_rad_s2": "peak |a| [rad/s^2]",
+    "peak_ratio": "peak |a|/a_max",
     "samples_over_a_max": "n > a_max",
+    "cells_over_a_max": "cells > a_max",
+    "worst_peak_ratio": "worst |a|/a_max",
     "precision_pct": "precision [%]",
     "completed": "done",
 }
@@ -57,23 +64,26 @@ def _keys(frame: pd.DataFrame) -> int:
     return max(n, 1)
 
 
-def print_reproduction(out: Console, rep: Reproduction) -> None:
-    """Every table of every experiment (one per scenario where it has several), and notes.
+def print_reproduction(out: Console, rep: Reproduction, out_dir: str | Path | None = None) -> None:
+    """The compact summary, in 80 columns: the scorecard, then one small table per experiment.
 
-    A table too wide for the terminal is split by columns; its leading text columns (e.g.
-    E5's controller and cell) are repeated in every part.
+    The full tables, the notes and the figures are in the report and ``tables/*.csv`` of
+    ``out_dir`` (named at the end when given).
     """
-    for exp in rep.experiments:
-        for name, frame in exp.tables.items():
-            if "scenario" in frame.columns:  # one table per scenario keeps it readable
-                for scenario, part in frame.groupby("scenario", sort=False):
-                    rest = part.drop(columns="scenario")
-                    print_frame(out, f"{exp.name}: {name}, {scenario}", rest, header,
-                                _keys(rest))  # fmt: skip
-            else:
-                print_frame(out, f"{exp.name}: {name}", frame, header, _keys(frame))
-        for note in exp.notes:
-            out.print(f"[yellow]{exp.name}:[/yellow] {note}", highlight=False)
+    if rep.scores:
+        card = scorecard_brief(rep)
+        left = [not c.startswith(("ours", "target", "paper")) for c in card.frame.columns]
+        out.print(f"[bold]{escape(card.title)}[/bold]")
+        print_rows(out, "", list(card.frame.columns), card.frame.values.tolist(), left)
+        for note in SCORECARD_NOTES:
+            out.print(note, highlight=False)
+    for table in brief_tables(rep):
+        out.print(f"[bold]{escape(table.title)}[/bold]")
+        print_frame(out, "", table.frame, header, _keys(table.frame))
+    if out_dir is not None:
+        folder = Path(out_dir)
+        out.print(f"Every table in full: {folder / 'tables'}/*.csv; with the figures and the "
+                  f"notes: {folder / 'report.html'}", highlight=False)  # fmt: skip
 
 
 def reproduce(
@@ -88,7 +98,11 @@ def reproduce(
     trials: Annotated[int | None, typer.Option(help="Number of E4 trials.")] = None,
     seed: Annotated[int, typer.Option(help="Seed of the runs and the E4 trials.")] = 0,
 ) -> None:
-    """Run the paper's experiments E1-E4, the ablation and the E5 stress suite; print all."""
+    """Run the paper's experiments E1-E4, the ablation and the E5 stress suite.
+
+    Prints the scorecard and one small table per experiment; writes the report, figures,
+    every table, the results and the metrics (with the scorecard) into ``--out``.
+    """
     terminal = console()
     try:
         with stage_bars(terminal) as progress:
@@ -98,7 +112,7 @@ def reproduce(
     except DualArmError as exc:
         fail(str(exc))
         return
-    print_reproduction(terminal, rep)
+    print_reproduction(terminal, rep, out)
     for stage, ran in rep.trial_runs.items():
         terminal.print(f"{stage}: {ran.n_run} run, {ran.n_skipped} already finished",
                        highlight=False)  # fmt: skip

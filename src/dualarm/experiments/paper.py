@@ -6,6 +6,7 @@ The experiments themselves, each a function from simulation results to an
 - :mod:`dualarm.experiments.tracking`: E1 (Fig. 4), E2 (Fig. 5), E3 (Fig. 6, Table 2);
 - :mod:`dualarm.experiments.handling`: E4 (Table 3), the randomised handling trials;
 - :mod:`dualarm.experiments.ablation`: every controller variant on both scenarios;
+- :mod:`dualarm.experiments.scorecard`: :data:`TARGETS` judged on the reproduction's results;
 - :mod:`dualarm.experiments.reproduce`: runs every simulation on the trial engine and builds
   all of them (``dualarm reproduce``).
 """
@@ -13,15 +14,16 @@ The experiments themselves, each a function from simulation results to an
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import pandas as pd
 from matplotlib.figure import Figure
 
-__all__ = ["PAPER", "SCENARIOS", "ExperimentOutput"]
+__all__ = ["PAPER", "SCENARIOS", "TARGETS", "ExperimentOutput", "Target"]
 
 #: The paper's reported figures.
 PAPER: dict[str, Any] = {
+    "task_duration_s": 20.0,  # the handling task of E1-E3; Table 2 samples it at 2, 4, ..., 18 s
     "e2_mean_rad": 0.062,
     "e2_max_rad": 0.08,
     "e3_mean_rad": 0.078,
@@ -44,8 +46,75 @@ PAPER: dict[str, Any] = {
 }
 
 
-SCENARIOS = ("paper-nominal", "paper-vibration")
-"""The shipped scenarios of E1-E3 and the ablation."""
+SCENARIOS = ("paper-fast-nominal", "paper-fast-vibration")
+"""The shipped scenarios of E1-E3 and the ablation, nominal then under base vibration.
+
+The paper's handling task with binding references: every segment at the shortest duration the
+planner allows (accel_scale 0.8), so the limiting joint's reference reaches 0.8 a_max in each
+segment (the 20 s ``paper-nominal`` task peaks at a few % of a_max). A run lasts about 9.7 s.
+"""
+
+NOMINAL, VIBRATION = SCENARIOS
+
+Op = Literal["<=", ">=", "=="]
+
+
+@dataclass(frozen=True)
+class Target:
+    """One target of the reproduction: a measured value, a bound, the paper's figure beside it.
+
+    Attributes:
+        scope: what was run, short (e.g. "fast-nominal", "E4").
+        measure: what is measured, short, with its unit (e.g. "mean error [rad]").
+        path: where the value is read in the reproduction's measured values
+            (:func:`dualarm.experiments.scorecard.measured_values`): ``(scenario, variant,
+            metric)`` for a run's metric, ``("E4", controller, key)`` for E4's summary.
+        op: the value must be "<=" (at most), ">=" (at least) or "==" (exactly) ``bound``.
+        bound: the bound, in the measure's unit.
+        paper: the paper's own figure of the same measure, where it reports one.
+        count: the measure is a count (shown as an integer).
+    """
+
+    scope: str
+    measure: str
+    path: tuple[str, ...]
+    op: Op
+    bound: float
+    paper: float | None = None
+    count: bool = False
+
+
+def _run_targets(scenario: str, mean_rad: float, max_rad: float, experiment: str) -> list[Target]:
+    """The composite's targets on one binding scenario (the paper's E2 or E3 beside them)."""
+    scope = scenario.replace("paper-", "")
+    return [
+        Target(scope, "mean error [rad]", (scenario, "composite", "tracking_error_mean_rad"),
+               "<=", mean_rad, PAPER[f"{experiment}_mean_rad"]),
+        Target(scope, "max error [rad]", (scenario, "composite", "tracking_error_max_rad"),
+               "<=", max_rad, PAPER[f"{experiment}_max_rad"]),
+        Target(scope, "samples |a| > a_max", (scenario, "composite", "accel_limit_violations"),
+               "==", 0, count=True),
+        Target(scope, "L/R accel mismatch", (scenario, "composite", "lr_accel_mismatch_rms"),
+               "<=", 0.05),
+    ]  # fmt: skip
+
+
+TARGETS: tuple[Target, ...] = (
+    *_run_targets(NOMINAL, 0.001, 0.005, "e2"),
+    *_run_targets(VIBRATION, 0.002, 0.01, "e3"),
+    Target("E4", "success 5 mm/1 deg [%]", ("E4", "composite", "success_pct"), ">=", 99.5,
+           PAPER["table3"]["composite"][1]),
+)  # fmt: skip
+"""The reproduction's targets, all for the composite method, seed 0.
+
+Tracking errors are ``|q - q_ref|`` over every joint and control period; violations count the
+executed acceleration of every joint at every physics substep (``accel_limit_violations``); the
+mismatch is ``lr_accel_mismatch_rms`` (RMS of the left/right acceleration difference over
+a_max). E4's success is the share of its randomised trials placed within 5 mm and 1 deg; the
+paper's figure beside it is its recall (the same rate). The paper's tracking errors (E2, E3)
+are hardware figures and are not comparable with simulated ones: 0.062 rad at the shoulder is
+about 70 mm at the flange.
+"""
 
 
 @dataclass

@@ -1,10 +1,12 @@
 """``dualarm reproduce``: every simulation of E1-E5 and the ablation, then every experiment.
 
 All runs go through the trial engine (:mod:`dualarm.experiments.engine`) into the trial store
-of the output folder (``out_dir/trials/``): the 12 runs of E1-E3 and the ablation with their
-time series (the figures are drawn from them), the E4 trials and the E5 stress cells with
-their metrics only. A rerun into the same folder runs only what is not finished yet, like a
-sweep.
+of the output folder (``out_dir/trials/``): the runs of E1-E3 and the ablation on the binding
+:data:`~dualarm.experiments.paper.SCENARIOS` with their time series (the figures are drawn
+from them), the E4 trials and the E5 stress cells with their metrics only. A rerun into the
+same folder runs only what is not finished yet, like a sweep. The scorecard
+(:mod:`dualarm.experiments.scorecard`) judges :data:`~dualarm.experiments.paper.TARGETS` on
+the results.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import ablation, ablation_trials
 from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_store, run_trials
 from dualarm.experiments.handling import E4_SCENARIO, E4_TIMING, TrialOutcome, experiment_e4, run_e4
-from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
+from dualarm.experiments.paper import NOMINAL, SCENARIOS, VIBRATION, ExperimentOutput
+from dualarm.experiments.scorecard import Score, measured_values, scorecard
 from dualarm.experiments.store import TrialStore
 from dualarm.experiments.stress import E5_SCENARIO, StressOutcome, experiment_e5, run_e5
 from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
@@ -51,6 +54,8 @@ class Reproduction:
         wall_time_s: wall time of the whole call [s].
         trial_runs: stage -> what the engine ran of it (and skipped, already finished).
         stress: the E5 outcomes, variant by variant and cell by cell.
+        scores: the scorecard: every target of
+            :data:`~dualarm.experiments.paper.TARGETS` judged on these results.
     """
 
     experiments: list[ExperimentOutput]
@@ -60,6 +65,7 @@ class Reproduction:
     wall_time_s: float = 0.0
     trial_runs: dict[str, TrialRun] = field(default_factory=dict)
     stress: list[StressOutcome] = field(default_factory=list)
+    scores: list[Score] = field(default_factory=list)
 
     def results_frame(self) -> pd.DataFrame:
         """One row per simulation run, E4 trial outcome and E5 cell (for results.parquet).
@@ -163,16 +169,20 @@ def run_paper_experiments(
         runs, ran_runs = _run_simulations(store, seed, backend, stage(STAGES[0]))
         outcomes, ran_e4 = run_e4(store, n_trials, seed, backend, stage(STAGES[1]))
         stress, ran_e5 = run_e5(store, quick, seed, backend, stage(STAGES[2]))
+    e4 = experiment_e4(outcomes)
     experiments = [
-        experiment_e1(runs[("PID", "paper-nominal")], runs[("composite", "paper-nominal")]),
-        experiment_e2(runs[("composite", "paper-nominal")]),
-        experiment_e3(runs[("PID", "paper-vibration")], runs[("composite", "paper-vibration")]),
-        experiment_e4(outcomes),
+        experiment_e1(runs[("PID", NOMINAL)], runs[("composite", NOMINAL)]),
+        experiment_e2(runs[("composite", NOMINAL)]),
+        experiment_e3(runs[("PID", VIBRATION)], runs[("composite", VIBRATION)]),
+        e4,
         ablation(runs),
         experiment_e5(stress),
     ]
+    scenarios = list(dict.fromkeys([*SCENARIOS, E4_SCENARIO, E5_SCENARIO]))
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
-              "scenarios": [*SCENARIOS, E5_SCENARIO], "e4_timing": E4_TIMING,
+              "scenarios": scenarios, "e4_timing": E4_TIMING,
               "e5_grid": "quick" if quick else "full"}  # fmt: skip
+    scores = scorecard(measured_values(runs, e4.summary))
     return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
-                        dict(zip(STAGES, (ran_runs, ran_e4, ran_e5))), stress)  # fmt: skip
+                        dict(zip(STAGES, (ran_runs, ran_e4, ran_e5))), stress,
+                        scores)  # fmt: skip

@@ -1,26 +1,32 @@
 """E1-E3: joint accelerations and tracking under nominal handling and base vibration.
 
+All three run the binding references (:data:`~dualarm.experiments.paper.SCENARIOS`: every
+segment at the shortest duration the planner allows, about 9.7 s in all).
+
 - E1, Fig. 4: nominal handling; acceleration of the lower joints (U axis) of both arms under
-  PID ("before") and the composite method ("after"), with the +-a_max lines.
+  PID ("before") and the composite method ("after"), with the +-a_max lines and a marker at
+  every sample over a_max (their count in the legend).
 - E2, Fig. 5: desired and actual trajectories of the upper (L) and lower (U) joints of both
   arms; mean and max tracking error (paper: 0.062 and 0.08 rad).
 - E3, Fig. 6 and Table 2: the same under 0.5 m/s^2, 5 Hz base vibration; the four joints'
-  tracking errors at t = 2, 4, ..., 18 s (paper: mean 0.078, max 0.13 rad).
+  tracking errors at the paper's t = 2, 4, ..., 18 s of its 20 s task, scaled to the run's
+  duration (:func:`table2_times_s`) (paper: mean 0.078, max 0.13 rad).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from dualarm.experiments.paper import PAPER, ExperimentOutput
+from dualarm._format import num
+from dualarm.experiments.paper import PAPER, TARGETS, ExperimentOutput
 from dualarm.sim.result import SimResult
 
-__all__ = ["experiment_e1", "experiment_e2", "experiment_e3"]
+__all__ = ["experiment_e1", "experiment_e2", "experiment_e3", "over_a_max", "table2_times_s"]
 
 UPPER, LOWER = "joint_2_l", "joint_4_u"  # the paper's "upper" and "lower" joints of an arm
 
@@ -29,23 +35,60 @@ def _joint(res: SimResult, side: str, which: str) -> int:
     return res.joint_names.index(f"arm_{side}_{which}")
 
 
-def _accel_figure(pid: SimResult, ours: SimResult, title: str) -> Figure:
-    fig = Figure(figsize=(10, 6.5))
+_COLOURS = ("0.55", "tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:olive")
+_MARKERS = (("x", "tab:red"), ("o", "tab:orange"), ("^", "magenta"), ("s", "black"),
+            ("v", "tab:cyan"), ("D", "darkred"))  # fmt: skip
+"""Each run's line colour and excursion marker (shape, colour), in the order of the runs."""
+
+
+def over_a_max(res: SimResult, joint: int) -> np.ndarray:
+    """Where joint ``joint``'s executed acceleration exceeds its limit: ``|a| > a_max``.
+
+    The samples :func:`dualarm.metrics.accel_limit_violations` counts on that joint (each
+    control period's physics substep of largest magnitude), bool, shape (T,).
+    """
+    return np.abs(res.a[:, joint]) > res.a_max[joint]
+
+
+def _scenarios(runs: Mapping[str, SimResult]) -> str:
+    """The runs' scenario names, in order, for a figure's title."""
+    names = dict.fromkeys(str(res.scenario.get("name", "?")) for res in runs.values())
+    return ", ".join(names)
+
+
+def _accel_figure(runs: Mapping[str, SimResult], title: str) -> Figure:
+    """The lower joints' executed acceleration of every run, +-a_max, every excursion marked.
+
+    Args:
+        runs: legend label -> run (drawn in order: the first grey, the next in colour).
+        title: the figure's title (the runs' scenario is added).
+    """
+    fig = Figure(figsize=(13, 6.5))
     axes = fig.subplots(2, 1, sharex=True)
+    first = next(iter(runs.values()))
     for ax, side, letter in zip(axes, ("left", "right"), ("a", "b")):
-        j = _joint(ours, side, LOWER)
-        a_max = ours.a_max[j]
-        ax.plot(pid.t, pid.a[:, j], color="0.55", lw=0.8, label="before: PID")
-        ax.plot(ours.t, ours.a[:, j], color="tab:blue", lw=0.9, label="after: composite (ours)")
+        for k, (label, res) in enumerate(runs.items()):
+            j = _joint(res, side, LOWER)
+            colour, (marker, marker_colour) = (
+                _COLOURS[k % len(_COLOURS)],
+                _MARKERS[k % len(_MARKERS)],
+            )
+            ax.plot(res.t, res.a[:, j], color=colour, lw=0.8 if k == 0 else 0.9, label=label)
+            over = over_a_max(res, j)
+            ax.plot(res.t[over], res.a[over, j], ls="none", marker=marker, ms=6, mew=1.2,
+                    mfc="none", color=marker_colour, zorder=5,
+                    label=f"{label}: {int(over.sum())} samples over a_max")  # fmt: skip
+        a_max = first.a_max[_joint(first, side, LOWER)]
         for sign in (1, -1):
             ax.axhline(sign * a_max, color="tab:red", ls="--", lw=1.0,
                        label="$\\pm a_{max}$" if sign == 1 else None)  # fmt: skip
         ax.set_ylabel("joint acceleration [rad/s$^2$]")
         ax.set_title(f"({letter}) lower joint (U axis) of the {side} arm", fontsize=10)
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
     axes[-1].set_xlabel("time [s]")
-    fig.suptitle(title)
+    fig.suptitle(f"{title}\n{_scenarios(runs)}: executed acceleration, every physics substep; "
+                 "markers: samples over a_max", fontsize=11)  # fmt: skip
     fig.tight_layout()
     return fig
 
@@ -71,7 +114,8 @@ def experiment_e1(pid: SimResult, ours: SimResult) -> ExperimentOutput:
     """E1 (Fig. 4): lower-joint accelerations, nominal handling, PID vs composite."""
     out = ExperimentOutput("E1: lower-joint accelerations, nominal (Fig. 4)")
     out.figures["fig4_accel_nominal"] = _accel_figure(
-        pid, ours, "Fig. 4: lower-joint acceleration, nominal handling"
+        {"before: PID": pid, "after: composite (ours)": ours},
+        "Fig. 4: lower-joint acceleration, nominal handling",
     )
     table = _accel_table({"PID": pid, "composite": ours})
     out.tables["E1 lower-joint accelerations (nominal)"] = table
@@ -84,16 +128,50 @@ def experiment_e1(pid: SimResult, ours: SimResult) -> ExperimentOutput:
     if pid.metrics["accel_limit_violations"] == 0:
         out.notes.append(
             "Measured: PID keeps every measured joint acceleration within a_max here "
-            f"(peak {pid.metrics['accel_peak_ratio']:.2f} a_max); the paper's 'before' curves "
+            f"(peak {num(pid.metrics['accel_peak_ratio'])} a_max); the paper's 'before' curves "
             "exceed the limits. The experiment was not shaped to produce violations."
         )
     return out
 
 
-def _errors_at(res: SimResult, times: Sequence[float]) -> np.ndarray:
-    idx = np.searchsorted(res.t, times)
+def table2_times_s(res: SimResult) -> np.ndarray:
+    """Where Table 2 samples a run: the paper's times, scaled to the run's duration [s].
+
+    The paper samples its 20 s task (``PAPER["task_duration_s"]``) at t = 2, 4, ..., 18 s;
+    a run of duration ``T = res.t[-1]`` is sampled at the same fractions of it,
+    ``t_k = t_paper_k T / 20 s`` (the binding run of about 9.7 s at 0.97, 1.94, ... s).
+    """
+    paper_s = np.array(sorted(PAPER["table2"]), dtype=float)
+    return paper_s * float(res.t[-1]) / float(PAPER["task_duration_s"])
+
+
+def _errors_at(
+    res: SimResult, times: Sequence[float] | np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded times at or just after ``times`` [s], and the four joints' errors there."""
+    idx = np.minimum(np.searchsorted(res.t, times), len(res.t) - 1)
     cols = [_joint(res, s, w) for s in ("left", "right") for w in (UPPER, LOWER)]
-    return np.abs(res.q[idx][:, cols] - res.q_ref[idx][:, cols])
+    return res.t[idx], np.abs(res.q[idx][:, cols] - res.q_ref[idx][:, cols])
+
+
+def _table2(ours: SimResult) -> pd.DataFrame:
+    """Table 2: the four joints' errors, the paper's beside ours at the scaled times.
+
+    Columns: ``paper_time_s`` (the paper's 2, 4, ..., 18 s), ``time_s`` (ours:
+    :func:`table2_times_s`, the recorded sample at or just after it), then
+    ``paper_<joint>_rad`` and ``ours_<joint>_rad`` of the left and right upper and lower joints.
+    """
+    paper_s = sorted(PAPER["table2"])
+    times_s, errors = _errors_at(ours, table2_times_s(ours))
+    cols = ("left_upper", "left_lower", "right_upper", "right_lower")
+    rows = []
+    for k, t in enumerate(paper_s):
+        row: dict[str, Any] = {"paper_time_s": t, "time_s": float(times_s[k])}
+        for c, (paper_v, our_v) in enumerate(zip(PAPER["table2"][t], errors[k])):
+            row[f"paper_{cols[c]}_rad"] = paper_v
+            row[f"ours_{cols[c]}_rad"] = float(our_v)
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def _trajectory_figure(ours: SimResult, title: str) -> Figure:
@@ -112,7 +190,7 @@ def _trajectory_figure(ours: SimResult, title: str) -> Figure:
         ax.legend(fontsize=8)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(title)
+    fig.suptitle(f"{title}\n{ours.scenario.get('name', '?')}")
     fig.tight_layout()
     return fig
 
@@ -121,16 +199,26 @@ _TRACKING = ("tracking_error_mean_rad", "tracking_error_max_rad")
 """The tracking-error metrics E2 and E3 set beside the paper's mean and max."""
 
 
-def _tracking_table(ours: SimResult, experiment: str, targets: tuple[float, float]) -> pd.DataFrame:
+def _target_rad(res: SimResult, metric: str) -> float:
+    """Our target of ``metric`` on the run's scenario (:data:`TARGETS`), NaN when none."""
+    scenario = res.scenario.get("name")
+    for target in TARGETS:
+        if target.path[0] == scenario and target.path[-1] == metric:
+            return float(target.bound)
+    return float("nan")
+
+
+def _tracking_table(ours: SimResult, experiment: str) -> pd.DataFrame:
     """Mean and max tracking error (one row each): the paper's, ours and our target.
 
     ``experiment`` ("e2", "e3") picks the paper's figures, ``PAPER["<experiment>_mean_rad"]``
-    and ``PAPER["<experiment>_max_rad"]``.
+    and ``PAPER["<experiment>_max_rad"]``; the target is the one of :data:`TARGETS` on the
+    run's scenario (NaN when it has none).
     """
     papers = (PAPER[f"{experiment}_mean_rad"], PAPER[f"{experiment}_max_rad"])
     return pd.DataFrame([
-        {"measure": k, "paper": paper, "ours": ours.metrics[k], "target": target}
-        for k, paper, target in zip(_TRACKING, papers, targets)
+        {"measure": k, "paper": paper, "ours": ours.metrics[k], "target": _target_rad(ours, k)}
+        for k, paper in zip(_TRACKING, papers)
     ])  # fmt: skip
 
 
@@ -140,7 +228,7 @@ def experiment_e2(ours: SimResult) -> ExperimentOutput:
     out.figures["fig5_trajectories"] = _trajectory_figure(
         ours, "Fig. 5: desired and actual trajectories, nominal handling (composite)"
     )
-    out.tables["E2 tracking error (nominal)"] = _tracking_table(ours, "e2", (0.006, 0.02))
+    out.tables["E2 tracking error (nominal)"] = _tracking_table(ours, "e2")
     out.summary = {k: ours.metrics[k] for k in _TRACKING}
     return out
 
@@ -149,20 +237,16 @@ def experiment_e3(pid: SimResult, ours: SimResult) -> ExperimentOutput:
     """E3 (Fig. 6, Table 2): accelerations and tracking errors under base vibration."""
     out = ExperimentOutput("E3: base vibration (Fig. 6, Table 2)")
     out.figures["fig6_accel_vibration"] = _accel_figure(
-        pid, ours, "Fig. 6: lower-joint acceleration under 0.5 m/s$^2$, 5 Hz base vibration"
+        {"before: PID": pid, "after: composite (ours)": ours},
+        "Fig. 6: lower-joint acceleration under 0.5 m/s$^2$, 5 Hz base vibration",
     )
-    times = sorted(PAPER["table2"])
-    ours_err = _errors_at(ours, times)
-    cols = ("left_upper", "left_lower", "right_upper", "right_lower")
-    rows = []
-    for k, t in enumerate(times):
-        row: dict[str, Any] = {"time_s": t}
-        for c, (paper_v, our_v) in enumerate(zip(PAPER["table2"][t], ours_err[k])):
-            row[f"paper_{cols[c]}_rad"] = paper_v
-            row[f"ours_{cols[c]}_rad"] = float(our_v)
-        rows.append(row)
-    out.tables["table2_vibration_errors"] = pd.DataFrame(rows)
-    out.tables["E3 tracking error (vibration)"] = _tracking_table(ours, "e3", (0.008, 0.03))
+    out.tables["table2_vibration_errors"] = _table2(ours)
+    out.notes.append(
+        "Table 2: the paper samples its 20 s task at t = 2, 4, ..., 18 s; this run lasts "
+        f"{num(float(ours.t[-1]))} s, so it is sampled at the same fractions of its duration "
+        "(time_s = paper_time_s x duration / 20 s)."
+    )
+    out.tables["E3 tracking error (vibration)"] = _tracking_table(ours, "e3")
     out.tables["E3 lower-joint accelerations (vibration)"] = _accel_table(
         {"PID": pid, "composite": ours}
     )
@@ -175,6 +259,6 @@ def experiment_e3(pid: SimResult, ours: SimResult) -> ExperimentOutput:
     if pid.metrics["accel_limit_violations"] == 0:
         out.notes.append(
             "Measured: under vibration PID also stays within a_max here (peak "
-            f"{pid.metrics['accel_peak_ratio']:.2f} a_max)."
+            f"{num(pid.metrics['accel_peak_ratio'])} a_max)."
         )
     return out

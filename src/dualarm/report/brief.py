@@ -1,0 +1,169 @@
+"""The compact summary of a reproduction: the scorecard, then one small table per experiment.
+
+What ``dualarm reproduce`` prints (in 80 columns); the full tables are in the report and in
+``tables/*.csv``. Each small table has at most :data:`MAX_COLUMNS` columns and is built from
+an experiment's own tables and summary, generic over the variants and controllers they hold:
+
+- E1: the lower joints' peak acceleration ratio and samples over a_max, per controller;
+- E2, E3: the tracking-error table (the paper's, ours, the target);
+- E4: the rates of each controller [%], the paper's Table 3 beside them;
+- the ablation: per scenario, each variant's max error, samples over a_max, peak ratio and
+  left/right mismatch;
+- E5: per variant, the cells run, over a_max and completed, and the worst peak ratio;
+- any other experiment: its first table, cut to :data:`MAX_COLUMNS` columns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any, NamedTuple
+
+import pandas as pd
+
+from dualarm.experiments.paper import PAPER, ExperimentOutput
+from dualarm.experiments.reproduce import Reproduction
+from dualarm.experiments.scorecard import scorecard_table
+
+__all__ = [
+    "MAX_COLUMNS",
+    "BriefTable",
+    "brief_tables",
+    "experiment_key",
+    "scorecard_brief",
+    "scorecard_title",
+]
+
+MAX_COLUMNS = 6
+"""The most columns a table of the compact summary has."""
+
+
+class BriefTable(NamedTuple):
+    """One small table of the compact summary.
+
+    Attributes:
+        title: the table's title.
+        frame: its cells (numbers as numbers; the printer formats them).
+    """
+
+    title: str
+    frame: pd.DataFrame
+
+
+def experiment_key(exp: ExperimentOutput) -> str:
+    """The experiment's short name: its name up to the colon ("E1", "E4", "Ablation")."""
+    return exp.name.split(":")[0].strip()
+
+
+def scorecard_title(rep: Reproduction) -> str:
+    """The scorecard's title: "Scorecard: k of n targets met"."""
+    met = sum(s.met for s in rep.scores)
+    return f"Scorecard: {met} of {len(rep.scores)} targets met"
+
+
+def _table(exp: ExperimentOutput, prefix: str) -> pd.DataFrame | None:
+    """The experiment's first table whose name starts with ``prefix`` (None: none)."""
+    return next((f for name, f in exp.tables.items() if name.startswith(prefix)), None)
+
+
+def _columns(frame: pd.DataFrame, columns: tuple[str, ...]) -> pd.DataFrame:
+    """``columns`` of ``frame`` that it has, in that order."""
+    return frame[[c for c in columns if c in frame.columns]]
+
+
+def _first(exp: ExperimentOutput) -> list[BriefTable]:
+    """The experiment's first table, cut to :data:`MAX_COLUMNS` columns."""
+    if not exp.tables:
+        return []
+    name, frame = next(iter(exp.tables.items()))
+    return [BriefTable(f"{exp.name}: {name}", frame.iloc[:, :MAX_COLUMNS])]
+
+
+def _e1(exp: ExperimentOutput) -> list[BriefTable]:
+    frame = _table(exp, "E1 lower-joint accelerations")
+    if frame is None:
+        return _first(exp)
+    cols = ("controller", "joint", "peak_ratio", "samples_over_a_max")
+    return [BriefTable(exp.name, _columns(frame, cols))]
+
+
+def _tracking(prefix: str) -> Callable[[ExperimentOutput], list[BriefTable]]:
+    def brief(exp: ExperimentOutput) -> list[BriefTable]:
+        frame = _table(exp, prefix)
+        if frame is None:
+            return _first(exp)
+        return [BriefTable(exp.name, frame.iloc[:, :MAX_COLUMNS])]
+
+    return brief
+
+
+_E4_RATES = (("completion", "completion_pct", None), ("success", "success_pct", None),
+             ("precision", "precision_pct", 0), ("recall", "recall_pct", 1),
+             ("F1", "f1_pct", 2))  # fmt: skip
+"""E4's rates: measure, its summary key, its index in the paper's Table 3 (None: not there)."""
+
+
+def _e4(exp: ExperimentOutput) -> list[BriefTable]:
+    controllers = [c for c, v in exp.summary.items() if isinstance(v, Mapping) and "n" in v]
+    if not controllers:
+        return _first(exp)
+    rows = []
+    for measure, key, k in _E4_RATES:
+        row: dict[str, Any] = {"measure": measure}
+        for c in controllers[: (MAX_COLUMNS - 1) // 2]:
+            paper = PAPER["table3"].get(c.lower())
+            row[f"{c} [%]"] = float(exp.summary[c][key])
+            row[f"paper {c} [%]"] = float(paper[k]) if paper is not None and k is not None else None
+        rows.append(row)
+    n = ", ".join(f"{c} {exp.summary[c]['n']}" for c in controllers)
+    return [BriefTable(f"{exp.name}, trials: {n}", pd.DataFrame(rows))]
+
+
+_ABLATION_COLUMNS = {"tracking_error_max_rad": "e max [rad]",
+                     "accel_limit_violations": "n > a_max", "accel_peak_ratio": "peak/a_max",
+                     "lr_accel_mismatch_rms": "L/R accel"}  # fmt: skip
+"""The ablation's metrics in the summary, and their (short) headers."""
+
+
+def _ablation(exp: ExperimentOutput) -> list[BriefTable]:
+    frame = _table(exp, "ablation")
+    if frame is None or "scenario" not in frame.columns:
+        return _first(exp)
+    out = []
+    for scenario, part in frame.groupby("scenario", sort=False):
+        small = _columns(part, ("variant", *_ABLATION_COLUMNS)).rename(columns=_ABLATION_COLUMNS)
+        if "n > a_max" in small.columns:  # a count, shown as one
+            small = small.astype({"n > a_max": "Int64"})
+        out.append(BriefTable(f"{exp.name}, {scenario}", small))
+    return out
+
+
+def _e5(exp: ExperimentOutput) -> list[BriefTable]:
+    rows = [{"controller": variant, **values} for variant, values in exp.summary.items()
+            if isinstance(values, Mapping)]  # fmt: skip
+    if not rows:
+        return _first(exp)
+    frame = pd.DataFrame(rows)
+    return [BriefTable(f"{exp.name}, per controller over its cells", frame.iloc[:, :MAX_COLUMNS])]
+
+
+_BRIEF: dict[str, Callable[[ExperimentOutput], list[BriefTable]]] = {
+    "E1": _e1,
+    "E2": _tracking("E2 tracking error"),
+    "E3": _tracking("E3 tracking error"),
+    "E4": _e4,
+    "Ablation": _ablation,
+    "E5": _e5,
+}
+
+
+def scorecard_brief(rep: Reproduction) -> BriefTable:
+    """The scorecard: :func:`~dualarm.experiments.scorecard.scorecard_table`, text cells."""
+    return BriefTable(scorecard_title(rep), scorecard_table(rep.scores))
+
+
+def brief_tables(rep: Reproduction) -> list[BriefTable]:
+    """The small table(s) of each experiment, in order (the scorecard: :func:`scorecard_brief`)."""
+    out: list[BriefTable] = []
+    for exp in rep.experiments:
+        out.extend(_BRIEF.get(experiment_key(exp), _first)(exp))
+    return out

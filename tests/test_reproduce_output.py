@@ -1,0 +1,213 @@
+"""What ``dualarm reproduce`` shows, on a synthetic reproduction: terminal, report, figures."""
+
+import io
+import json
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from rich.console import Console
+
+import dualarm.metrics as m
+from dualarm.cli.reproduce import print_reproduction
+from dualarm.experiments.ablation import ablation
+from dualarm.experiments.handling import TrialOutcome, experiment_e4
+from dualarm.experiments.paper import NOMINAL, PAPER, SCENARIOS, VIBRATION
+from dualarm.experiments.reproduce import Reproduction
+from dualarm.experiments.scorecard import measured_values, scorecard
+from dualarm.experiments.stress import BASELINE, StressOutcome, experiment_e5
+from dualarm.experiments.tracking import (
+    _accel_figure,
+    experiment_e1,
+    experiment_e2,
+    experiment_e3,
+    over_a_max,
+    table2_times_s,
+)
+from dualarm.report.outputs import write_reproduction
+from dualarm.sim import SimResult
+
+NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
+A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
+DT_S = 0.01
+STEPS = 970  # a 9.7 s run, as the binding ones
+# the task's own metrics the ablation table reads, at small values (3 significant digits)
+TASK_METRICS = {"internal_force_max_n": 12.3456, "object_position_error_final_m": 4.567e-5}
+
+
+def synthetic_run(controller, scenario, seed=0, spikes=()):
+    """A 9.7 s run: a small sinusoidal error, accelerations below a_max but for ``spikes``.
+
+    ``spikes``: (joint index, sample index, acceleration [rad/s^2]) written into ``a``.
+    """
+    rng = np.random.default_rng(seed)
+    t = (np.arange(STEPS) + 1) * DT_S
+    q_ref = np.outer(np.sin(t), [0.1, 0.2, -0.1, -0.2])
+    q = q_ref + 1e-4 * rng.standard_normal(q_ref.shape)
+    a = 0.5 * np.outer(np.cos(3 * t), A_MAX)
+    for joint, k, value in spikes:
+        a[k, joint] = value
+    zeros = np.zeros_like(q)
+    res = SimResult(
+        t=t, q=q, v=zeros, a=a, tau=zeros,
+        tau_saturated=np.zeros(q.shape, dtype=bool), accel_limited=np.zeros(q.shape, dtype=bool),
+        q_ref=q_ref, v_ref=zeros, a_ref=zeros, q_meas=q, v_meas=zeros,
+        channels={}, channel_columns={}, compute_time_s=np.full(STEPS, 2e-5),
+        joint_names=NAMES, groups={"left": (0, 1), "right": (2, 3)}, pairs=((0, 2), (1, 3)),
+        mirror=np.array([1.0, -1.0]), a_max=A_MAX, v_max=np.full(4, 2.0),
+        tau_max=np.full(4, 100.0), controller=controller, seed=seed, control_dt_s=DT_S,
+        scenario={"name": scenario},
+    )  # fmt: skip
+    return res.with_metrics({**m.compute_all(res), **TASK_METRICS})
+
+
+PID_SPIKES = ((1, 100, 4.5), (1, 101, -4.2), (1, 500, 6.0), (3, 700, -5.0), (0, 50, 9.0))
+
+
+@pytest.fixture(scope="module")
+def reproduction():
+    runs = {}
+    for label, controller in (("composite", "composite"), ("PID", "pid"),
+                              ("composite, fuzzy model (paper)", "composite")):  # fmt: skip
+        for k, scenario in enumerate(SCENARIOS):
+            spikes = PID_SPIKES if controller == "pid" else ()
+            runs[(label, scenario)] = synthetic_run(controller, scenario, k, spikes)
+    outcomes = [TrialOutcome(k, c, True, k != 3 or c == "composite", 1e-4 * (k + 1), 0.01, "",
+                             {}) for k in range(10) for c in ("composite", "pid")]  # fmt: skip
+    cells = ((BASELINE, 0, 0.81), ("noise x10", 7, 1.2))
+    stress = [StressOutcome(v, v.lower(), cell, True, n, peak, 1e-4, 2e-3, "")
+              for v in ("composite", "PID") for cell, n, peak in cells]  # fmt: skip
+    e4 = experiment_e4(outcomes)
+    experiments = [
+        experiment_e1(runs[("PID", NOMINAL)], runs[("composite", NOMINAL)]),
+        experiment_e2(runs[("composite", NOMINAL)]),
+        experiment_e3(runs[("PID", VIBRATION)], runs[("composite", VIBRATION)]),
+        e4,
+        ablation(runs),
+        experiment_e5(stress),
+    ]
+    scores = scorecard(measured_values(runs, e4.summary))
+    config = {"quick": True, "seed": 0, "scenarios": list(SCENARIOS)}
+    return Reproduction(experiments, runs, outcomes, config, 12.3, {}, stress, scores)
+
+
+def _terminal(rep, width=80):
+    buffer = io.StringIO()
+    print_reproduction(Console(file=buffer, width=width), rep, "results/reproduce")
+    return buffer.getvalue()
+
+
+ZEROS = re.compile(r"(?<![\d.])-?0\.0+(?![\d.e])")  # a number rounded away: "0.00", "0.000"
+
+
+def test_the_terminal_summary_fits_80_columns_and_shows_no_rounded_zeros(reproduction):
+    text = _terminal(reproduction)
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= 80
+    assert not ZEROS.search(text), ZEROS.search(text)
+    # the scorecard first, then the experiments, then where the full tables are
+    assert lines[0].strip().startswith("Scorecard:")
+    assert text.index("Scorecard") < text.index("E1:") < text.index("E5: stress suite")
+    assert "results/reproduce/tables/*.csv" in text and "report.html" in text
+    assert "96.4" in text and "paper" in text
+
+
+def test_every_terminal_table_has_at_most_6_columns(reproduction):
+    text = _terminal(reproduction, width=200)  # wide: no table is split
+    headers = [line for line in text.splitlines() if re.match(r"^\s*─", line)]
+    assert headers  # every table has a rule under its header
+    lines = text.splitlines()
+    for k, line in enumerate(lines):
+        if re.match(r"^\s*─", line):
+            assert "(1/" not in lines[k - 2], lines[k - 2]
+            assert len(re.split(r"\s{2,}", lines[k - 1].strip())) <= 6, lines[k - 1]
+
+
+def test_the_scorecard_on_the_synthetic_runs(reproduction):
+    status = {(s.target.scope, s.target.measure): s.status for s in reproduction.scores}
+    assert status[("fast-nominal", "mean error [rad]")] == "met"  # ~8e-5 rad
+    assert status[("fast-nominal", "samples |a| > a_max")] == "met"
+    assert status[("E4", "success 5 mm/1 deg [%]")] == "met"  # 10 of 10 within 5 mm
+    # the mismatch of the synthetic runs: the right arm is not the left's mirror image
+    mismatch = reproduction.runs[("composite", NOMINAL)].metrics["lr_accel_mismatch_rms"]
+    assert status[("fast-nominal", "L/R accel mismatch")] == ("met" if mismatch <= 0.05
+                                                               else "missed")  # fmt: skip
+
+
+def test_the_report_opens_with_the_scorecard_and_metrics_json_holds_it(reproduction, tmp_path):
+    paths = write_reproduction(reproduction, tmp_path)
+    html = paths["report.html"].read_text()
+    first_section = html.index("<h2>")
+    assert html[first_section:].startswith("<h2>Scorecard:")
+    assert html.index("Scorecard") < html.index("E1:")
+    assert 'class="met"' in html and "not comparable" in html
+    assert str(PAPER["e2_mean_rad"]).rstrip("0") in html  # 0.0620
+    card = json.loads(paths["metrics.json"].read_text())["scorecard"]
+    assert [c["status"] for c in card] == [s.status for s in reproduction.scores]
+    # every table of every experiment is a file
+    n_tables = sum(len(e.tables) for e in reproduction.experiments) + 1
+    assert len([p for p in paths if p.startswith("tables/")]) == n_tables
+    assert (tmp_path / "tables" / "scorecard.csv").is_file()
+    # the report's cells: 3 significant digits, no rounded zeros
+    cells = re.findall(r"<td[^>]*>([^<]*)</td>", html)
+    assert "1.23e+04" not in cells and not any(ZEROS.fullmatch(c) for c in cells)
+    assert "12.3" in cells and "4.57e-05" in cells  # the task metrics of the ablation
+
+
+def test_table2_samples_the_papers_times_scaled_to_the_run(reproduction):
+    e3 = next(e for e in reproduction.experiments if e.name.startswith("E3"))
+    table = e3.tables["table2_vibration_errors"]
+    assert table["paper_time_s"].tolist() == sorted(PAPER["table2"])
+    run = reproduction.runs[("composite", VIBRATION)]
+    scaled = np.array(sorted(PAPER["table2"]), dtype=float) * 9.7 / 20.0
+    np.testing.assert_allclose(table2_times_s(run), scaled)
+    np.testing.assert_allclose(table["time_s"], scaled, atol=DT_S)
+    assert (table["time_s"].to_numpy() >= scaled - 1e-12).all()
+    assert table["paper_left_upper_rad"].iloc[0] == PAPER["table2"][2][0]
+    assert any("scaled" in n or "fractions" in n for n in e3.notes)
+
+
+def _legend(ax):
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+def test_fig4_marks_every_excursion_and_counts_it_in_the_legend():
+    pid = synthetic_run("pid", NOMINAL, 0, PID_SPIKES)
+    ours = synthetic_run("composite", NOMINAL, 1, ((1, 300, -4.01),))
+    fig = _accel_figure({"before: PID": pid, "after: composite (ours)": ours}, "Fig. 4")
+    axes = fig.axes
+    for ax, joint in zip(axes, ("arm_left_joint_4_u", "arm_right_joint_4_u")):
+        legend = _legend(ax)
+        for label, res in (("before: PID", pid), ("after: composite (ours)", ours)):
+            n = m.accel_limit_violations(res, joint)
+            assert f"{label}: {n} samples over a_max" in legend, legend
+            j = res.joint_names.index(joint)
+            markers = [line for line in ax.get_lines()
+                       if line.get_label() == f"{label}: {n} samples over a_max"]  # fmt: skip
+            assert len(markers) == 1
+            np.testing.assert_array_equal(markers[0].get_xdata(), res.t[over_a_max(res, j)])
+            assert len(markers[0].get_xdata()) == n
+        assert any("a_{max}" in text for text in legend)
+    # the spikes: 3 on the left lower joint of PID, 1 on the right one; 1 of ours
+    assert "before: PID: 3 samples over a_max" in _legend(axes[0])
+    assert "before: PID: 1 samples over a_max" in _legend(axes[1])
+    assert "after: composite (ours): 1 samples over a_max" in _legend(axes[0])
+    assert NOMINAL in fig.get_suptitle()
+
+
+def test_fig4_draws_any_number_of_labelled_runs():
+    runs = {f"run {k}": synthetic_run("pid", NOMINAL, k, PID_SPIKES[: k + 1]) for k in range(4)}
+    fig = _accel_figure(runs, "Fig. 4")
+    legend = _legend(fig.axes[0])
+    assert [label for label in legend if label in runs] == list(runs)
+    assert sum("samples over a_max" in text for text in legend) == 4
+
+
+def test_the_html_tables_let_long_column_names_wrap():
+    from dualarm.report.html import _table
+
+    frame = pd.DataFrame({"paper_left_upper_rad": [0.11], "variant": ["composite"]})
+    html = _table(frame)
+    assert "paper_<wbr>left_<wbr>upper_<wbr>rad" in html
+    assert '<td class="text">composite</td>' in html and "<td>0.110</td>" in html
