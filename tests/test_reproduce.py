@@ -17,7 +17,7 @@ SHOWN = (*FIGURES, "e4_final_errors")
 
 def _reproduce(out):
     result = runner.invoke(app, ["reproduce", "--quick", "--out", str(out), "--seed", "0"],
-                           env={"COLUMNS": "160"})  # fmt: skip
+                           env={"COLUMNS": "80"})  # fmt: skip
     assert result.exit_code == 0, result.output
     return result
 
@@ -40,14 +40,18 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert html.count('src="data:image/png;base64,') == len(SHOWN)
     assert "mujoco" in html and "Run time" in html
     table2 = pd.read_csv(out / "tables" / "table2_vibration_errors.csv")
-    assert list(table2["time_s"]) == [2, 4, 6, 8, 10, 12, 14, 16, 18]
+    assert list(table2["paper_time_s"]) == [2, 4, 6, 8, 10, 12, 14, 16, 18]
+    # the binding run lasts about 9.7 s: sampled at the same fractions of its duration
+    ratio = table2["time_s"] / table2["paper_time_s"]
+    assert ratio.between(0.45, 0.5).all() and ratio.max() - ratio.min() < 0.002
     assert {"paper_left_upper_rad", "ours_left_upper_rad", "ours_right_lower_rad"} <= set(table2)
     table3 = pd.read_csv(out / "tables" / "table3_handling_accuracy.csv")
     assert list(table3.columns) == ["measure", "paper_composite_pct", "ours_composite_pct",
                                     "paper_pid_pct", "ours_pid_pct"]  # fmt: skip
     assert table3["paper_composite_pct"].tolist() == [96.4, 95.8, 96.1]
     ablation = pd.read_csv(out / "tables" / "ablation.csv")
-    assert len(ablation) == 12 and set(ablation["scenario"]) == {"paper-nominal", "paper-vibration"}
+    assert len(ablation) == 12
+    assert set(ablation["scenario"]) == {"paper-fast-nominal", "paper-fast-vibration"}
     results = pd.read_parquet(out / "results.parquet")
     assert (results["experiment"] == "E4").sum() == 40  # 20 trials x 2 controllers
     stress = pd.read_csv(out / "tables" / "e5_stress.csv")
@@ -56,10 +60,17 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert (results["experiment"] == "E5").sum() == 30
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["E4"]["composite"]["n"] == 20
+    card = metrics["scorecard"]
+    assert len(card) == 9 and all(c["status"] in ("met", "missed") for c in card)
+    assert card[0]["path"] == ["paper-fast-nominal", "composite", "tracking_error_mean_rad"]
+    assert html.index("<h2>Scorecard:") < html.index("<h2>E1:")
     assert metrics["E5"]["composite"]["cells"] == 6
     assert "E5: stress suite" in html and "E5: stress suite" in output
-    # the terminal shows the paper's figure beside ours
+    # the terminal: the scorecard first, the paper's figure beside ours, in 80 columns
+    assert output.lstrip().startswith("Scorecard:")
     assert "paper" in output and "96.4" in output
+    assert max(len(line) for line in output.splitlines()) <= 80
+    assert f"{out / 'tables'}/*.csv" in output.replace("\n", "")
 
 
 @pytest.mark.slow
@@ -77,9 +88,10 @@ def test_rerun_into_the_same_folder_resumes(quick_run):
     out, first_output = quick_run
     assert "simulations: 12 run, 0 already finished" in first_output
     assert "E4 trials: 40 run, 0 already finished" in first_output
-    assert "E5 trials: 30 run, 0 already finished" in first_output
+    # E5's baseline cell of each of its 5 variants is the ablation's run on paper-fast-nominal
+    assert "E5 trials: 25 run, 5 already finished" in first_output
     trials = sorted((out / "trials").iterdir())
-    assert len(trials) == 12 + 40 + 30
+    assert len(trials) == 12 + 40 + 25
     before = {p.name: (p / "trial.json").read_bytes() for p in trials}
     tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
     output = _reproduce(out).output
@@ -147,7 +159,7 @@ def _chrome():
         "--disable-background-networking",
         "--disable-component-update",
         "--disable-sync",
-        "--window-size=1280,2000",
+        "--window-size=1000,2000",
     ):
         options.add_argument(flag)  # fmt: skip
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
@@ -170,6 +182,18 @@ def test_report_opens_in_a_real_browser(quick_run):
         assert len(widths) == len(SHOWN) and all(w > 0 for w in widths), widths
         n_tables = browser.execute_script("return document.querySelectorAll('table').length")
         assert n_tables >= 8
+        # at 1000 px the page does not scroll sideways: every table fits
+        scroll, client = browser.execute_script(
+            "const d = document.documentElement; return [d.scrollWidth, d.clientWidth]"
+        )
+        assert scroll <= client, (scroll, client)
+        wide = browser.execute_script(
+            "const w = document.body.clientWidth; return Array.from(document.querySelectorAll("
+            "'table')).filter(t => t.getBoundingClientRect().width > w).length"
+        )
+        assert wide == 0
+        first = browser.execute_script("return document.querySelector('h2').innerText")
+        assert first.startswith("Scorecard:")
         text = browser.execute_script("return document.body.innerText")
         assert "table3_handling_accuracy" in text and "96.4" in text
         errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]

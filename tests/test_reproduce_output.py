@@ -73,8 +73,9 @@ def reproduction():
         for k, scenario in enumerate(SCENARIOS):
             spikes = PID_SPIKES if controller == "pid" else ()
             runs[(label, scenario)] = synthetic_run(controller, scenario, k, spikes)
+    params = {"box_mass_kg": 5.0, "vibration": False}
     outcomes = [TrialOutcome(k, c, True, k != 3 or c == "composite", 1e-4 * (k + 1), 0.01, "",
-                             {}) for k in range(10) for c in ("composite", "pid")]  # fmt: skip
+                             params) for k in range(10) for c in ("composite", "pid")]  # fmt: skip
     cells = ((BASELINE, 0, 0.81), ("noise x10", 7, 1.2))
     stress = [StressOutcome(v, v.lower(), cell, True, n, peak, 1e-4, 2e-3, "")
               for v in ("composite", "PID") for cell, n, peak in cells]  # fmt: skip
@@ -141,7 +142,7 @@ def test_the_report_opens_with_the_scorecard_and_metrics_json_holds_it(reproduct
     first_section = html.index("<h2>")
     assert html[first_section:].startswith("<h2>Scorecard:")
     assert html.index("Scorecard") < html.index("E1:")
-    assert 'class="met"' in html and "not comparable" in html
+    assert re.search(r'<td class="text met">met</td>', html) and "not comparable" in html
     assert str(PAPER["e2_mean_rad"]).rstrip("0") in html  # 0.0620
     card = json.loads(paths["metrics.json"].read_text())["scorecard"]
     assert [c["status"] for c in card] == [s.status for s in reproduction.scores]

@@ -172,7 +172,7 @@ def test_one_cell_end_to_end_on_the_engine(tmp_path, mid_carry):
     assert out.figures["e5_stress"].axes[0].texts[-1].get_text() == "failed"
 
 
-def test_the_terminal_table_fits_80_columns_and_repeats_controller_and_cell(mid_carry):
+def test_the_terminal_summary_fits_80_columns_one_row_per_variant(mid_carry):
     import io
 
     from rich.console import Console
@@ -187,8 +187,9 @@ def test_the_terminal_table_fits_80_columns_and_repeats_controller_and_cell(mid_
     print_reproduction(Console(file=buffer, width=80), rep)
     lines = buffer.getvalue().splitlines()
     assert max(len(line) for line in lines) <= 80
-    parts = [line for line in lines if "e5_stress (" in line]
-    assert len(parts) == 2
-    headers = [line for line in lines if "|a|>a_max" in line or "e max [rad]" in line]
-    assert all(line.split()[:2] == ["controller", "cell"] for line in headers)
-    assert sum("shock 5 m/s^2 50 ms" in line for line in lines) == 2 * len(E5_VARIANTS)
+    header = next(line for line in lines if "cells > a_max" in line)
+    assert header.split()[:2] == ["controller", "cells"] and "(1/" not in buffer.getvalue()
+    n_cells = len(e5_cells(mid_carry))
+    for label in E5_VARIANTS:  # every cell over a_max, none completed, worst 10.3 a_max
+        row = next(line for line in lines if line.strip().startswith(label + "  "))
+        assert row.split()[-4:] == [str(n_cells), str(n_cells), "0", "10.3"], row

@@ -1,10 +1,11 @@
-"""Experiments: the paper's E1-E4 and ablation; sweeps; the trial engine both run on."""
+"""Experiments: the paper's E1-E5, ablation and scorecard; sweeps; the trial engine they run on."""
 
 from dualarm.experiments.ablation import ABLATION
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trial, run_trials
 from dualarm.experiments.handling import TrialOutcome, count_outcomes, make_trials
-from dualarm.experiments.paper import PAPER, ExperimentOutput
+from dualarm.experiments.paper import PAPER, TARGETS, ExperimentOutput, Target
 from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
+from dualarm.experiments.scorecard import Score, scorecard
 from dualarm.experiments.spec import Sweep
 from dualarm.experiments.store import TrialRecord, TrialStore, load_results
 from dualarm.experiments.sweep import SweepSummary, run_sweep
@@ -12,11 +13,14 @@ from dualarm.experiments.sweep import SweepSummary, run_sweep
 __all__ = [
     "ABLATION",
     "PAPER",
+    "TARGETS",
     "Backend",
     "ExperimentOutput",
     "Reproduction",
+    "Score",
     "Sweep",
     "SweepSummary",
+    "Target",
     "Trial",
     "TrialOptions",
     "TrialOutcome",
@@ -30,4 +34,5 @@ __all__ = [
     "run_sweep",
     "run_trial",
     "run_trials",
+    "scorecard",
 ]

@@ -112,8 +112,8 @@ executed acceleration of every joint at every physics substep (``accel_limit_vio
 mismatch is ``lr_accel_mismatch_rms`` (RMS of the left/right acceleration difference over
 a_max). E4's success is the share of its randomised trials placed within 5 mm and 1 deg; the
 paper's figure beside it is its recall (the same rate). The paper's tracking errors (E2, E3)
-are hardware figures and are not comparable with simulated ones: 0.062 rad at the shoulder is
-about 70 mm at the flange.
+are hardware figures and are not comparable with simulated ones: 0.062 rad at one shoulder
+joint (S or L) moves the tool 40-50 mm in this task's poses.
 """
 
 

@@ -38,7 +38,7 @@ SCORECARD_NOTES = (
     "Every target is the composite method's, seed 0; tracking errors and acceleration "
     "violations over all joints, violations at every physics substep.",
     "The paper's figures are from hardware and are not comparable with simulated errors: "
-    "0.062 rad at the shoulder is about 70 mm at the flange.",
+    "its 0.062 rad, at one shoulder joint, moves the tool 40-50 mm in this task's poses.",
     'A target whose run or trial is missing or failed is "not run", and counts as missed.',
 )
 """What the scorecard's numbers mean (shown with it)."""
