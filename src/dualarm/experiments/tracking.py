@@ -69,10 +69,8 @@ def _accel_figure(runs: Mapping[str, SimResult], title: str) -> Figure:
     for ax, side, letter in zip(axes, ("left", "right"), ("a", "b")):
         for k, (label, res) in enumerate(runs.items()):
             j = _joint(res, side, LOWER)
-            colour, (marker, marker_colour) = (
-                _COLOURS[k % len(_COLOURS)],
-                _MARKERS[k % len(_MARKERS)],
-            )
+            colour = _COLOURS[k % len(_COLOURS)]
+            marker, marker_colour = _MARKERS[k % len(_MARKERS)]
             ax.plot(res.t, res.a[:, j], color=colour, lw=0.8 if k == 0 else 0.9, label=label)
             over = over_a_max(res, j)
             ax.plot(res.t[over], res.a[over, j], ls="none", marker=marker, ms=6, mew=1.2,

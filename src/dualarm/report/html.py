@@ -27,8 +27,8 @@ _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; padding: 0 1em; max-width: 1100px;
        color: #222; }
 h1 { font-size: 1.6em; } h2 { border-bottom: 1px solid #ccc; padding-bottom: .2em; }
-table { border-collapse: collapse; margin: .8em 0; font-size: .85em; }
-th, td { border: 1px solid #ccc; padding: .25em .6em; text-align: right; }
+table { border-collapse: collapse; margin: .8em 0; font-size: .8em; }
+th, td { border: 1px solid #ccc; padding: .2em .4em; text-align: right; }
 th { background: #f3f3f3; vertical-align: bottom; } td.text, th.text { text-align: left; }
 td.met { color: #1a7f37; font-weight: 600; } td.missed, td.not-run { color: #c0392b;
 font-weight: 600; }
