@@ -10,7 +10,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from dualarm.cli._output import console, fail, print_frame, print_rows, stage_bars
+from dualarm.cli._output import console, fail, num, print_frame, print_rows, stage_bars
 from dualarm.errors import DualArmError
 from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
 from dualarm.experiments.scorecard import SCORECARD_NOTES
@@ -117,4 +117,4 @@ def reproduce(
         terminal.print(f"{stage}: {ran.n_run} run, {ran.n_skipped} already finished",
                        highlight=False)  # fmt: skip
     terminal.print(f"wrote {paths['report.html']} and {len(paths) - 1} more files "
-                   f"in {rep.wall_time_s:.0f} s", highlight=False)  # fmt: skip
+                   f"in {num(rep.wall_time_s)} s", highlight=False)  # fmt: skip

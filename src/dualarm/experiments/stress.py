@@ -32,6 +32,7 @@ from matplotlib import colormaps
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
+from dualarm._format import num
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import ExperimentOutput
@@ -352,7 +353,7 @@ def _notes(outcomes: Sequence[StressOutcome]) -> list[str]:
         ran = [o for o in mine if math.isfinite(o.peak_ratio)]
         if ran:
             worst = max(ran, key=lambda o: o.peak_ratio)
-            text += f", worst {worst.peak_ratio:.2f} a_max ({worst.cell})"
+            text += f", worst {num(worst.peak_ratio)} a_max ({worst.cell})"
         base = next((o for o in mine if o.cell == BASELINE), None)
         if base is not None and base.violations > 0:
             text += f", {int(base.violations)} samples over with no disturbance"
