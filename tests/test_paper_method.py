@@ -200,8 +200,8 @@ def test_model_adaptation_parameters_have_valid_defaults_and_an_infinite_radius(
 
 # ------------------------------------------------------------------- variants and trials
 def test_the_three_composite_variants():
-    paper, rigid, fixed = (ABLATION[label] for label in COMPOSITE_VARIANTS)
-    assert COMPOSITE_VARIANTS == (PAPER_VARIANT, RIGID_VARIANT, FIXED_VARIANT)
+    rigid, paper, fixed = (ABLATION[label] for label in COMPOSITE_VARIANTS)
+    assert COMPOSITE_VARIANTS == (RIGID_VARIANT, PAPER_VARIANT, FIXED_VARIANT)
     assert (paper.controller, paper.model) == ("composite", "fuzzy")
     assert paper.params["model_adaptation"] is True
     assert (rigid.controller, rigid.model) == ("composite", "nominal")
@@ -219,8 +219,8 @@ def test_the_left_right_coupling_is_on_in_the_papers_variant_only():
 
 def test_trials_carry_their_model_in_the_id():
     trials = dict(ablation_trials(0))
-    scenario = "paper-nominal"
-    paper, rigid, fixed = (trials[(label, scenario)] for label in COMPOSITE_VARIANTS)
+    scenario = "paper-fast-nominal"
+    rigid, paper, fixed = (trials[(label, scenario)] for label in COMPOSITE_VARIANTS)
     assert (paper.model, rigid.model, fixed.model) == ("fuzzy", "nominal", "fuzzy")
     assert len({paper.trial_id, rigid.trial_id, fixed.trial_id}) == 3
     assert len({t.trial_id for t in trials.values()}) == len(trials)

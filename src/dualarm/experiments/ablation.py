@@ -17,7 +17,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm.experiments.engine import Trial
-from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
+from dualarm.experiments.paper import OURS, SCENARIOS, ExperimentOutput
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import Scenario, load_scenario
 
@@ -51,12 +51,13 @@ class Variant(NamedTuple):
 
 PAPER_VARIANT = "composite, fuzzy model (paper)"
 """The paper's method as written: the fuzzy model, adapted online, left/right coupling on."""
-RIGID_VARIANT = "composite, rigid-body model"
+RIGID_VARIANT = OURS
 """The composite on Pinocchio's rigid-body model of the robot (without the box), not adapted."""
 FIXED_VARIANT = "composite, fuzzy model fixed"
 """The composite on the offline-fitted fuzzy model, not adapted online."""
-COMPOSITE_VARIANTS = (PAPER_VARIANT, RIGID_VARIANT, FIXED_VARIANT)
-"""The three composites E1-E3 set side by side (the first is the headline "ours")."""
+COMPOSITE_VARIANTS = (RIGID_VARIANT, PAPER_VARIANT, FIXED_VARIANT)
+"""The three composites E1-E3 set side by side: the headline "ours" first (the method this
+project recommends, :data:`~dualarm.experiments.paper.OURS`), then the paper's as written."""
 
 PAPER_PARAMS: dict[str, Any] = {
     "model_adaptation": True,

@@ -32,6 +32,7 @@ from matplotlib import colormaps
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
+from dualarm._format import num
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.experiments.ablation import (
     ABLATION,
@@ -68,15 +69,20 @@ E5_SCENARIO = "paper-fast-nominal"
 
 E5_VARIANTS: dict[str, Variant] = {
     label: ABLATION[label]
-    for label in (RIGID_VARIANT, PAPER_VARIANT, FIXED_VARIANT, "PID", "computed torque",
-                  "sliding mode alone", "Slotine-Li")  # fmt: skip
+    for label in (
+        RIGID_VARIANT,
+        PAPER_VARIANT,
+        FIXED_VARIANT,
+        "PID",
+        "computed torque",
+        "sliding mode alone",
+        "Slotine-Li",
+    )  # fmt: skip
 }
 """The controller variants of E5, label -> :class:`~dualarm.experiments.ablation.Variant`: the
 three composites and the four baselines of the ablation, with the same labels."""
 
-E5_QUICK_VARIANTS: dict[str, Variant] = {
-    k: v for k, v in E5_VARIANTS.items() if k != FIXED_VARIANT
-}
+E5_QUICK_VARIANTS: dict[str, Variant] = {k: v for k, v in E5_VARIANTS.items() if k != FIXED_VARIANT}
 """The variants of the quick grid: all but the fixed fuzzy model (a fuzzy run costs ~10x)."""
 
 E5_METRICS = (
@@ -363,7 +369,7 @@ def _notes(outcomes: Sequence[StressOutcome]) -> list[str]:
         ran = [o for o in mine if math.isfinite(o.peak_ratio)]
         if ran:
             worst = max(ran, key=lambda o: o.peak_ratio)
-            text += f", worst {worst.peak_ratio:.2f} a_max ({worst.cell})"
+            text += f", worst {num(worst.peak_ratio)} a_max ({worst.cell})"
         base = next((o for o in mine if o.cell == BASELINE), None)
         if base is not None and base.violations > 0:
             text += f", {int(base.violations)} samples over with no disturbance"
