@@ -23,7 +23,10 @@ from dualarm.experiments import (
     load_results,
     run_sweep,
 )
+from dualarm.experiments.engine import Backend, Trial, TrialOptions, open_store, run_trials
+from dualarm.sim.result import TIMESERIES_FILE, SimResult
 from dualarm.tasks import SCENARIO_DIR
+from dualarm.tasks.scenario import load_scenario
 
 # A ~1 s trial (about 0.3 s of CPU): one 1 s lift of 0.1 m, 0.1 s rests, 0.1 s settle.
 PICK = [0.85, 0.0, 0.8, 0.0, 0.0, 0.0]
@@ -335,3 +338,27 @@ def test_example_sweep_file_is_valid():
     example = Path(__file__).resolve().parents[1] / "examples" / "sweeps" / "vibration-grid.toml"
     sweep = Sweep.from_toml(example)
     assert sweep.name == "vibration-grid" and len(sweep.trials()) == 2 * 4 * 3 * 2
+
+
+def test_a_trial_run_metrics_only_runs_again_when_its_time_series_are_wanted(tmp_path):
+    """E5 stores metrics only; a stage that needs the same trial's time series reruns it."""
+    scn = load_scenario("paper-vibration").with_overrides(SHORT)
+    trial = Trial.for_scenario("pid", 0, scn, dict(SHORT), "paper-vibration")
+    scenarios = {"paper-vibration": load_scenario("paper-vibration")}
+    local = Backend("local", workers=1)
+    with open_store(tmp_path) as (store, _):
+        first = run_trials(store, [trial], scenarios, local, TrialOptions(timeseries=False))
+        folder = store.path(trial.trial_id)
+        assert first.n_run == 1 and not (folder / TIMESERIES_FILE).exists()
+        metrics = store.metrics(trial.trial_id)
+        # metrics only again: nothing to do
+        again = run_trials(store, [trial], scenarios, local, TrialOptions(timeseries=False))
+        assert (again.n_run, again.n_skipped) == (0, 1)
+        wanted = run_trials(store, [trial], scenarios, local, TrialOptions())
+        assert (wanted.n_run, wanted.n_skipped) == (1, 0)
+        assert (folder / TIMESERIES_FILE).is_file() and store.record(trial.trial_id).status == "ok"
+        res = SimResult.read(folder)
+        assert res.metrics["tracking_error_max_rad"] == metrics["tracking_error_max_rad"]
+        done = run_trials(store, [trial], scenarios, local, TrialOptions())
+        assert (done.n_run, done.n_skipped) == (0, 1)
+        assert sorted(p.name for p in store.trials_dir.iterdir()) == [trial.trial_id]

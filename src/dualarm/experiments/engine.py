@@ -28,6 +28,7 @@ from typing import Any
 from dualarm.errors import ConfigError
 from dualarm.experiments.store import TrialRecord, TrialStore
 from dualarm.run import MODELS, simulate
+from dualarm.sim.result import TIMESERIES_FILE
 from dualarm.tasks.scenario import Scenario
 
 __all__ = [
@@ -260,7 +261,7 @@ def run_trial(
     opts = options or TrialOptions()
     store = TrialStore(Path(out_dir))
     existing = store.record(trial.trial_id)
-    if existing is not None and not (opts.retry_failed and existing.status == "error"):
+    if existing is not None and not _needs_run(store, trial, opts):
         return existing
     common: dict[str, Any] = {
         "trial_id": trial.trial_id,
@@ -303,6 +304,19 @@ def run_trial(
     return record
 
 
+def _needs_run(store: TrialStore, trial: Trial, opts: TrialOptions) -> bool:
+    """Whether ``trial`` must run (unfinished, failed with ``retry_failed``, or no time series).
+
+    A trial another stage ran metrics-only runs again when these options want its time series.
+    """
+    rec = store.record(trial.trial_id)
+    if rec is None:
+        return True
+    if rec.status == "error":
+        return opts.retry_failed
+    return opts.timeseries and not (store.path(trial.trial_id) / TIMESERIES_FILE).is_file()
+
+
 def run_trials(
     store: TrialStore,
     trials: Sequence[Trial],
@@ -314,7 +328,8 @@ def run_trials(
     """Run the unfinished trials into ``store``; hold its lock (:func:`open_store`) meanwhile.
 
     Finished trials (status ok or error) are skipped; ``options.retry_failed`` also reruns
-    the trials whose status is "error".
+    the trials whose status is "error", and a trial finished without its time series (run
+    metrics-only by another stage) runs again when ``options.timeseries`` asks for them.
 
     Args:
         store: the store the workers write into.
@@ -336,8 +351,7 @@ def run_trials(
         raise ConfigError(f"no base scenario given for {', '.join(map(repr, missing))}")
     pending = []
     for trial in trials:
-        rec = store.record(trial.trial_id)
-        if rec is None or (opts.retry_failed and rec.status == "error"):
+        if _needs_run(store, trial, opts):
             pending.append(trial)
     total = len(trials)
     done = total - len(pending)

@@ -44,9 +44,10 @@ from typing import TYPE_CHECKING, Any, Literal
 import pandas as pd
 
 from dualarm.errors import ConfigError
+from dualarm.sim.result import TIMESERIES_FILE
 
 if TYPE_CHECKING:
-    from dualarm.sim.result import SimResult
+    from dualarm.sim.result import TIMESERIES_FILE, SimResult
 
 __all__ = [
     "TRIALS_DIR",
@@ -279,7 +280,8 @@ class TrialStore:
                 _write_synced(tmp / METRICS_FILE, _metrics_json(result.metrics))
             _write_synced(tmp / TRIAL_FILE, record.to_json())
             _fsync_dir(tmp)
-            won = self._install(tmp, final, replace_error)
+            won = self._install(tmp, final, replace_error, adds_timeseries=result is not None
+                                and timeseries)  # fmt: skip
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
@@ -288,11 +290,22 @@ class TrialStore:
         _fsync_dir(self.trials_dir)
         return won
 
-    def _install(self, tmp: Path, final: Path, replace_error: bool) -> bool:
-        """Rename ``tmp`` to ``final``; False when ``final`` is (or becomes) taken."""
+    def _install(
+        self, tmp: Path, final: Path, replace_error: bool, adds_timeseries: bool = False
+    ) -> bool:
+        """Rename ``tmp`` to ``final``; False when ``final`` is (or becomes) taken.
+
+        A finished ``final`` is replaced only by a retry of an error (``replace_error``) or by
+        the same ok trial with the time series ``final`` lacks (``adds_timeseries``: it was
+        run metrics-only by another stage).
+        """
         if final.exists():
             existing = self.record(final.name) if (final / TRIAL_FILE).is_file() else None
-            if existing is not None and not (replace_error and existing.status == "error"):
+            status = None if existing is None else existing.status
+            replaceable = (replace_error and status == "error") or (
+                adds_timeseries and status == "ok" and not (final / TIMESERIES_FILE).is_file()
+            )
+            if existing is not None and not replaceable:
                 return False
             trash = self.trials_dir / f"{_TRASH_PREFIX}{final.name}-{secrets.token_hex(4)}"
             try:
