@@ -86,12 +86,22 @@ def _e1(exp: ExperimentOutput) -> list[BriefTable]:
     return [BriefTable(exp.name, _columns(frame, cols))]
 
 
+_TRACKING_NAMES = {
+    "tracking_error_mean_rad": "e mean [rad]",
+    "tracking_error_max_rad": "e max [rad]",
+}
+
+
 def _tracking(prefix: str) -> Callable[[ExperimentOutput], list[BriefTable]]:
     def brief(exp: ExperimentOutput) -> list[BriefTable]:
         frame = _table(exp, prefix)
-        if frame is None:
+        if frame is None or "measure" not in frame:
             return _first(exp)
-        return [BriefTable(exp.name, frame.iloc[:, :MAX_COLUMNS])]
+        # one row per source (paper, target, each run), the measures as columns: the run
+        # labels are long, so they go down the side, not across
+        side = frame.set_index("measure").T.rename(columns=_TRACKING_NAMES)
+        side = side.rename_axis("run").reset_index()
+        return [BriefTable(exp.name, side.iloc[:, :MAX_COLUMNS])]
 
     return brief
 
