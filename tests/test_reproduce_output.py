@@ -154,6 +154,9 @@ def test_the_report_opens_with_the_scorecard_and_metrics_json_holds_it(reproduct
     cells = re.findall(r"<td[^>]*>([^<]*)</td>", html)
     assert "1.23e+04" not in cells and not any(ZEROS.fullmatch(c) for c in cells)
     assert "12.3" in cells and "4.57e-05" in cells  # the task metrics of the ablation
+    ablation_csv = pd.read_csv(tmp_path / "tables" / "ablation.csv", dtype=str)
+    counts = ablation_csv["accel_limit_violations"].tolist()
+    assert counts and all(c.isdigit() for c in counts), counts  # whole numbers, no "58.0"
 
 
 def test_table2_samples_the_papers_times_scaled_to_the_run(reproduction):

@@ -107,7 +107,8 @@ def ablation(results: dict[tuple[str, str], SimResult]) -> ExperimentOutput:
     for (label, scenario), res in results.items():
         rows.append({"variant": label, "scenario": scenario,
                      **{k: res.metrics[k] for k in keys}})  # fmt: skip
-    table = pd.DataFrame(rows)
+    # a count stays a whole number in the CSV and the report (metrics are stored as floats)
+    table = pd.DataFrame(rows).astype({"accel_limit_violations": "Int64"})
     out.tables["ablation"] = table
     fig = Figure(figsize=(13, 8))
     axes = fig.subplots(2, 2)
