@@ -75,13 +75,14 @@ def test_governor_bounds_the_predicted_executed_acceleration():
     quiet = gov.apply(np.zeros(3), np.array([0.1, 0.1, 0.1]))
     assert not quiet.any_limited and np.all(quiet.a == 0.0)
     # a reserve lowers the bound by that much, never below 0
-    reserved = gov.apply(a, offset, reserve=np.array([2.0, 1.0, 0.5]))
-    np.testing.assert_allclose(reserved.a + offset, [0.0, 1.5, -5.5])
+    reserved = AccelerationGovernor(a_max, "clip", np.array([0.5, 0.25, 0.0]), [2.0, 1.0, 0.5])
+    np.testing.assert_allclose(reserved.a_max, [0.0, 2.0, 5.5])
+    np.testing.assert_allclose(reserved.apply(a, offset).a + offset, [0.0, 1.5, -5.5])
 
 
 def test_governor_scale_mode_keeps_the_direction_within_the_reserved_bound():
-    gov = AccelerationGovernor(np.array([2.0, 4.0]), "scale")
-    out = gov.apply(np.array([3.0, 3.0]), reserve=np.array([0.0, 1.0]))
+    gov = AccelerationGovernor(np.array([2.0, 4.0]), "scale", reserve=np.array([0.0, 1.0]))
+    out = gov.apply(np.array([3.0, 3.0]))
     np.testing.assert_allclose(out.a, [2.0, 2.0])  # joint 0 binds: factor 2/3
     assert out.limited.all()
 
@@ -90,6 +91,12 @@ def test_governor_scale_mode_keeps_the_direction_within_the_reserved_bound():
 def test_governor_rejects_a_margin_outside_0_1(margin):
     with pytest.raises(ConfigError, match=r"governor margin must be in \[0, 1\) per joint"):
         AccelerationGovernor(np.ones(2), "clip", margin)
+
+
+@pytest.mark.parametrize("reserve", [-0.5, float("nan")])
+def test_governor_rejects_a_negative_reserve(reserve):
+    with pytest.raises(ConfigError, match=r"governor reserve must be >= 0 \[rad/s\^2\]"):
+        AccelerationGovernor(np.ones(2), "clip", 0.0, reserve)
 
 
 def test_the_constant_basis_integrates_a_constant_sliding_variable():

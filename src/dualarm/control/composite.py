@@ -211,6 +211,10 @@ class Composite(SlidingMode):
             bias=params.compensator_bias,
         )
         self.use_compensation = bool(params.compensation)
+        bandwidth = per_joint(params.observer_bandwidth, "observer_bandwidth", nv, allow_zero=True)
+        observed = params.governor != "off" and bool(np.any(bandwidth > 0))
+        # the reserve is for the observer's noise: without an observer there is none to keep
+        reserve = per_joint(params.governor_reserve, "governor_reserve", nv, allow_zero=True)
         self.governor = (
             None
             if params.governor == "off"
@@ -218,18 +222,14 @@ class Composite(SlidingMode):
                 robot.limits.a_max,
                 params.governor,
                 per_joint(params.governor_margin, "governor_margin", nv, allow_zero=True),
+                reserve if observed else 0.0,
             )
         )
-        bandwidth = per_joint(params.observer_bandwidth, "observer_bandwidth", nv, allow_zero=True)
-        self.observer = (
-            AccelerationObserver(nv, bandwidth, dt)
-            if self.governor is not None and np.any(bandwidth > 0)
-            else None
-        )
+        self.observer = AccelerationObserver(nv, bandwidth, dt) if observed else None
         self._prediction_weight = float(params.prediction_weight_s)
-        reserve = per_joint(params.governor_reserve, "governor_reserve", nv, allow_zero=True)
-        self._reserve = reserve if np.any(reserve > 0) else None
-        self._unobserved = None if self.observer is None else ~self.observer.observed
+        # joints without an observer keep the plain bound (their offset is 0); None: all observed
+        unobserved = None if self.observer is None else ~self.observer.observed
+        self._unobserved = unobserved if unobserved is not None and unobserved.any() else None
         self._prediction_error_gain = self._prediction_weight * (
             np.zeros(nv) if self.observer is None else self.observer.observed.astype(float)
         )
@@ -323,7 +323,7 @@ class Composite(SlidingMode):
         if observer is not None:
             observer.commanded(a_cmd)
         tau, info = self._limited(self._torque(q, v, a_cmd), s, limited)
-        s = self._learning_signal(s, a_gov - a_ref + k_sw[1], any_limited, theta_hat)
+        s = self._learning_signal(s, a_gov, a_ref, k_sw[1], any_limited, theta_hat)
         saturated = info.saturated
         if self._all_adapt or (self._hedge and not np.count_nonzero(saturated)):
             active = None  # the common case: every joint adapts
@@ -334,16 +334,18 @@ class Composite(SlidingMode):
             self.model_adaptation.step(q, v, a_gov - theta_hat, s, active)
         return tau, info
 
-    def _learning_signal(
+    def _learning_signal(  # noqa: PLR0913 - the step's terms the hedge and the clip need
         self,
         s: NDArray[np.float64],
-        xi_rate: NDArray[np.float64],
+        a_gov: NDArray[np.float64],
+        a_ref: NDArray[np.float64],
+        k_sw_hedged: NDArray[np.float64],
         any_limited: bool,
         theta_hat: NDArray[np.float64],
     ) -> NDArray[np.float64]:
         """What the adaptation learns from: s hedged, clipped, plus the prediction error.
 
-        ``xi_rate`` is ``a_gov - a_ref + K sw(s - xi)`` (a fresh array, consumed).
+        ``k_sw_hedged`` is ``K sw(s - xi)``; the hedge's rate is formed only when it is active.
         """
         # the adaptation, on s hedged where the governor acted and clipped to the layer
         if self._hedge and (any_limited or self._xi_is_active()):
@@ -351,6 +353,8 @@ class Composite(SlidingMode):
             # s~' = -K sw(s~) + theta~; with s' = -K sw(s) + (a_gov - a_nom) + theta~:
             # xi' = (a_gov - a_nom) - K (sw(s) - sw(s - xi)) = a_gov - a_ref + K sw(s - xi),
             # as a_nom = a_ref - K sw(s)
+            xi_rate = a_gov - a_ref
+            xi_rate += k_sw_hedged
             xi_rate *= self._dt_rows  # an array: numpy's scalar operands cost more per call
             xi = self._xi_rows[1]
             xi += xi_rate
@@ -380,11 +384,11 @@ class Composite(SlidingMode):
         if observer is None:
             return governor.apply(a_nom)
         # the executed acceleration predicted beyond a_gov: delta_hat - theta
-        offset = observer.estimate(v)
-        if theta_hat is not None:
-            offset = offset - theta_hat
-        offset[self._unobserved] = 0.0  # joints without an observer: the plain bound
-        return governor.apply(a_nom, offset, self._reserve)
+        delta_hat = observer.estimate(v)
+        offset = delta_hat - theta_hat if theta_hat is not None else delta_hat.copy()
+        if self._unobserved is not None:
+            offset[self._unobserved] = 0.0  # joints without an observer: the plain bound
+        return governor.apply(a_nom, offset)
 
     def _adapting(
         self, accel_limited: NDArray[np.bool_], saturated: NDArray[np.bool_]

@@ -43,13 +43,17 @@ class GovernedAcceleration(NamedTuple):
 
 
 class AccelerationGovernor:
-    """Limit an acceleration vector to +-a_max.
+    """Limit an acceleration vector to +-bound, ``bound = max((1 - margin) a_max - reserve, 0)``.
 
     Args:
         a_max: per-joint limit [rad/s^2], > 0.
         mode: "clip" (each joint on its own) or "scale" (one factor for all joints).
-        margin: fraction of a_max kept free, in [0, 1), one or per joint: the bound is
-            ``(1 - margin) a_max``.
+        margin: fraction of a_max kept free, in [0, 1), one or per joint.
+        reserve: what is kept free besides [rad/s^2], >= 0, one or per joint (for the noise of
+            an ``offset``'s prediction).
+
+    Attributes:
+        a_max: the bound [rad/s^2] (the limit with the margin and the reserve taken off).
     """
 
     def __init__(
@@ -57,6 +61,7 @@ class AccelerationGovernor:
         a_max: NDArray[np.float64],
         mode: str = "clip",
         margin: float | NDArray[np.float64] = 0.0,
+        reserve: float | NDArray[np.float64] = 0.0,
     ) -> None:
         if mode not in GOVERNOR_MODES:
             raise ConfigError(
@@ -65,36 +70,38 @@ class AccelerationGovernor:
         m = np.broadcast_to(np.asarray(margin, dtype=float), np.shape(a_max))
         if not (np.all(np.isfinite(m)) and np.all(m >= 0.0) and np.all(m < 1.0)):
             raise ConfigError(f"governor margin must be in [0, 1) per joint, got {m.tolist()}")
+        r = np.broadcast_to(np.asarray(reserve, dtype=float), np.shape(a_max))
+        if not (np.all(np.isfinite(r)) and np.all(r >= 0.0)):
+            raise ConfigError(f"governor reserve must be >= 0 [rad/s^2], got {r.tolist()}")
         self.margin = m.copy()
-        self.a_max = np.asarray(a_max, dtype=float) * (1.0 - self.margin)
+        self.reserve = r.copy()
+        self.a_max = np.maximum(np.asarray(a_max, dtype=float) * (1.0 - self.margin) - r, 0.0)
+        self._neg_a_max = -self.a_max
+        self._a_max_positive = self.a_max > 0.0
         self.mode = mode
 
     def apply(
-        self,
-        a: NDArray[np.float64],
-        offset: NDArray[np.float64] | None = None,
-        reserve: NDArray[np.float64] | None = None,
+        self, a: NDArray[np.float64], offset: NDArray[np.float64] | None = None
     ) -> GovernedAcceleration:
         """``(a_limited, limited, any_limited)`` for the accelerations ``a`` [rad/s^2].
 
         With ``offset`` [rad/s^2] (the executed acceleration predicted beyond ``a``), the
-        bound applies to ``a + offset``: the result keeps ``|a_limited + offset|`` within the
-        bound. ``reserve`` [rad/s^2], >= 0 per joint, lowers the bound further, to
-        ``max((1 - margin) a_max - reserve, 0)``.
+        bound applies to ``a + offset``: the result keeps ``|a_limited + offset|`` within it.
         """
         if offset is not None:
-            governed = self.apply(a + offset, reserve=reserve)
+            governed = self.apply(a + offset)
             if not governed.any_limited:
                 return GovernedAcceleration(a, governed.limited, False)
             return GovernedAcceleration(governed.a - offset, governed.limited, True)
-        bound = self.a_max if reserve is None else np.maximum(self.a_max - reserve, 0.0)
         if self.mode == "clip":
-            clipped = np.minimum(np.maximum(a, -bound), bound)
+            clipped = np.minimum(np.maximum(a, self._neg_a_max), self.a_max)
             limited = clipped != a
             return GovernedAcceleration(clipped, limited, bool(np.count_nonzero(limited)))
         magnitude = np.abs(a)
-        limited = magnitude > bound
+        limited = magnitude > self.a_max
         if not np.count_nonzero(limited):
             return GovernedAcceleration(a, limited, False)
-        ratio = np.divide(magnitude, bound, out=np.full_like(magnitude, np.inf), where=bound > 0)
+        ratio = np.divide(
+            magnitude, self.a_max, out=np.full_like(magnitude, np.inf), where=self._a_max_positive
+        )
         return GovernedAcceleration(a / ratio.max(), np.ones_like(limited), True)
