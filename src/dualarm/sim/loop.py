@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from dualarm.control.base import Controller
 from dualarm.errors import ConfigError, HookError
-from dualarm.planning.base import TrajectoryBase
+from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.sim.config import SafetySection
 from dualarm.sim.hooks import RUN, SETTLE, Hook, ProgressHook, Step
 from dualarm.sim.plant import Plant
@@ -128,11 +128,13 @@ class Episode:
             raise ConfigError(f"duration_s must be > 0 [s], got {duration_s!r}")
         # the record covers (0, duration]: row k is the end of control period k
         self.n_steps = max(int(round(duration / timing.control_dt_s)), 1)
-        self.t_grid = np.arange(self.n_steps, dtype=np.float64) * np.float64(timing.control_dt_s)
-        self.ref = reference.sample(self.t_grid)
-        # step k is recorded at the end of its period, with the reference at that time
-        self.t_record = self.t_grid + np.float64(timing.control_dt_s)
-        self.ref_record = reference.sample(self.t_record)
+        # one sampling of the reference at every period boundary: step k starts at boundary k
+        # (the controller's reference) and is recorded at boundary k + 1 (the record's)
+        t_all = np.arange(self.n_steps + 1, dtype=np.float64) * np.float64(timing.control_dt_s)
+        ref_all = reference.sample(t_all)
+        self.t_grid, self.t_record = t_all[:-1], t_all[1:]
+        self.ref = TrajectorySample(*(x[:-1] for x in ref_all))
+        self.ref_record = TrajectorySample(*(x[1:] for x in ref_all))
         self._monitor = SafetyMonitor(
             self.safety, plant.robot.limits.a_max, timing.control_dt_s, plant.robot.joint_names
         )
