@@ -93,22 +93,32 @@ def test_the_plant_applies_the_shock_at_every_physics_step(sda10):
     assert gravity[:, 2].min() == pytest.approx(-14.81, abs=1e-3)  # the peak is sampled
 
 
-def test_a_shocked_base_pushes_the_held_box_with_its_peak(task):
-    """Held still through the pulse, the welds carry m (g + a_base(t)): the shock is physical."""
-    shock = Shock.from_section(ShockSection(peak_mps2=5.0, duration_s=0.05, at_s=0.3))
-    plant = held_plant(task, only(shock=shock))
+def _weld_load(task, plant, n_steps, shock=None):
+    """Hold the box still at q0 (computed torque on a model that knows the box) for n_steps
+    control periods; return the record times [s] and the welds' vertical force on the box [N].
+
+    With ``shock``, the model's gravity follows the shocked base (the controller is told).
+    """
     model = controller_model(task, True)
     ctrl = make_controller("computed_torque", task.robot, 1e-3, model=model, omega_n=60.0)
     z = np.zeros(task.robot.nv)
     times, fz = [], []
-    for _ in range(400):
-        model.gravity_vector = G - shock.base_acceleration(plant.time_s + 0.5e-3)
+    for _ in range(n_steps):
+        if shock is not None:
+            model.gravity_vector = G - shock.base_acceleration(plant.time_s + 0.5e-3)
         tau = ctrl.compute(plant.time_s, plant.q, plant.v, task.q0, z, z)
         plant.step(tau, 2)
         w = task.after_step(plant, plant.time_s)
         times.append(plant.time_s)
         fz.append(w["wrench_left"][2] + w["wrench_right"][2])
-    t, f = np.array(times), np.array(fz)
+    return np.array(times), np.array(fz)
+
+
+def test_a_shocked_base_pushes_the_held_box_with_its_peak(task):
+    """Held still through the pulse, the welds carry m (g + a_base(t)): the shock is physical."""
+    shock = Shock.from_section(ShockSection(peak_mps2=5.0, duration_s=0.05, at_s=0.3))
+    plant = held_plant(task, only(shock=shock))
+    t, f = _weld_load(task, plant, 400, shock)
     m = task.box.mass_kg
     before = f[(t > 0.2) & (t < 0.3)]
     assert before.mean() == pytest.approx(m * 9.81, rel=0.01)
@@ -173,17 +183,7 @@ def test_the_force_that_holds_the_box_rises_by_half(task):
     """A box held still: after the step the welds carry 1.5 m g (a static check)."""
     payload = PayloadStep.from_section(PayloadStepSection(mass_factor=1.5, at_s=0.5))
     plant = held_plant(task, only(payload=payload))
-    model = controller_model(task, True)  # knows the box as it was before the step
-    ctrl = make_controller("computed_torque", task.robot, 1e-3, model=model, omega_n=60.0)
-    z = np.zeros(task.robot.nv)
-    times, fz = [], []
-    for _ in range(1500):
-        tau = ctrl.compute(plant.time_s, plant.q, plant.v, task.q0, z, z)
-        plant.step(tau, 2)
-        w = task.after_step(plant, plant.time_s)
-        times.append(plant.time_s)
-        fz.append(w["wrench_left"][2] + w["wrench_right"][2])
-    t, f = np.array(times), np.array(fz)
+    t, f = _weld_load(task, plant, 1500)  # the model knows the box as it was before the step
     before = f[(t > 0.3) & (t < 0.5)].mean()
     after = f[(t > 1.2)].mean()
     m = task.box.mass_kg
