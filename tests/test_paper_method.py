@@ -96,9 +96,10 @@ def test_the_adapted_run_stays_within_the_balls_and_tracks(adapted_run):
     assert np.linalg.norm(dev[:nm]) <= params.model_radius_m * (1 + 1e-9)
     assert np.linalg.norm(dev[nm:]) <= params.model_radius_g * (1 + 1e-9)
     assert 0.0 < np.linalg.norm(dev[:nm]) and 0.0 < np.linalg.norm(dev[nm:])  # both adapt
-    # measured 0.045 rad with the box lifted off the table (0.0035 when it was welded to the
-    # grippers from the start): the load transfer at the lift is the hard part for this law
-    assert res.metrics["tracking_error_max_rad"] < 0.1
+    # measured 0.0452 rad with the box lifted off the table (0.0035 when it was welded to the
+    # grippers from the start): the load transfer at the lift is the hard part for this law.
+    # At most 1.5x the measured value, as the headline guards allow
+    assert res.metrics["tracking_error_max_rad"] < 1.5 * 0.0452
 
 
 # ----------------------------------------------------------------- the law in the composite
