@@ -13,7 +13,7 @@ PACKAGE = Path(dualarm.__file__).parent
 # Optional dependencies may be imported where they are used (with an install hint).
 # fcntl is POSIX-only (the sweep store's lock).
 OPTIONAL = ("dask", "distributed", "imageio", "imageio_ffmpeg", "selenium", "optuna", "gymnasium",
-            "rosbags", "ruckig", "mujoco.egl", "fcntl")  # fmt: skip
+            "rosbags", "yaml", "ruckig", "mujoco.egl", "fcntl")  # fmt: skip
 
 
 def _modules():

@@ -8,6 +8,7 @@ from dualarm.dynamics import Dynamics
 from dualarm.errors import (
     ConfigError,
     DualArmError,
+    ExportError,
     InfeasibleTrajectory,
     LimitsError,
     ModelError,
@@ -21,22 +22,28 @@ from dualarm.planning import (
     plan_path,
     plan_synchronized,
 )
+from dualarm.planning.export import ExportOptions, ExportReport, export_trajectory
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot import BUILTIN_ROBOTS, JointLimits, RobotModel, load_robot
 from dualarm.run import simulate
 from dualarm.sim import SimResult
+from dualarm.sim.bag import BagHook
 from dualarm.tasks import Scenario, list_scenarios, load_scenario
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BUILTIN_ROBOTS",
+    "BagHook",
     "CONTROLLERS",
     "BoxPathTrajectory",
     "ConfigError",
     "Controller",
     "DualArmError",
     "Dynamics",
+    "ExportError",
+    "ExportOptions",
+    "ExportReport",
     "InfeasibleTrajectory",
     "JointLimits",
     "LimitsError",
@@ -50,6 +57,7 @@ __all__ = [
     "TrajectorySample",
     "UnreachablePose",
     "__version__",
+    "export_trajectory",
     "list_scenarios",
     "load_robot",
     "load_scenario",

@@ -10,6 +10,7 @@ from __future__ import annotations
 __all__ = [
     "ConfigError",
     "DualArmError",
+    "ExportError",
     "HookError",
     "InfeasibleTrajectory",
     "LimitsError",
@@ -33,6 +34,10 @@ class LimitsError(DualArmError, ValueError):
 
 class InfeasibleTrajectory(DualArmError, ValueError):
     """A requested motion cannot be met within the joint limits."""
+
+
+class ExportError(InfeasibleTrajectory):
+    """A goal to export breaks the target controller's rules or the joint limits."""
 
 
 class UnreachablePose(DualArmError, ValueError):

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 if TYPE_CHECKING:
     # Annotation only: profile.py imports TrajectorySample from here at run time.
     from dualarm.planning.profile import ThreePhaseProfile
+    from dualarm.robot.limits import JointLimits
 
 __all__ = ["Trajectory", "TrajectoryBase", "TrajectorySample"]
 
@@ -80,6 +81,7 @@ class Trajectory(TrajectoryBase):
         accel_scale: fraction of ``a_max`` the plan was allowed to use, in (0, 1].
         q_goal: requested goal position [rad or m], shape (nv,).
         v_goal: requested goal velocity [rad/s or m/s], shape (nv,).
+        limits: the joint limits it was planned under (what an export checks against).
     """
 
     profile: ThreePhaseProfile
@@ -88,6 +90,7 @@ class Trajectory(TrajectoryBase):
     accel_scale: float
     q_goal: NDArray[np.float64]
     v_goal: NDArray[np.float64]
+    limits: JointLimits | None = None
 
     @property
     def duration(self) -> float:

@@ -53,6 +53,7 @@ class PathTrajectory(TrajectoryBase):
         names: joint names, length nv.
         mode: ``"min_accel"`` or ``"fixed_accel"``.
         accel_scale: fraction of ``a_max`` used, in (0, 1].
+        limits: the joint limits it was planned under (what an export checks against).
     """
 
     segments: tuple[Trajectory, ...]
@@ -62,6 +63,7 @@ class PathTrajectory(TrajectoryBase):
     names: tuple[str, ...]
     mode: str
     accel_scale: float
+    limits: JointLimits | None = None
     _stacked: ThreePhaseProfile = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -244,4 +246,5 @@ def plan_path(
         names=limits.names,
         mode=mode,
         accel_scale=scale,
+        limits=limits,
     )

@@ -209,7 +209,13 @@ def plan_synchronized(
     q1.setflags(write=False)
     v1.setflags(write=False)
     return Trajectory(
-        profile=profile, names=limits.names, mode=mode, accel_scale=scale, q_goal=q1, v_goal=v1
+        profile=profile,
+        names=limits.names,
+        mode=mode,
+        accel_scale=scale,
+        q_goal=q1,
+        v_goal=v1,
+        limits=limits,
     )
 
 

@@ -88,6 +88,7 @@ class BoxPathTrajectory(TrajectoryBase):
         total_duration: motion plus dwells [s].
         names: joint names.
         accel_scale: the fraction of a_max the plan may use.
+        limits: the joint limits it was planned under (what an export checks against).
     """
 
     segments: tuple[BoxPathSegment, ...]
@@ -95,6 +96,7 @@ class BoxPathTrajectory(TrajectoryBase):
     total_duration: float
     names: tuple[str, ...]
     accel_scale: float
+    limits: JointLimits | None = None
 
     @property
     def duration(self) -> float:
@@ -254,4 +256,5 @@ def plan_box_path(
         total_duration=t,
         names=tuple(limits.names),
         accel_scale=accel_scale,
+        limits=limits,
     )
