@@ -6,10 +6,12 @@ from typing import Annotated
 
 import numpy as np
 import typer
+from rich.console import Console
 
 from dualarm.cli._output import console, fail, num, print_rows
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.planning import plan_synchronized
+from dualarm.planning.export import ExportReport, export_trajectory
 from dualarm.report.figures import plot_trajectory, save
 from dualarm.robot import RobotModel, load_robot
 
@@ -32,7 +34,7 @@ def parse_joint_target(robot: RobotModel, text: str) -> np.ndarray:
     return values
 
 
-def plan(
+def plan(  # noqa: PLR0913 - one CLI option per parameter
     to: Annotated[
         str, typer.Option(help="Goal: a named pose or comma-separated joint values [rad].")
     ],
@@ -44,13 +46,40 @@ def plan(
     accel_scale: Annotated[float, typer.Option(help="Fraction of a_max the plan may use.")] = 0.8,
     duration: Annotated[float | None, typer.Option(help="Duration [s]; default the least.")] = None,
     plot: Annotated[str | None, typer.Option(help="Write a q/v/a plot to this PNG.")] = None,
+    export: Annotated[
+        str | None,
+        typer.Option(
+            help="Write the plan for a robot: .yaml (FollowJointTrajectory goal), "
+            ".mcap (ROS 2 bag) or .csv."
+        ),
+    ] = None,  # fmt: skip
+    robot_format: Annotated[
+        str, typer.Option(help="The export's rule set: motoros2 or jtc.")
+    ] = "motoros2",
+    max_points: Annotated[int, typer.Option(help="The most points in the export.")] = 200,
+    tolerance: Annotated[
+        float, typer.Option(help="Allowed |controller's cubic - plan| per joint [rad].")
+    ] = 1e-4,
+    goal_tolerance: Annotated[
+        float, typer.Option(help="The goal's goal_tolerance position per joint [rad].")
+    ] = 0.01,
+    goal_time_tolerance: Annotated[
+        float, typer.Option(help="The goal's goal_time_tolerance [s].")
+    ] = 0.5,
 ) -> None:
     """Plan a synchronised three-phase move and print its phases per joint."""
+    report = None
     try:
         rob = load_robot(robot)
         q0, q1 = parse_joint_target(rob, start), parse_joint_target(rob, to)
         traj = plan_synchronized(q0, q1, rob.limits, mode=mode, duration=duration,
                                  accel_scale=accel_scale)  # fmt: skip
+        if export:
+            report = export_trajectory(
+                traj, export, robot_format=robot_format, max_points=max_points,
+                tolerance_rad=tolerance, goal_tolerance_rad=goal_tolerance,
+                goal_time_tolerance_s=goal_time_tolerance,
+            )  # fmt: skip
     except DualArmError as exc:
         fail(str(exc))
         return
@@ -68,3 +97,18 @@ def plan(
     if plot:
         path = save(plot_trajectory(traj, rob.limits), plot)
         out.print(f"wrote {path}", highlight=False)
+    if report is not None:
+        _print_export(out, report)
+
+
+def _print_export(out: Console, report: ExportReport) -> None:
+    """What the export wrote and checked, in one line each."""
+    opts = report.options
+    out.print(
+        f"wrote {report.path} ({report.format}, {opts.robot_format}): {len(report.points)} "
+        f"points, cubic within {num(float(report.error_bound_rad.max()))} rad of the plan "
+        f"(tolerance {num(opts.tolerance_rad)}); peak |a|/a_max "
+        f"{num(float(report.peak_accel_ratio.max()))}, peak |v|/v_max "
+        f"{num(float(report.peak_velocity_ratio.max()))}",
+        highlight=False,
+    )

@@ -12,6 +12,7 @@ from dualarm._io import atomic_write_bytes
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
+from dualarm.sim.bag import BagHook
 from dualarm.sim.loop import ProgressHook
 from dualarm.tasks import load_scenario, parse_override
 
@@ -33,14 +34,20 @@ def simulate(
     out: Annotated[
         str | None, typer.Option(help="Write timeseries, metrics and scenario here.")
     ] = None,
+    bag: Annotated[
+        str | None,
+        typer.Option(help="Also write the run as a ROS 2 bag (.mcap), in simulated time."),
+    ] = None,
 ) -> None:
     """Simulate one scenario with one controller; print the metrics and write the results."""
     terminal = console()
     try:
         overrides = dict(parse_override(text) for text in (set_ or []))
         scn = load_scenario(scenario, overrides=overrides)
+        bag_hook = BagHook(bag) if bag else None
         with fraction_bar(terminal, f"{scn.name} / {controller}") as update:
-            res = run_simulation(scn, controller, seed=seed, hooks=[ProgressHook(update)])
+            hooks = [ProgressHook(update), *([bag_hook] if bag_hook else [])]
+            res = run_simulation(scn, controller, seed=seed, hooks=hooks)
     except DualArmError as exc:
         fail(str(exc))
         return
@@ -55,3 +62,5 @@ def simulate(
                            (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
         terminal.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}",
                        highlight=False)  # fmt: skip
+    if bag_hook is not None:
+        terminal.print(f"wrote {bag_hook.path}", highlight=False)
