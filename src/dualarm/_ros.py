@@ -241,8 +241,10 @@ class McapBag:
 
     def abort(self) -> None:
         """Drop the partial bag (``path`` is not touched)."""
+        if self._open:
+            self._writer.abort()
+            self._open = False
         shutil.rmtree(self._tmp, ignore_errors=True)
-        self._open = False
 
     def __enter__(self) -> McapBag:
         return self.open()
