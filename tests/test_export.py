@@ -259,8 +259,9 @@ def test_goal_rules(sda10):
     moved[j] += 1e-6
     with pytest.raises(da.ExportError, match="first point must be the start state"):
         check_goal(goal, lim, "motoros2", moved)
-    moving = dataclasses.replace(goal, v=np.where(np.arange(sda10.nv) == j, 0.1, 0.0)[None]
-                                 * np.array([[0.0], [1.0]]))  # fmt: skip
+    v_end = goal.v.copy()
+    v_end[-1, j] = 0.1
+    moving = dataclasses.replace(goal, v=v_end)
     with pytest.raises(da.ExportError, match="final velocity must be zero"):
         check_goal(moving, lim, "jtc", moving.q[0])
     late = dataclasses.replace(goal, t_ns=np.array([5, 500_000_000]))
@@ -292,6 +293,9 @@ def test_export_errors_name_the_problem(tmp_path, sda10, handling_reference):
         da.export_trajectory(dataclasses.replace(traj, limits=None), tmp_path / "p.yaml")
     with pytest.raises(da.ExportError, match="more than max_points = 5 points"):
         da.export_trajectory(handling_reference, tmp_path / "h.yaml", max_points=5)
+    still = da.plan_synchronized(sda10.pose("ready"), sda10.pose("ready"), sda10.limits)
+    with pytest.raises(da.ConfigError, match="a goal needs a duration > 0"):
+        da.export_trajectory(still, tmp_path / "s.yaml")
     moving = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), sda10.limits,
                                   v_goal=np.full(sda10.nv, 0.1))  # fmt: skip
     with pytest.raises(da.ExportError, match="final velocity must be zero"):
@@ -330,3 +334,14 @@ def test_plan_cli_exports(tmp_path):
     result = CliRunner().invoke(app, ["plan", "--to", "ready", "--export", str(out),
                                       "--max-points", "300"])  # fmt: skip
     assert result.exit_code == 2 and "max_points must be in [2, 200]" in result.output
+
+
+def test_a_waypoint_path_with_dwells_exports_within_the_error(tmp_path, sda10):
+    home, ready = sda10.pose("home"), sda10.pose("ready")
+    path = da.plan_path([home, ready, home], sda10.limits, dwell=[0.3, 0.5, 0.2])
+    rep = da.export_trajectory(path, tmp_path / "p.mcap", tolerance_rad=1e-5)
+    pts = rep.points
+    t = np.linspace(0.0, path.duration, int(path.duration / 1e-4) + 1)
+    err = np.abs(CubicHermiteSpline(pts.t_s, pts.q, pts.v)(t) - path.sample(t).q).max(axis=0)
+    assert (err <= rep.error_bound_rad).all() and (rep.error_bound_rad <= 1e-5).all()
+    assert pts.t_s[-1] >= path.duration and (pts.v[-1] == 0.0).all()

@@ -168,6 +168,11 @@ def export_trajectory(
         raise ConfigError(
             f"limits are for joints {list(lim.names)}, the trajectory's are {list(traj.names)}"
         )
+    if not traj.duration > 0.0:
+        raise ConfigError(
+            f"the trajectory lasts {traj.duration} s: a goal needs a duration > 0 (start and "
+            f"goal are the same)"
+        )
     points = resample(traj, lim, opts.max_points, opts.tolerance_rad, opts.check_dt_s)
     start = traj.sample(0.0)
     check_goal(points, lim, opts.robot_format, start.q, start.v)

@@ -278,10 +278,8 @@ def check_goal(
         )
     n = len(points)
     if n < 2 or (rules.point_cap is not None and n > rules.point_cap):
-        raise ExportError(
-            f"a {rules.name} goal must have between 2 and {rules.point_cap or 'any number of'} "
-            f"points; got {n}"
-        )
+        valid = "at least 2" if rules.point_cap is None else f"between 2 and {rules.point_cap}"
+        raise ExportError(f"a {rules.name} goal must have {valid} points; got {n}")
     t_ns = points.t_ns
     if t_ns[0] != 0:
         raise ExportError(f"the first point's time_from_start must be 0, got {t_ns[0]} ns")
