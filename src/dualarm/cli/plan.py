@@ -58,13 +58,13 @@ def plan(  # noqa: PLR0913 - one CLI option per parameter
     ] = "motoros2",
     max_points: Annotated[int, typer.Option(help="The most points in the export.")] = 200,
     tolerance: Annotated[
-        float, typer.Option(help="Allowed |controller's cubic - plan| per joint [rad].")
+        float, typer.Option(help="Allowed |controller's cubic - plan| per joint, in rad.")
     ] = 1e-4,
     goal_tolerance: Annotated[
-        float, typer.Option(help="The goal's goal_tolerance position per joint [rad].")
+        float, typer.Option(help="The goal's goal_tolerance position per joint, in rad.")
     ] = 0.01,
     goal_time_tolerance: Annotated[
-        float, typer.Option(help="The goal's goal_time_tolerance [s].")
+        float, typer.Option(help="The goal's goal_time_tolerance, in s.")
     ] = 0.5,
 ) -> None:
     """Plan a synchronised three-phase move and print its phases per joint."""
