@@ -172,15 +172,37 @@ def test_csv_has_one_row_per_point(tmp_path, sda10):
 
 def test_a_bang_bang_move_needs_three_points(sda10, tmp_path):
     # min_accel rest to rest is +a then -a: two quadratics, each a cubic Hermite exactly; the
-    # middle point is the check-grid time nearest the switch, so the fit is near exact
+    # middle point is put at the acceleration's jump (to the nanosecond), so the fit is exact
     traj = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), sda10.limits)
     rep = da.export_trajectory(traj, tmp_path / "p.yaml")
     assert len(rep.points) == 3
-    assert abs(rep.points.t_s[1] - traj.duration / 2) <= 0.5e-3
+    t1 = traj.switch_times[0].max()
+    assert 0 <= rep.points.t_ns[1] - t1 * 1e9 <= 1.0  # the first nanosecond at or after it
     t = np.linspace(0.0, traj.duration, 20001)
     spline = CubicHermiteSpline(rep.points.t_s, rep.points.q, rep.points.v)
     err = np.abs(spline(t) - traj.sample(t).q).max(axis=0)
-    assert (err <= rep.error_bound_rad).all() and err.max() < 1e-8
+    # what is left is the time resolution: the last point is up to 1 ns after the plan's end
+    # (where it holds the goal), which stretches the second cubic by ~1e-9 s of 0.68 s
+    assert (err <= rep.error_bound_rad).all() and err.max() < 2e-9
+
+
+@pytest.mark.parametrize("mode", ["min_accel", "fixed_accel"])
+def test_plans_near_a_max_export_with_points_at_the_switches(sda10, tmp_path, mode):
+    # a cubic across an acceleration jump from +0.99 a_max to -0.99 a_max overshoots a_max;
+    # with a point at every switch time each cubic fits one constant-acceleration piece
+    lim = sda10.limits
+    traj = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), lim, mode=mode,
+                                accel_scale=0.99)  # fmt: skip
+    rep = da.export_trajectory(traj, tmp_path / "p.csv")
+    assert (rep.peak_accel_ratio <= 1.0).all()
+    t = np.linspace(0.0, traj.duration, 20001)
+    spline = CubicHermiteSpline(rep.points.t_s, rep.points.q, rep.points.v)
+    assert (np.abs(spline(t) - traj.sample(t).q).max(axis=0) <= rep.error_bound_rad).all()
+    # at the limit itself there is no room: a clear error, not a clamp
+    full = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), lim, mode=mode,
+                                accel_scale=1.0)  # fmt: skip
+    with pytest.raises(da.ExportError, match="beyond a_max.*plan at a lower accel_scale"):
+        da.export_trajectory(full, tmp_path / "f.csv")
 
 
 def test_the_handling_path_export_stays_within_the_stated_error(tmp_path, handling_reference):

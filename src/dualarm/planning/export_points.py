@@ -7,13 +7,19 @@ the goal's points from their positions and velocities (:mod:`dualarm.planning.ex
 set of points (ours or hand-made) against the limits and the controller's rules.
 
 How the error is bounded. The trajectory is sampled on a grid of step ``h <= check_dt_s``
-(integer nanoseconds, the goal's time resolution); every point is a grid time. On a segment
+(integer nanoseconds, the goal's time resolution), plus the first nanosecond after each of
+its acceleration jumps (found by bisection), so that a point can sit at a switch of the
+three-phase profile; every point is a grid time. On a segment
 the error ``e(t) = cubic(t) - q(t)`` is measured at the grid times inside it, and between
 them it cannot exceed the largest measured value by more than ``M h^2 / 8``, where
 ``M = max |a_cubic| + max |a_traj|`` bounds ``|e''|`` (the linear-interpolation error bound of
 a C1 function). The check uses ``measured + M h^2 / 8 <= tolerance_rad``, so the stated error
 is a bound, not a sample. (``max |a_traj|`` is taken on the grid; the planners' accelerations
 are piecewise smooth with jumps only, so it is their exact peak up to the grid.)
+
+Limits are compared with a relative allowance of :data:`ROUNDING` (1e-9), for floating-point
+rounding only: a plan that uses a limit fully (``accel_scale = 1``) still fails, as a cubic
+through nanosecond-rounded points cannot stay exactly on it.
 
 Points are chosen greedily: from each point, the farthest grid time the next point can be at
 (found by doubling, then bisection) while the segment passes. The goal starts at t = 0 with
@@ -31,6 +37,7 @@ from numpy.typing import NDArray
 from dualarm.errors import ConfigError, ExportError
 from dualarm.planning.base import TrajectoryBase
 from dualarm.planning.export_cubic import (
+    CubicSegments,
     cubic_position_extrema,
     cubic_segments,
     cubic_velocity_extrema,
@@ -47,6 +54,15 @@ __all__ = [
 
 Array = NDArray[np.float64]
 _NS = 1_000_000_000
+
+ROUNDING = 1e-9
+"""Relative allowance on every limit comparison [-], for floating-point rounding only."""
+
+JUMP_FRACTION = 1e-2
+"""A change of acceleration within one grid cell above this fraction of a_max is a jump."""
+
+MIN_GAP_NS = 1000
+"""No grid time closer than this to a jump time [ns] (1 us)."""
 
 
 @dataclass(frozen=True)
@@ -130,40 +146,122 @@ def check_max_points(max_points: int, robot_format: str) -> int:
     return int(max_points)
 
 
+class _Limits:
+    """The limits as compared, with the rounding allowance :data:`ROUNDING`."""
+
+    def __init__(self, limits: JointLimits) -> None:
+        slack = 1.0 + ROUNDING
+        span = ROUNDING * (limits.q_max - limits.q_min)
+        self.a_max, self.v_max = limits.a_max * slack, limits.v_max * slack
+        self.q_min, self.q_max = limits.q_min - span, limits.q_max + span
+        self.names = limits.names
+
+    def cubic_breaks(self, seg: CubicSegments) -> tuple[int, str] | None:
+        """The first segment whose cubic leaves the limits and why, or None."""
+        low, high = cubic_position_extrema(seg)
+        checks = (
+            ("peak |acceleration|", seg.peak_accel(), self.a_max, "a_max"),
+            ("peak |velocity|", cubic_velocity_extrema(seg), self.v_max, "v_max"),
+            ("lowest position", -low, -self.q_min, "q_min"),
+            ("highest position", high, self.q_max, "q_max"),
+        )
+        for what, value, bound, name in checks:
+            bad = np.argwhere(value > bound)
+            if bad.size:
+                k, j = (int(x) for x in bad[0])
+                sign = -1.0 if name == "q_min" else 1.0
+                return k, (
+                    f"joint {self.names[j]!r}: the cubic's {what} {sign * value[k, j]:.6g} is "
+                    f"beyond {name} = {sign * bound[j]:.6g}"
+                )
+        return None
+
+    def point_breaks(self, q: Array, v: Array) -> str:
+        """Why a point (row of q, v) is outside the limits, or ""."""
+        for what, value, low, high in (
+            ("position", q, self.q_min, self.q_max),
+            ("velocity", v, -self.v_max, self.v_max),
+        ):
+            bad = np.argwhere((value < low) | (value > high))
+            if bad.size:
+                k, j = (int(x) for x in bad[0])
+                return (
+                    f"point {k}, joint {self.names[j]!r}: {what} {value[k, j]:.6g} is outside "
+                    f"[{low[j]:.6g}, {high[j]:.6g}]"
+                )
+        return ""
+
+
+def _jump_times_ns(
+    traj: TrajectoryBase, t_ns: NDArray[np.int64], a: Array, a_max: Array
+) -> NDArray[np.int64]:
+    """The first nanosecond at or after each acceleration jump of the trajectory.
+
+    A grid cell whose acceleration changes by more than :data:`JUMP_FRACTION` of a_max on a
+    joint holds a jump (or a fast change); the time is found by bisection on that joint, to
+    the nanosecond. A point there makes the cubics on both sides fit pieces that are smooth.
+    """
+    rel = np.abs(np.diff(a, axis=0)) / a_max
+    cells, joints = np.nonzero(rel > JUMP_FRACTION)
+    lo, hi = t_ns[cells].copy(), t_ns[cells + 1].copy()
+    a_lo, a_hi = a[cells, joints], a[cells + 1, joints]
+    rows = np.arange(cells.size)
+    while cells.size and (hi - lo > 1).any():
+        mid = (lo + hi) // 2
+        a_mid = traj.sample(mid.astype(np.float64) / _NS).a[rows, joints]
+        left = (np.abs(a_mid - a_lo) <= np.abs(a_mid - a_hi)) & (hi - lo > 1)
+        right = ~left & (hi - lo > 1)
+        lo, hi = np.where(left, mid, lo), np.where(right, mid, hi)
+    return np.unique(hi)
+
+
 class _Grid:
-    """The trajectory sampled on the check grid, and the test of one candidate segment."""
+    """The trajectory sampled on the check grid, and the test of one candidate segment.
+
+    The grid: every ``check_dt_s`` (in whole nanoseconds), plus the time of every
+    acceleration jump (grid times within :data:`MIN_GAP_NS` of a jump are dropped, so no
+    cell is too short for the cubic's coefficients to be computed accurately).
+    """
 
     def __init__(self, traj: TrajectoryBase, limits: JointLimits, check_dt_s: float) -> None:
         end_ns = math.ceil(traj.duration * _NS)
         while end_ns / _NS < traj.duration:  # the last point at or after the end
             end_ns += 1
         n = max(math.ceil(end_ns / (check_dt_s * _NS)), 1) + 1
-        self.t_ns = np.rint(np.linspace(0.0, float(end_ns), n)).astype(np.int64)
-        self.t_ns[-1] = end_ns
-        self.t = self.t_ns.astype(np.float64) / _NS
+        t_ns = np.rint(np.linspace(0.0, float(end_ns), n)).astype(np.int64)
+        t_ns[-1] = end_ns
+        jumps = _jump_times_ns(traj, t_ns, traj.sample(t_ns / _NS).a, limits.a_max)
+        jumps = jumps[(jumps > MIN_GAP_NS) & (jumps < end_ns - MIN_GAP_NS)]
+        if jumps.size:
+            near = np.searchsorted(jumps, t_ns)
+            gap = np.minimum(
+                np.abs(t_ns - jumps[np.clip(near, 0, jumps.size - 1)]),
+                np.abs(t_ns - jumps[np.clip(near - 1, 0, jumps.size - 1)]),
+            )
+            keep = gap >= MIN_GAP_NS
+            keep[[0, -1]] = True
+            t_ns = np.union1d(t_ns[keep], jumps)
+        self.t_ns = t_ns
+        self.t = t_ns.astype(np.float64) / _NS
         sample = traj.sample(self.t)
         self.q, self.v = sample.q, sample.v
         self.abs_a = np.abs(sample.a)
-        self.limits = limits
+        self.limits = _Limits(limits)
 
-    def segment_bound(self, i: int, j: int) -> Array | None:
+    def segment_bound(self, i: int, j: int) -> Array | str:
         """Error bound [rad] per joint of the cubic from grid point i to j.
 
-        None if the cubic leaves the limits (acceleration, velocity or position).
+        If the cubic leaves the limits (acceleration, velocity or position): why, as text.
         """
-        lim = self.limits
         idx = [i, j]
         seg = cubic_segments(self.t[idx], self.q[idx], self.v[idx])
-        peak_a = seg.peak_accel()[0]
-        if (peak_a > lim.a_max).any() or (cubic_velocity_extrema(seg)[0] > lim.v_max).any():
-            return None
-        low, high = cubic_position_extrema(seg)
-        if (low[0] < lim.q_min).any() or (high[0] > lim.q_max).any():
-            return None
+        broken = self.limits.cubic_breaks(seg)
+        if broken is not None:
+            return broken[1]
         q_fit = seg.evaluate(0, self.t[i : j + 1])[0]
         measured = np.abs(q_fit - self.q[i : j + 1]).max(axis=0)
         h = float(np.diff(self.t[i : j + 1]).max())
-        curvature = peak_a + self.abs_a[i : j + 1].max(axis=0)
+        curvature = seg.peak_accel()[0] + self.abs_a[i : j + 1].max(axis=0)
         return measured + curvature * h * h / 8.0
 
 
@@ -185,7 +283,8 @@ def resample(
 
     Raises:
         ExportError: more than ``max_points`` points are needed, or no cubic from some grid
-            time to the next stays within the limits (the message says where and why).
+            time to the next stays within the tolerance and the limits (the message says
+            where and why).
     """
     grid = _Grid(traj, limits, check_dt_s)
     last = len(grid.t) - 1
@@ -219,17 +318,24 @@ def _farthest(grid: _Grid, i: int, tol: float) -> tuple[int, Array]:
 
     def passes(j: int) -> Array | None:
         bound = grid.segment_bound(i, j)
-        return bound if bound is not None and (bound <= tol).all() else None
+        return None if isinstance(bound, str) or (bound > tol).any() else bound
 
     full = passes(last)
     if full is not None:
         return last, full
     good, best = i + 1, passes(i + 1)
     if best is None:
+        why = grid.segment_bound(i, i + 1)
+        if isinstance(why, str):
+            why += (
+                " (a plan that uses a limit fully leaves no room for the controller's cubic: "
+                "plan at a lower accel_scale)"
+            )
+        else:
+            why = f"error bound {why.max():.3g} rad; lower check_dt_s or raise the tolerance"
         raise ExportError(
             f"no cubic from t = {grid.t[i]:.6g} s to the next check time {grid.t[i + 1]:.6g} s "
-            f"stays within tolerance_rad = {tol:g} rad and the limits; lower check_dt_s or "
-            f"raise the tolerance"
+            f"stays within tolerance_rad = {tol:g} rad and the limits: {why}"
         )
     step, bad = 1, last
     while good + step < bad:
@@ -298,8 +404,17 @@ def check_goal(
         raise ExportError(
             f"the final velocity must be zero; joint {names[j]!r} has {points.v[-1][j]:.6g}"
         )
-    _check_points(points, limits)
-    _check_segments(points, limits)
+    lim = _Limits(limits)
+    broken_point = lim.point_breaks(points.q, points.v)
+    if broken_point:
+        raise ExportError(broken_point)
+    broken = lim.cubic_breaks(cubic_segments(points.t_s, points.q, points.v))
+    if broken is not None:
+        k, why = broken
+        raise ExportError(
+            f"segment {k} (points {k} -> {k + 1}, from t = {points.t_s[k]:.6g} s): {why}, "
+            f"where the controller interpolates it"
+        )
 
 
 def _first_differs(what: str, got: Array, want: Array, names: tuple[str, ...]) -> None:
@@ -310,40 +425,3 @@ def _first_differs(what: str, got: Array, want: Array, names: tuple[str, ...]) -
             f"the first point must be the start state exactly; joint {names[j]!r} {what} is "
             f"{got[j]:.9g}, the start is {want[j]:.9g}"
         )
-
-
-def _check_points(points: ExportPoints, limits: JointLimits) -> None:
-    names = limits.names
-    for what, value, low, high in (
-        ("position", points.q, limits.q_min, limits.q_max),
-        ("velocity", points.v, -limits.v_max, limits.v_max),
-    ):
-        bad = np.argwhere((value < low) | (value > high))
-        if bad.size:
-            k, j = (int(x) for x in bad[0])
-            raise ExportError(
-                f"point {k}, joint {names[j]!r}: {what} {value[k, j]:.6g} is outside "
-                f"[{low[j]:.6g}, {high[j]:.6g}]"
-            )
-
-
-def _check_segments(points: ExportPoints, limits: JointLimits) -> None:
-    names = limits.names
-    seg = cubic_segments(points.t_s, points.q, points.v)
-    low, high = cubic_position_extrema(seg)
-    checks = (
-        ("peak |acceleration|", seg.peak_accel(), limits.a_max, "a_max"),
-        ("peak |velocity|", cubic_velocity_extrema(seg), limits.v_max, "v_max"),
-        ("lowest position", -low, -limits.q_min, "q_min"),
-        ("highest position", high, limits.q_max, "q_max"),
-    )
-    for what, value, bound, name in checks:
-        bad = np.argwhere(value > bound)
-        if bad.size:
-            k, j = (int(x) for x in bad[0])
-            sign = -1.0 if name == "q_min" else 1.0
-            raise ExportError(
-                f"segment {k} (points {k} -> {k + 1}, from t = {points.t_s[k]:.6g} s), joint "
-                f"{names[j]!r}: the controller's cubic {what} {sign * value[k, j]:.6g} is "
-                f"beyond {name} = {sign * bound[j]:.6g}"
-            )
