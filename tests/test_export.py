@@ -367,3 +367,11 @@ def test_a_waypoint_path_with_dwells_exports_within_the_error(tmp_path, sda10):
     err = np.abs(CubicHermiteSpline(pts.t_s, pts.q, pts.v)(t) - path.sample(t).q).max(axis=0)
     assert (err <= rep.error_bound_rad).all() and (rep.error_bound_rad <= 1e-5).all()
     assert pts.t_s[-1] >= path.duration and (pts.v[-1] == 0.0).all()
+
+
+def test_export_points_check_their_shapes(sda10):
+    with pytest.raises(da.ConfigError, match=r"q must be finite with shape \(N, nv\) = \(2, 15\)"):
+        ExportPoints(sda10.joint_names, np.array([0, 10]), np.zeros((2, 14)), np.zeros((2, 15)))
+    with pytest.raises(da.ConfigError, match="t_ns must be integer nanoseconds"):
+        ExportPoints(sda10.joint_names, np.array([0.0, 0.5]), np.zeros((2, 15)),
+                     np.zeros((2, 15)))  # fmt: skip

@@ -9,9 +9,9 @@ set of points (ours or hand-made) against the limits and the controller's rules.
 How the error is bounded. The trajectory is sampled on a grid of step ``h <= check_dt_s``
 (integer nanoseconds, the goal's time resolution), plus the first nanosecond after each of
 its acceleration jumps (found by bisection), so that a point can sit at a switch of the
-three-phase profile; every point is a grid time. On a segment
-the error ``e(t) = cubic(t) - q(t)`` is measured at the grid times inside it, and between
-them it cannot exceed the largest measured value by more than ``M h^2 / 8``, where
+three-phase profile; every point is a grid time. On a segment the error
+``e(t) = cubic(t) - q(t)`` is measured at the grid times inside it, and between them it
+cannot exceed the largest measured value by more than ``M h^2 / 8``, where
 ``M = max |a_cubic| + max |a_traj|`` bounds ``|e''|`` (the linear-interpolation error bound of
 a C1 function). The check uses ``measured + M h^2 / 8 <= tolerance_rad``, so the stated error
 is a bound, not a sample. (``max |a_traj|`` is taken on the grid; the planners' accelerations
@@ -49,6 +49,7 @@ __all__ = [
     "ExportPoints",
     "RobotFormat",
     "check_goal",
+    "check_max_points",
     "resample",
 ]
 
@@ -116,6 +117,22 @@ class ExportPoints:
     q: Array
     v: Array
     error_bound_rad: Array | None = None
+
+    def __post_init__(self) -> None:
+        names = tuple(self.names)
+        t_ns = np.asarray(self.t_ns)
+        if t_ns.ndim != 1 or not np.issubdtype(t_ns.dtype, np.integer):
+            raise ConfigError(f"t_ns must be integer nanoseconds of shape (N,), got {t_ns!r}")
+        shape = (t_ns.shape[0], len(names))
+        for key in ("q", "v"):
+            arr = np.asarray(getattr(self, key), dtype=float)
+            if arr.shape != shape or not np.isfinite(arr).all():
+                raise ConfigError(
+                    f"{key} must be finite with shape (N, nv) = {shape}, got shape {arr.shape}"
+                )
+            object.__setattr__(self, key, arr)
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "t_ns", t_ns.astype(np.int64))
 
     @property
     def t_s(self) -> Array:
