@@ -159,3 +159,21 @@ def test_simulate_cli_writes_the_bag(tmp_path):
     with Reader(path) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts["/dualarm/joint_states"] == counts["/dualarm/box_pose"] == 2500
+
+
+def test_bag_of_a_free_tracking_run(tmp_path):
+    # a waypoint path's reference (PathTrajectory) samples as non-contiguous views
+    scn = load_scenario("sda10-free-tracking").with_overrides(
+        {"task.waypoints": ["ready", "home"], "task.segment_duration_s": [1.5],
+         "task.dwell_s": 0.0, "timing.settle_s": 0.1}
+    )  # fmt: skip
+    res = da.simulate(scn, "pid", hooks=[BagHook(tmp_path / "ft.mcap")])
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    with Reader(tmp_path / "ft.mcap") as reader:
+        counts = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        ref = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages()
+               if c.topic == "/dualarm/reference"]  # fmt: skip
+    n = len(res.t)
+    assert counts["/dualarm/tool_pos_left"] == ("geometry_msgs/msg/PointStamped", n)
+    assert set(counts) == {f"/dualarm/{k}" for k in (*BAG_TOPICS, *res.channels)}
+    np.testing.assert_array_equal(np.array([m.points[0].positions for m in ref]), res.q_ref)

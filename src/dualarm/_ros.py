@@ -109,9 +109,9 @@ class RosMessages:
         """
         empty = np.zeros(0)
         return self._point(
-            positions=np.asarray(q, dtype=np.float64),
-            velocities=np.asarray(v, dtype=np.float64),
-            accelerations=empty if a is None else np.asarray(a, dtype=np.float64),
+            positions=np.ascontiguousarray(q, dtype=np.float64),
+            velocities=np.ascontiguousarray(v, dtype=np.float64),
+            accelerations=empty if a is None else np.ascontiguousarray(a, dtype=np.float64),
             effort=empty,
             time_from_start=self.duration(t_ns),
         )
@@ -133,7 +133,7 @@ class RosMessages:
         """``sensor_msgs/JointState``; a field given as None is left empty."""
 
         def arr(x: ArrayLike | None) -> Any:
-            return np.zeros(0) if x is None else np.asarray(x, dtype=np.float64)
+            return np.zeros(0) if x is None else np.ascontiguousarray(x, dtype=np.float64)
 
         return self._joint_state(
             header=self.header(stamp_ns), name=list(names), position=arr(q), velocity=arr(v),
@@ -174,7 +174,7 @@ class RosMessages:
     def float64_array(self, labels: Sequence[str], values: ArrayLike) -> Any:
         """``std_msgs/Float64MultiArray``, one dimension labelled with the column names."""
         multi, layout, dim = self._multi
-        data = np.asarray(values, dtype=np.float64).reshape(-1)
+        data = np.ascontiguousarray(values, dtype=np.float64).reshape(-1)
         label = ",".join(labels)
         return multi(
             layout=layout(dim=[dim(label=label, size=data.size, stride=data.size)], data_offset=0),
