@@ -12,8 +12,8 @@ from __future__ import annotations
 import dataclasses
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-from typing import Any, ClassVar
+from collections.abc import Callable, Mapping
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -27,6 +27,7 @@ __all__ = [
     "Controller",
     "ControllerParams",
     "DynamicsModel",
+    "SearchRange",
     "per_joint",
     "saturate",
     "torque_function",
@@ -133,9 +134,32 @@ def torque_function(model: DynamicsModel) -> TorqueFunction:
     return from_matrices
 
 
+class SearchRange(NamedTuple):
+    """Where a tuner may search one scalar parameter: ``[low, high]``, optionally log-scaled.
+
+    A per-joint parameter searched this way takes one value for every joint.
+
+    Attributes:
+        low: the smallest value, in the parameter's unit.
+        high: the largest value, > low.
+        log: sample on a log scale (needs low > 0).
+    """
+
+    low: float
+    high: float
+    log: bool = False
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerParams:
-    """Base of every controller's parameter dataclass (fields are the valid keywords)."""
+    """Base of every controller's parameter dataclass (fields are the valid keywords).
+
+    ``SEARCH_SPACE`` declares, per tunable parameter, the range a tuner searches
+    (:class:`SearchRange`); ``dualarm tune`` reads it, so a controller's tunable parameters
+    and their ranges live with the controller, not in the tuner.
+    """
+
+    SEARCH_SPACE: ClassVar[Mapping[str, SearchRange]] = {}
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -153,6 +177,31 @@ class ControllerParams:
                 f"{controller!r}; valid: {', '.join(valid)}"
             )
         return cls(**kwargs)
+
+    @classmethod
+    def search_space(cls) -> dict[str, SearchRange]:
+        """The declared search space, checked: known fields, ``low < high``, log needs low > 0.
+
+        Raises:
+            ConfigError: a declared name is not a field, or a range is malformed.
+        """
+        valid = cls.field_names()
+        out = {}
+        for name, spec in cls.SEARCH_SPACE.items():
+            rng = SearchRange(*spec)
+            if name not in valid:
+                raise ConfigError(
+                    f"{cls.__name__}.SEARCH_SPACE names {name!r}, which is not a parameter; "
+                    f"valid: {', '.join(valid)}"
+                )
+            ok = math.isfinite(rng.low) and math.isfinite(rng.high) and rng.low < rng.high
+            if not ok or (rng.log and rng.low <= 0):
+                raise ConfigError(
+                    f"{cls.__name__}.SEARCH_SPACE[{name!r}] = {tuple(rng)} must have finite "
+                    "low < high (and low > 0 on a log scale)"
+                )
+            out[name] = rng
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python form (arrays as lists), for logs and reports."""

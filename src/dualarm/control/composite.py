@@ -51,11 +51,12 @@ boundary layer [rad/s] and ``M_hat``, ``C_hat``, ``g_hat`` the controller's mode
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import ControlInfo, DynamicsModel, per_joint
+from dualarm.control.base import ControlInfo, DynamicsModel, SearchRange, per_joint
 from dualarm.control.compensation import AdaptiveFuzzyCompensator
 from dualarm.control.governor import GOVERNOR_MODES, AccelerationGovernor
 from dualarm.control.model_adaptation import ModelAdaptation, check_model_adaptation
@@ -112,7 +113,16 @@ class CompositeParams(SlidingModeParams):
         compensator_bias: add the constant basis b_i to the fuzzy rules.
         prediction_weight_s: T_p [s] >= 0, the weight of the observer's prediction error in
             the adaptation (0: off; needs the observer).
+
+    Search space (``dualarm tune``): the sliding mode's ``lam``, ``k``, ``boundary_layer``
+    and the compensation's adaptation gain ``gamma``; the governor's per-joint settings stay
+    as the gains file gives them.
     """
+
+    SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {
+        **SlidingModeParams.SEARCH_SPACE,
+        "gamma": SearchRange(300.0, 30000.0, log=True),
+    }
 
     gamma: float | ArrayLike = 5000.0
     rho: float | ArrayLike | str = "auto"

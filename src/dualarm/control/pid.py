@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import ControlInfo, Controller, ControllerParams, DynamicsModel, per_joint
+from dualarm.control.base import (
+    ControlInfo,
+    Controller,
+    ControllerParams,
+    DynamicsModel,
+    SearchRange,
+    per_joint,
+)
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
@@ -31,7 +38,16 @@ class PIDParams(ControllerParams):
         zeta: damping ratio for the automatic gains.
         t_i: integral time for the automatic ki [s].
         integral_limit: anti-windup clamp of the integral action, as a fraction of tau_max.
+
+    Search space (``dualarm tune``): the three numbers an engineer tunes a decentralised loop
+    by, ``omega_n``, ``zeta`` and ``t_i``, which set every joint's kp, kd and ki.
     """
+
+    SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {
+        "omega_n": SearchRange(5.0, 80.0, log=True),
+        "zeta": SearchRange(0.4, 2.0),
+        "t_i": SearchRange(0.05, 5.0, log=True),
+    }
 
     kp: float | ArrayLike | None = None
     ki: float | ArrayLike | None = None

@@ -12,6 +12,7 @@ future work) or ``tanh``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -21,6 +22,7 @@ from dualarm.control.base import (
     Controller,
     ControllerParams,
     DynamicsModel,
+    SearchRange,
     per_joint,
     torque_function,
 )
@@ -155,7 +157,17 @@ class SlidingModeParams(ControllerParams):
     boundary_layer: boundary-layer half-width Phi [rad/s] (used by sat and tanh).
     switching: "sign" (paper eq. 22), "sat" (default) or "tanh".
     sync_gain: left/right coupling kappa [1/s] on paired joints; 0 turns it off.
+
+    Search space (``dualarm tune``): ``lam``, ``k`` and ``boundary_layer``. ``k`` reaches
+    300 rad/s^2, above the uncertainty bound of the SDA10's wrists holding the box (about
+    100 rad/s^2), so the tuner can meet the reaching condition K > |uncertainty|.
     """
+
+    SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {
+        "lam": SearchRange(5.0, 60.0, log=True),
+        "k": SearchRange(1.0, 300.0, log=True),
+        "boundary_layer": SearchRange(0.01, 1.0, log=True),
+    }
 
     lam: float | ArrayLike = 20.0
     k: float | ArrayLike = 4.0

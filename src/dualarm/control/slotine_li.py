@@ -21,11 +21,19 @@ has ``V' = -s^T K_D s <= 0`` on a plant that the parameters can describe.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import ControlInfo, Controller, ControllerParams, DynamicsModel, per_joint
+from dualarm.control.base import (
+    ControlInfo,
+    Controller,
+    ControllerParams,
+    DynamicsModel,
+    SearchRange,
+    per_joint,
+)
 from dualarm.dynamics import RegressorModel
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
@@ -45,7 +53,16 @@ class SlotineLiParams(ControllerParams):
     gamma: adaptation gain; Gamma = gamma * diag((|pi_0| + pi_floor)^2), so each parameter
         adapts at a rate relative to its own size [1/(N m rad/s) per s].
     pi_floor: floor of the parameter scaling [SI units of each parameter].
+
+    Search space (``dualarm tune``): ``lam``, ``kd_omega`` and the adaptation gain ``gamma``
+    (the default 0.05 learns slowly; the project's own learning test needs 0.5).
     """
+
+    SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {
+        "lam": SearchRange(2.0, 50.0, log=True),
+        "kd_omega": SearchRange(5.0, 150.0, log=True),
+        "gamma": SearchRange(1e-3, 10.0, log=True),
+    }
 
     lam: float | ArrayLike = 10.0
     kd: float | ArrayLike | None = None

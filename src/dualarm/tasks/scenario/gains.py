@@ -10,6 +10,13 @@ robot its gains are for and holds one ``[controllers.NAME]`` table per tuned con
 A scenario names it with ``gains = "sda10"`` (a shipped name, see :func:`list_gains`) or a
 path relative to the scenario file; its own ``[controllers.NAME]`` keys override the file's key
 by key.
+
+Beside a gains file may lie its *tuned* file (:func:`tuned_path`: ``sda10-gains.toml`` ->
+``sda10-tuned.toml``), written by ``dualarm tune``: the best feasible gains of each tuned
+controller (``[controllers.NAME]``), their provenance (``[provenance.NAME]``: study, budget,
+objective, scenarios, seeds, sampler, Optuna version, commit) and the tuned composite
+variants (``[variants."LABEL"]``). Its controller tables go over the gains file's, key by key
+(the hand-written, commented file is never rewritten); a scenario's own keys go over both.
 """
 
 from __future__ import annotations
@@ -28,13 +35,29 @@ from dualarm.tasks.scenario.messages import format_errors
 from dualarm.tasks.scenario.sections import RobotSection, is_robot_file
 from dualarm.tasks.scenario.tables import deep_merge, names_a_file, read_toml
 
-__all__ = ["GAINS_DIR", "GAINS_SUFFIX", "GainsFile", "gains_path", "list_gains", "merge_gains"]
+__all__ = [
+    "GAINS_DIR",
+    "GAINS_SUFFIX",
+    "TUNED_SUFFIX",
+    "GainsFile",
+    "TunedFile",
+    "gains_path",
+    "list_gains",
+    "merge_gains",
+    "read_tuned",
+    "tuned_path",
+]
 
 GAINS_DIR = DESCRIPTIONS
 """The folder of the gains files shipped with the package (``dualarm/robot/descriptions``)."""
 
 GAINS_SUFFIX = "-gains.toml"
 """How a shipped gains file's name ends: ``<robot>-gains.toml``."""
+
+TUNED_SUFFIX = "-tuned.toml"
+"""How a tuned file's name ends: ``<robot>-tuned.toml`` beside ``<robot>-gains.toml``."""
+
+ProvenanceValue = bool | int | float | str | list[str] | list[int] | list[float]
 
 
 class GainsFile(Section):
@@ -50,6 +73,57 @@ class GainsFile(Section):
     robot: Annotated[StrictStr, Field(min_length=1)]
     description: StrictStr = ""
     controllers: ControllerTables = {}
+
+
+class TunedVariant(Section):
+    """One tuned variant of a controller (e.g. a composite on another model).
+
+    Attributes:
+        controller: the controller's registry name.
+        model: the dynamics the variant believes in ("nominal" or "fuzzy").
+        params: the tuned parameters (on top of the variant's own).
+    """
+
+    controller: StrictStr
+    model: StrictStr = "nominal"
+    params: dict[str, bool | int | float | str | list[bool | int | float | str]] = {}
+
+
+class TunedFile(Section):
+    """A validated tuned file (written by ``dualarm tune``; see the module docstring).
+
+    Attributes:
+        robot: the robot, as its gains file says.
+        controllers: ``{controller: {parameter: value}}``, the tuned gains.
+        provenance: ``{table: {field: value}}``: how each table was tuned.
+        variants: ``{label: TunedVariant}``, tuned variants that are not a controller's
+            default (the composite on the fuzzy model, ...).
+    """
+
+    robot: Annotated[StrictStr, Field(min_length=1)]
+    controllers: ControllerTables = {}
+    provenance: dict[str, dict[str, ProvenanceValue]] = {}
+    variants: dict[str, TunedVariant] = {}
+
+
+def tuned_path(gains_file: Path) -> Path:
+    """The tuned file beside a gains file: ``X-gains.toml`` -> ``X-tuned.toml``."""
+    name = gains_file.name
+    stem = name[: -len(GAINS_SUFFIX)] if name.endswith(GAINS_SUFFIX) else gains_file.stem
+    return gains_file.with_name(stem + TUNED_SUFFIX)
+
+
+def read_tuned(path: Path) -> TunedFile:
+    """The validated tuned file at ``path``.
+
+    Raises:
+        ConfigError: malformed TOML, an unknown field, controller or parameter, a bad value.
+    """
+    raw = read_toml(path, what="tuned gains")
+    try:
+        return TunedFile.model_validate(raw)
+    except ValidationError as exc:
+        raise ConfigError(format_errors(exc, path.name, TunedFile, what="tuned file")) from None
 
 
 def list_gains() -> tuple[str, ...]:
@@ -135,7 +209,17 @@ def merge_gains(raw: Mapping[str, Any], label: str) -> dict[str, Any]:
             f"the scenario's robot is {name!r}; name that robot's gains (shipped: "
             f"{', '.join(list_gains())}) or a gains file for it"
         )
+    tables: Mapping[str, Any] = gains.controllers
+    tuned_file = tuned_path(path)
+    if tuned_file.is_file():
+        tuned = read_tuned(tuned_file)
+        if tuned.robot != gains.robot:
+            raise ConfigError(
+                f"{label}: the tuned file {tuned_file.name} is for robot {tuned.robot!r}, but "
+                f"its gains file {path.name} is for {gains.robot!r}"
+            )
+        tables = deep_merge(tables, tuned.controllers)
     own = out.get("controllers", {})
     if isinstance(own, Mapping):  # anything else is reported by the validation
-        out["controllers"] = deep_merge(gains.controllers, own)
+        out["controllers"] = deep_merge(tables, own)
     return out
