@@ -11,6 +11,7 @@ from dualarm.cli.render import render
 from dualarm.cli.reproduce import reproduce
 from dualarm.cli.simulate import simulate
 from dualarm.cli.sweep import sweep
+from dualarm.cli.tune import tune
 
 __all__ = ["app", "main"]
 
@@ -28,7 +29,7 @@ def _root() -> None:
     """Cooperative control of dual-arm robots: plan, control, simulate, measure, report."""
 
 
-for _command in (models, plan, simulate, reproduce, sweep, render, bench):
+for _command in (models, plan, simulate, reproduce, sweep, tune, render, bench):
     app.command()(_command)
 
 

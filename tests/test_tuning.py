@@ -1,0 +1,460 @@
+"""dualarm tune: search spaces, constraints, resume after SIGKILL, failures, gains files."""
+
+import dataclasses
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import optuna
+import pytest
+from typer.testing import CliRunner
+
+import dualarm as da
+import dualarm.experiments.tuning_spec as tuning_spec
+from dualarm.cli.app import app
+from dualarm.control import CONTROLLERS
+from dualarm.control.base import ControllerParams, SearchRange
+from dualarm.errors import ConfigError, SimulationDiverged
+from dualarm.experiments.tuned_gains import write_best_gains
+from dualarm.experiments.tuning import (
+    RunOutcome,
+    TuneSpec,
+    count_finished,
+    evaluate,
+    open_study,
+    pareto_front,
+    run_study,
+    search_space,
+)
+from dualarm.experiments.tuning_protocol import (
+    pareto_figure,
+    protocol_table,
+    run_protocol,
+    study_name,
+    trial_points,
+)
+from dualarm.experiments.tuning_spec import evaluation_of
+from dualarm.tasks.scenario import load_scenario
+from dualarm.tasks.scenario.gains import GAINS_DIR, read_tuned
+
+runner = CliRunner()
+SRC = Path(da.__file__).resolve().parents[1]
+
+# The cheap task: free tracking on the SDA10, the arms 0.3 rad out and the torso still, 1 s,
+# 0.2 s dwells and settle (about 0.1-0.3 s of CPU a run). Its PID at 30 rad/s breaks the
+# acceleration limit (4 samples), at 15 rad/s it does not; computed torque at 25 rad/s holds
+# it with a mean error of 0.012 rad.
+_READY = [0.0, 0.8495, 1.1028, -0.4999, -1.2963, -0.913, 0.7107, 1.8235,
+          0.8495, 1.1028, -0.4999, -1.2963, -0.913, 0.7107, 1.8235]  # fmt: skip
+_GOAL = [_READY[0]] + [x + 0.3 for x in _READY[1:]]
+CHEAP = {
+    "task.waypoints": ["ready", _GOAL],
+    "task.segment_duration_s": [1.0],
+    "task.dwell_s": 0.2,
+    "timing.settle_s": 0.2,
+}
+SCENARIO = "sda10-free-tracking"
+SET_ARGS = [
+    "--set", f"task.waypoints={['ready', _GOAL]!r}".replace("'", '"'),
+    "--set", "task.segment_duration_s=[1.0]",
+    "--set", "task.dwell_s=0.2",
+    "--set", "timing.settle_s=0.2",
+]  # fmt: skip
+
+
+def cheap_spec(tmp_path, controller="computed_torque", trials=8, **kw):
+    kw.setdefault("storage", f"sqlite:///{tmp_path / 'tune.db'}")
+    return TuneSpec(controller, (SCENARIO,), trials, 1, kw.pop("study", controller),
+                    overrides={**CHEAP, **kw.pop("overrides", {})}, **kw)  # fmt: skip
+
+
+def env():
+    return {**os.environ, "PYTHONPATH": str(SRC)}
+
+
+def trials_of(spec):
+    return open_study(spec).get_trials(deepcopy=False)
+
+
+# ------------------------------------------------------------------ search spaces
+
+
+def test_every_controller_declares_a_valid_search_space():
+    expected = {"pid": {"omega_n", "zeta", "t_i"}, "computed_torque": {"omega_n", "zeta", "ki"},
+                "smc": {"lam", "k", "boundary_layer"},
+                "composite": {"lam", "k", "boundary_layer", "gamma"},
+                "slotine_li": {"lam", "kd_omega", "gamma"}}  # fmt: skip
+    assert set(CONTROLLERS) == set(expected)
+    for name, cls in CONTROLLERS.items():
+        space = cls.Params.search_space()
+        assert set(space) == expected[name], name
+        for key, rng in space.items():
+            assert key in cls.Params.field_names()
+            assert rng.low < rng.high and (not rng.log or rng.low > 0)
+    # sliding mode may exceed the ~100 rad/s^2 the wrists need to hold the box
+    assert CONTROLLERS["smc"].Params.search_space()["k"].high > 100.0
+    assert CONTROLLERS["slotine_li"].Params.search_space()["gamma"].high >= 0.5
+
+
+def test_a_malformed_search_space_is_a_config_error():
+    @dataclasses.dataclass(frozen=True)
+    class Bad(ControllerParams):
+        SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {"gain": SearchRange(0.0, 1.0, True)}
+        gain: float = 1.0
+
+    @dataclasses.dataclass(frozen=True)
+    class Unknown(ControllerParams):
+        SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {"nope": SearchRange(1.0, 2.0)}
+
+    with pytest.raises(ConfigError, match=r"Bad.SEARCH_SPACE\['gain'\].*low > 0"):
+        Bad.search_space()
+    with pytest.raises(ConfigError, match="'nope', which is not a parameter"):
+        Unknown.search_space()
+
+
+def test_search_space_less_fixed_and_unknown_parameters(tmp_path):
+    spec = cheap_spec(tmp_path, "pid", overrides={"controllers.pid.zeta": 1.0})
+    assert set(search_space(spec)) == {"omega_n", "t_i"}
+    assert spec.fixed() == {"zeta": 1.0}
+    with pytest.raises(ConfigError, match=r"'kp' of controller 'pid' has no search space; "
+                       r"searchable: omega_n, zeta, t_i"):  # fmt: skip
+        cheap_spec(tmp_path, "pid", params=("omega_n", "kp"))
+    with pytest.raises(ConfigError, match="both searched and fixed"):
+        cheap_spec(tmp_path, "pid", params=("zeta",), overrides={"controllers.pid.zeta": 1.0})
+
+
+# ------------------------------------------------------------------ computed torque, integral
+
+
+def _ct_torques(robot, steps, **params):
+    ctrl = da.make_controller("computed_torque", robot, dt=0.001, **params)
+    pose = robot.poses["ready"]
+    q_d = pose.copy()
+    q = pose + 0.01  # a constant error of 0.01 rad on every joint
+    v = np.zeros(robot.nv)
+    return [ctrl.compute(0.0, q, v, q_d, v, v) for _ in range(steps)], ctrl, q
+
+
+def test_computed_torque_without_ki_is_the_plain_law_bit_for_bit(sda10):
+    taus, ctrl, q = _ct_torques(sda10, 3)
+    dyn = da.Dynamics(sda10)
+    zero = np.zeros(sda10.nv)
+    # the law before integral action, as it was written: a_d - kd (v - v_d) - kp (q - q_d)
+    a_cmd = zero - 2.0 * 25.0 * (zero - zero) - 25.0**2 * (q - sda10.poses["ready"])
+    expected = np.clip(dyn.rnea(q, zero, a_cmd), -ctrl.tau_max, ctrl.tau_max)
+    for tau in taus:
+        np.testing.assert_array_equal(tau, expected)
+
+
+def test_computed_torque_integral_grows_with_the_error_and_is_clamped(sda10):
+    dyn = da.Dynamics(sda10)
+    m = dyn.mass_matrix(sda10.poses["ready"] + 0.01)
+    (t0, t1, t2), _, _ = _ct_torques(sda10, 3, ki=1000.0, integral_limit=1e6)
+    # a_cmd gains -ki * sum(e dt) per step: (t2 - t1) = M (-ki * 0.01 * dt) on every joint
+    step = m @ np.full(sda10.nv, -1000.0 * 0.01 * 0.001)
+    unsaturated = np.abs(t2) < np.asarray(sda10.limits.tau_max)
+    np.testing.assert_allclose((t2 - t1)[unsaturated], step[unsaturated], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose((t1 - t0)[unsaturated], step[unsaturated], rtol=1e-9, atol=1e-9)
+    # clamped at 0.015 rad/s^2: after the second step the integral action is at its limit
+    taus, _, _ = _ct_torques(sda10, 4, ki=1000.0, integral_limit=0.015)
+    np.testing.assert_allclose(taus[3], taus[2], rtol=0, atol=1e-12)
+    assert not np.allclose(taus[1], taus[0])
+    with pytest.raises(ConfigError, match="integral_limit must be > 0"):
+        da.make_controller("computed_torque", sda10, dt=0.001, integral_limit=-1.0)
+    with pytest.raises(ConfigError, match="integral_limit must be a number"):
+        da.make_controller("computed_torque", sda10, dt=0.001, integral_limit="big")
+
+
+# ------------------------------------------------------------------ the objective
+
+
+def _run(errors=0.01, violations=0.0, saturation=0.0, squeeze=50.0, stop=None, peak=0.9):
+    metrics = {"tracking_error_mean_rad": errors, "accel_limit_violations": violations,
+               "torque_saturation_fraction": saturation, "internal_force_max_n": squeeze,
+               "accel_peak_ratio": peak}  # fmt: skip
+    return RunOutcome("s", 0, metrics, stop, 200.0)
+
+
+def test_evaluation_constraints_from_the_runs():
+    ev = evaluation_of([_run(0.01, 0, 0.002, 150.0), _run(0.03, 3, 0.02, 250.0, "acceleration",
+                                                          1.7)])  # fmt: skip
+    assert ev.error_mean_rad == pytest.approx(0.02)
+    assert ev.peak_ratio == 1.7
+    assert ev.constraints == pytest.approx({"accel_violations": 3.0, "saturation": 0.01,
+                                            "squeeze": 50.0, "safety_stop": 1.0})  # fmt: skip
+    assert not ev.feasible
+    ok = evaluation_of([_run(squeeze=math.nan)])  # no object: the squeeze does not apply
+    assert ok.constraints["squeeze"] == 0.0 and ok.feasible
+
+
+def test_eight_trials_beat_the_starting_gains(tmp_path):
+    spec = cheap_spec(tmp_path, "computed_torque", trials=8)
+    result = run_study(spec)
+    trials = trials_of(spec)
+    start = trials[0]
+    assert start.user_attrs["start"] and start.params == {"omega_n": 25.0, "zeta": 1.0, "ki": 1.0}
+    # the study's record of the start is the objective of an independent evaluation
+    again = evaluate(spec, start.params)
+    assert start.value == again.error_mean_rad
+    assert result.n_finished == 8 and result.best_number != 0
+    assert result.best_value is not None and result.best_value < 0.5 * start.value
+    assert trials[result.best_number].user_attrs["feasible"]
+
+
+def test_the_constraint_is_honoured_and_an_infeasible_trial_is_never_best(tmp_path):
+    spec = cheap_spec(tmp_path, "pid", trials=8)
+    result = run_study(spec)
+    complete = [t for t in trials_of(spec) if t.state.name == "COMPLETE"]
+    feasible = [t for t in complete if t.user_attrs["feasible"]]
+    infeasible = [t for t in complete if not t.user_attrs["feasible"]]
+    assert feasible and infeasible
+    best = trials_of(spec)[result.best_number]
+    assert all(v <= 0 for v in best.constraints.values())
+    assert best.value == min(t.value for t in feasible) == result.best_value
+    # an infeasible trial tracks better: ignoring the constraint would have picked it
+    assert min(t.value for t in infeasible) < best.value
+    for t in complete:  # the constraint values are the runs' metrics
+        runs = t.user_attrs["runs"]
+        assert t.constraints["accel_violations"] == sum(r["accel_limit_violations"] for r in runs)
+        assert t.constraints["safety_stop"] == sum(r["safety_stop"] is not None for r in runs)
+        assert t.user_attrs["feasible"] == all(v <= 0 for v in t.constraints.values())
+
+
+def test_multi_objective_front_is_feasible_and_non_dominated(tmp_path):
+    spec = cheap_spec(tmp_path, "pid", trials=6, multi_objective=True, study="mo")
+    result = run_study(spec)
+    trials = {t.number: t for t in trials_of(spec) if t.state.name == "COMPLETE"}
+    assert result.pareto and result.best_params is None
+    front = [trials[n] for n in result.pareto]
+    for t in front:
+        assert t.user_attrs["feasible"] and "accel_violations" not in t.constraints
+        for other in trials.values():
+            if other.user_attrs["feasible"] and other.number != t.number:
+                assert not (other.values[0] <= t.values[0] and other.values[1] <= t.values[1]
+                            and other.values != t.values)  # fmt: skip
+
+
+def test_pareto_front_known_answer():
+    points = [(1.0, 5.0), (2.0, 3.0), (3.0, 4.0), (4.0, 1.0), (2.5, 3.0)]
+    assert pareto_front(points) == [0, 1, 3]
+
+
+# ------------------------------------------------------------------ failures
+
+
+def test_a_failing_trial_is_recorded_as_fail_and_the_study_goes_on(tmp_path, monkeypatch):
+    real = tuning_spec.simulate
+
+    def diverging(scenario, controller, **kw):
+        if kw["controller_params"]["omega_n"] > 30.0:
+            raise SimulationDiverged("joint arm_left_joint_2_l diverged at t = 0.1 s")
+        return real(scenario, controller, **kw)
+
+    monkeypatch.setattr(tuning_spec, "simulate", diverging)
+    spec = cheap_spec(tmp_path, "computed_torque", trials=6)
+    result = run_study(spec)
+    trials = trials_of(spec)
+    failed = [t for t in trials if t.state.name == "FAIL"]
+    assert failed and result.n_failed == len(failed) and result.n_finished == 6
+    assert len(trials) == 6 and result.n_complete == 6 - len(failed)
+    for t in failed:
+        assert t.params["omega_n"] > 30.0
+        assert t.user_attrs["error_type"] == "SimulationDiverged"
+        assert "diverged at t = 0.1 s" in t.user_attrs["error"]
+
+
+def test_an_infeasible_gain_fails_every_trial_with_its_error(tmp_path):
+    spec = cheap_spec(tmp_path, "computed_torque", trials=3,
+                      overrides={"controllers.computed_torque.integral_limit": -1.0})  # fmt: skip
+    result = run_study(spec)
+    assert (result.n_finished, result.n_failed, result.best_params) == (3, 3, None)
+    for t in trials_of(spec):
+        assert t.user_attrs["error_type"] == "ConfigError"
+        assert "integral_limit must be > 0" in t.user_attrs["error"]
+    assert write_best_gains(result, tmp_path / "x-tuned.toml") is None
+    assert not (tmp_path / "x-tuned.toml").exists()
+
+
+# ------------------------------------------------------------------ resume
+
+
+def _tune_cmd(storage, trials, *extra):
+    return [sys.executable, "-m", "dualarm", "tune", SCENARIO, "--controller", "pid",
+            "--trials", str(trials), "--seeds", "2", "--storage", storage, "--study", "k",
+            "--no-write", *SET_ARGS, *extra]  # fmt: skip
+
+
+@pytest.mark.slow
+def test_resume_after_sigkill_gives_the_exact_trial_count(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'kill.db'}"
+    log = tmp_path / "killed.log"
+    with log.open("wb") as sink:
+        proc = subprocess.Popen(_tune_cmd(storage, 40), env=env(), cwd=tmp_path, stdout=sink,
+                                stderr=subprocess.STDOUT)  # fmt: skip
+    states = optuna.trial.TrialState
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline:
+            time.sleep(0.05)
+            assert proc.poll() is None, log.read_text()
+            try:
+                study = optuna.load_study(study_name="k", storage=storage)
+            except KeyError:  # not created yet
+                continue
+            trials = study.get_trials(deepcopy=False)
+            done = [t for t in trials if t.state == states.COMPLETE]
+            if len(done) >= 3 and any(t.state == states.RUNNING for t in trials):
+                break
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+    killed = optuna.load_study(study_name="k", storage=storage).get_trials(deepcopy=False)
+    running = {t.number: t.params for t in killed if t.state == states.RUNNING}
+    n_done = sum(t.state == states.COMPLETE for t in killed)
+    assert running and 3 <= n_done < 40
+    subprocess.run(_tune_cmd(storage, n_done + 3), env=env(), cwd=tmp_path, check=True,
+                   capture_output=True)  # fmt: skip
+    study = optuna.load_study(study_name="k", storage=storage)
+    trials = study.get_trials(deepcopy=False)
+    assert count_finished(study) == n_done + 3
+    assert not [t for t in trials if t.state in (states.RUNNING, states.WAITING)]
+    for number, params in running.items():  # interrupted, not counted, retried as it was
+        assert trials[number].state == states.FAIL and trials[number].user_attrs["interrupted"]
+        retry = [t for t in trials if t.user_attrs.get("retry_of") == number]
+        assert len(retry) == 1 and retry[0].params == params
+    counted = [t for t in trials if not t.user_attrs.get("interrupted")]
+    assert len(counted) == n_done + 3  # nothing duplicated: every counted trial is one trial
+
+
+@pytest.mark.slow
+def test_jobs_share_a_journal_storage_and_stop_at_the_count(tmp_path):
+    journal = str(tmp_path / "tune.log")
+    result = runner.invoke(app, ["tune", SCENARIO, "--controller", "pid", "--trials", "5",
+                                 "--seeds", "1", "--storage", journal, "--study", "j",
+                                 "--jobs", "2", "--no-write", *SET_ARGS])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    study = optuna.load_study(study_name="j",
+                              storage=optuna.storages.JournalStorage(
+                                  optuna.storages.journal.JournalFileBackend(journal)))  # fmt: skip
+    trials = study.get_trials(deepcopy=False)
+    assert len(trials) == 5 and count_finished(study) == 5
+    assert len({t.user_attrs["worker"] for t in trials}) == 2  # two processes ran them
+    again = runner.invoke(app, ["tune", SCENARIO, "--controller", "pid", "--trials", "5",
+                                "--seeds", "1", "--storage", journal, "--study", "j",
+                                "--no-write", *SET_ARGS])  # fmt: skip
+    assert again.exit_code == 0 and "run now                   0" in again.output
+    assert len(study.get_trials(deepcopy=False)) == 5
+
+
+def test_a_rerun_with_other_settings_is_refused(tmp_path):
+    run_study(cheap_spec(tmp_path, "pid", trials=1))
+    with pytest.raises(ConfigError, match=r"study 'pid' .* created with other settings \(seeds"):
+        run_study(dataclasses.replace(cheap_spec(tmp_path, "pid", trials=2), seeds=2))
+
+
+# ------------------------------------------------------------------ bad input (CLI)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--controller", "lqr"], "unknown controller 'lqr'; valid: pid, computed_torque"),
+        (
+            ["--controller", "pid", "--params", "omega_n,kp"],
+            "parameter 'kp' of controller 'pid' has no search space",
+        ),
+        (
+            ["--controller", "pid", "--storage", "sqlite:////no/such/folder/tune.db"],
+            "cannot open the storage 'sqlite:////no/such/folder/tune.db'",
+        ),
+        (
+            ["--controller", "pid", "--storage", "/no/such/folder/tune.log"],
+            "the journal file's folder '/no/such/folder' does not exist",
+        ),
+        (["--controller", "pid", "--storage", "tune.db"], "neither an RDB URL"),
+        (["--controller", "pid", "--trials", "0"], "trials must be an integer >= 1, got 0"),
+        (["--controller", "pid", "--sampler", "grid"], "unknown sampler 'grid'; valid: tpe, cmaes"),
+    ],
+)
+def test_bad_input_is_a_clear_error(tmp_path, args, message):
+    cli = ["tune", SCENARIO, "--storage", f"sqlite:///{tmp_path / 'b.db'}", *args, "--no-write"]
+    result = runner.invoke(app, cli)
+    assert result.exit_code == 2, result.output
+    flat = " ".join(result.output.split())
+    assert "error:" in flat and message in flat, flat
+    assert "Traceback" not in result.output
+
+
+# ------------------------------------------------------------------ gains files
+
+
+def test_best_gains_go_to_the_tuned_file_that_scenarios_then_use(tmp_path):
+    spec = cheap_spec(tmp_path, "computed_torque", trials=4, study="g")
+    result = run_study(spec)
+    gains = tmp_path / "robots" / "mine-gains.toml"
+    gains.parent.mkdir()
+    shutil.copy(GAINS_DIR / "sda10-gains.toml", gains)
+    hand = gains.read_bytes()
+    path = write_best_gains(result, gains.parent / "mine-tuned.toml")
+    assert path == gains.parent / "mine-tuned.toml"
+    assert gains.read_bytes() == hand  # the commented gains file is not rewritten
+    tuned = read_tuned(path)
+    assert tuned.controllers["computed_torque"] == result.best_params
+    prov = tuned.provenance["computed_torque"]
+    assert prov["study"] == "g" and prov["budget_trials"] == 4
+    assert prov["scenarios"] == [SCENARIO] and prov["seeds"] == [0]
+    assert prov["sampler"] == "tpe" and prov["optuna"] == optuna.__version__
+    assert prov["objective_value"] == result.best_value and prov["dualarm_commit"]
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text(
+        f'extends = "{SCENARIO}"\nname = "mine"\ngains = "robots/mine-gains.toml"\n'
+    )
+    scn = load_scenario(scenario)
+    params = scn.controller_params("computed_torque")
+    assert {k: params[k] for k in result.best_params} == result.best_params
+    assert scn.controller_params("pid") == load_scenario(SCENARIO).controller_params("pid")
+    # a second study's table joins the file; the first stays
+    pid = run_study(cheap_spec(tmp_path, "pid", trials=4, study="p"))
+    write_best_gains(pid, path, variant="PID, my variant")
+    again = read_tuned(path)
+    assert again.controllers["computed_torque"] == result.best_params
+    assert again.variants["PID, my variant"].params == pid.best_params
+    assert again.provenance["PID, my variant"]["study"] == "p"
+
+
+# ------------------------------------------------------------------ protocol and figure
+
+
+def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tmp_path):
+    storage = f"sqlite:///{tmp_path / 'p.db'}"
+    out = run_protocol(storage, study_seeds=(0, 1, 2), trials=3, seeds=1, scenarios=(SCENARIO,),
+                       overrides=CHEAP, variants=("computed torque",),
+                       gains_out=tmp_path / "sda10-tuned.toml")  # fmt: skip
+    assert [s.spec.study for _, s in out.studies] == [study_name("computed torque", k)
+                                                      for k in range(3)]  # fmt: skip
+    assert (
+        study_name("composite, fuzzy model (paper)", 1) == "protocol-composite-fuzzy-model-paper-s1"
+    )
+    table = protocol_table(out)
+    bests = sorted(s.best_value for _, s in out.studies)
+    row = table.iloc[0]
+    assert row["trials"] == 9 and row["best_error_median_rad"] == bests[1]
+    assert (row["best_error_min_rad"], row["best_error_max_rad"]) == (bests[0], bests[-1])
+    shipped = next(s for _, s in out.studies if s.best_value == bests[1])
+    assert out.shipped["computed torque"] == shipped.spec.study
+    tuned = read_tuned(tmp_path / "sda10-tuned.toml")
+    assert tuned.controllers["computed_torque"] == shipped.best_params
+    assert out.compute_s["computed torque"] > 0
+    points = trial_points(out.studies[0][1].spec)
+    assert len(points) == 3
+    fig = pareto_figure({"computed torque": points})
+    ax = fig.axes[0]
+    drawn = sum(len(c.get_offsets()) for c in ax.collections)
+    assert drawn == 3 and ax.get_xlabel().startswith("peak executed |a| / a_max")
