@@ -22,7 +22,8 @@ from dualarm.cli.app import app
 from dualarm.control import CONTROLLERS
 from dualarm.control.base import ControllerParams, SearchRange
 from dualarm.errors import ConfigError, SimulationDiverged
-from dualarm.experiments.tuned_gains import write_best_gains
+from dualarm.experiments.store import TrialStore
+from dualarm.experiments.tuned_gains import gains_output, write_best_gains
 from dualarm.experiments.tuning import (
     RunOutcome,
     TuneSpec,
@@ -427,6 +428,14 @@ def test_best_gains_go_to_the_tuned_file_that_scenarios_then_use(tmp_path):
     assert again.controllers["computed_torque"] == result.best_params
     assert again.variants["PID, my variant"].params == pid.best_params
     assert again.provenance["PID, my variant"]["study"] == "p"
+    # the report states which gains run, and how they were tuned
+    stated = gains_output("mine", gains.parent)
+    assert (
+        "The gains are tuned (mine-tuned.toml: computed_torque, PID, my variant)"
+        in (stated.notes[0])
+    )
+    assert list(stated.tables["gains"]["study"]) == ["g", "p"]
+    assert "No tuned gains ship for the other" in gains_output("other", gains.parent).notes[0]
 
 
 # ------------------------------------------------------------------ protocol and figure
@@ -458,3 +467,24 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     ax = fig.axes[0]
     drawn = sum(len(c.get_offsets()) for c in ax.collections)
     assert drawn == 3 and ax.get_xlabel().startswith("peak executed |a| / a_max")
+
+
+@pytest.mark.slow
+def test_dask_backend_runs_trials_on_the_engine(tmp_path):
+    store = tmp_path / "sims"
+    cli = ["tune", SCENARIO, "--controller", "pid", "--trials", "3", "--seeds", "1",
+           "--storage", f"sqlite:///{tmp_path / 'd.db'}", "--study", "d", "--backend", "dask",
+           "--jobs", "2", "--store", str(store), "--no-write", *SET_ARGS]  # fmt: skip
+    result = runner.invoke(app, cli)
+    assert result.exit_code == 0, result.output
+    study = optuna.load_study(study_name="d", storage=f"sqlite:///{tmp_path / 'd.db'}")
+    trials = study.get_trials(deepcopy=False)
+    assert count_finished(study) == 3 and len(trials) == 3
+    records = TrialStore(store).records()
+    # every complete trial's runs are engine records, with the trial's gains as overrides
+    for t in trials:
+        mine = {f"controllers.pid.{k}": v for k, v in t.params.items()}
+        ids = [r.trial_id for r in records if r.overrides == mine]
+        assert len(ids) == 1, t.params
+        metrics = TrialStore(store).metrics(ids[0])
+        assert t.value == metrics["tracking_error_mean_rad"]

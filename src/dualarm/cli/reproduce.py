@@ -14,6 +14,7 @@ from dualarm.cli._output import console, fail, num, print_frame, print_rows, sta
 from dualarm.errors import DualArmError
 from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
 from dualarm.experiments.scorecard import SCORECARD_NOTES
+from dualarm.experiments.tuning_protocol import ProtocolResult, run_protocol
 from dualarm.report.brief import brief_tables, scorecard_brief
 from dualarm.report.outputs import write_reproduction
 
@@ -97,17 +98,37 @@ def reproduce(
     jobs: Annotated[int | None, typer.Option(help="Worker processes (default: CPUs).")] = None,
     trials: Annotated[int | None, typer.Option(help="Number of E4 trials.")] = None,
     seed: Annotated[int, typer.Option(help="Seed of the runs and the E4 trials.")] = 0,
+    retune: Annotated[
+        bool,
+        typer.Option(
+            "--retune",
+            help="First redo the fair-comparison tuning of every controller (hours; resumable) "
+            "and write the tuned gains the runs then use.",
+        ),
+    ] = False,
+    tune_storage: Annotated[
+        str | None,
+        typer.Option(help="--retune: the studies' storage (default: sqlite in --out)."),
+    ] = None,
 ) -> None:
     """Run the paper's experiments E1-E4, the ablation and the E5 stress suite.
 
     Prints the scorecard and one small table per experiment; writes the report, figures,
-    every table, the results and the metrics (with the scorecard) into ``--out``.
+    every table, the results and the metrics (with the scorecard) into ``--out``. The runs
+    use the gains that ship (tuned where the robot's tuned file says so); ``--retune`` first
+    tunes every controller with equal effort (docs/tuning.md) and ships the result.
     """
     terminal = console()
     try:
         with stage_bars(terminal) as progress:
+            tuning: ProtocolResult | None = None
+            if retune:
+                Path(out).mkdir(parents=True, exist_ok=True)
+                storage = tune_storage or f"sqlite:///{Path(out) / 'tuning.db'}"
+                tuning = run_protocol(storage, jobs=jobs, progress=progress)
             rep = run_paper_experiments(quick=quick, trials=trials, jobs=jobs, seed=seed,
-                                        progress=progress, out_dir=out)  # fmt: skip
+                                        progress=progress, out_dir=out,
+                                        tuning=tuning)  # fmt: skip
         paths = write_reproduction(rep, out)
     except DualArmError as exc:
         fail(str(exc))

@@ -20,6 +20,7 @@ from dualarm.experiments.engine import Trial
 from dualarm.experiments.paper import OURS, SCENARIOS, ExperimentOutput
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.tasks.scenario.gains import tuned_variant_params
 
 __all__ = [
     "ABLATION",
@@ -143,7 +144,9 @@ def ablation_trials(
     """The engine trials of every :data:`ABLATION` variant on both :data:`SCENARIOS`.
 
     A variant's extra parameters become overrides of its scenario's ``[controllers.NAME]``
-    table (what ``controller_params`` on top of that table would give); its model is the
+    table (what ``controller_params`` on top of that table would give), with its tuned
+    parameters when the SDA10's tuned file holds a ``[variants."LABEL"]`` table (written by
+    the tuning protocol, :mod:`dualarm.experiments.tuning_protocol`); its model is the
     trial's (and part of its id).
 
     Args:
@@ -155,7 +158,8 @@ def ablation_trials(
     """
     scns = dict(scenarios) if scenarios is not None else {s: load_scenario(s) for s in SCENARIOS}
     out = []
-    for label, (controller, params, model) in ABLATION.items():
+    for label, (controller, own, model) in ABLATION.items():
+        params = {**own, **tuned_variant_params("sda10", label)}
         overrides = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
         for name in SCENARIOS:
             scn = scns[name].with_overrides(overrides)

@@ -31,6 +31,8 @@ from dualarm.experiments.scorecard import Score, measured_values, scorecard
 from dualarm.experiments.store import TrialStore
 from dualarm.experiments.stress import E5_SCENARIO, StressOutcome, experiment_e5, run_e5
 from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
+from dualarm.experiments.tuned_gains import gains_output
+from dualarm.experiments.tuning_protocol import ProtocolResult, tuning_output
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import load_scenario
 
@@ -138,6 +140,7 @@ def run_paper_experiments(
     seed: int = 0,
     progress: Callable[[str, int, int], None] | None = None,
     out_dir: str | os.PathLike[str] | None = None,
+    tuning: ProtocolResult | None = None,
 ) -> Reproduction:
     """Run E1-E5 and the ablation on the trial engine.
 
@@ -149,6 +152,8 @@ def run_paper_experiments(
         progress: called as progress(stage, done, total), stage one of :data:`STAGES`.
         out_dir: the folder whose trial store keeps every run (``out_dir/trials``); a rerun
             into it runs only the unfinished ones. None: a temporary folder.
+        tuning: the fair-comparison protocol just run (``--retune``): its table and Pareto
+            figure join the report. The gains every run uses are stated either way.
 
     Raises:
         ConfigError: bad jobs or trials; ``out_dir`` in use by another run.
@@ -178,7 +183,10 @@ def run_paper_experiments(
         e4,
         ablation(runs),
         experiment_e5(stress),
+        gains_output(),
     ]
+    if tuning is not None:
+        experiments.append(tuning_output(tuning))
     scenarios = list(dict.fromkeys([*SCENARIOS, E4_SCENARIO, E5_SCENARIO]))
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
               "scenarios": scenarios, "e4_timing": E4_TIMING,

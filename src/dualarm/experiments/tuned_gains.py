@@ -22,14 +22,23 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
+
 from dualarm._io import atomic_write_bytes
 from dualarm.errors import ConfigError
+from dualarm.experiments.paper import ExperimentOutput
 from dualarm.experiments.tuning import StudyResult, TuneSpec
 from dualarm.robot.loader import BUILTIN_ROBOTS
 from dualarm.tasks.scenario import load_scenario
 from dualarm.tasks.scenario.gains import GAINS_DIR, TUNED_SUFFIX, read_tuned
 
-__all__ = ["default_tuned_file", "project_commit", "provenance", "write_best_gains"]
+__all__ = [
+    "default_tuned_file",
+    "gains_output",
+    "project_commit",
+    "provenance",
+    "write_best_gains",
+]
 
 _HEADER = """\
 # Tuned controller gains, written by `dualarm tune` (dualarm.experiments.tuned_gains): the best
@@ -186,3 +195,40 @@ def write_best_gains(
     atomic_write_bytes(target, text.encode())
     read_tuned(target)  # what was written must read back
     return target
+
+
+def gains_output(robot: str = "sda10", folder: Path = GAINS_DIR) -> ExperimentOutput:
+    """Which gains a reproduction runs: the robot's tuned tables and their provenance.
+
+    A table of every tuned controller and variant (study, budget, feasible trials, its
+    objective value, sampler, commit, date), and a note saying whether the gains are tuned;
+    without a tuned file, that every controller runs its hand-set gains. ``folder`` holds
+    the gains files (the package's shipped ones by default).
+    """
+    out = ExperimentOutput("Gains")
+    path = folder / f"{robot}{TUNED_SUFFIX}"
+    if not path.is_file():
+        out.notes.append(
+            f"No tuned gains ship for the {robot}: every controller runs the hand-set gains of "
+            f"{robot}-gains.toml, which were not tuned with equal effort (docs/tuning.md). "
+            "`dualarm reproduce --retune` runs the fair-comparison protocol and writes them."
+        )
+        return out
+    tuned = read_tuned(path)
+    rows = []
+    for key, prov in tuned.provenance.items():
+        rows.append({"gains": key, "study": prov.get("study", ""),
+                     "trials": prov.get("budget_trials", -1),
+                     "feasible": prov.get("feasible_trials", -1),
+                     "error_mean_rad": prov.get("objective_value", math.nan),
+                     "sampler": prov.get("sampler", ""),
+                     "commit": str(prov.get("dualarm_commit", ""))[:12],
+                     "date_utc": prov.get("date_utc", "")})  # fmt: skip
+    out.tables["gains"] = pd.DataFrame(rows)
+    names = ", ".join(tuned.provenance) or "none"
+    out.notes.append(
+        f"The gains are tuned ({path.name}: {names}), each the best feasible trial of its study "
+        "(dualarm tune; the provenance of each below). Controllers not listed run the hand-set "
+        f"gains of {robot}-gains.toml."
+    )
+    return out

@@ -37,12 +37,13 @@ runs each trial's simulations on the trial engine's Dask cluster
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import socket
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -287,6 +288,28 @@ def _fail_crashed(study: Any, pids: Sequence[int]) -> None:
 # ------------------------------------------------------------------ the dask backend
 
 
+@contextlib.contextmanager
+def _cluster(spec: TuneSpec) -> Iterator[Backend]:
+    """The engine's dask backend on one cluster for the whole study.
+
+    With no address, one LocalCluster of ``spec.jobs`` single-threaded processes is started
+    here and the engine connects to it: the engine would otherwise start a cluster for every
+    batch of trials.
+    """
+    if spec.address is not None:
+        yield Backend("dask", None, spec.address)
+        return
+    try:
+        from dask.distributed import LocalCluster  # noqa: PLC0415 - the cluster extra
+    except ImportError:
+        raise ConfigError(
+            'the dask backend needs dask[distributed]: pip install "dualarm[cluster]"'
+        ) from None
+    with LocalCluster(n_workers=spec.jobs, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster:  # fmt: skip
+        yield Backend("dask", None, cluster.scheduler_address)
+
+
 def _run_engine(study: Any, spec: TuneSpec, need: int,
                 progress: Callable[[int, int], None] | None) -> None:  # fmt: skip
     """Ask batches of trials, run their simulations on the trial engine, tell the results."""
@@ -294,12 +317,12 @@ def _run_engine(study: Any, spec: TuneSpec, need: int,
     states = optuna.trial.TrialState
     if spec.store_dir is None:
         raise ConfigError("the dask backend needs store_dir: a folder the workers share")
-    backend = Backend("dask", spec.jobs if spec.address is None else None, spec.address)
     scenarios = load_scenarios(spec)
     made = 0
-    with open_store(spec.store_dir) as (store, _):
+    batch_size = spec.jobs if spec.address is None else (os.cpu_count() or 1)
+    with _cluster(spec) as backend, open_store(spec.store_dir) as (store, _):
         while made < need:
-            batch = [study.ask() for _ in range(min(backend.n_workers, need - made))]
+            batch = [study.ask() for _ in range(min(batch_size, need - made))]
             made += len(batch)
             runs: dict[int, list[Trial]] = {}
             for t in batch:

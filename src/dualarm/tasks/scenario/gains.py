@@ -46,6 +46,7 @@ __all__ = [
     "merge_gains",
     "read_tuned",
     "tuned_path",
+    "tuned_variant_params",
 ]
 
 GAINS_DIR = DESCRIPTIONS
@@ -124,6 +125,15 @@ def read_tuned(path: Path) -> TunedFile:
         return TunedFile.model_validate(raw)
     except ValidationError as exc:
         raise ConfigError(format_errors(exc, path.name, TunedFile, what="tuned file")) from None
+
+
+def tuned_variant_params(robot: str, label: str) -> dict[str, Any]:
+    """The tuned parameters of variant ``label`` in a shipped robot's tuned file ({}: none)."""
+    path = GAINS_DIR / f"{robot}{TUNED_SUFFIX}"
+    if not path.is_file():
+        return {}
+    variant = read_tuned(path).variants.get(label)
+    return {} if variant is None else dict(variant.params)
 
 
 def list_gains() -> tuple[str, ...]:
