@@ -5,6 +5,7 @@ See :mod:`.tuning` for what is counted and how a killed study is resumed.
 
 from __future__ import annotations
 
+import importlib.util
 import math
 import os
 import socket
@@ -71,12 +72,8 @@ def _engine_kwargs(url: str) -> dict[str, Any]:
 def _sampler(spec: TuneSpec, seed: int, n_trials: int) -> Any:
     optuna = optuna_module()
     if spec.sampler == "cmaes":
-        try:
-            import cmaes  # noqa: F401, PLC0415 - CmaEsSampler's dependency
-        except ImportError:
-            raise ConfigError(
-                "the cmaes sampler needs the cmaes package: pip install cmaes"
-            ) from None
+        if importlib.util.find_spec("cmaes") is None:  # CmaEsSampler's own dependency
+            raise ConfigError("the cmaes sampler needs the cmaes package: pip install cmaes")
         return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=1,
                                             warn_independent_sampling=False)  # fmt: skip
     startup = max(4, min(10, n_trials // 4))
