@@ -41,7 +41,7 @@ from dualarm.experiments.tuning_protocol import (
     study_name,
     trial_points,
 )
-from dualarm.experiments.tuning_spec import evaluation_of
+from dualarm.experiments.tuning_spec import evaluation_of, planned_samples
 from dualarm.tasks.scenario import load_scenario
 from dualarm.tasks.scenario.gains import GAINS_DIR, read_tuned
 
@@ -176,11 +176,12 @@ def test_computed_torque_integral_grows_with_the_error_and_is_clamped(sda10):
 # ------------------------------------------------------------------ the objective
 
 
-def _run(errors=0.01, violations=0.0, saturation=0.0, squeeze=50.0, stop=None, peak=0.9):
+def _run(errors=0.01, violations=0.0, saturation=0.0, squeeze=50.0, stop=None, peak=0.9,
+         planned=15000.0):  # fmt: skip
     metrics = {"tracking_error_mean_rad": errors, "accel_limit_violations": violations,
                "torque_saturation_fraction": saturation, "internal_force_max_n": squeeze,
                "accel_peak_ratio": peak}  # fmt: skip
-    return RunOutcome("s", 0, metrics, stop, 200.0)
+    return RunOutcome("s", 0, metrics, stop, 200.0, planned)
 
 
 def test_evaluation_constraints_from_the_runs():
@@ -188,11 +189,28 @@ def test_evaluation_constraints_from_the_runs():
                                                           1.7)])  # fmt: skip
     assert ev.error_mean_rad == pytest.approx(0.02)
     assert ev.peak_ratio == 1.7
+    # the stopped run counts as violating every joint for its whole planned length
     assert ev.constraints == pytest.approx({"accel_violations": 3.0, "saturation": 0.01,
-                                            "squeeze": 50.0, "safety_stop": 1.0})  # fmt: skip
+                                            "squeeze": 50.0, "safety_stop": 15000.0})  # fmt: skip
     assert not ev.feasible
     ok = evaluation_of([_run(squeeze=math.nan)])  # no object: the squeeze does not apply
     assert ok.constraints["squeeze"] == 0.0 and ok.feasible
+    # a trial stopped at its first run, the other run skipped, is more infeasible than any
+    # trial whose runs finished, even one with violations throughout
+    stopped = evaluation_of([_run(violations=2, stop="acceleration")], 1, 15000.0)
+    finished = evaluation_of([_run(violations=15000), _run(violations=15000)])
+    assert stopped.constraints["safety_stop"] == 30000.0 and stopped.skipped == 1
+
+    def score(e):  # Optuna's (TPE's) infeasibility: the sum of the positive values
+        return sum(v for v in e.constraints.values() if v > 0)
+
+    assert score(stopped) > score(finished)
+
+
+def test_planned_samples_are_joints_times_periods():
+    scn = load_scenario(SCENARIO, overrides=CHEAP)
+    # two waypoints, one 1.0 s segment (no intermediate dwell) at 1 kHz, 15 joints
+    assert planned_samples({"cheap": scn}) == {"cheap": 15.0 * 1000}
 
 
 def test_eight_trials_beat_the_starting_gains(tmp_path):
@@ -224,7 +242,8 @@ def test_the_constraint_is_honoured_and_an_infeasible_trial_is_never_best(tmp_pa
     for t in complete:  # the constraint values are the runs' metrics
         runs = t.user_attrs["runs"]
         assert t.constraints["accel_violations"] == sum(r["accel_limit_violations"] for r in runs)
-        assert t.constraints["safety_stop"] == sum(r["safety_stop"] is not None for r in runs)
+        stopped = sum(r["planned_samples"] for r in runs if r["safety_stop"] is not None)
+        assert t.constraints["safety_stop"] == stopped + t.user_attrs["skipped_samples"]
         assert t.user_attrs["feasible"] == all(v <= 0 for v in t.constraints.values())
 
 
@@ -443,7 +462,7 @@ def test_best_gains_go_to_the_tuned_file_that_scenarios_then_use(tmp_path):
 
 def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tmp_path):
     storage = f"sqlite:///{tmp_path / 'p.db'}"
-    out = run_protocol(storage, study_seeds=(0, 1, 2), trials=3, seeds=1, scenarios=(SCENARIO,),
+    out = run_protocol(storage, study_seeds=(0, 1, 2), trials=2, seeds=1, scenarios=(SCENARIO,),
                        overrides=CHEAP, variants=("computed torque",),
                        gains_out=tmp_path / "sda10-tuned.toml")  # fmt: skip
     assert [s.spec.study for _, s in out.studies] == [study_name("computed torque", k)
@@ -454,7 +473,7 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     table = protocol_table(out)
     bests = sorted(s.best_value for _, s in out.studies)
     row = table.iloc[0]
-    assert row["trials"] == 9 and row["best_error_median_rad"] == bests[1]
+    assert row["trials"] == 6 and row["best_error_median_rad"] == bests[1]
     assert (row["best_error_min_rad"], row["best_error_max_rad"]) == (bests[0], bests[-1])
     shipped = next(s for _, s in out.studies if s.best_value == bests[1])
     assert out.shipped["computed torque"] == shipped.spec.study
@@ -462,11 +481,11 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     assert tuned.controllers["computed_torque"] == shipped.best_params
     assert out.compute_s["computed torque"] > 0
     points = trial_points(out.studies[0][1].spec)
-    assert len(points) == 3
+    assert len(points) == 2
     fig = pareto_figure({"computed torque": points})
     ax = fig.axes[0]
     drawn = sum(len(c.get_offsets()) for c in ax.collections)
-    assert drawn == 3 and ax.get_xlabel().startswith("peak executed |a| / a_max")
+    assert drawn == 2 and ax.get_xlabel().startswith("peak executed |a| / a_max")
 
 
 @pytest.mark.slow

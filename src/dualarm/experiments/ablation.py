@@ -32,6 +32,7 @@ __all__ = [
     "Variant",
     "ablation",
     "ablation_trials",
+    "variant_params",
 ]
 
 
@@ -138,6 +139,14 @@ def ablation(results: dict[tuple[str, str], SimResult]) -> ExperimentOutput:
     return out
 
 
+def variant_params(label: str) -> dict[str, Any]:
+    """A variant's parameters: its own, and its tuned ones if the SDA10's tuned file has them.
+
+    The tuned ones are a ``[variants."LABEL"]`` table, written by the tuning protocol.
+    """
+    return {**ABLATION[label].params, **tuned_variant_params("sda10", label)}
+
+
 def ablation_trials(
     seed: int = 0, scenarios: Mapping[str, Scenario] | None = None
 ) -> list[tuple[tuple[str, str], Trial]]:
@@ -158,8 +167,8 @@ def ablation_trials(
     """
     scns = dict(scenarios) if scenarios is not None else {s: load_scenario(s) for s in SCENARIOS}
     out = []
-    for label, (controller, own, model) in ABLATION.items():
-        params = {**own, **tuned_variant_params("sda10", label)}
+    for label, (controller, _, model) in ABLATION.items():
+        params = variant_params(label)
         overrides = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
         for name in SCENARIOS:
             scn = scns[name].with_overrides(overrides)

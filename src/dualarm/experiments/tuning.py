@@ -64,6 +64,7 @@ from dualarm.experiments.tuning_spec import (
     evaluation_of,
     load_scenarios,
     optuna_module,
+    planned_samples,
     search_space,
 )
 from dualarm.experiments.tuning_study import (
@@ -118,11 +119,13 @@ def _record(trial: Any, spec: TuneSpec, ev: Evaluation) -> tuple[float, ...]:
     trial.set_user_attr("error_mean_rad", ev.error_mean_rad)
     trial.set_user_attr("peak_ratio", ev.peak_ratio)
     trial.set_user_attr("skipped_runs", ev.skipped)
+    trial.set_user_attr("skipped_samples", ev.skipped_samples)
     trial.set_user_attr("runs", [{"scenario": r.scenario, "seed": r.seed,
                                   "safety_stop": r.safety_stop,
                                   "tracking_error_mean_rad": r.metrics[_ERROR_METRIC],
                                   "accel_limit_violations": r.metrics["accel_limit_violations"],
-                                  "accel_peak_ratio": r.metrics["accel_peak_ratio"]}
+                                  "accel_peak_ratio": r.metrics["accel_peak_ratio"],
+                                  "planned_samples": r.planned_samples}
                                  for r in ev.runs])  # fmt: skip
     if spec.multi_objective:
         return (ev.error_mean_rad, ev.peak_ratio)
@@ -140,11 +143,12 @@ class _Objective:
     def __init__(self, spec: TuneSpec) -> None:
         self.spec = spec
         self.scenarios = load_scenarios(spec)
+        self.samples = planned_samples(self.scenarios)
 
     def __call__(self, trial: Any) -> tuple[float, ...]:
         trial.set_user_attr(WORKER, worker_id())
         try:
-            ev = evaluate(self.spec, _suggest(trial, self.spec), self.scenarios)
+            ev = evaluate(self.spec, _suggest(trial, self.spec), self.scenarios, self.samples)
         except Exception as exc:
             _fail(trial, exc)
             raise
@@ -318,6 +322,7 @@ def _run_engine(study: Any, spec: TuneSpec, need: int,
     if spec.store_dir is None:
         raise ConfigError("the dask backend needs store_dir: a folder the workers share")
     scenarios = load_scenarios(spec)
+    samples = planned_samples(scenarios)
     made = 0
     batch_size = spec.jobs if spec.address is None else (os.cpu_count() or 1)
     with _cluster(spec) as backend, open_store(spec.store_dir) as (store, _):
@@ -337,7 +342,9 @@ def _run_engine(study: Any, spec: TuneSpec, need: int,
                        TrialOptions(timeseries=False))  # fmt: skip
             for t in batch:
                 try:
-                    ev = evaluation_of([_outcome(store, r, scenarios) for r in runs[t.number]])
+                    ev = evaluation_of(
+                        [_outcome(store, r, scenarios, samples) for r in runs[t.number]]
+                    )
                 except Exception as exc:  # noqa: BLE001 - a failed run fails its trial
                     _fail(t, exc)
                     study.tell(t, state=states.FAIL)
@@ -358,7 +365,9 @@ class _RunFailed(Exception):
     """A simulation of the trial engine ended in an error (its type and message)."""
 
 
-def _outcome(store: Any, trial: Trial, scenarios: Mapping[str, Scenario]) -> RunOutcome:
+def _outcome(
+    store: Any, trial: Trial, scenarios: Mapping[str, Scenario], samples: Mapping[str, float]
+) -> RunOutcome:
     rec = store.record(trial.trial_id)
     if rec is None:
         raise _RunFailed(f"run {trial.trial_id} has no record")
@@ -366,4 +375,4 @@ def _outcome(store: Any, trial: Trial, scenarios: Mapping[str, Scenario]) -> Run
         raise _RunFailed(f"{rec.error_type}: {rec.error}")
     grip = float(scenarios[trial.scenario].safety.grip_force_limit_n)
     return RunOutcome(trial.scenario, trial.seed, store.metrics(trial.trial_id), rec.safety_stop,
-                      grip)  # fmt: skip
+                      grip, samples[trial.scenario])  # fmt: skip

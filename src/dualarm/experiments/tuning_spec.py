@@ -20,6 +20,7 @@ from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.experiments.engine import Backend
 from dualarm.run import MODELS, simulate
+from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
 
 __all__ = [
@@ -37,6 +38,7 @@ __all__ = [
     "evaluation_of",
     "load_scenarios",
     "optuna_module",
+    "planned_samples",
     "search_space",
 ]
 
@@ -203,6 +205,8 @@ class RunOutcome:
         metrics: the run's metrics (over the record up to a safety stop).
         safety_stop: the safety condition that stopped the run, or None.
         grip_limit_n: the scenario's grip force limit [N].
+        planned_samples: joint-samples of the whole run (joints x control periods of the
+            reference), what a stopped run counts in the ``safety_stop`` constraint.
     """
 
     scenario: str
@@ -210,6 +214,7 @@ class RunOutcome:
     metrics: Mapping[str, float]
     safety_stop: str | None
     grip_limit_n: float
+    planned_samples: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -222,6 +227,7 @@ class Evaluation:
         constraints: name -> value (feasible: every value <= 0).
         runs: the runs, in the order they ran.
         skipped: runs not made because an earlier one stopped on a safety condition.
+        skipped_samples: their planned joint-samples.
     """
 
     error_mean_rad: float
@@ -229,6 +235,7 @@ class Evaluation:
     constraints: dict[str, float]
     runs: tuple[RunOutcome, ...]
     skipped: int = 0
+    skipped_samples: float = 0.0
 
     @property
     def feasible(self) -> bool:
@@ -236,8 +243,17 @@ class Evaluation:
         return all(v <= 0.0 for v in self.constraints.values())
 
 
-def evaluation_of(runs: Sequence[RunOutcome], skipped: int = 0) -> Evaluation:
-    """The objective, peak ratio and constraints of a trial's runs (see the module docstring)."""
+def evaluation_of(
+    runs: Sequence[RunOutcome], skipped: int = 0, skipped_samples: float = 0.0
+) -> Evaluation:
+    """The objective, peak ratio and constraints of a trial's runs (see the module docstring).
+
+    A run stopped on a safety condition counts as violating every joint for its whole
+    planned length in ``safety_stop``, and so does each run skipped after it
+    (``skipped_samples``, their planned joint-samples): a stopped trial is then more
+    infeasible than any trial whose runs all finished, however long it ran before it stopped
+    (a stop at the first spike must not look better than a run with a few violations).
+    """
     errors = [float(r.metrics[_ERROR_METRIC]) for r in runs]
     squeeze = [float(r.metrics["internal_force_max_n"]) - r.grip_limit_n for r in runs
                if math.isfinite(r.metrics.get("internal_force_max_n", math.nan))]  # fmt: skip
@@ -246,13 +262,16 @@ def evaluation_of(runs: Sequence[RunOutcome], skipped: int = 0) -> Evaluation:
         "saturation": max(float(r.metrics["torque_saturation_fraction"]) for r in runs)
         - SATURATION_MAX,
         "squeeze": max(squeeze) if squeeze else 0.0,
-        "safety_stop": float(sum(r.safety_stop is not None for r in runs)),
+        "safety_stop": float(
+            sum(max(r.planned_samples, 1.0) for r in runs if r.safety_stop is not None)
+        )
+        + float(skipped_samples),
     }
     peak = max(float(r.metrics["accel_peak_ratio"]) for r in runs)
     value = float(np.mean(errors))
     if not (math.isfinite(value) and math.isfinite(peak)):
         raise ConfigError(f"a run's metrics are not finite (error {value}, peak ratio {peak})")
-    return Evaluation(value, peak, constraints, tuple(runs), skipped)
+    return Evaluation(value, peak, constraints, tuple(runs), skipped, float(skipped_samples))
 
 
 def load_scenarios(spec: TuneSpec) -> dict[str, Scenario]:
@@ -260,32 +279,49 @@ def load_scenarios(spec: TuneSpec) -> dict[str, Scenario]:
     return {name: load_scenario(name, overrides=dict(spec.overrides)) for name in spec.scenarios}
 
 
+def planned_samples(scenarios: Mapping[str, Scenario]) -> dict[str, float]:
+    """Joint-samples of a whole run of each scenario: joints x control periods of its reference.
+
+    Builds each task once (its IK and planning), as :func:`dualarm.run.simulate` would.
+    """
+    out = {}
+    for name, scn in scenarios.items():
+        task = build_task(scn)
+        steps = max(round(task.reference.duration / scn.timing.control_dt_s), 1)
+        out[name] = float(task.robot.nv * steps)
+    return out
+
+
 def evaluate(
     spec: TuneSpec,
     params: Mapping[str, Any],
     scenarios: Mapping[str, Scenario] | None = None,
+    samples: Mapping[str, float] | None = None,
 ) -> Evaluation:
     """Run one trial's parameters on every scenario x seed, in this process.
 
     Runs stop at their first safety condition; after such a run the rest are skipped.
+    ``scenarios`` and ``samples`` (:func:`load_scenarios`, :func:`planned_samples`) may be
+    given to build them once per study.
 
     Raises:
         DualArmError: from building or running a run (an infeasible gain, divergence, ...).
     """
     scns = dict(scenarios) if scenarios is not None else load_scenarios(spec)
+    planned = dict(samples) if samples is not None else planned_samples(scns)
+    pairs = [(name, seed) for name in spec.scenarios for seed in range(spec.seeds)]
     runs: list[RunOutcome] = []
-    total = len(spec.scenarios) * spec.seeds
-    for name in spec.scenarios:
+    for k, (name, seed) in enumerate(pairs):
         scn = scns[name]
-        for seed in range(spec.seeds):
-            res = simulate(scn, spec.controller, seed=seed, controller_params=dict(params),
-                           stop_on_safety=True, model=spec.model)  # fmt: skip
-            stop = res.info.get("safety_stop")
-            runs.append(RunOutcome(name, seed, dict(res.metrics),
-                                   None if stop is None else str(stop["reason"]),
-                                   float(scn.safety.grip_force_limit_n)))  # fmt: skip
-            if stop is not None:
-                return evaluation_of(runs, total - len(runs))
+        res = simulate(scn, spec.controller, seed=seed, controller_params=dict(params),
+                       stop_on_safety=True, model=spec.model)  # fmt: skip
+        stop = res.info.get("safety_stop")
+        runs.append(RunOutcome(name, seed, dict(res.metrics),
+                               None if stop is None else str(stop["reason"]),
+                               float(scn.safety.grip_force_limit_n), planned[name]))  # fmt: skip
+        if stop is not None:
+            rest = pairs[k + 1 :]
+            return evaluation_of(runs, len(rest), sum(planned[n] for n, _ in rest))
     return evaluation_of(runs)
 
 
