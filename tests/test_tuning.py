@@ -35,6 +35,7 @@ from dualarm.experiments.tuning import (
     search_space,
 )
 from dualarm.experiments.tuning_protocol import (
+    TrialPoint,
     pareto_figure,
     protocol_table,
     run_protocol,
@@ -460,6 +461,7 @@ def test_best_gains_go_to_the_tuned_file_that_scenarios_then_use(tmp_path):
 # ------------------------------------------------------------------ protocol and figure
 
 
+@pytest.mark.slow
 def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tmp_path):
     storage = f"sqlite:///{tmp_path / 'p.db'}"
     out = run_protocol(storage, study_seeds=(0, 1, 2), trials=2, seeds=1, scenarios=(SCENARIO,),
@@ -482,6 +484,10 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     assert out.compute_s["computed torque"] > 0
     points = trial_points(out.studies[0][1].spec)
     assert len(points) == 2
+    for point in points:
+        trial = trials_of(out.studies[0][1].spec)[point.number]
+        assert point.stopped == any(r["safety_stop"] for r in trial.user_attrs["runs"])
+        assert point.error_mean_rad == trial.value
     fig = pareto_figure({"computed torque": points})
     ax = fig.axes[0]
     drawn = sum(len(c.get_offsets()) for c in ax.collections)
@@ -507,3 +513,16 @@ def test_dask_backend_runs_trials_on_the_engine(tmp_path):
         assert len(ids) == 1, t.params
         metrics = TrialStore(store).metrics(ids[0])
         assert t.value == metrics["tracking_error_mean_rad"]
+
+
+def test_pareto_figure_marks_feasible_infeasible_and_stopped_trials():
+    pts = [TrialPoint(0, 1e-3, 0.9, True), TrialPoint(1, 5e-4, 1.2, False),
+           TrialPoint(2, 2e-3, 0.95, True), TrialPoint(3, 1e-5, 3.0, False, stopped=True),
+           TrialPoint(4, 2e-4, 2.0, False)]  # fmt: skip
+    ax = pareto_figure({"PID": pts, "empty": []}).axes[0]
+    drawn = {c.get_label(): len(c.get_offsets()) for c in ax.collections}
+    assert drawn == {"PID (feasible)": 2, "PID (infeasible)": 2, "PID (stopped)": 1}
+    (front,) = [line for line in ax.get_lines() if line.get_label() != "$a_{max}$"]
+    # the front of the trials that ran to the end: (0.9, 1e-3), (1.2, 5e-4), (2.0, 2e-4)
+    assert list(front.get_xdata()) == [0.9, 1.2, 2.0]
+    assert list(front.get_ydata()) == [1e-3, 5e-4, 2e-4]

@@ -111,12 +111,14 @@ class TrialPoint(NamedTuple):
         error_mean_rad: its objective, the mean tracking error [rad].
         peak_ratio: its largest executed ``|a| / a_max``.
         feasible: whether it met every constraint.
+        stopped: a run stopped on a safety condition (its error covers the record until then).
     """
 
     number: int
     error_mean_rad: float
     peak_ratio: float
     feasible: bool
+    stopped: bool = False
 
 
 def trial_points(spec: TuneSpec) -> list[TrialPoint]:
@@ -125,9 +127,10 @@ def trial_points(spec: TuneSpec) -> list[TrialPoint]:
     out = []
     for t in study.get_trials(deepcopy=False):
         if "error_mean_rad" in t.user_attrs and t.state.name == "COMPLETE":
+            stopped = any(r["safety_stop"] is not None for r in t.user_attrs["runs"])
             out.append(TrialPoint(t.number, float(t.user_attrs["error_mean_rad"]),
                                   float(t.user_attrs["peak_ratio"]),
-                                  bool(t.user_attrs["feasible"])))  # fmt: skip
+                                  bool(t.user_attrs["feasible"]), stopped))  # fmt: skip
     return out
 
 
@@ -235,23 +238,30 @@ def protocol_table(result: ProtocolResult) -> pd.DataFrame:
 def pareto_figure(points: Mapping[str, Sequence[TrialPoint]]) -> Figure:
     """Error against peak ``|a| / a_max`` of every trial, one colour per variant.
 
-    Feasible trials are filled, infeasible ones hollow; the line joins each variant's
-    non-dominated trials (over all its trials, feasible or not); the dashed line is a_max.
+    Feasible trials are filled circles, infeasible ones that ran to the end hollow circles,
+    trials a safety condition stopped crosses (their error covers the record until the stop,
+    so it is not comparable); the line joins each variant's non-dominated trials among those
+    that ran to the end; the dashed line is a_max.
     """
     fig = Figure(figsize=(8, 5.5))
     ax = fig.subplots()
     for k, (label, pts) in enumerate(points.items()):
-        if not pts:
-            continue
         colour = f"C{k % 10}"
-        err = np.array([p.error_mean_rad for p in pts])
-        peak = np.array([p.peak_ratio for p in pts])
-        ok = np.array([p.feasible for p in pts])
-        ax.scatter(peak[ok], err[ok], color=colour, s=18, label=f"{label} (feasible)")
-        ax.scatter(peak[~ok], err[~ok], facecolors="none", edgecolors=colour, s=18,
-                   label=f"{label} (infeasible)")  # fmt: skip
-        front = pareto_front(list(zip(peak.tolist(), err.tolist())))
-        ax.plot(peak[front], err[front], color=colour, lw=1.0)
+        kinds: tuple[tuple[str, Callable[[TrialPoint], bool], dict[str, Any]], ...] = (
+                 ("feasible", lambda p: p.feasible, {"color": colour}),
+                 ("infeasible", lambda p: not p.feasible and not p.stopped,
+                  {"facecolors": "none", "edgecolors": colour}),
+                 ("stopped", lambda p: p.stopped, {"color": colour, "marker": "x"}))  # fmt: skip
+        for name, pick, style in kinds:
+            chosen = [p for p in pts if pick(p)]
+            if chosen:
+                ax.scatter([p.peak_ratio for p in chosen], [p.error_mean_rad for p in chosen],
+                           s=18, label=f"{label} ({name})", **style)  # fmt: skip
+        ran = [p for p in pts if not p.stopped]
+        front = pareto_front([(p.peak_ratio, p.error_mean_rad) for p in ran])
+        if len(front) > 1:
+            ax.plot([ran[i].peak_ratio for i in front], [ran[i].error_mean_rad for i in front],
+                    color=colour, lw=1.0)  # fmt: skip
     ax.axvline(1.0, color="tab:red", ls="--", lw=1.0, label="$a_{max}$")
     ax.set_xscale("log")
     ax.set_yscale("log")
