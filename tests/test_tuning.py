@@ -526,3 +526,26 @@ def test_pareto_figure_marks_feasible_infeasible_and_stopped_trials():
     # the front of the trials that ran to the end: (0.9, 1e-3), (1.2, 5e-4), (2.0, 2e-4)
     assert list(front.get_xdata()) == [0.9, 1.2, 2.0]
     assert list(front.get_ydata()) == [1e-3, 5e-4, 2e-4]
+
+
+def test_ctrl_c_interrupts_a_trial_that_is_retried_not_counted(tmp_path, monkeypatch):
+    real = tuning_spec.simulate
+    calls = []
+
+    def interrupted(scenario, controller, **kw):
+        calls.append(kw["controller_params"])
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(scenario, controller, **kw)
+
+    monkeypatch.setattr(tuning_spec, "simulate", interrupted)
+    spec = cheap_spec(tmp_path, "pid", trials=4)
+    with pytest.raises(KeyboardInterrupt):
+        run_study(spec)
+    (stopped,) = [t for t in trials_of(spec) if t.state.name == "FAIL"]
+    assert stopped.number == 2 and stopped.user_attrs["interrupted"]
+    result = run_study(spec)
+    trials = trials_of(spec)
+    assert result.n_finished == 4 == count_finished(open_study(spec)) and len(trials) == 5
+    (retry,) = [t for t in trials if t.user_attrs.get("retry_of") == 2]
+    assert retry.state.name == "COMPLETE" and retry.params == stopped.params == calls[2]

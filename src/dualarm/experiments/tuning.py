@@ -152,6 +152,10 @@ class _Objective:
         except Exception as exc:
             _fail(trial, exc)
             raise
+        except KeyboardInterrupt:  # Ctrl-C: Optuna fails the trial; it is not its outcome
+            trial.set_user_attr(INTERRUPTED, True)
+            trial.study.enqueue_trial(dict(trial.params), user_attrs={"retry_of": trial.number})
+            raise
         return _record(trial, self.spec, ev)
 
 
