@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated
 
@@ -20,6 +21,11 @@ from dualarm.tasks import parse_override
 __all__ = ["print_study", "tune", "tune_main"]
 
 _MAX_ERRORS = 5
+
+
+def _masked(url: str) -> str:
+    """A storage URL with its password, if any, replaced by ***."""
+    return re.sub(r"://([^:/@]+):[^@/]+@", r"://\1:***@", url)
 
 
 def _failures(spec: TuneSpec) -> list[str]:
@@ -84,7 +90,7 @@ def tune_main(
         f"{spec.jobs} process{'es' if spec.jobs > 1 else ''}")  # fmt: skip
     out.print(f"tune [bold]{spec.controller}[/bold] on {', '.join(spec.scenarios)} x "
               f"{spec.seeds} seeds: {spec.trials} trials, {spec.sampler}, {where}, study "
-              f"{spec.study!r} in {spec.storage}", highlight=False)  # fmt: skip
+              f"{spec.study!r} in {_masked(spec.storage)}", highlight=False)  # fmt: skip
     with stage_bars(out, transient=False) as progress:
         result = run_study(spec, lambda done, total: progress("trials", done, total))
     written = None

@@ -8,13 +8,15 @@ seed, subject to constraints that are constraints, not penalties folded into the
 - ``saturation``: the largest torque saturation fraction of a run, minus 1 %;
 - ``squeeze``: the largest peak squeeze (``internal_force_max_n``) minus the scenario's grip
   limit (``safety.grip_force_limit_n``); 0 on a task without an object;
-- ``safety_stop``: the number of runs a safety condition stopped early.
+- ``safety_stop``: the planned joint-samples of the runs a safety condition stopped and of
+  those skipped after them (a stopped run counts as violating every joint throughout).
 
 Runs use ``stop_on_safety``: a run that trips a safety condition ends there, and so does its
-trial (the remaining scenario x seed runs are skipped); the trial is then *infeasible*, never
-pruned silently. With ``multi_objective`` the study has two objectives, the mean error and
-the peak executed ``|a| / a_max`` (its Pareto front); ``accel_violations`` is then left out
-of the constraints (the second objective measures the same thing).
+trial (the remaining scenario x seed runs are skipped; on the dask backend they all run); the
+trial is then *infeasible*, never pruned silently. With ``multi_objective`` the study has two
+objectives, the mean error and the peak executed ``|a| / a_max`` (its Pareto front);
+``accel_violations`` is then left out of the constraints (the second objective measures the
+same thing).
 
 The parameters searched are those of the controller's ``Params.SEARCH_SPACE`` (a scalar
 each; on a per-joint parameter it sets every joint), less any the scenario overrides fix
@@ -26,8 +28,9 @@ the user attributes ``error_type`` and ``error``). A rerun of the same study (sa
 and name) continues it: it first marks the RUNNING trials of processes that are gone (a run
 killed with SIGKILL) as FAIL with ``interrupted = true``, which are *not* counted, and
 queues their parameters again, so the interrupted points are retried; then it runs exactly
-the missing number of trials. A study's settings (controller, scenarios, seeds, overrides,
-sampler, objectives) are stored with it; a rerun with other settings is an error.
+the missing number of trials. A trial stopped by Ctrl-C is marked and queued the same way.
+A study's settings (controller, scenarios, seeds, overrides, sampler, objectives) are stored
+with it; a rerun with other settings is an error.
 
 **Parallelism.** ``jobs = J`` runs J processes that share the storage, each a share of the
 missing trials (a journal file storage suits several processes best); the ``dask`` backend
