@@ -35,12 +35,14 @@ from dualarm.experiments.tuning import (
     search_space,
 )
 from dualarm.experiments.tuning_protocol import (
+    ProtocolResult,
     TrialPoint,
     pareto_figure,
     protocol_table,
     run_protocol,
     study_name,
     trial_points,
+    tuning_output,
 )
 from dualarm.experiments.tuning_spec import evaluation_of, planned_samples
 from dualarm.tasks.scenario import load_scenario
@@ -492,6 +494,35 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     ax = fig.axes[0]
     drawn = sum(len(c.get_offsets()) for c in ax.collections)
     assert drawn == 2 and ax.get_xlabel().startswith("peak executed |a| / a_max")
+    # the report's section: the table, the figure and the compute
+    section = tuning_output(out)
+    assert section.tables["tuning"].equals(table) and "tuning_pareto" in section.figures
+    assert section.summary["tuning_compute_s"] == out.compute_s["computed torque"]
+
+
+def test_reproduce_retune_runs_the_protocol_first_and_reports_it(tmp_path, monkeypatch):
+    import dualarm.cli.reproduce as cli_reproduce
+
+    seen = {}
+    protocol = ProtocolResult([])
+
+    def fake_protocol(storage, jobs=None, progress=None):
+        seen["storage"], seen["jobs"] = storage, jobs
+        return protocol
+
+    def fake_experiments(**kw):
+        seen["tuning"] = kw["tuning"]
+        raise ConfigError("stopped after the tuning")
+
+    monkeypatch.setattr(cli_reproduce, "run_protocol", fake_protocol)
+    monkeypatch.setattr(cli_reproduce, "run_paper_experiments", fake_experiments)
+    out = tmp_path / "rep"
+    result = runner.invoke(app, ["reproduce", "--retune", "--out", str(out), "--jobs", "2"])
+    assert result.exit_code == 2 and "stopped after the tuning" in result.output
+    assert seen == {"storage": f"sqlite:///{out / 'tuning.db'}", "jobs": 2, "tuning": protocol}
+    seen.clear()
+    runner.invoke(app, ["reproduce", "--out", str(out)])
+    assert seen == {"tuning": None}  # without --retune: no tuning, the shipped gains
 
 
 @pytest.mark.slow

@@ -47,6 +47,7 @@ from dualarm.experiments.store import TrialStore
 from dualarm.planning.task_path import BoxPathTrajectory
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.tasks.scenario.gains import tuned_variant_params
 
 __all__ = [
     "BASELINE",
@@ -195,7 +196,8 @@ def e5_trials(
     base = base or load_scenario(E5_SCENARIO)
     out = []
     for label, (controller, params, model) in variants.items():
-        own = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
+        tuned = tuned_variant_params("sda10", label)  # the tuning protocol's, if it ran
+        own = {f"controllers.{controller}.{k}": v for k, v in sorted({**params, **tuned}.items())}
         for cell, overrides in cells.items():
             both = {**overrides, **own}
             try:

@@ -50,6 +50,7 @@ __all__ = [
     "run_protocol",
     "study_name",
     "trial_points",
+    "tuning_output",
 ]
 
 PROTOCOL_TRIALS = 48
