@@ -213,8 +213,11 @@ def run_study(spec: TuneSpec, progress: Callable[[int, int], None] | None = None
         else:
             _run_processes(spec, need, before, progress)
         now = count_finished(study)
-        if now == before:
-            break
+        if now == before:  # e.g. every worker process failed before its first trial
+            raise ConfigError(
+                f"study {spec.study!r}: a round of {need} trials finished none (the worker "
+                "processes ended without running a trial; run with --jobs 1 to see why)"
+            )
         before = now
     after = count_finished(study)
     if progress is not None:
