@@ -129,7 +129,7 @@ def test_planar_carrier(sda10_carrier, sda10):
     assert p == pytest.approx(rz @ p0 + [0.5, -0.25, 0.0], abs=1e-12)
 
 
-def test_generic_urdf_prefix_groups_and_locking(tmp_path):
+def test_generic_urdf_groups_from_the_tree_and_locking(tmp_path):
     text = (generate_sda10.HERE / "sda10.urdf").read_text()
     text = text.replace("arm_left_", "l_").replace("arm_right_", "r_")
     path = tmp_path / "renamed.urdf"
@@ -138,10 +138,11 @@ def test_generic_urdf_prefix_groups_and_locking(tmp_path):
     assert rob.nv == 15
     assert rob.joint_names[rob.groups["left"][0]] == "l_joint_1_s"
     assert rob.groups["torso"] == (rob.index("torso_joint_b1"),)
-    # the tool frame is found as the deepest frame on the last arm joint
+    # the tool frame is the deepest tool-named link on the main chain
     assert rob.tool_frames == {"left": "l_tcp", "right": "r_tcp"}
-    # a_max defaults to 2 v_max without a sidecar
-    assert rob.limits.a_max == pytest.approx(2.0 * rob.limits.v_max)
+    # without a sidecar, a_max is estimated (tests/test_robot_limits_estimate.py) and said so
+    assert set(rob.limit_sources["a_max"]) == {"estimate"}
+    assert any(w.startswith("a_max estimated for 15 joint(s)") for w in rob.warnings)
     # naming only the arms locks the torso
     arms = da.load_robot(
         path,
@@ -210,7 +211,9 @@ def test_no_arms_lists_joints(tmp_path):
     text = text.replace("arm_left_", "port_").replace("arm_right_", "starboard_")
     path = tmp_path / "ship.urdf"
     path.write_text(text)
-    with pytest.raises(da.ModelError, match="no left/right arm.*port_joint_1_s.*starboard_"):
+    with pytest.raises(
+        da.ModelError, match="no two arms found.*port_gripper.*joints seen:.*port_joint_1_s"
+    ):
         da.load_robot(path)
 
 
@@ -242,7 +245,7 @@ def test_zero_velocity_limit_in_urdf(tmp_path):
     text = text.replace('velocity="2.2689280275926285"', 'velocity="0"')
     path = tmp_path / "zero.urdf"
     path.write_text(text)
-    with pytest.raises(da.LimitsError, match="v_max must be > 0.*torso_joint_b1"):
+    with pytest.raises(da.LimitsError, match="torso_joint_b1. has velocity 0.*v_max must be > 0"):
         da.load_robot(path)
 
 

@@ -8,6 +8,7 @@ that go wrong while running), so callers may catch either.
 from __future__ import annotations
 
 __all__ = [
+    "ArmsNotFound",
     "ConfigError",
     "DualArmError",
     "HookError",
@@ -25,6 +26,10 @@ class DualArmError(Exception):
 
 class ModelError(DualArmError, ValueError):
     """A robot description cannot be loaded or does not fit what was asked of it."""
+
+
+class ArmsNotFound(ModelError):
+    """No two arms can be found in a robot description (the message names what was seen)."""
 
 
 class LimitsError(DualArmError, ValueError):

@@ -1,10 +1,14 @@
 """``load_robot``: built-in robots, or any URDF / MJCF file, as a :class:`RobotModel`.
 
+The two arms, the torso and the tool frames are found from the kinematic tree
+(:mod:`dualarm.robot.tree`) unless ``groups`` are given; every other joint is locked at q = 0.
 A description may carry a sidecar TOML (``NAME.toml`` for the built-ins, ``FILE.limits.toml``
-beside any other file) with what URDF cannot hold: acceleration limits, armature, groups and
-tool frames. Its ``[joints]`` table takes, per joint, any of ``q_min q_max v_max a_max tau_max
-armature``. Where no acceleration limit is given, ``a_max = 2 v_max`` (a joint reaches full
-speed in half a second), which is written in the model's limits for the user to see and edit.
+beside any other file) with what URDF cannot hold: acceleration limits, armature, groups, tool
+frames and poses. Its ``[joints]`` table takes, per joint, any of ``q_min q_max v_max a_max
+tau_max armature``. ``tau_max`` and ``v_max`` come from the URDF's effort and velocity; where no
+acceleration limit is given, it is estimated from ``tau_max`` and the mass matrix at the
+reference pose (:mod:`dualarm.robot.accel_estimate`), and a warning says so. Where each limit
+came from is kept in ``RobotModel.limit_sources``.
 """
 
 from __future__ import annotations
@@ -20,7 +24,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from dualarm.errors import LimitsError, ModelError
-from dualarm.robot import structure, urdf_xml
+from dualarm.robot import structure, tree, urdf_xml
+from dualarm.robot.accel_estimate import DEFAULT_SAFETY_FACTOR, estimate_a_max
 from dualarm.robot.limits import JointLimits
 from dualarm.robot.model import RobotModel
 
@@ -29,41 +34,77 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-__all__ = ["BUILTIN_ROBOTS", "load_robot"]
+__all__ = ["BUILTIN_ROBOTS", "ReadDescription", "assemble", "load_robot", "read_description"]
 
 DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
-BUILTIN_ROBOTS = ("sda10", "baxter")
+BUILTIN_ROBOTS = ("sda10", "baxter", "talos", "tiago_pro")
 DESCRIPTION_SUFFIXES = (".urdf", ".xml")
 """The file name endings of a description named by path (URDF, MJCF)."""
 CARRIERS = ("planar",)
 SIDECAR_JOINT_KEYS = frozenset({"q_min", "q_max", "v_max", "a_max", "tau_max", "armature"})
-DEFAULT_ACCEL_PER_VEL = 2.0  # [1/s]: a_max = 2 v_max where no acceleration limit is given
+LIMIT_FIELDS = ("q_min", "q_max", "v_max", "a_max", "tau_max")
 
 
 def load_robot(
     name_or_path: str | Path,
     groups: Mapping[str, Sequence[str]] | None = None,
     carrier: str | None = None,
-    tools: Mapping[str, str] | None = None,
+    tools: Sequence[str] | Mapping[str, str] | None = None,
+    base: str | None = None,
 ) -> RobotModel:
-    """Load a built-in robot ("sda10", "baxter") or a URDF / MJCF file.
+    """Load a built-in robot (:data:`BUILTIN_ROBOTS`) or a URDF / MJCF file.
 
     Args:
         name_or_path: a built-in name, or a path to a ``.urdf`` or MJCF ``.xml`` file.
-        groups: {"left": [...], "right": [...], "torso": [...]} joint names; found from name
-            prefixes (``left_``/``right_``, ``l_``/``r_``, ``arm_left_``/``arm_right_``) when
-            not given. Joints in no group are locked at zero.
+        groups: {"left": [...], "right": [...], "torso": [...]} joint names. When not given
+            (here or in the sidecar), they are found from the kinematic tree: each arm is the
+            chain from the branch body to its tool frame, the torso the joints from the root to
+            the branch body. Joints in no group are locked at q = 0.
         carrier: None, or "planar" for x, y and yaw joints in front of the robot (eq. 2).
-        tools: {"left": frame, "right": frame}; found as each arm's deepest frame when not given.
+        tools: (left frame, right frame), or {"left": ..., "right": ...}; found from link names
+            when not given.
+        base: a body held fixed (every joint from the root to it is locked), or None for the
+            description's root. Only when the groups are found from the tree.
 
     Raises:
-        ModelError: unknown name, missing or malformed file, no left/right arm found.
-        LimitsError: limits in the description are inverted, non-positive or NaN.
+        ModelError: unknown name, missing or malformed file, no two arms found (naming the
+            links and joints seen), a named tool frame or base body that does not exist.
+        LimitsError: limits in the description are inverted, non-positive or NaN, or no
+            acceleration limit can be estimated.
 
     """
+    read = read_description(name_or_path, groups, carrier, tools, base)
+    return _assemble(read.parsed, read.sidecar, read.sidecar_path)
+
+
+@dataclass(frozen=True, eq=False)
+class ReadDescription:
+    """A description read and its structure found, before the limits are assembled.
+
+    Attributes:
+        parsed: the structure (groups, tool frames, locked joints and why) and the Pinocchio
+            model of the controlled joints.
+        sidecar: the sidecar's contents ({} without one).
+        sidecar_path: the sidecar file, or None.
+    """
+
+    parsed: _Parsed
+    sidecar: Mapping[str, Any]
+    sidecar_path: Path | None
+
+
+def read_description(
+    name_or_path: str | Path,
+    groups: Mapping[str, Sequence[str]] | None = None,
+    carrier: str | None = None,
+    tools: Sequence[str] | Mapping[str, str] | None = None,
+    base: str | None = None,
+) -> ReadDescription:
+    """The first half of :func:`load_robot`: the file, its sidecar and its structure."""
     if carrier is not None and carrier not in CARRIERS:
         raise ModelError(f"unknown carrier {carrier!r}; valid: None, {', '.join(CARRIERS)}")
     sidecar: dict[str, Any] = {}
+    sidecar_path: Path | None = None
     text = str(name_or_path)
     if text in BUILTIN_ROBOTS:
         sidecar_path = DESCRIPTIONS / f"{text}.toml"
@@ -80,10 +121,17 @@ def load_robot(
         if not path.is_file():
             raise ModelError(f"robot description file not found: {path}")
         side = path.with_name(path.stem + ".limits.toml")
-        sidecar = _read_toml(side) if side.is_file() else {}
+        if side.is_file():
+            sidecar, sidecar_path = _read_toml(side), side
         name = path.stem
-    groups = groups if groups is not None else sidecar.get("groups")
-    tools = tools if tools is not None else sidecar.get("tools")
+    request = _Request(
+        groups=groups if groups is not None else sidecar.get("groups"),
+        groups_origin="given" if groups is not None else "sidecar",
+        tools=_tool_pair(tools if tools is not None else sidecar.get("tools")),
+        tools_origin="given" if tools is not None else "sidecar",
+        base=base,
+        carrier=carrier,
+    )
     raw = path.read_text()
     if raw.lstrip().startswith("<?xml"):
         raw_body = raw.split("?>", 1)[1]
@@ -91,7 +139,33 @@ def load_robot(
         raw_body = raw
     mjcf = "<mujoco" in raw_body.split(">", 1)[0]
     parse = _parse_mjcf if mjcf else _parse_urdf
-    return _assemble(parse(name, path, raw, groups, carrier), tools, sidecar)
+    return ReadDescription(parse(name, path, raw, request), sidecar, sidecar_path)
+
+
+@dataclass(frozen=True)
+class _Request:
+    """What the caller (or the sidecar) asked of the loader."""
+
+    groups: Mapping[str, Sequence[str]] | None
+    groups_origin: str
+    tools: tuple[str, str] | None
+    tools_origin: str
+    base: str | None
+    carrier: str | None
+
+
+def _tool_pair(tools: Sequence[str] | Mapping[str, str] | None) -> tuple[str, str] | None:
+    """``tools`` as (left, right): from a pair, or from {"left": ..., "right": ...}."""
+    if tools is None:
+        return None
+    if isinstance(tools, Mapping):
+        keys = set(tools)
+        if keys != {"left", "right"}:
+            raise ModelError(f"tools must name 'left' and 'right' frames, got keys {sorted(keys)}")
+        return str(tools["left"]), str(tools["right"])
+    if isinstance(tools, str) or len(tools) != 2:
+        raise ModelError(f"tools must be two frame names (left, right), got {tools!r}")
+    return str(tools[0]), str(tools[1])
 
 
 def _builtin_description(ref: str) -> Path:
@@ -121,18 +195,15 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 
 def _resolve_groups(
-    movable: Sequence[str], groups: Mapping[str, Sequence[str]] | None
+    movable: Sequence[str], groups: Mapping[str, Sequence[str]]
 ) -> dict[str, list[str]]:
-    if groups is None:
-        found = structure.find_groups(movable)
-    else:
-        unknown_keys = sorted(set(groups) - {"left", "right", "torso"})
-        if unknown_keys:
-            raise ModelError(f"unknown group(s) {unknown_keys}; valid: left, right, torso")
-        found = {k: list(groups.get(k, [])) for k in ("left", "right", "torso")}
-        for key in ("left", "right"):
-            if not found[key]:
-                raise ModelError(f"groups[{key!r}] must name at least one joint")
+    unknown_keys = sorted(set(groups) - {"left", "right", "torso"})
+    if unknown_keys:
+        raise ModelError(f"unknown group(s) {unknown_keys}; valid: left, right, torso")
+    found = {k: list(groups.get(k, [])) for k in ("left", "right", "torso")}
+    for key in ("left", "right"):
+        if not found[key]:
+            raise ModelError(f"groups[{key!r}] must name at least one joint")
     for key, names in found.items():
         for joint in names:
             if joint not in movable:
@@ -148,27 +219,87 @@ def _controlled(found: Mapping[str, Sequence[str]]) -> set[str]:
     return set(found["left"]) | set(found["right"]) | set(found["torso"])
 
 
-def _parse_urdf(
-    name: str,
-    path: Path,
-    raw: str,
-    groups: Mapping[str, Sequence[str]] | None,
-    carrier: str | None,
-) -> _Parsed:
+@dataclass(frozen=True)
+class _Structure:
+    """Groups, tool frames and lock reasons, before the model is reduced."""
+
+    found: dict[str, list[str]]
+    tools: tuple[str, str] | None
+    reasons: dict[str, str]
+    decisions: list[str]
+
+
+def _structure(
+    full: pin.Model,
+    movable: Sequence[str],
+    mimic: Sequence[str],
+    request: _Request,
+    massless: Sequence[str] = (),
+) -> _Structure:
+    """The groups and tool frames: as given, or from the kinematic tree of ``full``."""
+    if request.groups is not None:
+        if request.base is not None:
+            raise ModelError(
+                f"base={request.base!r} applies only when the groups are found from the tree; "
+                "with groups given, leave the joints to lock out of them"
+            )
+        found = _resolve_groups(movable, request.groups)
+        keep = _controlled(found)
+        decisions = [f"groups {request.groups_origin} ({request.groups_origin} groups win over "
+                     "the tree analysis)"]  # fmt: skip
+        if request.tools is not None:
+            decisions.append(f"tool frames {request.tools_origin}: left {request.tools[0]!r}, "
+                             f"right {request.tools[1]!r}")  # fmt: skip
+        reasons = {
+            n: "mimic joint (follows another joint)" if n in mimic else "in no group"
+            for n in movable
+            if n not in keep
+        }
+        return _Structure(found, request.tools, reasons, decisions)
+    arms = tree.find_arms(
+        full, mimic=mimic, tools=request.tools, base=request.base, massless=massless
+    )
+    found = {"left": list(arms.left), "right": list(arms.right), "torso": list(arms.torso)}
+    decisions = ["groups found from the kinematic tree", *arms.decisions]
+    if request.tools is not None:
+        decisions[1] = (f"tool frames {request.tools_origin}: left {request.tools[0]!r}, "
+                        f"right {request.tools[1]!r}")  # fmt: skip
+    tools = (arms.tools["left"], arms.tools["right"])
+    return _Structure(found, tools, dict(arms.locked), decisions)
+
+
+def _parse_urdf(name: str, path: Path, raw: str, request: _Request) -> _Parsed:
     """The URDF description ``raw`` read into a Pinocchio model of the controlled joints."""
     root = urdf_xml.parse_urdf(raw, str(path))
+    mimic = urdf_xml.mimic_joints(root)
+    floating = urdf_xml.fix_floating_joints(root)
     movable = [str(j.get("name")) for j in urdf_xml.joint_elements(root)]
-    found = _resolve_groups(movable, groups)
+    no_limit = urdf_xml.continuous_without_limit(root)
+    try:
+        full = pin.buildModelFromXML(urdf_xml.to_string(urdf_xml.without_mimic(root)))
+    except (RuntimeError, ValueError) as exc:
+        raise ModelError(f"{path}: Pinocchio cannot build the model ({exc})") from exc
+    massless = urdf_xml.massless_links(root)
+    found_structure = _structure(full, movable, mimic, request, massless)
+    found, reasons = found_structure.found, found_structure.reasons
+    decisions = list(found_structure.decisions)
+    for joint, child in floating.items():
+        decisions.append(f"floating base: joint {joint!r} fixed, link {child!r} held at the "
+                         "origin of its parent")  # fmt: skip
+    if mimic:
+        decisions.append(f"{len(mimic)} mimic joint(s) locked (Pinocchio and MuJoCo are built "
+                         "without mimic coupling)")  # fmt: skip
     keep = _controlled(found)
     locked = urdf_xml.lock_joints(root, keep)
     joint_extra: dict[str, dict[str, float]] = {}
-    if carrier == "planar":
+    if request.carrier == "planar":
         spec = urdf_xml.CarrierSpec()
         urdf_xml.add_planar_carrier(root, spec)
         found["carrier"] = list(urdf_xml.CARRIER_JOINTS)
         for axis in ("carrier_x", "carrier_y"):
             joint_extra[axis] = {"a_max": spec.a_max_xy, "armature": spec.armature_xy}
         joint_extra["carrier_yaw"] = {"a_max": spec.a_max_yaw, "armature": spec.armature_yaw}
+        decisions.append("planar carrier (x, y, yaw) added between the world and the root")
     description = urdf_xml.to_string(root)
     try:
         model = pin.buildModelFromXML(description)
@@ -180,32 +311,59 @@ def _parse_urdf(
                 f"{path}: joint {model.names[jid]!r} has {model.joints[jid].nq} position "
                 "coordinates; only 1-DoF revolute and prismatic joints are supported"
             )
-    return _Parsed(name, path, "urdf", description, model, found, locked, carrier, joint_extra)
+    return _Parsed(
+        name=name,
+        path=path,
+        source_format="urdf",
+        description=description,
+        model=model,
+        found=found,
+        locked=locked,
+        lock_reasons={n: reasons.get(n, "in no group") for n in locked},
+        tools=found_structure.tools,
+        decisions=tuple(decisions),
+        default_limits=tuple(n for n in no_limit if n in keep),
+        carrier=request.carrier,
+        joint_extra=joint_extra,
+    )
 
 
-def _parse_mjcf(
-    name: str,
-    path: Path,
-    raw: str,
-    groups: Mapping[str, Sequence[str]] | None,
-    carrier: str | None,
-) -> _Parsed:
+def _parse_mjcf(name: str, path: Path, raw: str, request: _Request) -> _Parsed:
     """The MJCF description ``raw`` read into a Pinocchio model of the controlled joints."""
-    if carrier is not None:
+    if request.carrier is not None:
         raise ModelError(
-            f"carrier={carrier!r} is supported for URDF descriptions only; {path} is MJCF"
+            f"carrier={request.carrier!r} is supported for URDF descriptions only; {path} is MJCF"
         )
     try:
         full = pin.buildModelFromMJCF(str(path))
     except (RuntimeError, ValueError) as exc:
         raise ModelError(f"{path}: Pinocchio cannot read this MJCF ({exc})") from exc
-    movable = [str(n) for n in full.names[1:]]
-    found = _resolve_groups(movable, groups)
+    names = [str(n) for n in full.names[1:]]
+    floating = [n for n in names if full.joints[full.getJointId(n)].nq != 1]
+    movable = [n for n in names if n not in floating]
+    found_structure = _structure(full, movable, (), request)
+    found = found_structure.found
     keep = _controlled(found)
-    locked = [n for n in movable if n not in keep]
+    reasons = dict(found_structure.reasons)
+    decisions = list(found_structure.decisions)
+    for joint in floating:
+        reasons[joint] = "floating base (a free or ball joint), fixed at its neutral pose"
+        decisions.append(f"floating base: joint {joint!r} fixed at its neutral pose")
+    locked = [n for n in names if n not in keep]
     ids = [full.getJointId(n) for n in locked]
     model = pin.buildReducedModel(full, ids, pin.neutral(full)) if ids else full
-    return _Parsed(name, path, "mjcf", raw, model, found, locked)
+    return _Parsed(
+        name=name,
+        path=path,
+        source_format="mjcf",
+        description=raw,
+        model=model,
+        found=found,
+        locked=locked,
+        lock_reasons={n: reasons.get(n, "in no group") for n in locked},
+        tools=found_structure.tools,
+        decisions=tuple(decisions),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -220,6 +378,10 @@ class _Parsed:
         model: the Pinocchio model of the controlled joints.
         found: group name -> joint names ("left", "right", "torso"[, "carrier"]).
         locked: names of the joints locked at zero.
+        lock_reasons: locked joint name -> why.
+        tools: (left, right) tool frames, or None to take each arm's deepest frame.
+        decisions: sentences explaining the structure found.
+        default_limits: kept continuous joints that had no <limit> (given defaults).
         carrier: None or "planar".
         joint_extra: per-joint sidecar entries the loader adds (the carrier's a_max, armature).
     """
@@ -231,16 +393,19 @@ class _Parsed:
     model: Any
     found: Mapping[str, Sequence[str]]
     locked: Sequence[str]
+    lock_reasons: Mapping[str, str] = field(default_factory=dict)
+    tools: tuple[str, str] | None = None
+    decisions: tuple[str, ...] = ()
+    default_limits: tuple[str, ...] = ()
     carrier: str | None = None
     joint_extra: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
 
 
 def _per_joint_entries(
     sidecar: Mapping[str, Any],
-    joint_extra: Mapping[str, Mapping[str, float]],
     joint_names: tuple[str, ...],
 ) -> dict[str, Any]:
-    """The sidecar's ``[joints]`` table, checked against the joints, with the loader's extras."""
+    """The sidecar's ``[joints]`` table, checked against the joints."""
     per_joint = dict(sidecar.get("joints", {}))
     for joint, entry in per_joint.items():
         if joint not in joint_names:
@@ -254,37 +419,91 @@ def _per_joint_entries(
                 f"sidecar [joints.{joint}] has unknown key(s) {unknown}; "
                 f"valid: {', '.join(sorted(SIDECAR_JOINT_KEYS))}"
             )
-    for joint, entry in joint_extra.items():
-        per_joint.setdefault(joint, {}).update(entry)
     return per_joint
 
 
+@dataclass(frozen=True, eq=False)
+class _Limits:
+    limits: JointLimits
+    armature: NDArray[np.float64]
+    sources: dict[str, tuple[str, ...]]
+    warnings: list[str]
+    notes: list[str]
+
+
 def _limits_and_armature(
-    parsed: _Parsed, per_joint: Mapping[str, Any], joint_names: tuple[str, ...]
-) -> tuple[JointLimits, NDArray[np.float64]]:
-    """Joint limits (description, overridden by the sidecar; default ``a_max``) and armature."""
+    parsed: _Parsed,
+    sidecar: Mapping[str, Any],
+    joint_names: tuple[str, ...],
+    reference_pose: NDArray[np.float64],
+    reference_name: str,
+) -> _Limits:
+    """Joint limits (description, then sidecar, then the a_max estimate), armature, sources."""
     model, path = parsed.model, parsed.path
+    per_joint = _per_joint_entries(sidecar, joint_names)
     index = {n: i for i, n in enumerate(joint_names)}
     nv = len(joint_names)
+    fmt = parsed.source_format
     arrays = {
         "q_min": np.array(model.lowerPositionLimit, dtype=float),
         "q_max": np.array(model.upperPositionLimit, dtype=float),
         "v_max": np.array(model.velocityLimit, dtype=float),
         "tau_max": np.array(model.effortLimit, dtype=float),
+        "a_max": np.full(nv, np.nan),
     }
-    a_max = np.full(nv, np.nan)
+    sources = {key: [fmt] * nv for key in LIMIT_FIELDS}
+    sources["a_max"] = ["estimate"] * nv
+    for joint in parsed.default_limits:
+        for key in ("v_max", "tau_max"):
+            sources[key][index[joint]] = "default"
     armature = np.zeros(nv)
     for joint, entry in per_joint.items():
         i = index[joint]
-        for key in ("q_min", "q_max", "v_max", "tau_max"):
+        for key in LIMIT_FIELDS:
             if key in entry:
                 arrays[key][i] = float(entry[key])
-        if "a_max" in entry:
-            a_max[i] = float(entry["a_max"])
+                sources[key][i] = "sidecar"
         armature[i] = float(entry.get("armature", 0.0))
+    for joint, entry in parsed.joint_extra.items():
+        i = index[joint]
+        for key in LIMIT_FIELDS:
+            sources[key][i] = "carrier"
+        arrays["a_max"][i] = float(entry["a_max"])
+        armature[i] = float(entry["armature"])
     for key in ("q_min", "q_max", "v_max", "tau_max"):
         if arrays[key].shape[0] != nv:
             raise LimitsError(f"{path}: {key} has {arrays[key].shape[0]} entries for {nv} joints")
+    _check_description_limits(arrays, sources, joint_names, path, fmt)
+    warnings = [
+        f"joint {n!r} is continuous with no <limit>: v_max and tau_max are defaults"
+        for n in parsed.default_limits
+    ]
+    notes: list[str] = []
+    estimated = np.isnan(arrays["a_max"])
+    if estimated.any():
+        arrays["a_max"] = _estimate(parsed, arrays, armature, joint_names, reference_pose)
+        names = [joint_names[i] for i in np.flatnonzero(estimated)]
+        warnings.append(
+            f"a_max estimated for {len(names)} joint(s) ({', '.join(names)}) from tau_max and "
+            f"M(q) at the {reference_name} pose (safety factor {DEFAULT_SAFETY_FACTOR:g}); "
+            f"give a_max in {_sidecar_name(path)} if the data sheet has it"
+        )
+        notes.append(
+            f"a_max estimated at the {reference_name} pose: sum_j |M_ij| a_max_j <= "
+            f"{DEFAULT_SAFETY_FACTOR:g} (tau_max_i - |g_i|) for every joint i"
+        )
+    limits = JointLimits(names=joint_names, **arrays)
+    return _Limits(limits, armature, {k: tuple(v) for k, v in sources.items()}, warnings, notes)
+
+
+def _check_description_limits(
+    arrays: Mapping[str, NDArray[np.float64]],
+    sources: Mapping[str, Sequence[str]],
+    joint_names: tuple[str, ...],
+    path: Path,
+    fmt: str,
+) -> None:
+    """A velocity limit must exist, and effort and velocity from the description be > 0."""
     big = np.abs(arrays["v_max"]) > 1e6
     if np.any(big):
         i = int(np.flatnonzero(big)[0])
@@ -292,20 +511,56 @@ def _limits_and_armature(
             f"{path}: joint {joint_names[i]!r} has no velocity limit; give v_max in the "
             f"description or in {path.stem}.limits.toml"
         )
-    missing = np.isnan(a_max)
-    a_max[missing] = DEFAULT_ACCEL_PER_VEL * arrays["v_max"][missing]
-    return JointLimits(a_max=a_max, names=joint_names, **arrays), armature
+    for key, attribute in (("tau_max", "effort"), ("v_max", "velocity")):
+        bad = [
+            i for i in range(len(joint_names)) if arrays[key][i] <= 0.0 and sources[key][i] == fmt
+        ]
+        if bad:
+            i = bad[0]
+            raise LimitsError(
+                f"{path}: joint {joint_names[i]!r} has {attribute} {arrays[key][i]:g} in the "
+                f"description, so {key} must be > 0; give {key} for it in "
+                f"{path.stem}.limits.toml"
+            )
 
 
-def _tool_frames(parsed: _Parsed, tools: Mapping[str, str] | None) -> dict[str, str]:
-    """The left and right tool frames: as given (checked), or each arm's deepest frame."""
+def _estimate(
+    parsed: _Parsed,
+    arrays: Mapping[str, NDArray[np.float64]],
+    armature: NDArray[np.float64],
+    joint_names: tuple[str, ...],
+    reference_pose: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """``a_max`` with its NaN entries estimated at ``reference_pose`` (accel_estimate rule)."""
+    # validate q, v and tau (a_max stand-in 1) before they enter the estimate
+    JointLimits(arrays["q_min"], arrays["q_max"], arrays["v_max"], np.ones(len(joint_names)),
+                arrays["tau_max"], joint_names)  # fmt: skip
+    model = parsed.model.copy()
+    model.armature = armature.copy()
+    data = model.createData()
+    mass = np.array(pin.crba(model, data, reference_pose))
+    mass = np.triu(mass) + np.triu(mass, 1).T
+    gravity = np.array(pin.computeGeneralizedGravity(model, data, reference_pose))
+    return estimate_a_max(mass, gravity, arrays["tau_max"], arrays["a_max"], joint_names,
+                          where=_sidecar_name(parsed.path))  # fmt: skip
+
+
+def _sidecar_name(path: Path) -> str:
+    """The sidecar a user would write for ``path``."""
+    return (
+        f"{path.stem}.limits.toml" if path.parent != DESCRIPTIONS else f"the sidecar of {path.stem}"
+    )
+
+
+def _tool_frames(parsed: _Parsed) -> dict[str, str]:
+    """The left and right tool frames: as found or given (checked), or each arm's deepest."""
     model, found = parsed.model, parsed.found
-    if tools is None:
+    if parsed.tools is None:
         return {
             "left": structure.find_tool_frame(model, found["left"][-1]),
             "right": structure.find_tool_frame(model, found["right"][-1]),
         }
-    tool_frames = {"left": str(tools["left"]), "right": str(tools["right"])}
+    tool_frames = {"left": parsed.tools[0], "right": parsed.tools[1]}
     for side, frame in tool_frames.items():
         if not model.existFrame(frame):
             raise ModelError(f"tools[{side!r}] = {frame!r} is not a frame of {parsed.path.name}")
@@ -328,9 +583,31 @@ def _sidecar_poses(
     return poses
 
 
-def _assemble(
-    parsed: _Parsed, tools: Mapping[str, str] | None, sidecar: Mapping[str, Any]
-) -> RobotModel:
+def _inertia_warnings(model: pin.Model) -> list[str]:
+    """A warning per controlled joint whose moving body has no mass."""
+    return [
+        f"joint {model.names[j]!r} moves a body with no inertia (mass 0 in the description)"
+        for j in range(1, model.njoints)
+        if model.inertias[j].mass <= 0.0
+    ]
+
+
+def _joint_kinds(model: pin.Model) -> tuple[str, ...]:
+    """Per controlled joint, "revolute" or "prismatic" (its units: rad or m)."""
+    kinds = []
+    for j in range(1, model.njoints):
+        short = model.joints[j].shortname()
+        kinds.append("prismatic" if "Prismatic" in short or short.startswith("JointModelP")
+                     else "revolute")  # fmt: skip
+    return tuple(kinds)
+
+
+def assemble(read: ReadDescription) -> RobotModel:
+    """The second half of :func:`load_robot`: limits, tool frames and poses."""
+    return _assemble(read.parsed, read.sidecar, read.sidecar_path)
+
+
+def _assemble(parsed: _Parsed, sidecar: Mapping[str, Any], sidecar_path: Path | None) -> RobotModel:
     model, found = parsed.model, parsed.found
     joint_names = tuple(str(n) for n in model.names[1:])
     index = {n: i for i, n in enumerate(joint_names)}
@@ -340,11 +617,21 @@ def _assemble(
     pairs = structure.pair_joints(
         [index[n] for n in found["left"]], [index[n] for n in found["right"]]
     )
-    per_joint = _per_joint_entries(sidecar, parsed.joint_extra, joint_names)
-    limits, armature = _limits_and_armature(parsed, per_joint, joint_names)
-    tool_frames = _tool_frames(parsed, tools)
-    mirror = structure.mirror_signs(model, pairs, (tool_frames["left"], tool_frames["right"]))
     poses = _sidecar_poses(sidecar, len(joint_names), len(found.get("carrier", ())))
+    reference_name = "ready" if "ready" in poses else "home (q = 0)"
+    reference = poses.get("ready", np.zeros(len(joint_names)))
+    lim = _limits_and_armature(parsed, sidecar, joint_names, reference, reference_name)
+    tool_frames = _tool_frames(parsed)
+    mirror = structure.mirror_signs(model, pairs, (tool_frames["left"], tool_frames["right"]))
+    decisions = list(parsed.decisions)
+    if parsed.tools is None:
+        decisions.append(
+            f"tool frames: the deepest frames on the last arm joints, {tool_frames['left']!r} "
+            f"and {tool_frames['right']!r}"
+        )
+    if sidecar_path is not None:
+        decisions.append(f"sidecar {sidecar_path.name} read")
+    decisions.extend(lim.notes)
     return RobotModel(
         name=parsed.name,
         description_path=parsed.path,
@@ -354,10 +641,15 @@ def _assemble(
         groups=group_idx,
         pairs=pairs,
         mirror=mirror,
-        limits=limits,
-        armature=armature,
+        limits=lim.limits,
+        armature=lim.armature,
         tool_frames=tool_frames,
         locked_joints=tuple(parsed.locked),
         carrier=parsed.carrier,
         poses=poses,
+        joint_kinds=_joint_kinds(model),
+        limit_sources=lim.sources,
+        lock_reasons=dict(parsed.lock_reasons),
+        decisions=tuple(decisions),
+        warnings=tuple(lim.warnings + _inertia_warnings(model)),
     )

@@ -17,7 +17,9 @@ from dualarm.errors import ModelError
 from dualarm.robot import urdf_xml
 from dualarm.robot.limits import JointLimits
 
-__all__ = ["RobotModel"]
+__all__ = ["JOINT_KINDS", "RobotModel"]
+
+JOINT_KINDS = ("revolute", "prismatic")
 
 
 @dataclass(frozen=True, eq=False)
@@ -42,6 +44,15 @@ class RobotModel:
         tool_frames: {"left": frame name, "right": frame name}, the tool centre points.
         locked_joints: names of the joints locked at zero.
         carrier: None or "planar".
+        poses: named joint configurations (always "home", q = 0).
+        joint_kinds: per joint, "revolute" (rad, rad/s, rad/s^2, N m) or "prismatic" (m, m/s,
+            m/s^2, N).
+        limit_sources: per limit field ("q_min", "q_max", "v_max", "a_max", "tau_max"), per
+            joint, where the value came from: "urdf", "mjcf", "sidecar", "estimate",
+            "carrier" or "default".
+        lock_reasons: locked joint name -> why it is locked.
+        decisions: how the groups, tool frames and limits were found, one sentence each.
+        warnings: what a user should check (missing inertias, estimated limits, ...).
 
     """
 
@@ -59,8 +70,23 @@ class RobotModel:
     locked_joints: tuple[str, ...] = ()
     carrier: str | None = None
     poses: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    joint_kinds: tuple[str, ...] = ()
+    limit_sources: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    lock_reasons: Mapping[str, str] = field(default_factory=dict)
+    decisions: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        nv = len(self.joint_names)
+        kinds = tuple(self.joint_kinds) or ("revolute",) * nv
+        if len(kinds) != nv or set(kinds) - set(JOINT_KINDS):
+            raise ModelError(
+                f"joint_kinds must give one of {', '.join(JOINT_KINDS)} per joint ({nv}), "
+                f"got {kinds!r}"
+            )
+        object.__setattr__(self, "joint_kinds", kinds)
+        object.__setattr__(self, "limit_sources", MappingProxyType(dict(self.limit_sources)))
+        object.__setattr__(self, "lock_reasons", MappingProxyType(dict(self.lock_reasons)))
         object.__setattr__(self, "groups", MappingProxyType(dict(self.groups)))
         object.__setattr__(self, "tool_frames", MappingProxyType(dict(self.tool_frames)))
         poses = {"home": np.zeros(len(self.joint_names))}
@@ -137,6 +163,41 @@ class RobotModel:
             joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
         return spec
 
+    def group_of(self, index: int) -> str:
+        """The group ("left", "right", "torso", "carrier") of joint ``index``, or ""."""
+        for group, members in self.groups.items():
+            if index in members:
+                return group
+        return ""
+
+    def describe(self) -> str:
+        """Plain text: the groups, tool frames, locked joints, limit sources and why."""
+        lines = [f"{self.name}: {self.nv} controlled joints ({self.source_format}, "
+                 f"{self.description_path.name})"]  # fmt: skip
+        for group, members in self.groups.items():
+            names = ", ".join(self.joint_names[i] for i in members) or "(none)"
+            lines.append(f"  {group} ({len(members)}): {names}")
+        lines.append(f"  tool frames: left {self.tool_frames['left']!r}, "
+                     f"right {self.tool_frames['right']!r}")  # fmt: skip
+        lines.append("how they were found:")
+        lines.extend(f"  - {d}" for d in self.decisions)
+        lines.append(f"locked joints ({len(self.locked_joints)}, held at q = 0):")
+        for joint in self.locked_joints:
+            lines.append(f"  - {joint}: {self.lock_reasons.get(joint, 'in no group')}")
+        lines.append("limit sources:")
+        for key, sources in self.limit_sources.items():
+            counts: dict[str, int] = {}
+            for source in sources:
+                counts[source] = counts.get(source, 0) + 1
+            lines.append(f"  {key}: " + ", ".join(f"{s} {n}" for s, n in counts.items()))
+        prismatic = [n for n, k in zip(self.joint_names, self.joint_kinds) if k == "prismatic"]
+        if prismatic:
+            lines.append(f"prismatic joints (m, m/s, m/s^2, N): {', '.join(prismatic)}")
+        if self.warnings:
+            lines.append("warnings:")
+            lines.extend(f"  - {w}" for w in self.warnings)
+        return "\n".join(lines)
+
     def summary(self) -> dict[str, Any]:
         """Plain-Python description for tables and JSON."""
         return {
@@ -152,4 +213,9 @@ class RobotModel:
             "limits": self.limits.to_dict(),
             "armature": self.armature.tolist(),
             "poses": {k: v.tolist() for k, v in self.poses.items()},
+            "joint_kinds": list(self.joint_kinds),
+            "limit_sources": {k: list(v) for k, v in self.limit_sources.items()},
+            "lock_reasons": dict(self.lock_reasons),
+            "decisions": list(self.decisions),
+            "warnings": list(self.warnings),
         }

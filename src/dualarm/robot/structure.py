@@ -1,4 +1,4 @@
-"""Finding a dual-arm robot's structure: left/right groups, pairs, mirror signs, tool frames."""
+"""A dual-arm robot's pairs, mirror signs and fallback tool frames (groups: ``tree``)."""
 
 from __future__ import annotations
 
@@ -10,38 +10,7 @@ from numpy.typing import NDArray
 
 from dualarm.errors import ModelError
 
-__all__ = ["SIDE_PREFIXES", "find_groups", "find_tool_frame", "mirror_signs", "pair_joints"]
-
-#: (left prefix, right prefix) pairs tried, in this order, when no groups are given.
-SIDE_PREFIXES = (("arm_left_", "arm_right_"), ("left_", "right_"), ("l_", "r_"))
-TORSO_WORDS = ("torso", "waist", "chest", "trunk")
-
-
-def find_groups(joint_names: Sequence[str]) -> dict[str, list[str]]:
-    """Left/right/torso groups from common name prefixes.
-
-    The prefix pair that matches the most joints (equally many on each side) wins; torso joints
-    are those with "torso", "waist", "chest" or "trunk" in their name.
-
-    Raises:
-        ModelError: no prefix pair finds a left and a right arm; the message lists the joints.
-
-    """
-    best: tuple[int, list[str], list[str]] | None = None
-    for left_prefix, right_prefix in SIDE_PREFIXES:
-        left = [n for n in joint_names if n.startswith(left_prefix)]
-        right = [n for n in joint_names if n.startswith(right_prefix)]
-        if left and len(left) == len(right) and (best is None or len(left) > best[0]):
-            best = (len(left), left, right)
-    if best is None:
-        raise ModelError(
-            "no left/right arm found: no joint-name prefix pair among "
-            f"{', '.join(f'{a}*/{b}*' for a, b in SIDE_PREFIXES)} matches equally many joints "
-            f"on both sides; joints seen: {', '.join(joint_names) or '(none)'}; "
-            "pass groups={'left': [...], 'right': [...]} to name them"
-        )
-    torso = [n for n in joint_names if any(w in n.lower() for w in TORSO_WORDS)]
-    return {"left": best[1], "right": best[2], "torso": [t for t in torso if t not in best[1]]}
+__all__ = ["find_tool_frame", "mirror_signs", "pair_joints"]
 
 
 def pair_joints(left: Sequence[int], right: Sequence[int]) -> tuple[tuple[int, int], ...]:

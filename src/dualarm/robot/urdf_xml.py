@@ -18,15 +18,21 @@ __all__ = [
     "CARRIER_JOINTS",
     "CarrierSpec",
     "add_planar_carrier",
+    "continuous_without_limit",
+    "fix_floating_joints",
     "for_mujoco",
     "joint_elements",
     "lock_joints",
+    "massless_links",
+    "mimic_joints",
     "parse_urdf",
     "root_link",
     "to_string",
+    "without_mimic",
 ]
 
 MOVABLE = ("revolute", "prismatic", "continuous")
+FLOATING = ("floating", "planar")
 CARRIER_JOINTS = ("carrier_x", "carrier_y", "carrier_yaw")
 
 
@@ -73,6 +79,54 @@ def to_string(root: ET.Element) -> str:
 def joint_elements(root: ET.Element) -> list[ET.Element]:
     """The movable ``<joint>`` elements in document order."""
     return [j for j in root.findall("joint") if j.get("type") in MOVABLE]
+
+
+def mimic_joints(root: ET.Element) -> list[str]:
+    """Names of the movable joints that carry a ``<mimic>`` element."""
+    return [str(j.get("name")) for j in joint_elements(root) if j.find("mimic") is not None]
+
+
+def massless_links(root: ET.Element) -> list[str]:
+    """Links with no ``<inertial>`` or a zero mass: pure frames."""
+    names = []
+    for link in root.findall("link"):
+        mass = link.find("inertial/mass")
+        if mass is None or float(mass.get("value", "0")) <= 0.0:
+            names.append(str(link.get("name")))
+    return names
+
+
+def without_mimic(root: ET.Element) -> ET.Element:
+    """A copy with every ``<mimic>`` element removed (each joint modelled on its own)."""
+    copy = ET.fromstring(ET.tostring(root))
+    for joint in copy.findall("joint"):
+        for mimic in joint.findall("mimic"):
+            joint.remove(mimic)
+    return copy
+
+
+def continuous_without_limit(root: ET.Element) -> list[str]:
+    """Continuous joints with no ``<limit>`` (the loader gives them default limits)."""
+    return [
+        str(j.get("name"))
+        for j in root.findall("joint")
+        if j.get("type") == "continuous" and j.find("limit") is None
+    ]
+
+
+def fix_floating_joints(root: ET.Element) -> dict[str, str]:
+    """Turn every floating or planar joint into a fixed one; return {joint: child link}.
+
+    A floating base (a humanoid's) is thereby held at the origin of its parent, which is what
+    Pinocchio's neutral configuration of a free joint means.
+    """
+    fixed = {}
+    for joint in root.findall("joint"):
+        if joint.get("type") in FLOATING:
+            joint.set("type", "fixed")
+            child = joint.find("child")
+            fixed[str(joint.get("name"))] = str(child.get("link")) if child is not None else "?"
+    return fixed
 
 
 def root_link(root: ET.Element) -> str:
