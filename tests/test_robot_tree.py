@@ -313,3 +313,54 @@ def test_mujoco_plant_matches_pinocchio(name, request, rng):
         m_pin = dyn.mass_matrix(q)
         assert np.abs(m_mj - m_pin).max() <= 1e-8 * np.abs(m_pin).max()
         assert data.qfrc_bias[dof] == pytest.approx(dyn.gravity(q), rel=1e-8, abs=1e-8)
+
+
+FLOATING_MJCF = """<mujoco model="floating">
+  <worldbody>
+   <body name="base" pos="0 0 1" quat="0.9238795 0 0 0.3826834">
+    <freejoint/>
+    <geom type="box" size="0.1 0.1 0.1" mass="5"/>
+    <body name="left_base" pos="0 0.3 0">
+      <joint name="left_j1" type="hinge" axis="0 0 1" range="-2 2"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
+      <body name="left_hand" pos="0.3 0 0">
+        <joint name="left_j2" type="hinge" axis="0 1 0" range="-2 2"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
+      </body>
+    </body>
+    <body name="right_base" pos="0 -0.3 0">
+      <joint name="right_j1" type="hinge" axis="0 0 1" range="-2 2"/>
+      <geom type="capsule" fromto="0 0 0 0.3 0 0" size="0.03" mass="1"/>
+      <body name="right_hand" pos="0.3 0 0">
+        <joint name="right_j2" type="hinge" axis="0 1 0" range="-2 2"/>
+        <geom type="capsule" fromto="0 0 0 0.2 0 0" size="0.02" mass="0.5"/>
+      </body>
+    </body>
+   </body>
+  </worldbody>
+</mujoco>"""
+
+
+def test_mjcf_floating_base_is_fixed_where_the_file_puts_it(tmp_path, rng):
+    path = tmp_path / "floating.xml"
+    path.write_text(FLOATING_MJCF)
+    (tmp_path / "floating.limits.toml").write_text(
+        "[joints]\n" + "".join(f"{n} = {{ v_max = 2.0, tau_max = 10.0 }}\n"
+                               for n in ("left_j1", "left_j2", "right_j1", "right_j2"))
+    )  # fmt: skip
+    rob = da.load_robot(path)
+    assert names(rob, "left") == ("left_j1", "left_j2") and rob.groups["torso"] == ()
+    assert len(rob.locked_joints) == 1
+    assert rob.lock_reasons[rob.locked_joints[0]].startswith("floating base")
+    model = rob.build_mjspec().compile()
+    assert model.nv == rob.nv == 4
+    data = mujoco.MjData(model)
+    qpos = np.array([model.joint(n).qposadr[0] for n in rob.joint_names])
+    dyn = da.Dynamics(rob)
+    q = rng.uniform(-1.0, 1.0, size=rob.nv)
+    data.qpos[qpos] = q
+    mujoco.mj_forward(model, data)
+    # the base sits 1 m up, turned 45 deg about z, in both libraries
+    pose = dyn.tool_poses(q)["left"]
+    assert pose[:3, 3] == pytest.approx(data.xpos[model.body("left_hand").id], abs=1e-12)
+    assert data.xpos[model.body("base").id] == pytest.approx([0.0, 0.0, 1.0])

@@ -27,7 +27,7 @@ from dualarm.errors import LimitsError, ModelError
 from dualarm.robot import structure, tree, urdf_xml
 from dualarm.robot.accel_estimate import DEFAULT_SAFETY_FACTOR, estimate_a_max
 from dualarm.robot.limits import JointLimits
-from dualarm.robot.model import RobotModel
+from dualarm.robot.model import RobotModel, mjcf_lock_configuration
 
 try:
     import tomllib
@@ -343,15 +343,17 @@ def _parse_mjcf(name: str, path: Path, raw: str, request: _Request) -> _Parsed:
     movable = [n for n in names if n not in floating]
     found_structure = _structure(full, movable, (), request)
     found = found_structure.found
+    found["torso"] = [j for j in found["torso"] if j not in floating]
     keep = _controlled(found)
     reasons = dict(found_structure.reasons)
     decisions = list(found_structure.decisions)
     for joint in floating:
-        reasons[joint] = "floating base (a free or ball joint), fixed at its neutral pose"
-        decisions.append(f"floating base: joint {joint!r} fixed at its neutral pose")
+        reasons[joint] = "floating base (a free or ball joint), fixed at the file's pose"
+        decisions.append(f"floating base: joint {joint!r} fixed at the pose the file gives")
     locked = [n for n in names if n not in keep]
     ids = [full.getJointId(n) for n in locked]
-    model = pin.buildReducedModel(full, ids, pin.neutral(full)) if ids else full
+    held = mjcf_lock_configuration(full)
+    model = pin.buildReducedModel(full, ids, held) if ids else full
     return _Parsed(
         name=name,
         path=path,

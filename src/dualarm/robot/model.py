@@ -17,9 +17,21 @@ from dualarm.errors import ModelError
 from dualarm.robot import urdf_xml
 from dualarm.robot.limits import JointLimits
 
-__all__ = ["JOINT_KINDS", "RobotModel"]
+__all__ = ["JOINT_KINDS", "RobotModel", "mjcf_lock_configuration"]
 
 JOINT_KINDS = ("revolute", "prismatic")
+
+
+def mjcf_lock_configuration(full: pin.Model) -> NDArray[np.float64]:
+    """Where the locked joints of an MJCF model are held: MuJoCo's ``qpos0``.
+
+    A deleted MuJoCo joint leaves its body at the pose the file gives (``qpos0``); Pinocchio's
+    MJCF reader keeps that as the reference configuration "qpos0" (for a free joint it holds
+    the body's position and orientation, where ``pin.neutral`` would put it at the origin).
+    """
+    if "qpos0" in full.referenceConfigurations:
+        return np.array(full.referenceConfigurations["qpos0"], dtype=float)
+    return np.asarray(pin.neutral(full), dtype=float)
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +144,8 @@ class RobotModel:
         else:
             full = pin.buildModelFromMJCF(str(self.description_path))
             locked = [full.getJointId(n) for n in self.locked_joints]
-            model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
+            held = mjcf_lock_configuration(full)
+            model = pin.buildReducedModel(full, locked, held) if locked else full
         names = tuple(model.names[1:])
         if names != self.joint_names:
             raise RuntimeError(f"joint order changed: {names} != {self.joint_names}")
@@ -150,8 +163,10 @@ class RobotModel:
             spec = mujoco.MjSpec.from_string(urdf_xml.to_string(urdf_xml.for_mujoco(root)))
         else:
             spec = mujoco.MjSpec.from_string(self.description)
+            multi_dof = (mujoco.mjtJoint.mjJNT_FREE, mujoco.mjtJoint.mjJNT_BALL)
             for joint in list(spec.joints):
-                if joint.name in self.locked_joints:
+                # locked by name; a free or ball joint (a floating base) is always locked
+                if joint.name in self.locked_joints or joint.type in multi_dof:
                     spec.delete(joint)
         index = {name: i for i, name in enumerate(self.joint_names)}
         for joint in spec.joints:
