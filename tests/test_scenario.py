@@ -32,6 +32,7 @@ from dualarm.tasks import (
 from dualarm.tasks import __all__ as tasks_all
 
 SHIPPED = (
+    "auto-handling",
     "baxter-free-tracking",
     "baxter-handling",
     "paper-at-limit",
@@ -101,6 +102,9 @@ def test_every_shipped_scenario_loads(name):
     assert scn.timing.substeps == 2
     assert scn.planner.mode == "min_accel"
     assert scn.planner.accel_scale == (1.0 if name == "paper-at-limit" else 0.8)
+    if name == "auto-handling":  # any robot: the task takes the robot's gains file
+        assert scn.task.kind == "auto_handling" and scn.controllers == {}
+        return
     if scn.robot.name == "sda10":  # one tuned set of gains for every SDA10 scenario
         assert set(scn.controllers) == {"composite", "smc", "pid", "computed_torque"}
         assert scn.controller_params("composite")["gamma"] == 5000.0
@@ -557,7 +561,7 @@ def test_missing_file_is_a_config_error(tmp_path):
     [
         ({"robot.carrier": "wheels"}, "robot.carrier", "Input should be 'none' or 'planar'"),
         ({"planner.mode": "fast"}, "planner.mode", "'min_accel' or 'fixed_accel'"),
-        ({"robot.name": "sda11"}, "robot.name", "valid: sda10, baxter, or a path"),
+        ({"robot.name": "sda11"}, "robot.name", "valid: sda10, baxter, talos, tiago_pro, or a"),
         ({"task.box_size_m": [0.3, 0.0, 0.2]}, "task.box_size_m[1]", "greater than 0"),
         ({"task.box_com_offset_m": [0.0, 0.1]}, "task.box_com_offset_m[2]", "missing entry"),
         ({"task.waypoints": [[0.8, 0, 1, 0, 0, 0]]}, "task.waypoints", "at least 2 items"),

@@ -242,6 +242,9 @@ def test_shipped_scenarios_name_their_robots_gains_and_copy_none(name):
     raw = read_toml(SCENARIO_DIR / f"{name}.toml")
     assert "controllers" not in raw
     scn = load_scenario(name)
+    if scn.task.kind == "auto_handling":  # any robot: the task reads the robot's gains file
+        assert "gains" not in raw and scn.controllers == {}
+        return
     assert scn.controllers == {"sda10": SDA10_GAINS, "baxter": {}}[scn.robot.name]
     if "extends" not in raw:
         assert raw["gains"] == scn.robot.name

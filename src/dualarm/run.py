@@ -113,6 +113,16 @@ def _controller_model(scn: Scenario, task: Task, model: str) -> DynamicsModel:
     return belief
 
 
+def _task_gains(task: Task, controller: str) -> dict[str, Any]:
+    """Gains a task derives for its robot (``controller_gains``, as auto-handling's), or {}.
+
+    The scenario's ``[controllers.NAME]`` keys and the call's ``controller_params`` go over
+    them, key by key.
+    """
+    gains = getattr(task, "controller_gains", None)
+    return dict(gains(controller)) if callable(gains) else {}
+
+
 def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     scenario: Scenario | str | Path,
     controller: str = "composite",
@@ -129,7 +139,8 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     scn = _scenario(scenario)
     timing = Timing.from_section(scn.timing)
     task = task or build_task(scn)
-    params = dict(scn.controller_params(controller))
+    params = _task_gains(task, controller)
+    params.update(scn.controller_params(controller))
     params.update(controller_params or {})
     belief = _controller_model(scn, task, model)
     ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=belief, **params)

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 from dualarm._io import atomic_write_bytes
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
@@ -46,6 +47,8 @@ def simulate(
         return
     rows = [[key, num(float(value))] for key, value in res.metrics.items()]
     print_rows(terminal, f"{scn.name}, {controller}, seed {seed}", ("metric", "value"), rows)
+    for warning in res.info.get("task", {}).get("warnings", []):
+        terminal.print(f"[yellow]warning:[/yellow] {escape(warning)}")
     if res.info.get("safety_stop"):
         terminal.print(f"[yellow]safety condition:[/yellow] {res.info['safety_stop']}")
     if out:

@@ -654,4 +654,17 @@ def _assemble(parsed: _Parsed, sidecar: Mapping[str, Any], sidecar_path: Path | 
         lock_reasons=dict(parsed.lock_reasons),
         decisions=tuple(decisions),
         warnings=tuple(lim.warnings + _inertia_warnings(model)),
+        payload_kg=_payload(sidecar, sidecar_path),
     )
+
+
+def _payload(sidecar: Mapping[str, Any], sidecar_path: Path | None) -> float | None:
+    """The sidecar's rated payload per arm [kg], checked, or None."""
+    value = sidecar.get("payload_kg")
+    if value is None:
+        return None
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if not ok or not np.isfinite(value) or value <= 0:
+        where = sidecar_path.name if sidecar_path is not None else "sidecar"
+        raise ModelError(f"{where}: payload_kg must be a number > 0 [kg per arm], got {value!r}")
+    return float(value)

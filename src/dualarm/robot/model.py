@@ -65,6 +65,7 @@ class RobotModel:
         lock_reasons: locked joint name -> why it is locked.
         decisions: how the groups, tool frames and limits were found, one sentence each.
         warnings: what a user should check (missing inertias, estimated limits, ...).
+        payload_kg: rated payload per arm [kg] (the sidecar's ``payload_kg``), or None.
 
     """
 
@@ -87,6 +88,7 @@ class RobotModel:
     lock_reasons: Mapping[str, str] = field(default_factory=dict)
     decisions: tuple[str, ...] = ()
     warnings: tuple[str, ...] = ()
+    payload_kg: float | None = None
 
     def __post_init__(self) -> None:
         nv = len(self.joint_names)
@@ -233,4 +235,5 @@ class RobotModel:
             "lock_reasons": dict(self.lock_reasons),
             "decisions": list(self.decisions),
             "warnings": list(self.warnings),
+            "payload_kg": self.payload_kg,
         }

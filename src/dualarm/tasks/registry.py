@@ -10,6 +10,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
 from dualarm.errors import ConfigError
+from dualarm.tasks.auto_handling import AutoHandlingTask
 from dualarm.tasks.free_tracking import FreeTrackingTask
 from dualarm.tasks.handling import HandlingTask
 
@@ -21,7 +22,7 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_TASK", "TASKS", "build_task", "task_class"]
 
 TASKS: Mapping[str, Any] = MappingProxyType(
-    {cls.kind: cls for cls in (HandlingTask, FreeTrackingTask)}
+    {cls.kind: cls for cls in (HandlingTask, FreeTrackingTask, AutoHandlingTask)}
 )
 """Every task, by its ``kind`` (read-only)."""
 

@@ -259,6 +259,7 @@ def render_sidecar() -> str:
         'name = "sda10"',
         'description = "Yaskawa Motoman SDA10: torso + two 7-axis arms (15 axes)"',
         'urdf = "sda10.urdf"',
+        "payload_kg = 10.0  # per arm, the paper's Table 1",
         "",
         "[tools]",
         'left = "arm_left_tcp"',
