@@ -5,6 +5,7 @@ import pytest
 
 import dualarm as da
 from dualarm.planning.ik import pose_error
+from dualarm.run import prepare_run
 from dualarm.tasks import build_task
 from dualarm.tasks.auto_handling import (
     AutoHandlingSection,
@@ -12,6 +13,7 @@ from dualarm.tasks.auto_handling import (
     comfortable_pose,
     plan_auto_handling,
 )
+from dualarm.tasks.scenario.gains import read_gains
 from test_robot_tree import joint, link, robot, write
 
 G = 9.81
@@ -133,7 +135,8 @@ def test_scenario_runs_on_a_urdf_path_and_warns_of_default_gains(plans):
     assert isinstance(task, AutoHandlingTask)
     assert task.robot.name == "talos_reduced"
     assert task.robot.groups["torso"] and len(task.robot.groups["left"]) == 7
-    assert task.controller_gains("pid") == {}
+    assert task.gains_path is None
+    assert task.controller_gains("pid", None) == {}
     assert task.info()["warnings"] == [
         "no tuned pid gains for robot 'talos_reduced' (no gains file): the controller's "
         "default rule, scaled by the robot's inertia, is used"
@@ -144,11 +147,21 @@ def test_scenario_runs_on_a_urdf_path_and_warns_of_default_gains(plans):
 def test_gains_come_from_the_robots_gains_file(plans):
     rob, plan = plans["sda10"]
     task = AutoHandlingTask(rob, plan, grip_force_limit_n=1000.0)
-    gains = task.controller_gains("composite")
+    assert task.gains_path.name == "sda10-gains.toml"
+    gains_file = read_gains(task.gains_path)
+    gains = task.controller_gains("composite", gains_file)
+    assert gains == gains_file.controllers["composite"]
     assert gains["lam"] == 20.0 and gains["k"] == 4.0
     assert task.warnings == []
-    assert task.controller_gains("slotine_li") == {}
+    assert task.controller_gains("slotine_li", gains_file) == {}
     assert "no tuned slotine_li gains for robot 'sda10' (sda10-gains.toml)" in task.warnings[0]
+    # run.py merges them under the scenario's own keys and the call's
+    setup = prepare_run(da.load_scenario("auto-handling"), "composite", task=task,
+                        controller_params={"k": 5.0})  # fmt: skip
+    assert setup.controller.params.lam == 20.0 and setup.controller.params.k == 5.0
+    other = read_gains(task.gains_path.with_name("baxter-gains.toml"))
+    with pytest.raises(da.ConfigError, match="is for robot 'baxter', not 'sda10'"):
+        task.controller_gains("composite", other)
 
 
 def test_unknown_task_key_is_a_config_error():

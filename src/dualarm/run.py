@@ -31,6 +31,7 @@ from dualarm.sim.timing import Timing
 from dualarm.tasks.base import Task
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.tasks.scenario.gains import read_gains
 
 __all__ = ["MODELS", "RunSetup", "build_plant", "prepare_run", "simulate"]
 
@@ -114,13 +115,18 @@ def _controller_model(scn: Scenario, task: Task, model: str) -> DynamicsModel:
 
 
 def _task_gains(task: Task, controller: str) -> dict[str, Any]:
-    """Gains a task derives for its robot (``controller_gains``, as auto-handling's), or {}.
+    """Gains a task derives for its robot (auto-handling's ``controller_gains``), or {}.
 
-    The scenario's ``[controllers.NAME]`` keys and the call's ``controller_params`` go over
-    them, key by key.
+    Such a task names its robot's gains file (``gains_path``, or None); its
+    ``controller_gains(controller, gains_file)`` picks the table or falls back to the
+    controller's defaults. The scenario's ``[controllers.NAME]`` keys and the call's
+    ``controller_params`` go over them, key by key.
     """
-    gains = getattr(task, "controller_gains", None)
-    return dict(gains(controller)) if callable(gains) else {}
+    derive = getattr(task, "controller_gains", None)
+    if not callable(derive):
+        return {}
+    path = getattr(task, "gains_path", None)
+    return dict(derive(controller, read_gains(path) if path is not None else None))
 
 
 def prepare_run(  # noqa: PLR0913 - the documented keywords of one run

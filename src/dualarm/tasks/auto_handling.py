@@ -68,6 +68,7 @@ from dualarm.tasks.table import check_clear_of_table, table_under_box
 
 if TYPE_CHECKING:
     from dualarm.tasks.scenario import Scenario
+    from dualarm.tasks.scenario.gains import GainsFile
 
 __all__ = [
     "AutoHandlingPlan",
@@ -528,21 +529,41 @@ class AutoHandlingTask(HandlingTask):
         plan = plan_auto_handling(robot, section, scenario.planner.accel_scale)
         return cls(robot, plan, scenario.safety.grip_force_limit_n)
 
-    def controller_gains(self, controller: str) -> dict[str, Any]:
-        """The robot's gains for ``controller``, or {} (its default rule) with a warning."""
-        # the scenario package imports the task registry, which imports this module
-        from dualarm.tasks.scenario.gains import read_gains  # noqa: PLC0415
+    @property
+    def gains_path(self) -> Path | None:
+        """The robot's gains file, or None when it has none.
 
-        path = _gains_file(self.robot)
-        if path is not None:
-            table = read_gains(path).controllers.get(controller)
+        ``descriptions/<name>-gains.toml`` for a built-in robot, ``<stem>-gains.toml`` beside a
+        description file.
+        """
+        return _gains_file(self.robot)
+
+    def controller_gains(self, controller: str, gains: GainsFile | None) -> dict[str, Any]:
+        """The robot's gains for ``controller``, or {} (the default rule) with a warning.
+
+        ``gains`` is the gains file read from :attr:`gains_path` (None without one).
+
+        Raises:
+            ConfigError: the gains file is for another robot.
+        """
+        path = self.gains_path
+        if gains is not None and path is not None:
+            mine = gains.robot == self.robot.name or (
+                (path.parent / gains.robot).resolve() == self.robot.description_path.resolve()
+            )
+            if not mine:
+                raise ConfigError(
+                    f"the gains file given for {path.name} is for robot {gains.robot!r}, not "
+                    f"{self.robot.name!r} ({self.robot.description_path.name})"
+                )
+            table = gains.controllers.get(controller)
             if table:
                 return dict(table)
         where = path.name if path is not None else "no gains file"
-        self.warnings.append(
-            f"no tuned {controller} gains for robot {self.robot.name!r} ({where}): the "
-            "controller's default rule, scaled by the robot's inertia, is used"
-        )
+        warning = (f"no tuned {controller} gains for robot {self.robot.name!r} ({where}): the "
+                   "controller's default rule, scaled by the robot's inertia, is used")  # fmt: skip
+        if warning not in self.warnings:
+            self.warnings.append(warning)
         return {}
 
     def info(self) -> dict[str, Any]:
