@@ -125,7 +125,7 @@ def test_sweep_file_trials_and_ids(tmp_path):
         ({"seeds": [0, -1]}, r"seeds must be a count N >= 1 .* got \[0, -1\]"),
         ({"seeds": [1, 1]}, r"seeds: repeated 1"),
         ({"scenario": "paper-nope"},
-         r"unknown scenario 'paper-nope'; shipped: baxter-free-tracking, baxter-handling"),
+         r"unknown scenario 'paper-nope'; shipped: auto-handling, baxter-free-tracking"),
         ({"scenario": "nothere/s.toml"}, r"scenario: file not found"),
         ({"grid": {AMPLITUDE: 0.5}}, r"\[grid\] 'disturbance.vibration.amplitude_mps2': must be "
                                      r"a non-empty list"),
