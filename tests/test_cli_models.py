@@ -111,3 +111,12 @@ def test_models_check_missing_file_raises_the_library_error(tmp_path):
     assert result.exit_code != 0
     assert isinstance(result.exception, ModelError)
     assert "not found" in str(result.exception)
+
+
+def test_models_check_arguments():
+    assert runner.invoke(app, ["models", "check"]).exit_code == 2
+    wide = {"COLUMNS": "200"}
+    result = runner.invoke(app, ["models", "sda10", "extra.urdf"], env=wide)
+    assert result.exit_code == 2 and "apply only to 'models check FILE'" in result.output
+    result = runner.invoke(app, ["models", "sda10", "--tools", "a", "b"], env=wide)
+    assert result.exit_code == 2 and "--tools applies only" in result.output

@@ -116,8 +116,16 @@ def models(
     from, and warnings; it exits with code 1 when no two arms can be found.
     """
     if name == "check":
+        if carrier is not None:
+            raise typer.BadParameter("--carrier does not apply to models check")
         _check(file, tools, as_json)
         return
+    if file is not None or tools is not None:
+        raise typer.BadParameter(
+            f"a second argument ({file!r}) and --tools apply only to 'models check FILE'"
+            if file is not None
+            else "--tools applies only to 'models check FILE'"
+        )
     names = [name] if name else list(BUILTIN_ROBOTS)
     try:
         robots = [load_robot(n, carrier=carrier) for n in names]
