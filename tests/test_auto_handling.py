@@ -167,3 +167,17 @@ def test_gains_come_from_the_robots_gains_file(plans):
 def test_unknown_task_key_is_a_config_error():
     with pytest.raises(da.ConfigError, match="task.lift_m"):
         da.load_scenario("auto-handling", overrides={"task.lift_m": 0.2})
+
+
+@pytest.mark.slow
+def test_auto_handling_runs_and_places_the_box_on_talos(plans):
+    rob, _ = plans["talos"]
+    scn = da.load_scenario("auto-handling", overrides={"robot.name": "talos"})
+    res = da.simulate(scn, controller="composite", seed=0)
+    assert res.info["completed"]
+    assert res.info["task"]["kind"] == "auto_handling"
+    assert res.info["task"]["box_mass_kg"] == pytest.approx(plans["talos"][1].box.mass_kg)
+    # placed within the scenario's success tolerance, the torque never saturated
+    assert res.metrics["object_position_error_final_m"] <= scn.success.position_tol_m
+    assert res.metrics["torque_saturation_fraction"] == 0.0
+    assert res.q.shape[1] == rob.nv

@@ -235,6 +235,9 @@ def test_explicit_groups_still_win(tmp_path):
     assert "waist_joint" in rob.locked_joints and "left_wrist_joint" in rob.locked_joints
     assert rob.lock_reasons["waist_joint"] == "in no group"
     assert "groups given" in rob.describe()
+    with pytest.raises(da.ModelError, match="base='chest' applies only when the groups are"):
+        da.load_robot(path, groups={"left": ["left_elbow_joint"], "right": ["right_elbow_joint"]},
+                      base="chest")  # fmt: skip
 
 
 def test_detection_fails_with_a_clear_error(tmp_path):
