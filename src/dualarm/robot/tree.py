@@ -176,7 +176,7 @@ class _Candidate:
     rule: str
 
 
-def _pairs(tree: _Tree, names: Sequence[str]) -> list[_Candidate]:
+def _pairs(names: Sequence[str]) -> list[_Candidate]:
     """Tool-name pairs, by the first side rule that finds any."""
     name_set = set(names)
     for label, pattern, replacement in SIDE_RULES:
@@ -217,29 +217,25 @@ def _arm_chains(tree: _Tree, left: str, right: str) -> tuple[list[int], list[int
     return torso, arm_l, arm_r
 
 
+def _frame_chain(model: pin.Model, frame_id: int) -> list[int]:
+    """``frame_id`` and the frames above it, up to the universe."""
+    chain = [frame_id]
+    while frame_id > 0:
+        parent = int(model.frames[frame_id].parentFrame)
+        if parent == frame_id:
+            break
+        chain.append(parent)
+        frame_id = parent
+    return chain
+
+
 def _branch_body(tree: _Tree, torso: Sequence[int], left: str, right: str) -> str:
     """The deepest body both tool frames hang from."""
     model = tree.model
-    chain_l = []
-    fid = tree.frame_ids[left]
-    while True:
-        chain_l.append(fid)
-        parent = int(model.frames[fid].parentFrame)
-        if parent == fid or fid == 0:
-            break
-        fid = parent
-    chain_r = set()
-    fid = tree.frame_ids[right]
-    while True:
-        chain_r.add(fid)
-        parent = int(model.frames[fid].parentFrame)
-        if parent == fid or fid == 0:
-            break
-        fid = parent
-    for fid in chain_l:
-        frame = model.frames[fid]
-        if fid in chain_r and frame.type == pin.FrameType.BODY:
-            return str(frame.name)
+    above_right = set(_frame_chain(model, tree.frame_ids[right]))
+    for fid in _frame_chain(model, tree.frame_ids[left]):
+        if fid in above_right and model.frames[fid].type == pin.FrameType.BODY:
+            return str(model.frames[fid].name)
     return str(model.frames[0].name) if not torso else tree.name(torso[-1])
 
 
@@ -334,7 +330,7 @@ def _found_tools(tree: _Tree) -> tuple[str, str, str]:
     named = [f.name for f in model.frames if f.type == pin.FrameType.BODY and _is_tool_name(f.name)]
     best: tuple[tuple[int, int, int], _Candidate] | None = None
     rejected: list[str] = []
-    for cand in _pairs(tree, named):
+    for cand in _pairs(named):
         chains = _arm_chains(tree, cand.left, cand.right)
         if isinstance(chains, str):
             rejected.append(chains)
