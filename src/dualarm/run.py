@@ -31,6 +31,7 @@ from dualarm.sim.timing import Timing
 from dualarm.tasks.base import Task
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.tasks.scenario.gains import read_gains
 
 __all__ = ["MODELS", "RunSetup", "build_plant", "prepare_run", "simulate"]
 
@@ -113,6 +114,21 @@ def _controller_model(scn: Scenario, task: Task, model: str) -> DynamicsModel:
     return belief
 
 
+def _task_gains(task: Task, controller: str) -> dict[str, Any]:
+    """Gains a task derives for its robot (auto-handling's ``controller_gains``), or {}.
+
+    Such a task names its robot's gains file (``gains_path``, or None); its
+    ``controller_gains(controller, gains_file)`` picks the table or falls back to the
+    controller's defaults. The scenario's ``[controllers.NAME]`` keys and the call's
+    ``controller_params`` go over them, key by key.
+    """
+    derive = getattr(task, "controller_gains", None)
+    if not callable(derive):
+        return {}
+    path = getattr(task, "gains_path", None)
+    return dict(derive(controller, read_gains(path) if path is not None else None))
+
+
 def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     scenario: Scenario | str | Path,
     controller: str = "composite",
@@ -129,7 +145,8 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     scn = _scenario(scenario)
     timing = Timing.from_section(scn.timing)
     task = task or build_task(scn)
-    params = dict(scn.controller_params(controller))
+    params = _task_gains(task, controller)
+    params.update(scn.controller_params(controller))
     params.update(controller_params or {})
     belief = _controller_model(scn, task, model)
     ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=belief, **params)
