@@ -76,6 +76,16 @@ from dualarm.tasks.box import (
     add_welds,
     quat_from_matrix,
 )
+from dualarm.tasks.grasp import (
+    FRICTION_CHANNELS,
+    FrictionGrasp,
+    FrictionHold,
+    GraspLimits,
+    GraspSection,
+    add_pads,
+    friction_grasp,
+    squeezed_grasp,
+)
 from dualarm.tasks.table import (
     TableContact,
     TableSpec,
@@ -138,6 +148,8 @@ class HandlingSection(MotionSection):
             pose [m], each > 0; None: 0.6 of the box's footprint (the box overhangs it, so the
             grippers on its sides stay clear). Its height is the box's bottom at the pick pose.
             Ignored without a table.
+        grasp: how the grippers hold the box (``[task.grasp]``: weld or friction,
+            :class:`~dualarm.tasks.grasp.GraspSection`).
         (segment_duration_s, dwell_s: see :class:`~dualarm.tasks.base.MotionSection`.)
     """
 
@@ -151,6 +163,7 @@ class HandlingSection(MotionSection):
     waypoints: tuple[Pose6, ...] = Field(min_length=2)
     table: StrictBool = True
     table_top_m: tuple[PositiveReal, PositiveReal] | None = None
+    grasp: GraspSection = GraspSection()
 
     @field_validator("start_pose", mode="before")
     @classmethod
@@ -202,13 +215,16 @@ class HandlingTask:
         trajectory: BoxPathTrajectory,
         grip_force_limit_n: float,
         table: TableSpec | None = None,
+        friction: FrictionGrasp | None = None,
     ) -> None:
         self.table = table
-        self.channels: Mapping[str, tuple[str, ...]] = (
-            BOX_CHANNELS
-            if table is None
-            else MappingProxyType({**BOX_CHANNELS, "table_force": TABLE_FORCE_COLUMNS})
-        )
+        self.friction = friction
+        channels = dict(BOX_CHANNELS)
+        if table is not None:
+            channels["table_force"] = TABLE_FORCE_COLUMNS
+        if friction is not None:
+            channels.update(FRICTION_CHANNELS)
+        self.channels: Mapping[str, tuple[str, ...]] = MappingProxyType(channels)
         self.robot = robot
         self.box = box
         self.grasp = {side: np.asarray(grasp[side], dtype=float) for side in ("left", "right")}
@@ -221,6 +237,7 @@ class HandlingTask:
         self._table_contact: TableContact | None = None
         self._grasp_pending = False
         self._wrench = np.zeros((2, 6))
+        self._hold: FrictionHold | None = None
 
     # ----------------------------------------------------------------- what it is
     @classmethod
@@ -254,23 +271,43 @@ class HandlingTask:
         seed = section.start_configuration(robot)
         planner = scenario.planner
         dwell = section.dwell_s
-        trajectory = plan_box_path(
-            ik,
-            [list(w) for w in section.waypoints],
-            np.asarray(seed, dtype=float),
-            robot.limits,
-            dwell=dwell if isinstance(dwell, (int, float)) else list(dwell),
-            accel_scale=planner.accel_scale,
-            durations=section.planner_durations(),
-        )
+
+        def plan(ik: DualArmIK) -> BoxPathTrajectory:
+            return plan_box_path(
+                ik,
+                [list(w) for w in section.waypoints],
+                np.asarray(seed, dtype=float),
+                robot.limits,
+                dwell=dwell if isinstance(dwell, (int, float)) else list(dwell),
+                accel_scale=planner.accel_scale,
+                durations=section.planner_durations(),
+            )
+
+        trajectory = plan(ik)
+        friction = None
+        if section.grasp.mode == "friction":
+            friction = friction_grasp(
+                robot, box, ik.grasp, section.grasp, box_waypoints,
+                trajectory.segment_durations, _grasp_limits(scenario),
+            )  # fmt: skip
+            # the reference holds each tool frame its offset inside the face: the squeeze
+            squeezed = {
+                s: squeezed_grasp(ik.grasp[s], friction.normal_box[s], friction.offset_m[s])
+                for s in ("left", "right")
+            }
+            trajectory = plan(DualArmIK(robot, squeezed["left"], squeezed["right"]))
+            grasp = squeezed
+        else:
+            grasp = ik.grasp
         return cls(
             robot=robot,
             box=box,
-            grasp=ik.grasp,
+            grasp=grasp,
             box_waypoints=box_waypoints,
             trajectory=trajectory,
             grip_force_limit_n=scenario.safety.grip_force_limit_n,
             table=table,
+            friction=friction,
         )
 
     @property
@@ -299,8 +336,11 @@ class HandlingTask:
         return self.grasp["right"]
 
     def info(self) -> dict[str, Any]:
-        """The task's constants for the result: kind and target box pose."""
-        return {"kind": self.kind, "box_target": self.box_target.tolist()}
+        """The task's constants for the result: kind, target box pose, the friction grasp's."""
+        out: dict[str, Any] = {"kind": self.kind, "box_target": self.box_target.tolist()}
+        if self.friction is not None:
+            out["grasp"] = self.friction.info()
+        return out
 
     # ----------------------------------------------------------------- in the loop
     def build(self, spec: mujoco.MjSpec) -> None:
@@ -309,6 +349,9 @@ class HandlingTask:
         Without a table the box is held by both tools at the pick pose, the welds active.
         With one, the box is at the pick waypoint on the table, the welds open.
         """
+        if self.friction is not None:
+            self._build_friction(spec)
+            return
         if self.table is None:
             add_welded_box(spec, self.robot, self.box, self.grasp, self.q0, WELD_TIMECONST_S)
             return
@@ -316,11 +359,34 @@ class HandlingTask:
         add_welds(spec, self.robot, self.grasp, WELD_TIMECONST_S, active=False)
         add_table(spec, self.table)
 
+    def _build_friction(self, spec: mujoco.MjSpec) -> None:
+        """The box, the two pads and their contacts (the welds are there, and stay open)."""
+        friction = self.friction
+        assert friction is not None
+        add_box(spec, self.box, self.box_waypoints[0])
+        add_welds(spec, self.robot, self.grasp, WELD_TIMECONST_S, active=False)
+        add_pads(spec, self.robot, friction.grasp, friction.normal_box, friction.section)
+        if self.table is not None:
+            add_table(spec, self.table)
+
     def initialize(self, plant: Plant, rng: np.random.Generator) -> None:
         """Put the box on the grippers, or on the table with the welds open (robot at q0)."""
         del rng  # the handling task draws nothing at reset
         model, data = plant.model, plant.data
         self._box = WeldedBox(model, self.robot, self.grasp["left"])
+        if self.friction is not None:
+            self._box.release(data)
+            self._hold = FrictionHold(model, self.friction, self.grip_force_limit_n,
+                                      self.friction.section.violation_stop_s)  # fmt: skip
+            if self.table is None:
+                self._box.place_on_left_tool(data)
+            else:
+                self._box.place(data, self.box_waypoints[0])
+                self._table_contact = TableContact(model)
+            self._grasp_pending = False
+            mujoco.mj_forward(model, data)
+            self._wrench = np.zeros((2, 6))
+            return
         if self.table is None:
             self._box.place_on_left_tool(data)
         else:
@@ -344,7 +410,9 @@ class HandlingTask:
         """
         box = self._welded()
         data = plant.data
-        wrench = box.wrench_pair(data)
+        hold = self._hold if self.friction is not None else None
+        extra = {} if hold is None else hold.after_step(data, t_s)
+        wrench = box.wrench_pair(data) if hold is None else hold.wrench
         self._wrench = wrench
         xpos = data.xpos
         channels = {
@@ -356,13 +424,21 @@ class HandlingTask:
         }
         if self._table_contact is not None:
             channels["table_force"] = self._table_contact.force_on_box(data)
+        channels.update(extra)
         if self._grasp_pending:
             box.grasp(data)
             self._grasp_pending = False
         return channels
 
     def should_stop(self, plant: Plant, t_s: float) -> Stop | None:
-        """A gripper force above the grip limit (the grip would slip), else None."""
+        """A gripper force above the grip limit (the grip would slip), else None.
+
+        With the friction grasp: a drop, or a pad force above the grip limit or a pad at or
+        outside its friction cone for longer than ``task.grasp.violation_stop_s``
+        (:class:`~dualarm.tasks.grasp.FrictionHold`).
+        """
+        if self._hold is not None and self.friction is not None:
+            return self._hold.should_stop()
         left, right = self._wrench[0, :3], self._wrench[1, :3]
         force2 = (float(left @ left), float(right @ right))
         if max(force2) <= self._grip_limit2:
@@ -387,6 +463,18 @@ class HandlingTask:
 def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
     """The handling task of a scenario (:meth:`HandlingTask.from_scenario`)."""
     return HandlingTask.from_scenario(scenario, robot)
+
+
+def _grasp_limits(scenario: Scenario) -> GraspLimits:
+    """What the scenario allows and asks of a friction grasp."""
+    dist = scenario.disturbance
+    step = dist.payload_step
+    return GraspLimits(
+        grip_force_limit_n=float(scenario.safety.grip_force_limit_n),
+        disturbance_mps2=float(dist.vibration.amplitude_mps2 + dist.shock.peak_mps2),
+        mass_factor=float(step.mass_factor) if step.body == "box" else 1.0,
+        physics_dt_s=float(scenario.timing.physics_dt_s),
+    )
 
 
 def _vec3(values: Any) -> tuple[float, float, float]:

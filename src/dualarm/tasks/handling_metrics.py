@@ -15,22 +15,39 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.errors import ConfigError
 from dualarm.sim.result import SimResult
+from dualarm.tasks.box import SIDES
+from dualarm.tasks.grasp import (
+    DROP_SLIP_M,
+    friction_margin,
+    pad_face_corners,
+    quat_rows_to_matrices,
+    slip_m,
+)
 
 __all__ = [
+    "FRICTION_METRICS",
     "HANDLING_METRICS",
+    "box_dropped",
     "box_target",
     "compute_all",
+    "friction_margin_min",
+    "friction_margin_series",
+    "internal_force_error_rms_n",
     "internal_force_max_n",
     "internal_force_rms_n",
     "internal_force_series_n",
     "object_orientation_error_final_deg",
     "object_position_error_final_m",
+    "slip_max_mm",
+    "slip_series_mm",
+    "squeeze_setpoint_n",
 ]
 
 _NAN = float("nan")
@@ -118,6 +135,98 @@ def object_orientation_error_final_deg(res: SimResult) -> float:
     return float(np.degrees(_quat_angle_rad(pose[-1, 3:], box_target(res)[3:])))
 
 
+def _friction_info(res: SimResult) -> dict[str, Any]:
+    grasp = (res.info.get("task") or {}).get("grasp")
+    if not grasp or grasp.get("mode") != "friction":
+        raise ConfigError(
+            "the result's info['task'] has no friction grasp (task.grasp.mode = 'friction'); "
+            "slip, drop and friction metrics need one"
+        )
+    return dict(grasp)
+
+
+def squeeze_setpoint_n(res: SimResult) -> float:
+    """The friction grasp's squeeze set-point [N] (``task.grasp.squeeze_n`` resolved)."""
+    return float(_friction_info(res)["squeeze_setpoint_n"])
+
+
+def internal_force_error_rms_n(res: SimResult) -> float:
+    """RMS over time of ``f_int - squeeze_setpoint_n`` [N] (:func:`internal_force_series_n`)."""
+    return _rms(internal_force_series_n(res) - squeeze_setpoint_n(res))
+
+
+def slip_series_mm(res: SimResult) -> NDArray[np.float64]:
+    """Slip of each pad over the box since the first recorded step [mm], shape (T, 2).
+
+    The largest displacement, over the four corners of the pad's contact patch, of the pad
+    relative to the box in the face plane (channels ``pad_pose_left``/``_right``: the pad
+    frame in the box frame); the component along the face normal (the contact's compression)
+    is left out. The corners make a twist about the grasp axis count too.
+    """
+    info = _friction_info(res)
+    out = np.zeros((res.n_steps, 2))
+    for k, side in enumerate(SIDES):
+        normal = np.asarray(info["normal_box"][side], dtype=float)
+        corners = pad_face_corners(np.asarray(info["pad_half_m"][side], dtype=float), normal)
+        out[:, k] = 1e3 * slip_m(_channel(res, f"pad_pose_{side}"), corners, normal)
+    return out
+
+
+def slip_max_mm(res: SimResult) -> float:
+    """Largest slip of the box relative to either pad over the run [mm] (:func:`slip_series_mm`)."""
+    slip = slip_series_mm(res)
+    return float(slip.max()) if slip.size else _NAN
+
+
+def box_dropped(res: SimResult) -> float:
+    """1 when the grasp lost the box, else 0.
+
+    Dropped: at some step a pad has no contact with the box (``pad_contacts`` 0) or has slid
+    more than :data:`~dualarm.tasks.grasp.DROP_SLIP_M` over it.
+    """
+    if res.n_steps == 0:
+        return _NAN
+    contacts = _channel(res, "pad_contacts")
+    lost = bool((contacts <= 0).any())
+    slid = bool((slip_series_mm(res) > 1e3 * DROP_SLIP_M).any())
+    return 1.0 if (lost or slid) else 0.0
+
+
+def friction_margin_series(res: SimResult) -> NDArray[np.float64]:
+    """Available over needed friction of each pad, ``mu N / |T|``, at each step, shape (T, 2).
+
+    ``N`` and ``T`` are the normal and tangential parts of the pad's force on the box
+    (``wrench_left``/``_right``) on its face's normal (the box pose's rotation of the face
+    normal); 0 when the pad has no normal force (:func:`~dualarm.tasks.grasp.friction_margin`).
+    """
+    info = _friction_info(res)
+    rot = quat_rows_to_matrices(_channel(res, "box_pose")[:, 3:])
+    out = np.zeros((res.n_steps, 2))
+    for k, side in enumerate(SIDES):
+        normal_w = rot @ np.asarray(info["normal_box"][side], dtype=float)
+        force = _channel(res, f"wrench_{side}")[:, :3]
+        out[:, k] = friction_margin(force, normal_w, float(info["friction"]))
+    return out
+
+
+def friction_margin_min(res: SimResult) -> float:
+    """The smallest ratio of available to needed friction over the run and both pads [-]."""
+    margin = friction_margin_series(res)
+    return float(margin.min()) if margin.size else _NAN
+
+
+FRICTION_METRICS: Mapping[str, Callable[[SimResult], float]] = MappingProxyType(
+    {
+        "squeeze_setpoint_n": squeeze_setpoint_n,
+        "internal_force_error_rms_n": internal_force_error_rms_n,
+        "slip_max_mm": slip_max_mm,
+        "box_dropped": box_dropped,
+        "friction_margin_min": friction_margin_min,
+    }
+)
+"""The friction grasp's metrics, by name (read-only): only for a friction-grasp run."""
+
+
 HANDLING_METRICS: Mapping[str, Callable[[SimResult], float]] = MappingProxyType(
     {
         "internal_force_rms_n": internal_force_rms_n,
@@ -130,5 +239,12 @@ HANDLING_METRICS: Mapping[str, Callable[[SimResult], float]] = MappingProxyType(
 
 
 def compute_all(res: SimResult) -> dict[str, float]:
-    """Every metric of :data:`HANDLING_METRICS` on ``res``."""
-    return {name: float(fn(res)) for name, fn in HANDLING_METRICS.items()}
+    """Every metric of :data:`HANDLING_METRICS`, and of :data:`FRICTION_METRICS` if friction.
+
+    A weld run has no friction keys: its metrics are what they were before the friction grasp.
+    """
+    out = {name: float(fn(res)) for name, fn in HANDLING_METRICS.items()}
+    grasp = (res.info.get("task") or {}).get("grasp") or {}
+    if grasp.get("mode") == "friction":
+        out.update({name: float(fn(res)) for name, fn in FRICTION_METRICS.items()})
+    return out

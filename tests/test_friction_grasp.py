@@ -1,0 +1,210 @@
+"""The friction grasp: statics from the friction cone, measured in MuJoCo; its bad input.
+
+The statics runs hold the box in the air (no table) with the real plant, pads and contacts.
+The robot is held by a fixture controller that sees the plant: MuJoCo's exact bias torques
+(gravity, Coriolis), a stiff joint PD on the start pose, and the squeeze as ``J^T f`` along
+the grasp axis at each tool, so the squeeze is the set-point (checked against the contact
+forces) and the box's only support is friction at the pads.
+"""
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import pytest
+
+import dualarm as da
+from dualarm.control.base import Controller, ControllerParams
+from dualarm.run import prepare_run
+from dualarm.sim import Episode, IdealSensor, run
+from dualarm.tasks import build_handling_task, load_scenario
+from dualarm.tasks.box import BoxSpec
+from dualarm.tasks.grasp import (
+    NOSLIP_ITERATIONS,
+    auto_squeeze_n,
+    load_share,
+    needed_friction_n,
+    pad_geom,
+    pad_pair,
+    plan_accel_mps2,
+)
+from dualarm.tasks.handling_metrics import compute_all, internal_force_series_n
+
+G = 9.81
+BOX = BoxSpec((0.3, 0.4, 0.25), 12.0, (0.0, 0.08, 0.0))
+HOLD_S = 2.0
+STILL_SLIP_MM = 0.1  # the issue's bound: the box hangs still
+SQUEEZE_REL_TOL = 0.03  # the contact's squeeze vs the set-point (the stiffness estimate)
+
+
+def test_the_needed_squeeze_is_the_friction_cone():
+    # m g / (2 mu) for an even share: the issue's 65 N at mu 0.9 and 118 N at mu 0.5
+    assert needed_friction_n(BOX, 0.9, 0.5, 0.0) == pytest.approx(12 * G / 1.8)
+    assert needed_friction_n(BOX, 0.9, 0.5, 0.0) == pytest.approx(65.4, abs=0.05)
+    assert needed_friction_n(BOX, 0.5, 0.5, 0.0) == pytest.approx(117.72, abs=0.01)
+    assert needed_friction_n(BOX, 0.8, 0.7, 1.5) == pytest.approx(0.7 * 12 * (G + 1.5) / 0.8)
+    assert auto_squeeze_n(BOX, 0.8, 0.7, 1.0, 0.5, 1.25) == pytest.approx(
+        1.25 * 0.7 * 12 * (G + 1.5) / 0.8
+    )
+
+
+def test_the_load_share_is_the_lever_rule():
+    grasp = {s: np.eye(4) for s in ("left", "right")}
+    grasp["left"][:3, 3] = (0.0, 0.2, 0.0)
+    grasp["right"][:3, 3] = (0.0, -0.2, 0.0)
+    share = load_share(grasp, BOX)  # centre of mass 0.12 m from the left pad, 0.28 from the right
+    assert share["left"] == pytest.approx(0.28 / 0.4)
+    assert share["right"] == pytest.approx(0.12 / 0.4)
+
+
+@pytest.fixture(scope="module")
+def fast_vibration():
+    return load_scenario("paper-fast-vibration").with_overrides({"task.grasp.mode": "friction"})
+
+
+def test_auto_is_the_cone_at_the_planned_and_disturbing_accelerations(fast_vibration):
+    task = build_handling_task(fast_vibration)
+    durations = task.reference.segment_durations
+    # the box path's worst acceleration, from the waypoints and the plan's durations
+    rho = np.sqrt(np.max(BOX.inertia_kgm2()) / BOX.mass_kg)
+    worst = 0.0
+    for k, big_t in enumerate(durations):
+        a, b = task.box_waypoints[k], task.box_waypoints[k + 1]
+        angle = np.arccos(np.clip((np.trace(a[:3, :3].T @ b[:3, :3]) - 1) / 2, -1, 1))
+        worst = max(worst, (np.linalg.norm(b[:3, 3] - a[:3, 3]) + rho * angle) * 4 / big_t**2)
+    assert plan_accel_mps2(BOX, task.box_waypoints, durations) == pytest.approx(worst)
+    # the set-point comes from the plan with the unsqueezed grasp, planned first: its
+    # durations differ from the squeezed plan's by the IK's sub-millimetre change
+    accel = task.friction.plan_accel_mps2
+    assert accel == pytest.approx(worst, rel=1e-3)
+    expected = 1.25 * 0.7 * 12.0 * (G + accel + 0.5) / 0.8  # vibration 0.5 m/s^2
+    assert task.friction.squeeze_n == pytest.approx(expected)
+    assert task.friction.squeeze_n <= fast_vibration.safety.grip_force_limit_n
+    # the reference holds each tool frame squeeze / stiffness inside its face
+    for side in ("left", "right"):
+        k = task.friction.stiffness_n_per_m[side]
+        assert task.friction.offset_m[side] == pytest.approx(task.friction.squeeze_n / k)
+
+
+def test_the_pads_are_explicit_contact_pairs(fast_vibration):
+    task = build_handling_task(fast_vibration)
+    model = prepare_run(fast_vibration, "pid", task=task).plant.model
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert model.opt.noslip_iterations == NOSLIP_ITERATIONS
+    assert model.npair == 3  # the table and the two pads; nothing else collides
+    assert (model.geom_contype == 0).all() and (model.geom_conaffinity == 0).all()
+    for side in ("left", "right"):
+        pair = model.pair(pad_pair(side))
+        assert int(pair.geom1[0]) == model.geom(pad_geom(side)).id
+        assert int(pair.dim[0]) == 3
+        np.testing.assert_allclose(pair.friction[:2], 0.8)
+    # the weld grasp is the default, and unchanged: no pads
+    weld = build_handling_task(load_scenario("paper-fast-vibration"))
+    assert weld.friction is None
+    assert prepare_run("paper-fast-vibration", "pid", task=weld).plant.model.npair == 1
+
+
+class Hold(Controller):
+    """Fixture: exact bias torques, a stiff PD on q0 and the squeeze ``J^T f`` (sees the plant)."""
+
+    name = "hold"
+
+    def __init__(self, robot, plant, q0, squeeze_n):
+        super().__init__(robot, 0.001, None, ControllerParams())
+        self.plant, self.q0, self.squeeze_n = plant, np.array(q0), float(squeeze_n)
+        model = plant.model
+        self.dof = np.array([model.joint(n).dofadr[0] for n in robot.joint_names])
+        self.tools = [model.body(robot.tool_frames[s]).id for s in ("left", "right")]
+
+    def _compute(self, q, v, q_d, v_d, a_d):
+        model, data = self.plant.model, self.plant.data
+        tau = data.qfrc_bias[self.dof] + 2000.0 * (self.q0 - q) - 100.0 * v
+        p_l, p_r = data.xpos[self.tools[0]], data.xpos[self.tools[1]]
+        u = (p_l - p_r) / np.linalg.norm(p_l - p_r)  # right -> left
+        for body, sign in zip(self.tools, (-1.0, 1.0)):  # each pad pushes toward the other
+            jac = np.zeros((3, model.nv))
+            mujoco.mj_jacBody(model, data, jac, None, body)
+            tau = tau + jac[:, self.dof].T @ (sign * self.squeeze_n * u)
+        return self._limited(tau)
+
+
+@dataclass(frozen=True)
+class Hang:
+    res: da.SimResult
+    metrics: dict
+    squeeze_n: float
+
+
+def hang(squeeze_n):
+    scn = load_scenario("paper-nominal").with_overrides({
+        "task.grasp.mode": "friction", "task.table": False, "task.grasp.squeeze_n": squeeze_n,
+        "task.dwell_s": [HOLD_S + 1.0, 1.5, 1.5, 2.0],
+    })  # fmt: skip
+    task = build_handling_task(scn)
+    setup = prepare_run(scn, "pid", task=task)
+    ctrl = Hold(task.robot, setup.plant, task.q0, squeeze_n)
+    episode = Episode(setup.plant, ctrl, task, IdealSensor(task.robot.nv),
+                      setup.episode.timing, setup.safety, duration_s=HOLD_S)  # fmt: skip
+    res = run(episode, seed=0)
+    return Hang(res, compute_all(res), squeeze_n)
+
+
+NEEDED_N = needed_friction_n(BOX, 0.8, 0.7, 0.0)  # the left pad carries 0.7 of the weight
+
+
+def test_with_the_set_point_squeeze_the_box_hangs_still():
+    held = hang(1.25 * NEEDED_N)  # what "auto" asks for a box at rest
+    m = held.metrics
+    assert m["slip_max_mm"] < STILL_SLIP_MM
+    assert m["box_dropped"] == 0.0
+    assert m["friction_margin_min"] > 1.0
+    assert m["squeeze_setpoint_n"] == pytest.approx(1.25 * NEEDED_N)
+    # MuJoCo's contact forces squeeze the box with the set-point
+    f_int = internal_force_series_n(held.res)
+    np.testing.assert_allclose(f_int, held.squeeze_n, rtol=SQUEEZE_REL_TOL)
+    # and carry its weight: the pads' vertical forces sum to m g
+    lift = held.res.channels["wrench_left"][:, 2] + held.res.channels["wrench_right"][:, 2]
+    np.testing.assert_allclose(lift, 12.0 * G, rtol=0.01)
+    assert held.res.info["safety_stop"] is None
+
+
+def test_with_half_the_needed_squeeze_it_slips():
+    # even the best split (half the weight per pad) needs m g / (2 mu) = 73.6 N
+    half = hang(0.5 * needed_friction_n(BOX, 0.8, 0.5, 0.0))
+    assert half.metrics["slip_max_mm"] > 100 * STILL_SLIP_MM
+    assert half.metrics["friction_margin_min"] < 1.0 + 1e-6
+
+
+def test_with_zero_squeeze_it_drops():
+    dropped = hang(0.0)
+    assert dropped.metrics["box_dropped"] == 1.0
+    assert dropped.res.info["safety_stop"]["reason"] == "dropped"
+    z = dropped.res.channels["box_pose"][:, 2]
+    assert z[0] - z[-1] > 0.5 * G * HOLD_S**2 * 0.9  # free fall
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        ({"task.grasp.friction": 0.0}, r"task\.grasp\.friction: .*must be a finite number > 0"),
+        ({"task.grasp.friction": -0.5}, r"task\.grasp\.friction: .*got -0\.5"),
+        ({"task.grasp.squeeze_n": -1.0}, r"task\.grasp\.squeeze_n: .*>= 0 or 'auto'; got -1\.0"),
+        ({"task.grasp.squeeze_n": "lots"}, r"task\.grasp\.squeeze_n: "),
+        ({"task.grasp.mode": "glue"}, r"task\.grasp\.mode: "),
+    ],
+)
+def test_bad_grasp_input_is_a_config_error(overrides, match):
+    with pytest.raises(da.ConfigError, match=match):
+        load_scenario("paper-fast-nominal", overrides={"task.grasp.mode": "friction", **overrides})
+
+
+def test_an_auto_set_point_above_the_grip_limit_is_a_config_error():
+    scn = load_scenario(
+        "paper-fast-nominal",
+        overrides={"task.grasp.mode": "friction", "task.grasp.friction": 0.3},
+    )
+    with pytest.raises(
+        da.ConfigError,
+        match=r"task\.grasp\.squeeze_n = 'auto' asks for .* above safety\.grip_force_limit_n = 200",
+    ):
+        build_handling_task(scn)
