@@ -9,13 +9,14 @@ the controller sees (q_m, v_m) from ``delay_steps`` control periods ago.
 from __future__ import annotations
 
 from collections import deque
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.sim.config import SensingSection
 
-__all__ = ["IdealSensor", "Sensor"]
+__all__ = ["ForceTorqueSensor", "IdealSensor", "Sensor"]
 
 _NOISE_BLOCK = 1000  # control periods of encoder noise drawn at once
 
@@ -146,3 +147,61 @@ class IdealSensor:
         if v_true is None:
             raise ValueError("IdealSensor.measure needs the true velocity")
         return np.array(q_true), np.array(v_true)
+
+
+class ForceTorqueSensor:
+    """Wrist force/torque sensors: MuJoCo ``force`` and ``torque`` sensors, noise and a filter.
+
+    Each sensor pair reads the wrench its site's body receives from its parent body, in the
+    site's frame (MuJoCo's convention): for a massless pad body at the tool frame, the wrench
+    the pad exerts on what it touches. Each reading gets Gaussian noise and a first-order
+    low-pass, ``y[k] = alpha y[k-1] + (1 - alpha) (x[k] + n_k)``, ``alpha = exp(-2 pi f_c dt)``.
+
+    Args:
+        model: the compiled MuJoCo model.
+        data: its data (read at every :meth:`measure`).
+        sensors: per sensor pair, the names of its force and its torque sensor.
+        noise_n: force noise standard deviation [N] >= 0.
+        noise_nm: torque noise standard deviation [N m] >= 0.
+        filter_hz: low-pass cutoff [Hz] > 0.
+        control_dt_s: how often :meth:`measure` is called [s].
+        seed: seeds the noise; :meth:`reset` starts it again.
+    """
+
+    def __init__(  # noqa: PLR0913 - the sensors and their noise
+        self,
+        model: Any,
+        data: Any,
+        sensors: tuple[tuple[str, str], ...],
+        noise_n: float,
+        noise_nm: float,
+        filter_hz: float,
+        control_dt_s: float,
+        seed: int = 0,
+    ) -> None:
+        self.data = data
+        rows: list[int] = []
+        for force, torque in sensors:
+            for name in (force, torque):
+                sensor = model.sensor(name)
+                rows.extend(range(int(sensor.adr[0]), int(sensor.adr[0]) + 3))
+        self._rows = np.asarray(rows, dtype=np.int_)
+        self._sigma = np.tile(np.r_[np.full(3, noise_n), np.full(3, noise_nm)], len(sensors))
+        self.alpha = float(np.exp(-2.0 * np.pi * filter_hz * control_dt_s))
+        self.seed = int(seed)
+        self._n = len(sensors)
+        self.reset()
+
+    def reset(self) -> None:
+        """Restart the noise from the seed; the filter starts at the next raw reading."""
+        self.rng = np.random.default_rng(self.seed)
+        self._y: NDArray[np.float64] | None = None
+
+    def measure(self) -> NDArray[np.float64]:
+        """The filtered, noisy wrenches, each in its site's frame, shape (n, 6) [N, N m]."""
+        raw = self.data.sensordata[self._rows] + self.rng.normal(0.0, 1.0, self._rows.size) * (
+            self._sigma
+        )
+        y = raw if self._y is None else self.alpha * self._y + (1.0 - self.alpha) * raw
+        self._y = y
+        return y.reshape(self._n, 6).copy()
