@@ -17,8 +17,17 @@ from typing import Any
 import numpy as np
 
 from dualarm.control.base import Controller
+from dualarm.control.internal_force import (
+    GraspFrames,
+    InternalForceLayer,
+    InternalForceParams,
+    SiteWrenches,
+    WrenchSource,
+    resolve_internal_force,
+)
 from dualarm.control.registry import fit_fuzzy_model, make_controller
-from dualarm.dynamics import DynamicsModel
+from dualarm.control.wrench_observer import MomentumObserver
+from dualarm.dynamics import Dynamics, DynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.metrics import compute_all
 from dualarm.sim.disturbance import Disturbance
@@ -26,9 +35,10 @@ from dualarm.sim.loop import Episode, Hook, run
 from dualarm.sim.plant import Plant
 from dualarm.sim.result import SimResult
 from dualarm.sim.safety import SafetyLimits
-from dualarm.sim.sensing import IdealSensor, Sensor
+from dualarm.sim.sensing import ForceTorqueSensor, IdealSensor, Sensor
 from dualarm.sim.timing import Timing
 from dualarm.tasks.base import Task
+from dualarm.tasks.grasp import FrictionGrasp, pad_sensor
 from dualarm.tasks.registry import build_task
 from dualarm.tasks.scenario import Scenario, load_scenario
 
@@ -38,6 +48,8 @@ MODELS = ("nominal", "fuzzy")
 """What the controller's dynamics may be: Pinocchio on the description, or fitted fuzzy."""
 
 FUZZY_MARGIN_RAD = 0.2  # the fuzzy model is fitted over the task's joint range +- this
+OBSERVER_BANDWIDTH_RAD_S = 50.0  # the sensorless wrench observer's gain
+FT_SEED_OFFSET = 7919  # the F/T noise stream: seed + this (independent of the encoders')
 
 
 def _scenario(scenario: Scenario | str | Path) -> Scenario:
@@ -131,13 +143,18 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     task = task or build_task(scn)
     params = dict(scn.controller_params(controller))
     params.update(controller_params or {})
+    friction: FrictionGrasp | None = getattr(task, "friction", None)
+    regulate = resolve_internal_force(params.pop("internal_force", "auto"), friction is not None)
     belief = _controller_model(scn, task, model)
     ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=belief, **params)
     sensor = Sensor.from_section(
         scn.sensing, task.robot.nv, timing.control_dt_s, np.random.default_rng(int(seed))
     )
+    plant = build_plant(scn, task)
+    if regulate and friction is not None:
+        ctrl = _with_internal_force(ctrl, task, friction, plant, timing, int(seed))
     episode = Episode(
-        build_plant(scn, task),
+        plant,
         ctrl,
         task,
         sensor,
@@ -145,6 +162,51 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
         SafetyLimits.from_section(scn.safety, stop=stop_on_safety),
     )
     return RunSetup(scn, task, episode, int(seed))
+
+
+def _with_internal_force(  # noqa: PLR0913 - what the layer is composed from
+    ctrl: Controller,
+    task: Task,
+    friction: FrictionGrasp,
+    plant: Plant,
+    timing: Timing,
+    seed: int,
+) -> InternalForceLayer:
+    """The controller wrapped in the internal-force layer, with the grasp's sensing.
+
+    ``task.grasp.sensing = "ft"``: the plant's wrist F/T sensors with the grasp's noise and
+    filter, the whole internal wrench regulated; ``"sensorless"``: a momentum observer on the
+    robot's Pinocchio model, the squeeze alone regulated (the estimate's other internal
+    components carry the model's errors: regulating them dropped the box).
+    """
+    dyn = Dynamics(task.robot)
+    section = friction.section
+    source: WrenchSource
+    if section.sensing == "ft":
+        ft = ForceTorqueSensor(
+            plant.model, plant.data,
+            tuple((pad_sensor(s, "force"), pad_sensor(s, "torque")) for s in ("left", "right")),
+            section.ft_noise_n, section.ft_noise_nm, section.ft_filter_hz,
+            timing.control_dt_s, seed=seed + FT_SEED_OFFSET,
+        )  # fmt: skip
+        source = SiteWrenches(ft.measure, ft.reset, dyn)
+    else:
+        source = MomentumObserver(dyn, timing.control_dt_s, OBSERVER_BANDWIDTH_RAD_S)
+    grasp = getattr(task, "grasp")  # noqa: B009 - the handling task's reference grasp
+    box = getattr(task, "box")  # noqa: B009
+    frames = GraspFrames(
+        grasp_left=np.asarray(grasp["left"], dtype=float),
+        com_object_m=np.asarray(box.com_offset_m, dtype=float),
+        share_left=float(friction.share["left"]),
+        squeeze_n=float(friction.squeeze_n),
+        stiffness_n_per_m=(
+            float(friction.stiffness_n_per_m["left"]),
+            float(friction.stiffness_n_per_m["right"]),
+        ),
+    )
+    # the sensorless estimate's shear and twists carry the model's errors: squeeze only
+    params = InternalForceParams(full_internal=section.sensing == "ft")
+    return InternalForceLayer(ctrl, frames, source, dyn, params)
 
 
 def simulate(  # noqa: PLR0913 - the documented keywords of one run

@@ -25,14 +25,21 @@ Contact model, chosen and why:
   about the grasp axis and a tilt by the spread of its points' normal and friction forces;
   per-point torsional friction (condim 4/6) would add a made-up torsion coefficient, and
   rolling friction has no meaning for two flat faces.
-- ``solref = (PAD_TIMECONST_S, 1)``: critically damped, 4 physics steps of time constant (the
-  default 0.02 s makes a soft contact that lets the box sag by millimetres);
-  ``solimp = PAD_SOLIMP``: impedance 0.99 once 0.1 mm deep.
-- ``opt.noslip_iterations = NOSLIP_ITERATIONS``: MuJoCo's soft contacts let a friction-held
-  object creep even inside the cone (the friction force is regularised, so it is a stiff
-  viscous force, not a stick). The noslip post-solver removes that creep on the friction
-  rows only; the normal force and the cone are unchanged. docs/grasp.md measures the creep
-  with and without it.
+- ``solref = (PAD_TIMECONST_S, 1)`` with ``solimp = PAD_SOLIMP`` (impedance 0.9 -> 0.95 over
+  the first millimetre): the normal direction is a compliant pad, about 1e5 N/m against the
+  12 kg box (:func:`contact_stiffness` reads the exact figure), so the set-point's squeeze is
+  about 1.5 mm of compression, well above the millimetre-fraction errors of joint position
+  control.
+- ``solreffriction = (PAD_FRICTION_TIMECONST_S, 1)``: the friction rows get their own, short
+  time constant (2 physics steps). MuJoCo drives a contact's slip velocity to zero with the
+  reference ``-b v``, ``b = 2 / (d_max timeconst)``; with the normal's 0.05 s the box crept
+  5 mm over the pads during the lift of paper-fast-nominal inside the friction cone (margin
+  >= 1.18), 2.0 mm at 0.02 s, 0.97 mm at 0.01 s; with its own 0.001 s, 0.05 mm.
+- ``opt.noslip_iterations = NOSLIP_ITERATIONS``: the regularised friction force of a soft
+  contact lets a friction-held object creep even inside the cone; the noslip post-solver
+  removes that on the friction rows only (the normal force and the cone are unchanged): the
+  same lift crept 0.20 mm without it, 0.05 mm with it; a box hanging at rest with 1.25 times
+  the needed squeeze crept 15.5 mm over a 2 s record with neither fix, 0.02 mm with noslip.
 
 The friction coefficient ``[task.grasp] friction`` is the pair's sliding friction (both
 tangential directions). The table keeps its default contact.
@@ -62,6 +69,7 @@ __all__ = [
     "AUTO",
     "GRASP_MODES",
     "NOSLIP_ITERATIONS",
+    "PAD_DAMPRATIO",
     "PAD_SOLIMP",
     "PAD_TIMECONST_S",
     "FrictionGrasp",
@@ -95,7 +103,9 @@ __all__ = [
 AUTO = "auto"
 GRASP_MODES = ("weld", "friction")
 PAD_TIMECONST_S = 0.05
+PAD_DAMPRATIO = 1.0
 PAD_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+PAD_FRICTION_TIMECONST_S = 0.001
 NOSLIP_ITERATIONS = 20
 _FACE_TOL_M = 1e-6  # how far a grasp point may be from the box face it holds
 
@@ -361,8 +371,8 @@ def add_pads(  # noqa: PLR0913 - the pads, where they sit, and their contact
     for side in SIDES:
         spec.add_pair(
             name=pad_pair(side), geomname1=pad_geom(side), geomname2=BOX_GEOM, condim=3,
-            friction=[mu, mu, 0.0, 0.0, 0.0], solref=[PAD_TIMECONST_S, 1.0],
-            solimp=list(PAD_SOLIMP),
+            friction=[mu, mu, 0.0, 0.0, 0.0], solref=[PAD_TIMECONST_S, PAD_DAMPRATIO],
+            solimp=list(PAD_SOLIMP), solreffriction=[PAD_FRICTION_TIMECONST_S, 1.0],
         )  # fmt: skip
 
 

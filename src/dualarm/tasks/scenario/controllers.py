@@ -13,6 +13,7 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator
 
 from dualarm._schema import format_value
+from dualarm.control.internal_force import LAYER_PARAMS
 from dualarm.control.registry import CONTROLLERS
 
 __all__ = ["ControllerTables", "ParamValue", "check_controller_tables"]
@@ -51,7 +52,7 @@ def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
         raise ValueError(
             f"controllers.{ctrl}: must be a table of parameters; got {format_value(table)}"
         )
-    valid = CONTROLLERS[ctrl].Params.field_names()
+    valid = (*CONTROLLERS[ctrl].Params.field_names(), *LAYER_PARAMS)
     for key in table:
         if key not in valid:
             raise ValueError(
