@@ -208,3 +208,42 @@ def test_an_auto_set_point_above_the_grip_limit_is_a_config_error():
         match=r"task\.grasp\.squeeze_n = 'auto' asks for .* above safety\.grip_force_limit_n = 200",
     ):
         build_handling_task(scn)
+
+
+def hang_from_start(squeeze_n, duration_s):
+    """As :func:`hang`, without the settle: the safety checks see the grasp from t = 0.
+
+    The fixture's start (the pads pressed into the box at reset) jerks the joints: the
+    acceleration stop is set out of the way, so the grasp's own events are what is tested.
+    """
+    scn = load_scenario("paper-nominal").with_overrides({
+        "task.grasp.mode": "friction", "task.table": False, "task.grasp.squeeze_n": squeeze_n,
+        "task.dwell_s": [HOLD_S + 1.0, 1.5, 1.5, 2.0], "timing.settle_s": 0.0,
+        "safety.accel_stop_ratio": 1e6,
+    })  # fmt: skip
+    task = build_handling_task(scn)
+    setup = prepare_run(scn, "pid", task=task)
+    ctrl = Hold(task.robot, setup.plant, task.q0, squeeze_n)
+    episode = Episode(setup.plant, ctrl, task, IdealSensor(task.robot.nv),
+                      setup.episode.timing, setup.safety, duration_s=duration_s)  # fmt: skip
+    return run(episode, seed=0), scn
+
+
+def test_a_squeeze_above_the_grip_limit_for_too_long_is_a_safety_event():
+    res, scn = hang_from_start(210.0, 0.3)  # the limit is 200 N; held without slipping
+    event = res.info["safety_stop"]
+    assert event["reason"] == "grip_force"
+    assert event["value"] > scn.safety.grip_force_limit_n
+    # a violation counts once it has lasted longer than task.grasp.violation_stop_s
+    force = np.linalg.norm(res.channels["wrench_left"][:, :3], axis=1)
+    first = float(res.t[np.flatnonzero(force > scn.safety.grip_force_limit_n)[0]])
+    assert event["t"] > first + scn.task.grasp.violation_stop_s
+
+
+def test_a_pad_outside_its_friction_cone_for_too_long_is_a_safety_event():
+    # 0.9 of the least squeeze for the best split: the box slides down through the pads
+    res, scn = hang_from_start(0.9 * needed_friction_n(BOX, 0.8, 0.5, 0.0), 0.3)
+    event = res.info["safety_stop"]
+    assert event["reason"] == "friction_cone"
+    assert event["value"] < 1.01
+    assert event["t"] > scn.task.grasp.violation_stop_s

@@ -90,6 +90,12 @@ def test_the_layer_is_on_with_a_friction_grasp():
     assert not isinstance(off.controller, InternalForceLayer)
     with pytest.raises(da.ConfigError, match="needs a friction grasp"):
         prepare_run(scn, "pid", task=weld, controller_params={"internal_force": True})
+    # a scenario's controller table may set it for any controller
+    table_off = friction.with_overrides({"controllers.pid.internal_force": False})
+    assert not isinstance(prepare_run(table_off, "pid", task=task).controller, InternalForceLayer)
+    bad = friction.with_overrides({"controllers.pid.internal_force": "sometimes"})
+    with pytest.raises(da.ConfigError, match=r"internal_force = 'sometimes'; valid"):
+        prepare_run(bad, "pid", task=task)
 
 
 def squeeze_torque(dyn, q, squeeze):

@@ -269,6 +269,7 @@ class FrictionGrasp:
             "normal_box": {s: self.normal_box[s].tolist() for s in SIDES},
             "pad_half_m": {s: self.pad_half_m[s].tolist() for s in SIDES},
             "share": dict(self.share),
+            "violation_stop_s": float(self.section.violation_stop_s),
         }
 
 
@@ -591,7 +592,8 @@ FRICTION_CHANNELS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 """The friction grasp's channels: each pad's pose in the box frame, its contact points."""
 
 DROP_SLIP_M = 0.02
-"""A pad that has slid this far over the box [m], or lost it, has dropped it."""
+"""A pad that has slid this far over the box [m] has dropped it; so has a pad without contact
+for longer than ``violation_stop_s``."""
 CONE_TOL = 0.01
 """A pad whose friction margin is below 1 + this is at (sliding) or outside its cone."""
 
@@ -707,7 +709,9 @@ class FrictionHold:
     def reset(self) -> None:
         """Forget the first pose and the violation clocks."""
         self._first: list[NDArray[np.float64]] | None = None
-        self._since: dict[str, float | None] = {"grip_force": None, "friction_cone": None}
+        self._since: dict[str, float | None] = {
+            "dropped": None, "grip_force": None, "friction_cone": None,
+        }  # fmt: skip
         self._stop: Stop | None = None
         self.wrench = np.zeros((2, 6))
 
@@ -749,12 +753,16 @@ class FrictionHold:
         t_s: float,
     ) -> None:
         assert self._first is not None
-        for k, side in enumerate(SIDES):
-            slip = slip_m(np.stack([self._first[k], poses[k]]), self._corners[k], self._normals[k])
-            if count[k] == 0 or slip[-1] > DROP_SLIP_M:
-                self._stop = Stop("dropped", side, float(slip[-1] * 1e3))
-                return
+        slip = np.array([
+            slip_m(np.stack([self._first[k], poses[k]]), self._corners[k], self._normals[k])[-1]
+            for k in range(2)
+        ])  # fmt: skip
+        if (slip > DROP_SLIP_M).any():
+            k = int(np.argmax(slip))
+            self._stop = Stop("dropped", SIDES[k], float(slip[k] * 1e3))
+            return
         for reason, bad, value in (
+            ("dropped", count == 0, 1e3 * slip),
             ("grip_force", force > self._limit, force),
             ("friction_cone", margin < 1.0 + CONE_TOL, margin),
         ):
@@ -770,5 +778,11 @@ class FrictionHold:
                 return
 
     def should_stop(self) -> Stop | None:
-        """The first grasp event: "dropped", "grip_force" or "friction_cone", else None."""
+        """The first grasp event, else None.
+
+        "dropped": a pad slid more than :data:`DROP_SLIP_M` over the box, or had no contact
+        with it for longer than ``violation_stop_s``; "grip_force": a pad force above the grip
+        limit, "friction_cone": a pad's friction margin below ``1 + CONE_TOL``, each for
+        longer than ``violation_stop_s``.
+        """
         return self._stop

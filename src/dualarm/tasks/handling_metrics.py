@@ -181,14 +181,23 @@ def slip_max_mm(res: SimResult) -> float:
 def box_dropped(res: SimResult) -> float:
     """1 when the grasp lost the box, else 0.
 
-    Dropped: at some step a pad has no contact with the box (``pad_contacts`` 0) or has slid
-    more than :data:`~dualarm.tasks.grasp.DROP_SLIP_M` over it.
+    Dropped: a pad has slid more than :data:`~dualarm.tasks.grasp.DROP_SLIP_M` over the box,
+    or has had no contact with it (``pad_contacts`` 0) for longer than the grasp's
+    ``violation_stop_s`` (the same rule as the safety stop "dropped").
     """
     if res.n_steps == 0:
         return _NAN
-    contacts = _channel(res, "pad_contacts")
-    lost = bool((contacts <= 0).any())
     slid = bool((slip_series_mm(res) > 1e3 * DROP_SLIP_M).any())
+    limit_s = float(_friction_info(res)["violation_stop_s"])
+    t = np.asarray(res.t, dtype=float)
+    lost = False
+    for k in range(2):
+        off = _channel(res, "pad_contacts")[:, k] <= 0
+        if off.any():
+            # the start of each run of steps without contact, and how long it lasted
+            edges = np.flatnonzero(np.diff(np.r_[0, off.astype(int), 0]))
+            starts, ends = edges[::2], edges[1::2] - 1
+            lost = lost or bool((t[ends] - t[starts] > limit_s).any())
     return 1.0 if (lost or slid) else 0.0
 
 

@@ -13,6 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from dualarm.control.internal_force import LAYER_PARAMS
 from dualarm.control.registry import CONTROLLERS
 from dualarm.tasks.registry import DEFAULT_TASK, TASKS
 
@@ -76,5 +77,5 @@ def valid_children(
     if path == ("controllers",):
         return tuple(CONTROLLERS)
     if len(path) == 2 and path[0] == "controllers" and path[1] in CONTROLLERS:
-        return tuple(CONTROLLERS[path[1]].Params.field_names())
+        return (*CONTROLLERS[path[1]].Params.field_names(), *LAYER_PARAMS)
     return None
