@@ -7,7 +7,10 @@ box, each seeded from the previous one. Between waypoints the box moves on a str
 parameter (``plan_box_path``), so the closed chain is respected along the whole motion and all
 joints arrive together (see :mod:`dualarm.planning.task_path` for why not ``plan_path``).
 
-In the plant the box is a free body with one weld to each tool frame (:mod:`dualarm.tasks.box`).
+In the plant the box is a free body with one weld to each tool frame (:mod:`dualarm.tasks.box`),
+or, with ``[task.grasp] mode = "friction"``, held by friction between two contact pads
+(:mod:`dualarm.tasks.grasp`, docs/grasp.md): the reference then holds each tool frame a little
+inside its face, the pads squeeze the box from the start, and the welds stay open.
 
 The pick (``[task] table = true``, the default). The box starts resting on a table
 (:mod:`dualarm.tasks.table`): a fixed geom whose top is the box's bottom face at the pick pose
@@ -196,11 +199,15 @@ class HandlingTask:
         trajectory: the synchronised joint reference through the IK solutions.
         grip_force_limit_n: a weld force above this is a safety event (the grip would slip).
         table: the table the box starts on, under ``box_waypoints[0]``; None: no table, the
-            box is welded to both tools from the start.
+            box is held by both tools from the start.
+        friction: the friction grasp (``[task.grasp] mode = "friction"``,
+            :mod:`dualarm.tasks.grasp`); None: the welds. With it, ``grasp`` is the squeezed
+            grasp the reference holds (each tool frame its offset inside its face).
 
     Attributes:
         channels: :data:`BOX_CHANNELS`, plus ``table_force`` (:data:`TABLE_FORCE_COLUMNS`)
-            with a table.
+            with a table, plus :data:`~dualarm.tasks.grasp.FRICTION_CHANNELS` with the
+            friction grasp (the wrench channels are then the pads' contact wrenches).
     """
 
     kind: ClassVar[str] = "handling"
