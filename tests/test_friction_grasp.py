@@ -19,13 +19,11 @@ from dualarm.run import prepare_run
 from dualarm.sim import Episode, IdealSensor, run
 from dualarm.tasks import build_handling_task, load_scenario
 from dualarm.tasks.box import BoxSpec
-from dualarm.tasks.grasp import (
-    NOSLIP_ITERATIONS,
+from dualarm.tasks.grasp import NOSLIP_ITERATIONS, pad_geom, pad_pair
+from dualarm.tasks.grasp_setpoint import (
     auto_squeeze_n,
     load_share,
     needed_friction_n,
-    pad_geom,
-    pad_pair,
     plan_accel_mps2,
 )
 from dualarm.tasks.handling_metrics import compute_all, internal_force_series_n

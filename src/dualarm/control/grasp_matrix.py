@@ -8,7 +8,7 @@ object's centre of mass) the net wrench is ``w_o = G w`` with the 6 x 12 grasp m
 
 (``S(r) f = r x f``). A right inverse ``G#`` (``G G# = I``) distributes a net wrench over
 the two tools; this one shares it by the load shares ``lambda_L + lambda_R = 1`` (the lever
-rule on the centre of mass, :func:`dualarm.tasks.grasp.load_share`):
+rule on the centre of mass, :func:`dualarm.tasks.grasp_setpoint.load_share`):
 
     w_i = lambda_i (f_o, m_o - rbar x f_o),   rbar = sum_i lambda_i (p_i - c)
 

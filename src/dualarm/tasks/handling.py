@@ -80,15 +80,14 @@ from dualarm.tasks.box import (
     quat_from_matrix,
 )
 from dualarm.tasks.grasp import (
-    FRICTION_CHANNELS,
     FrictionGrasp,
-    FrictionHold,
     GraspLimits,
     GraspSection,
     add_pads,
     friction_grasp,
     squeezed_grasp,
 )
+from dualarm.tasks.grasp_hold import FRICTION_CHANNELS, FrictionHold
 from dualarm.tasks.table import (
     TableContact,
     TableSpec,
@@ -206,7 +205,7 @@ class HandlingTask:
 
     Attributes:
         channels: :data:`BOX_CHANNELS`, plus ``table_force`` (:data:`TABLE_FORCE_COLUMNS`)
-            with a table, plus :data:`~dualarm.tasks.grasp.FRICTION_CHANNELS` with the
+            with a table, plus :data:`~dualarm.tasks.grasp_hold.FRICTION_CHANNELS` with the
             friction grasp (the wrench channels are then the pads' contact wrenches).
     """
 
@@ -442,7 +441,7 @@ class HandlingTask:
 
         With the friction grasp: a drop, or a pad force above the grip limit or a pad at or
         outside its friction cone for longer than ``task.grasp.violation_stop_s``
-        (:class:`~dualarm.tasks.grasp.FrictionHold`).
+        (:class:`~dualarm.tasks.grasp_hold.FrictionHold`).
         """
         if self._hold is not None and self.friction is not None:
             return self._hold.should_stop()

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from dualarm.errors import ConfigError
 from dualarm.sim.result import SimResult
 from dualarm.tasks.box import SIDES
-from dualarm.tasks.grasp import (
+from dualarm.tasks.grasp_hold import (
     DROP_SLIP_M,
     friction_margin,
     pad_face_corners,
@@ -181,7 +181,7 @@ def slip_max_mm(res: SimResult) -> float:
 def box_dropped(res: SimResult) -> float:
     """1 when the grasp lost the box, else 0.
 
-    Dropped: a pad has slid more than :data:`~dualarm.tasks.grasp.DROP_SLIP_M` over the box,
+    Dropped: a pad has slid more than :data:`~dualarm.tasks.grasp_hold.DROP_SLIP_M` over the box,
     or has had no contact with it (``pad_contacts`` 0) for longer than the grasp's
     ``violation_stop_s`` (the same rule as the safety stop "dropped").
     """
@@ -206,7 +206,7 @@ def friction_margin_series(res: SimResult) -> NDArray[np.float64]:
 
     ``N`` and ``T`` are the normal and tangential parts of the pad's force on the box
     (``wrench_left``/``_right``) on its face's normal (the box pose's rotation of the face
-    normal); 0 when the pad has no normal force (:func:`~dualarm.tasks.grasp.friction_margin`).
+    normal); 0 when the pad has no normal force (:func:`~dualarm.tasks.grasp_hold.friction_margin`).
     """
     info = _friction_info(res)
     rot = quat_rows_to_matrices(_channel(res, "box_pose")[:, 3:])
