@@ -1,0 +1,455 @@
+"""The friction grasp: a contact pad on each tool, the box held by MuJoCo contact friction.
+
+``[task.grasp] mode = "friction"`` replaces the two welds of :mod:`dualarm.tasks.box` by two
+pads and two explicit contact pairs (pad, box), like the table's (:mod:`dualarm.tasks.table`).
+Nothing else in the world collides.
+
+Geometry. Each grasp pose must put its tool frame on a face of the box: the face whose
+outward normal ``n`` (box frame) the tool's position points along. The pad is a thin box geom
+on its own body, fixed to the tool body at the tool frame (no joint, no mass: the F/T sensor
+site sits on it), its inner face at the tool frame's origin, parallel to the box face. The
+reference holds each tool frame ``offset_m`` inside the face (:func:`squeezed_grasp`), so
+the position-controlled pads press into the box: the squeeze of the grasp comes from that
+penetration of the soft contact, ``f = k offset`` with ``k`` the contact's stiffness
+(:func:`contact_stiffness`, MuJoCo's own). Without internal-force regulation this is the
+whole squeeze (a fixed inward offset chosen from the set-point and the stiffness); the
+regulation layer (:mod:`dualarm.control.internal_force`) corrects it from the measured
+wrenches.
+
+Contact model, chosen and why:
+
+- ``condim = 3`` (normal + two tangential friction directions per contact point) with an
+  elliptic cone (``opt.cone``): the friction cone as Coulomb's law has it, not its pyramidal
+  approximation. A pad is a box against a face of the box: MuJoCo's box-box collision puts up
+  to 8 contact points over the overlap (the pad's corners), so the patch resists a twist
+  about the grasp axis and a tilt by the spread of its points' normal and friction forces;
+  per-point torsional friction (condim 4/6) would add a made-up torsion coefficient, and
+  rolling friction has no meaning for two flat faces.
+- ``solref = (PAD_TIMECONST_S, 1)`` with ``solimp = PAD_SOLIMP`` (impedance 0.9 -> 0.95 over
+  the first millimetre): the normal direction is a compliant pad, about 1e5 N/m against the
+  12 kg box (:func:`contact_stiffness` reads the exact figure), so the set-point's squeeze is
+  about 1.5 mm of compression, well above the millimetre-fraction errors of joint position
+  control.
+- ``solreffriction = (PAD_FRICTION_TIMECONST_S, 1)``: the friction rows get their own, short
+  time constant (2 physics steps). MuJoCo drives a contact's slip velocity to zero with the
+  reference ``-b v``, ``b = 2 / (d_max timeconst)``; with the normal's 0.05 s the box crept
+  5 mm over the pads during the lift of paper-fast-nominal inside the friction cone (margin
+  >= 1.18), 2.0 mm at 0.02 s, 0.97 mm at 0.01 s; with its own 0.001 s, 0.05 mm.
+- ``opt.noslip_iterations = NOSLIP_ITERATIONS``: the regularised friction force of a soft
+  contact lets a friction-held object creep even inside the cone; the noslip post-solver
+  removes that on the friction rows only (the normal force and the cone are unchanged): the
+  same lift crept 0.20 mm without it, 0.05 mm with it; a box hanging at rest with 1.25 times
+  the needed squeeze crept 15.5 mm over a 2 s record with neither fix, 0.02 mm with noslip.
+
+The friction coefficient ``[task.grasp] friction`` is the pair's sliding friction (both
+tangential directions). The table keeps its default contact.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Annotated, Any, Literal
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import Field, field_validator
+
+from dualarm._schema import NonNegativeReal, PositiveReal, Section, format_value, is_number
+from dualarm.errors import ConfigError
+from dualarm.robot.model import RobotModel
+from dualarm.tasks.box import BOX_GEOM, SIDES, BoxSpec, add_box, quat_from_matrix
+from dualarm.tasks.grasp_setpoint import auto_squeeze_n, load_share, plan_accel_mps2
+
+__all__ = [
+    "AUTO",
+    "GRASP_MODES",
+    "NOSLIP_ITERATIONS",
+    "PAD_DAMPRATIO",
+    "PAD_FRICTION_TIMECONST_S",
+    "PAD_SOLIMP",
+    "PAD_TIMECONST_S",
+    "FrictionGrasp",
+    "GraspLimits",
+    "GraspSection",
+    "add_pads",
+    "contact_stiffness",
+    "face_normal",
+    "friction_grasp",
+    "measure_stiffness",
+    "pad_body",
+    "pad_geom",
+    "pad_pair",
+    "pad_sensor",
+    "squeezed_grasp",
+]
+
+AUTO = "auto"
+GRASP_MODES = ("weld", "friction")
+PAD_TIMECONST_S = 0.05
+PAD_DAMPRATIO = 1.0
+PAD_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+PAD_FRICTION_TIMECONST_S = 0.001
+NOSLIP_ITERATIONS = 20
+_FACE_TOL_M = 1e-6  # how far a grasp point may be from the box face it holds
+
+
+def pad_body(side: str) -> str:
+    """Name of the pad body on a tool ("left"/"right")."""
+    return f"pad_{side}"
+
+
+def pad_geom(side: str) -> str:
+    """Name of the pad geom."""
+    return f"pad_{side}_geom"
+
+
+def pad_pair(side: str) -> str:
+    """Name of the pad's contact pair with the box."""
+    return f"pad_{side}_box"
+
+
+def pad_sensor(side: str, kind: str) -> str:
+    """Name of a pad's F/T sensor, ``kind`` "force" or "torque"."""
+    return f"ft_{side}_{kind}"
+
+
+class GraspSection(Section):
+    """``[task.grasp]``: how the grippers hold the box.
+
+    Attributes:
+        mode: "weld" (two weld equalities, the box cannot slip; the default) or "friction"
+            (contact pads; the box is held by friction and can slip or fall).
+        friction: the pads' sliding friction coefficient mu [-] > 0 (friction mode).
+        squeeze_n: the squeeze set-point [N] >= 0, or "auto": the smallest squeeze that holds
+            the box under the planned accelerations and the scenario's disturbances (friction
+            cone, :func:`auto_squeeze_n`) times ``squeeze_margin``.
+        squeeze_margin: the safety factor of "auto" [-] >= 1.
+        pad_size_m: the pad's edge lengths in the face plane [m] > 0 (along the face's two
+            box axes, in x, y, z order).
+        pad_thickness_m: the pad's thickness along the grasp normal [m] > 0.
+        sensing: how the internal-force layer measures the tool wrenches: "ft" (wrist
+            force/torque sensors) or "sensorless" (joint torques and the model).
+        ft_noise_n: standard deviation of the F/T force noise [N] >= 0.
+        ft_noise_nm: standard deviation of the F/T torque noise [N m] >= 0.
+        ft_filter_hz: cutoff of the F/T sensors' first-order low-pass [Hz] > 0.
+        violation_stop_s: a grip force above ``[safety] grip_force_limit_n``, or a pad outside
+            its friction cone, for longer than this is a safety event [s] > 0.
+    """
+
+    mode: Literal["weld", "friction"] = "weld"
+    friction: float = 0.8
+    squeeze_n: float | Literal["auto"] = "auto"
+    squeeze_margin: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)] = 1.25
+    pad_size_m: tuple[PositiveReal, PositiveReal] = (0.08, 0.08)
+    pad_thickness_m: PositiveReal = 0.01
+    sensing: Literal["ft", "sensorless"] = "ft"
+    ft_noise_n: NonNegativeReal = 0.2
+    ft_noise_nm: NonNegativeReal = 0.02
+    ft_filter_hz: PositiveReal = 100.0
+    violation_stop_s: PositiveReal = 0.05
+
+    @field_validator("friction", mode="before")
+    @classmethod
+    def _friction(cls, value: Any) -> float:
+        if not (is_number(value) and math.isfinite(value) and value > 0):
+            raise ValueError(
+                f"the pads' friction coefficient must be a finite number > 0; got "
+                f"{format_value(value)}"
+            )
+        return float(value)
+
+    @field_validator("squeeze_n", mode="before")
+    @classmethod
+    def _squeeze(cls, value: Any) -> float | str:
+        if value == AUTO:
+            return AUTO
+        if not (is_number(value) and math.isfinite(value) and value >= 0):
+            raise ValueError(
+                f"the squeeze set-point must be a force [N] >= 0 or {AUTO!r}; got "
+                f"{format_value(value)}"
+            )
+        return float(value)
+
+
+def face_normal(grasp: NDArray[np.float64], box: BoxSpec, side: str) -> NDArray[np.float64]:
+    """The outward normal (box frame) of the box face a grasp's tool frame is on, shape (3,).
+
+    Raises:
+        ConfigError: the tool frame is not on a face of the box (friction mode needs it there).
+    """
+    p = np.asarray(grasp, dtype=float)[:3, 3]
+    half = 0.5 * np.asarray(box.size_m, dtype=float)
+    axis = int(np.argmax(np.abs(p) / half))
+    if abs(abs(p[axis]) - half[axis]) > _FACE_TOL_M or np.any(
+        np.abs(np.delete(p, axis)) > np.delete(half, axis)
+    ):
+        raise ConfigError(
+            f"task.grasp_{side}: a friction grasp needs the tool frame on a face of the box; "
+            f"its position {np.round(p, 6).tolist()} m is not on a face of the "
+            f"{list(box.size_m)} m box (task.grasp.mode = 'friction')"
+        )
+    normal = np.zeros(3)
+    normal[axis] = np.sign(p[axis])
+    return normal
+
+
+def squeezed_grasp(
+    grasp: NDArray[np.float64], normal_box: NDArray[np.float64], offset_m: float
+) -> NDArray[np.float64]:
+    """The grasp pose with the tool frame ``offset_m`` inside the face (along ``-normal``)."""
+    out = np.array(grasp, dtype=float)
+    out[:3, 3] = out[:3, 3] - offset_m * np.asarray(normal_box, dtype=float)
+    return out
+
+
+def _pad_half_sizes(normal_box: NDArray[np.float64], section: GraspSection) -> NDArray[np.float64]:
+    """Half edge lengths of the pad geom along the box axes (thickness on the normal's)."""
+    axis = int(np.argmax(np.abs(normal_box)))
+    half = np.empty(3)
+    half[axis] = 0.5 * section.pad_thickness_m
+    half[[i for i in range(3) if i != axis]] = 0.5 * np.asarray(section.pad_size_m, dtype=float)
+    return half
+
+
+@dataclass(frozen=True)
+class FrictionGrasp:
+    """The friction grasp's constants (built by the handling task).
+
+    Attributes:
+        friction: mu [-].
+        squeeze_n: the squeeze set-point [N].
+        normal_box: side -> outward face normal in the box frame, (3,).
+        pad_half_m: side -> the pad geom's half sizes along the box axes [m], (3,).
+        offset_m: side -> how far the reference holds that tool frame inside its face [m]:
+            ``squeeze_n / stiffness``.
+        stiffness_n_per_m: side -> the pad contact's static stiffness [N/m].
+        share: side -> the fraction of the box's net wrench that pad carries (lever rule on
+            the centre of mass), summing to 1.
+        grasp: side -> the unsqueezed grasp pose (tool frame in the box frame, on the face).
+        section: the ``[task.grasp]`` table it was built from.
+        plan_accel_mps2: the box path's largest acceleration the set-point was computed with
+            [m/s^2] (:func:`plan_accel_mps2`, on the plan with the unsqueezed grasp).
+    """
+
+    friction: float
+    squeeze_n: float
+    normal_box: Mapping[str, NDArray[np.float64]]
+    pad_half_m: Mapping[str, NDArray[np.float64]]
+    offset_m: Mapping[str, float]
+    stiffness_n_per_m: Mapping[str, float]
+    share: Mapping[str, float]
+    grasp: Mapping[str, NDArray[np.float64]]
+    section: GraspSection
+    plan_accel_mps2: float = 0.0
+
+    def info(self) -> dict[str, Any]:
+        """The constants the metrics read, as JSON data."""
+        return {
+            "mode": "friction",
+            "friction": self.friction,
+            "squeeze_setpoint_n": self.squeeze_n,
+            "offset_m": dict(self.offset_m),
+            "normal_box": {s: self.normal_box[s].tolist() for s in SIDES},
+            "pad_half_m": {s: self.pad_half_m[s].tolist() for s in SIDES},
+            "share": dict(self.share),
+            "violation_stop_s": float(self.section.violation_stop_s),
+        }
+
+
+def add_pads(  # noqa: PLR0913 - the pads, where they sit, and their contact
+    spec: mujoco.MjSpec,
+    robot: RobotModel,
+    grasp: Mapping[str, NDArray[np.float64]],
+    normal_box: Mapping[str, NDArray[np.float64]],
+    section: GraspSection,
+) -> None:
+    """Add a pad body, geom, F/T sensors and contact pair with the box on each tool.
+
+    The box (:func:`dualarm.tasks.box.add_box`) must be in ``spec``. Turns contacts on (the
+    plant disables them), every geom's collision filter off, the elliptic cone and the noslip
+    solver on (see the module docstring).
+
+    Args:
+        spec: the plant's spec.
+        robot: the robot (its tool frames).
+        grasp: side -> the unsqueezed grasp pose (the tool frame on the face).
+        normal_box: side -> outward face normal in the box frame.
+        section: the ``[task.grasp]`` table (friction, pad size).
+    """
+    tools = {body.name: body for body in spec.bodies}
+    mu = float(section.friction)
+    for side in SIDES:
+        tool = tools[robot.tool_frames[side]]
+        pad = tool.add_body(name=pad_body(side))
+        pad.add_site(name=f"ft_{side}", size=[0.005, 0.005, 0.005])
+        half = _pad_half_sizes(normal_box[side], section)
+        # the pad geom in the box axes, its inner face at the tool origin
+        in_box = np.eye(4)
+        in_box[:3, 3] = grasp[side][:3, 3] + half * np.asarray(normal_box[side])
+        in_tool = np.linalg.inv(grasp[side]) @ in_box
+        pad.add_geom(
+            name=pad_geom(side), type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
+            pos=in_tool[:3, 3], quat=quat_from_matrix(in_tool[:3, :3]),
+            rgba=[0.2, 0.2, 0.25, 1.0], mass=0.0, density=0.0,
+        )  # fmt: skip
+        spec.add_sensor(name=pad_sensor(side, "force"), type=mujoco.mjtSensor.mjSENS_FORCE,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"ft_{side}")  # fmt: skip
+        spec.add_sensor(name=pad_sensor(side, "torque"), type=mujoco.mjtSensor.mjSENS_TORQUE,
+                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"ft_{side}")  # fmt: skip
+    spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    spec.option.noslip_iterations = NOSLIP_ITERATIONS
+    for geom in spec.geoms:
+        geom.contype = 0
+        geom.conaffinity = 0
+    for side in SIDES:
+        spec.add_pair(
+            name=pad_pair(side), geomname1=pad_geom(side), geomname2=BOX_GEOM, condim=3,
+            friction=[mu, mu, 0.0, 0.0, 0.0], solref=[PAD_TIMECONST_S, PAD_DAMPRATIO],
+            solimp=list(PAD_SOLIMP), solreffriction=[PAD_FRICTION_TIMECONST_S, 1.0],
+        )  # fmt: skip
+
+
+def contact_stiffness(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, float]:
+    """Each pad contact's static stiffness [N/m], from MuJoCo's own constraint parameters.
+
+    At rest a soft contact's normal force is ``f = aref / R`` per contact point, with
+    ``aref = k d r`` (``k = 1 / (d_max timeconst dampratio)^2``, ``r`` the penetration) and
+    ``R = (1 - d) / d * A`` (``A`` MuJoCo's approximate inverse inertia of the two bodies,
+    from ``body_invweight0``). ``data`` must hold the pads pressed into the box beyond the
+    impedance's width (``mj_forward`` done): the stiffness is then ``sum(f) / r`` over the
+    pad's contact points, linear in r. A pad that does not touch the box is left out.
+    """
+    out = {}
+    pair_geoms = {model.geom(pad_geom(s)).id: s for s in SIDES}
+    box = model.geom(BOX_GEOM).id
+    sums = {s: 0.0 for s in SIDES}
+    depth = {s: 0.0 for s in SIDES}
+    for i in range(int(data.ncon)):
+        c = data.contact[i]
+        side = pair_geoms.get(int(c.geom1)) if c.geom2 == box else None
+        if side is None or c.efc_address < 0:
+            continue
+        row = int(c.efc_address)
+        sums[side] += float(data.efc_aref[row] / data.efc_R[row])
+        depth[side] = max(depth[side], -float(c.dist))
+    for side in SIDES:
+        if depth[side] > 0:
+            out[side] = sums[side] / depth[side]
+    return out
+
+
+def measure_stiffness(
+    robot: RobotModel,
+    box: BoxSpec,
+    grasp: Mapping[str, NDArray[np.float64]],
+    normal_box: Mapping[str, NDArray[np.float64]],
+    section: GraspSection,
+    physics_dt_s: float,
+) -> dict[str, float]:
+    """Each pad's contact stiffness [N/m] in a model of the robot, the box and the pads.
+
+    The box is put on each tool in turn, pressed ``_PROBE_DEPTH_M`` into that pad, and
+    :func:`contact_stiffness` reads MuJoCo's constraint parameters there.
+    """
+    spec = robot.build_mjspec()
+    spec.option.timestep = float(physics_dt_s)
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    add_box(spec, box, np.eye(4))
+    add_pads(spec, robot, grasp, normal_box, section)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    qadr = model.joint("box_free").qposadr[0]
+    out = {}
+    for side in SIDES:
+        mujoco.mj_resetData(model, data)
+        mujoco.mj_kinematics(model, data)
+        pressed = squeezed_grasp(grasp[side], normal_box[side], _PROBE_DEPTH_M)
+        tool = model.body(robot.tool_frames[side]).id
+        tool_pose = np.eye(4)
+        tool_pose[:3, :3] = data.xmat[tool].reshape(3, 3)
+        tool_pose[:3, 3] = data.xpos[tool]
+        pose = tool_pose @ np.linalg.inv(pressed)
+        data.qpos[qadr : qadr + 3] = pose[:3, 3]
+        data.qpos[qadr + 3 : qadr + 7] = quat_from_matrix(pose[:3, :3])
+        mujoco.mj_forward(model, data)
+        read = contact_stiffness(model, data)
+        if side not in read:
+            raise RuntimeError(f"the {side} pad does not touch the probe box")
+        out[side] = read[side]
+    return out
+
+
+_PROBE_DEPTH_M = 0.0005
+
+
+@dataclass(frozen=True)
+class GraspLimits:
+    """What the scenario allows and asks of the grasp (for the set-point and its checks).
+
+    Attributes:
+        grip_force_limit_n: ``[safety] grip_force_limit_n`` [N].
+        disturbance_mps2: the largest base acceleration (vibration amplitude + shock peak)
+            [m/s^2].
+        mass_factor: the payload step's factor on the box's mass when it steps the box
+            (else 1).
+        physics_dt_s: the physics step [s] (the contact's stiffness depends on it).
+    """
+
+    grip_force_limit_n: float
+    disturbance_mps2: float
+    mass_factor: float
+    physics_dt_s: float
+
+
+def friction_grasp(  # noqa: PLR0913 - what the grasp is made from
+    robot: RobotModel,
+    box: BoxSpec,
+    grasp: Mapping[str, NDArray[np.float64]],
+    section: GraspSection,
+    box_waypoints: NDArray[np.float64],
+    durations_s: NDArray[np.float64],
+    limits: GraspLimits,
+) -> FrictionGrasp:
+    """The friction grasp's constants: set-point, stiffness and the reference's inward offset.
+
+    Raises:
+        ConfigError: a grasp is not on a box face, or the set-point exceeds the grip-force
+            limit (naming ``task.grasp.squeeze_n``).
+    """
+    normal = {s: face_normal(grasp[s], box, s) for s in SIDES}
+    share = load_share(grasp, box)
+    heavy = BoxSpec(box.size_m, box.mass_kg * max(1.0, limits.mass_factor), box.com_offset_m)
+    accel = plan_accel_mps2(box, box_waypoints, durations_s)
+    if section.squeeze_n == AUTO:
+        squeeze = auto_squeeze_n(
+            heavy, section.friction, max(share.values()), accel, limits.disturbance_mps2,
+            section.squeeze_margin,
+        )  # fmt: skip
+        if squeeze > limits.grip_force_limit_n:
+            raise ConfigError(
+                f"task.grasp.squeeze_n = 'auto' asks for {squeeze:.4g} N (friction "
+                f"{section.friction:g}, margin {section.squeeze_margin:g}), above "
+                f"safety.grip_force_limit_n = {limits.grip_force_limit_n:g} N; valid: an auto "
+                "set-point <= the grip-force limit (raise task.grasp.friction, lower the box "
+                "mass or the accelerations, or give task.grasp.squeeze_n)"
+            )
+    else:
+        squeeze = float(section.squeeze_n)
+    stiffness = measure_stiffness(robot, box, grasp, normal, section, limits.physics_dt_s)
+    half = {s: _pad_half_sizes(normal[s], section) for s in SIDES}
+    return FrictionGrasp(
+        friction=float(section.friction),
+        squeeze_n=float(squeeze),
+        normal_box=normal,
+        pad_half_m=half,
+        offset_m={s: squeeze / stiffness[s] for s in SIDES},
+        stiffness_n_per_m=stiffness,
+        share=share,
+        grasp={s: np.array(grasp[s], dtype=float) for s in SIDES},
+        section=section,
+        plan_accel_mps2=accel,
+    )
