@@ -215,6 +215,32 @@ class DualArmIK:
             for side in ("left", "right")
         }
 
+    def _carrier_values(self, carrier: ArrayLike | None, n_poses: int) -> NDArray[np.float64] | None:
+        """``carrier`` checked: shape (n_poses, n_carrier), finite, within the joint limits."""
+        if carrier is None:
+            return None
+        idx = list(self.robot.groups.get("carrier", ()))
+        if not idx:
+            raise ConfigError(
+                f"carrier values were given, but robot {self.robot.name!r} has no carrier "
+                "(load it with carrier='planar')"
+            )
+        values = np.asarray(carrier, dtype=float)
+        if values.shape != (n_poses, len(idx)) or not np.all(np.isfinite(values)):
+            raise ConfigError(
+                f"carrier must be finite with shape ({n_poses}, {len(idx)}) (one row per box "
+                f"pose, one column per carrier joint), got shape {values.shape}"
+            )
+        lim = self.robot.limits
+        for col, i in enumerate(idx):
+            bad = np.flatnonzero((values[:, col] < lim.q_min[i]) | (values[:, col] > lim.q_max[i]))
+            if bad.size:
+                raise ConfigError(
+                    f"carrier[{int(bad[0])}] {self.robot.joint_names[i]} = "
+                    f"{values[bad[0], col]:.4g} is outside [{lim.q_min[i]:.4g}, {lim.q_max[i]:.4g}]"
+                )
+        return values
+
     def _ok(self, dp: float, dr: float) -> bool:
         return dp <= self.tol_position_m and dr <= self.tol_orientation_rad
 
@@ -232,19 +258,29 @@ class DualArmIK:
         box_poses: Sequence[ArrayLike],
         q_seed: ArrayLike,
         labels: Sequence[str] | None = None,
+        carrier: ArrayLike | None = None,
     ) -> IKResult:
         """Joint waypoints for a sequence of box poses, each seeded from the previous one.
+
+        The carrier's joints (if the robot has one) are never moved by the IK: they keep the
+        seed's values, or with ``carrier`` the values given for each pose, so that the arms
+        and torso hold the box's *world* pose wherever the carrier stands.
 
         Args:
             box_poses: K box poses, each 4x4 or ``[x, y, z, roll, pitch, yaw]`` [m, rad].
             q_seed: joint configuration to start from, shape (nv,).
             labels: how errors name each pose (default "box waypoint K").
+            carrier: the carrier's joint values at each pose, shape (K, n_carrier) in the
+                order of ``robot.groups["carrier"]`` [m, m, rad]; None: held at the seed's.
 
         Raises:
             UnreachablePose: a waypoint cannot be reached within the limits; the message
                 names the waypoint and the residual in mm and deg.
+            ConfigError: a malformed seed or carrier array, or a carrier value outside its
+                joint limits (or on a robot without a carrier).
         """
         seed = as_finite_vector(q_seed, "q_seed", size=self.robot.nv, error=ConfigError)
+        fixed = self._carrier_values(carrier, len(box_poses))
         lo, hi = self._q_lo, self._q_hi
         outside = np.flatnonzero(
             (seed < self.robot.limits.q_min) | (seed > self.robot.limits.q_max)
@@ -258,19 +294,26 @@ class DualArmIK:
         q = np.clip(seed, lo, hi)
         out, errs_p, errs_r = [], [], []
         restarts = np.random.default_rng(0)
+        carrier_idx = list(self.robot.groups.get("carrier", ()))
         for k, box_pose in enumerate(box_poses):
             targets = self.tool_targets(box_pose)
             for side, target in targets.items():
                 self.tasks[side].set_target(self._mink.SE3.from_matrix(target))
+            if fixed is not None:
+                q = q.copy()
+                q[carrier_idx] = fixed[k]
             q_try, (dp, dr) = self._solve_from(q, targets)
             # a local minimum (typically against a joint limit): restart from scattered seeds
             for _ in range(self.restarts if not self._ok(dp, dr) else 0):
                 seed_k = restarts.uniform(0.6 * lo + 0.4 * q, 0.6 * hi + 0.4 * q)
+                seed_k[carrier_idx] = q[carrier_idx]  # the carrier stays where it stands
                 cand, (cp, cr) = self._solve_from(seed_k, targets)
                 if cp + 0.1 * cr < dp + 0.1 * dr:
                     q_try, dp, dr = cand, cp, cr
                 if self._ok(dp, dr):
                     break
+            # the frozen carrier drifts by rounding only (~1e-14): keep it exactly in place
+            q_try[carrier_idx] = q[carrier_idx]
             q = q_try
             if not self._ok(dp, dr):
                 box_xyzrpy = np.round(pose_to_xyzrpy(as_pose(box_pose, "box pose")), 4)

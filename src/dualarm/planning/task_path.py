@@ -191,6 +191,7 @@ def plan_box_path(
     accel_scale: float = 0.8,
     durations: Sequence[float | None] | None = None,
     n_knots: int = 21,
+    carrier: ArrayLike | None = None,
 ) -> BoxPathTrajectory:
     """Plan a box path through box waypoints, the closed chain kept along the way.
 
@@ -204,6 +205,11 @@ def plan_box_path(
         accel_scale: fraction of a_max the reference may use, in (0, 1].
         durations: per-segment durations [s] (None entries: the least feasible).
         n_knots: IK solutions per segment (>= 4).
+        carrier: where the robot's carrier stands at each box waypoint, shape (K, n_carrier)
+            in the order of ``robot.groups["carrier"]`` (x [m], y [m], yaw [rad] for the
+            planar carrier); between two waypoints it moves on the straight line in these
+            coordinates with the same path parameter as the box, so the arms hold the box's
+            world path while the base moves under them. None: the carrier stays at the seed.
 
     Raises:
         UnreachablePose: a pose along the path cannot be held.
@@ -215,6 +221,11 @@ def plan_box_path(
     k = len(poses)
     if k < 2:
         raise ConfigError(f"box_waypoints needs at least 2 poses, got {k}")
+    stands = None if carrier is None else np.asarray(carrier, dtype=float)
+    if stands is not None and (stands.ndim != 2 or stands.shape[0] != k):
+        raise ConfigError(
+            f"carrier needs one row per box waypoint ({k}), got shape {stands.shape}"
+        )
     accel_scale = check_accel_scale(accel_scale)
     if n_knots < 4:
         raise ConfigError(f"n_knots must be >= 4, got {n_knots}")
@@ -237,7 +248,10 @@ def plan_box_path(
                   f"box pose {100 * u:.0f} % of the way from box waypoint {i} to {i + 1}"
                   for u in u_knots]  # fmt: skip
         labels[0] = f"box waypoint {i}"
-        q_knots = ik.solve(path, q, labels=labels).q
+        on_line = None if stands is None else np.outer(1.0 - u_knots, stands[i]) + np.outer(
+            u_knots, stands[i + 1]
+        )
+        q_knots = ik.solve(path, q, labels=labels, carrier=on_line).q
         q = q_knots[-1]
         if i == 0:
             waypoints.append(q_knots[0])

@@ -152,6 +152,12 @@ class HandlingSection(MotionSection):
             Ignored without a table.
         grasp: how the grippers hold the box (``[task.grasp]``: weld or friction,
             :class:`~dualarm.tasks.grasp.GraspSection`).
+        carrier_waypoints: with ``[robot] carrier = "planar"``: where the carrier stands at
+            each box waypoint, ``[x, y, yaw]`` [m, m, rad] in the world frame, one per
+            waypoint; between waypoints it moves on the straight line with the box's path
+            parameter while the arms keep the box on its world path
+            (:func:`~dualarm.planning.task_path.plan_box_path`). None: the carrier (if any)
+            stays at the start pose's.
         (segment_duration_s, dwell_s: see :class:`~dualarm.tasks.base.MotionSection`.)
     """
 
@@ -166,6 +172,7 @@ class HandlingSection(MotionSection):
     table: StrictBool = True
     table_top_m: tuple[PositiveReal, PositiveReal] | None = None
     grasp: GraspSection = GraspSection()
+    carrier_waypoints: tuple[Vector3, ...] | None = None
 
     @field_validator("start_pose", mode="before")
     @classmethod
@@ -180,6 +187,25 @@ class HandlingSection(MotionSection):
                 value outside the joint limits.
         """
         return joint_configuration(self.start_pose, robot, "task.start_pose")
+
+
+def _carrier_stands(section: HandlingSection, robot: RobotModel) -> NDArray[np.float64] | None:
+    """``task.carrier_waypoints`` checked against the robot and the box waypoints."""
+    if section.carrier_waypoints is None:
+        return None
+    n_carrier = len(robot.groups.get("carrier", ()))
+    if n_carrier != 3:
+        raise ConfigError(
+            "task.carrier_waypoints needs a robot on the planar carrier ([robot] carrier = "
+            f"'planar'); robot {robot.name!r} has {n_carrier} carrier joints"
+        )
+    stands = np.array(section.carrier_waypoints, dtype=float)
+    if len(stands) != len(section.waypoints):
+        raise ConfigError(
+            f"task.carrier_waypoints has {len(stands)} entries; it needs one per box waypoint "
+            f"({len(section.waypoints)})"
+        )
+    return stands
 
 
 def box_pose_vector(pose: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -275,6 +301,7 @@ class HandlingTask:
             check_clear_of_table(table, box, box_waypoints)
         ik = DualArmIK(robot, grasp_left, grasp_right)
         seed = section.start_configuration(robot)
+        carrier = _carrier_stands(section, robot)
         planner = scenario.planner
         dwell = section.dwell_s
 
@@ -287,6 +314,7 @@ class HandlingTask:
                 dwell=dwell if isinstance(dwell, (int, float)) else list(dwell),
                 accel_scale=planner.accel_scale,
                 durations=section.planner_durations(),
+                carrier=carrier,
             )
 
         trajectory = plan(ik)
