@@ -63,6 +63,14 @@ class AdaptiveFuzzyCompensator:
         self._step_gain = np.zeros(nv)
         self._step_leak = np.zeros((nv, 1))
 
+    def set_gamma(self, gamma: NDArray[np.float64]) -> None:
+        """A new adaptation gain Gamma_i per joint, shape (nv,), from the next :meth:`adapt` on.
+
+        (A gain schedule: the parameters adapted so far are kept.)
+        """
+        self.gamma = gamma
+        self._step_dt = np.nan  # the per-step gains are recomputed for the new gain
+
     def reset(self) -> None:
         """Parameters back to zero."""
         self.theta = np.zeros_like(self.theta)

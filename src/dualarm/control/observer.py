@@ -78,3 +78,12 @@ class AccelerationObserver:
         step = a_cmd + self.delta_hat
         step *= self._dt
         self._z += step
+
+    def add_commanded(self, a_extra: NDArray[np.float64]) -> None:
+        """Count ``a_extra`` [rad/s^2] as commanded too this period (after :meth:`commanded`).
+
+        For a command added outside the controller that fed the observer (a learning agent's
+        residual, :mod:`dualarm.control.residual`): without it the observer would take the
+        added acceleration for a disturbance of the plant.
+        """
+        self._z += a_extra * self._dt

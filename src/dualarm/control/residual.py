@@ -1,0 +1,211 @@
+"""A residual joint acceleration on top of a controller's: what a learning agent adds.
+
+The wrapped controller computes its torque ``tau`` as usual; the residual adds the torque of
+an extra joint acceleration on the controller's own model::
+
+    a_c   = the controller's commanded acceleration (below)
+    up    = max(b - a_c, 0),   down = max(b + a_c, 0)        the headroom to +-b per joint
+    a_res = f (max(u, 0) up - max(-u, 0) down),               u in [-1, 1]^nv, f in (0, 1]
+    tau'  = sat(tau + M_hat(q) a_res)                          limited to +-tau_max
+
+so that, per joint, ``a_c + a_res`` stays within ``[-b, b]`` whenever ``a_c`` is (u = +-1
+reaches the bound when f = 1), and where the controller's own command is already beyond it
+the residual can only bring it back (``-b <= a_c + a_res <= max(a_c, b)`` and the mirror
+image). ``b`` is the controller's own acceleration bound: its governor's
+``(1 - margin) a_max - reserve`` for the composite with a governor, else ``a_max``; either is
+<= a_max. The bound is on the *commanded* acceleration (what the controller's model predicts
+the joints execute), not on the executed one: the plant differs from the model, and a torque
+limited at tau_max delivers less (``info.saturated`` says where).
+
+The controller's commanded acceleration, for the controllers that have one:
+
+- ``computed_torque`` and ``smc``: ``tau = M_hat a_cmd + h_hat``, so
+  ``a_c = M_hat^-1 (tau - h_hat)``, which is ``a_cmd`` unless the torque saturated;
+- ``composite``: ``M_hat^-1 (tau - h_hat) = a_gov - theta_hat``; its governor bounds what it
+  predicts the joints execute, ``a_c = a_gov - theta_hat + delta_hat`` on joints with a
+  disturbance observer and ``a_c = a_gov`` on the others, and so does the residual. Its
+  observer is told of the residual (:meth:`AccelerationObserver.add_commanded`), or it would
+  take the residual for a disturbance and the governor would cancel it.
+
+PID commands a torque with no model acceleration behind it, and Slotine-Li's model is its
+adapted parameters: neither has a commanded acceleration, and wrapping them is an error.
+While the action is zero the wrapper returns the controller's torque and info untouched (a run
+with a zero action is bit-identical to the plain run).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dualarm.control.base import ControlInfo, Controller, ControllerParams, torque_function
+from dualarm.control.composite import Composite
+from dualarm.control.computed_torque import ComputedTorque
+from dualarm.control.sliding_mode import SlidingMode
+from dualarm.errors import ConfigError
+
+__all__ = ["RESIDUAL_CONTROLLERS", "ResidualAcceleration", "ResidualParams"]
+
+RESIDUAL_CONTROLLERS = ("composite", "smc", "computed_torque")
+"""The registered controllers with a commanded acceleration a residual can be added to."""
+
+Forward = Callable[[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], Any]
+
+
+@dataclass(frozen=True)
+class ResidualParams(ControllerParams):
+    """The residual's parameter.
+
+    Attributes:
+        scale: f in (0, 1], the fraction of the headroom that an action of +-1 reaches.
+    """
+
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.scale, (int, float)) and 0.0 < self.scale <= 1.0):
+            raise ConfigError(
+                f"residual_scale must be in (0, 1] (a fraction of the headroom), got {self.scale!r}"
+            )
+
+
+class ResidualAcceleration(Controller):
+    """``inner``'s torque plus the torque of a bounded residual acceleration (module docstring).
+
+    Args:
+        inner: the controller to add to (composite, smc or computed_torque).
+        scale: f in (0, 1], the fraction of the headroom an action of +-1 reaches.
+
+    Attributes:
+        inner: the wrapped controller.
+        bound: b [rad/s^2] per joint, the bound the commanded acceleration is kept within.
+        action: the action u in [-1, 1] per joint (:meth:`set_action`), shape (nv,).
+        commanded_acceleration: ``a_c`` of the last step with a nonzero action [rad/s^2].
+        residual_acceleration: ``a_res`` of the last step [rad/s^2] (zero with a zero action).
+
+    Raises:
+        ConfigError: ``inner`` has no commanded acceleration (PID, Slotine-Li, or any other
+            class), or a bad ``scale``.
+    """
+
+    name = "residual"
+    Params = ResidualParams
+
+    def __init__(self, inner: Controller, scale: float = 1.0) -> None:
+        if not isinstance(inner, (SlidingMode, ComputedTorque)) or inner.model is None:
+            raise ConfigError(
+                f"a residual acceleration needs a controller that commands an acceleration "
+                f"through its model ({', '.join(RESIDUAL_CONTROLLERS)}); got "
+                f"{inner.name or type(inner).__name__!r}, which commands a torque only"
+            )
+        super().__init__(inner.robot, inner.control_dt_s, inner.model, ResidualParams(scale))
+        self.inner = inner
+        model = inner.model
+        self._torque = torque_function(model)
+        aba = getattr(model, "aba", None)
+        self._aba: Forward | None = aba if callable(aba) else None
+        nv = self.nv
+        self._zeros = np.zeros(nv)
+        governor = inner.governor if isinstance(inner, Composite) else None
+        self.bound = np.array(self.a_max if governor is None else governor.a_max, dtype=float)
+        self._scale = float(scale)
+        self.action = np.zeros(nv)
+        self._active = False
+        self.commanded_acceleration = np.zeros(nv)
+        self.residual_acceleration = np.zeros(nv)
+        self._t = 0.0
+
+    # ------------------------------------------------------------------ the action
+    def set_action(self, action: ArrayLike) -> None:
+        """Set the action u [-] held from the next :meth:`compute` on.
+
+        Raises:
+            ConfigError: not nv finite numbers within [-1, 1].
+        """
+        u = np.array(action, dtype=np.float64).reshape(-1)
+        if u.shape != (self.nv,):
+            raise ConfigError(f"action must have {self.nv} entries, got shape {np.shape(action)}")
+        bad = ~(np.isfinite(u) & (np.abs(u) <= 1.0))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ConfigError(f"action entries must be in [-1, 1]; entry {i} is {u[i]!r}")
+        self.action = u
+        self._active = bool(np.count_nonzero(u))
+
+    def _reset(self) -> None:
+        self.inner.reset()
+        self.action = np.zeros(self.nv)
+        self._active = False
+        self.residual_acceleration = np.zeros(self.nv)
+
+    # ------------------------------------------------------------------ the law
+    def compute(
+        self,
+        t: float,
+        q: ArrayLike,
+        v: ArrayLike,
+        q_d: ArrayLike,
+        v_d: ArrayLike,
+        a_d: ArrayLike,
+    ) -> NDArray[np.float64]:
+        """``inner``'s torque plus the residual's [N m] (see :meth:`Controller.compute`)."""
+        self._t = float(t)
+        return super().compute(t, q, v, q_d, v_d, a_d)
+
+    def model_acceleration(
+        self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``M_hat(q)^-1 (tau - C_hat(q, v) v - g_hat(q))`` [rad/s^2] on the controller's model."""
+        if self._aba is not None:
+            return np.asarray(self._aba(q, v, tau), dtype=float)
+        assert self.model is not None  # checked in the constructor
+        mass = self.model.mass_matrix(q)
+        return np.asarray(
+            np.linalg.solve(mass, tau - self._torque(q, v, self._zeros)), dtype=np.float64
+        )
+
+    def _offset(self) -> NDArray[np.float64] | None:
+        """What the composite predicts the joints execute beyond its model acceleration."""
+        inner = self.inner
+        if not isinstance(inner, Composite):
+            return None
+        base = inner.theta_hat if inner.use_compensation else None
+        observer = inner.observer
+        if observer is None:
+            return base
+        return np.where(observer.observed, observer.delta_hat, 0.0 if base is None else base)
+
+    def _compute(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        inner = self.inner
+        tau = inner.compute(self._t, q, v, q_d, v_d, a_d)
+        if not self._active:
+            return tau, inner.info
+        a_model = self.model_acceleration(q, v, tau)
+        offset = self._offset()
+        a_c = a_model if offset is None else a_model + offset
+        u = self.action
+        up = np.maximum(self.bound - a_c, 0.0)
+        down = np.maximum(self.bound + a_c, 0.0)
+        a_res = self._scale * (np.maximum(u, 0.0) * up - np.maximum(-u, 0.0) * down)
+        self.commanded_acceleration = a_c
+        self.residual_acceleration = a_res
+        # M_hat a_res, as the difference of two inverse dynamics (C_hat v + g_hat cancel)
+        added = self._torque(q, v, a_model + a_res) - self._torque(q, v, a_model)
+        out, info = self._limited(tau + added, inner.info.s, inner.info.accel_limited)
+        if isinstance(inner, Composite) and inner.observer is not None:
+            # the model acceleration of the torque actually added (less where tau' saturated)
+            exact = not np.count_nonzero(info.saturated)
+            a_added = a_res if exact else self.model_acceleration(q, v, out) - a_model
+            inner.observer.add_commanded(a_added)
+        return out, info
