@@ -86,6 +86,7 @@ class ResidualAcceleration(Controller):
         action: the action u in [-1, 1] per joint (:meth:`set_action`), shape (nv,).
         commanded_acceleration: ``a_c`` of the last step with a nonzero action [rad/s^2].
         residual_acceleration: ``a_res`` of the last step [rad/s^2] (zero with a zero action).
+        inner_torque: ``inner``'s own torque of the last step [N m] (before the residual's).
 
     Raises:
         ConfigError: ``inner`` has no commanded acceleration (PID, Slotine-Li, or any other
@@ -110,6 +111,7 @@ class ResidualAcceleration(Controller):
         self._aba: Forward | None = aba if callable(aba) else None
         nv = self.nv
         self._zeros = np.zeros(nv)
+        self._zeros.setflags(write=False)
         governor = inner.governor if isinstance(inner, Composite) else None
         self.bound = np.array(self.a_max if governor is None else governor.a_max, dtype=float)
         self._scale = float(scale)
@@ -117,6 +119,7 @@ class ResidualAcceleration(Controller):
         self._active = False
         self.commanded_acceleration = np.zeros(nv)
         self.residual_acceleration = np.zeros(nv)
+        self.inner_torque = np.zeros(nv)
         self._t = 0.0
 
     # ------------------------------------------------------------------ the action
@@ -140,7 +143,7 @@ class ResidualAcceleration(Controller):
         self.inner.reset()
         self.action = np.zeros(self.nv)
         self._active = False
-        self.residual_acceleration = np.zeros(self.nv)
+        self.residual_acceleration = self._zeros
 
     # ------------------------------------------------------------------ the law
     def compute(
@@ -189,7 +192,9 @@ class ResidualAcceleration(Controller):
     ) -> tuple[NDArray[np.float64], ControlInfo]:
         inner = self.inner
         tau = inner.compute(self._t, q, v, q_d, v_d, a_d)
+        self.inner_torque = tau
         if not self._active:
+            self.residual_acceleration = self._zeros
             return tau, inner.info
         a_model = self.model_acceleration(q, v, tau)
         offset = self._offset()
