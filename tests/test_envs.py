@@ -181,19 +181,27 @@ def test_the_residual_bound_holds_on_random_actions(controller):
 
 
 def test_the_composite_commanded_acceleration_is_what_its_governor_bounds():
-    """Without a residual, a_c of the composite (from its torque) is within its bound."""
+    """a_c = a_gov - theta + delta_hat: within the governor's bound, and its torque's."""
     env = HandlingEnv(controller="composite", stop_on_safety=False, **KW)
     env.reset(seed=0)
     residual, ep = env.controller, env.episode
-    tiny = np.full(env.nv, 1e-12)  # a residual of ~1e-12 of the headroom: a_c is computed
-    limited = 0
+    law = residual.inner
+    dyn = da.Dynamics(env.task.robot)
+    tiny = np.full(env.nv, 1e-12)  # a residual of 1e-12 of the headroom: a_c is computed
+    limited = unsaturated = 0
     while not ep.done:
         residual.set_action(tiny)
-        ep.step()
-        if not residual.info.saturated.any():
-            assert np.all(np.abs(residual.commanded_acceleration) <= residual.bound + 1e-6)
-            limited += int(residual.inner.info.accel_limited.any())
-    assert limited > 0  # the governor acted, so the bound was met at its edge
+        step = ep.step()
+        a_c = residual.commanded_acceleration
+        assert np.all(np.abs(a_c) <= residual.bound * (1 + 1e-12))
+        offset = law.observer.delta_hat - law.theta_hat
+        assert np.array_equal(a_c, law.a_gov + offset)  # every SDA10 joint is observed
+        if not law.info.saturated.any():  # its torque is M_hat (a_gov - theta) + h_hat
+            a_torque = dyn.forward_dynamics(step.q_meas, step.v_meas, residual.inner_torque)
+            assert np.allclose(a_torque + law.theta_hat, law.a_gov, rtol=1e-8, atol=1e-8)
+            unsaturated += 1
+        limited += int(law.info.accel_limited.any())
+    assert limited > 0 and unsaturated > 200  # the governor acted: the bound was met at its edge
 
 
 def test_the_residual_is_told_to_the_composites_observer():

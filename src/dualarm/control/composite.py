@@ -174,7 +174,8 @@ class Composite(SlidingMode):
     """Sliding mode + adaptive fuzzy compensation + acceleration governor (the paper's method).
 
     See the module docstring for the control law. ``info.accel_limited`` marks the joints the
-    governor held back in the last step; :attr:`theta_hat` is the last step's compensation.
+    governor held back in the last step; :attr:`theta_hat` is the last step's compensation and
+    :attr:`a_gov` its governed acceleration [rad/s^2] (read them, do not change them).
     """
 
     name = "composite"
@@ -261,6 +262,7 @@ class Composite(SlidingMode):
         self._xi_tol = np.full(nv, _XI_TOL)
         self._dt_rows = np.full(nv, self.control_dt_s)
         self.theta_hat = np.zeros(nv)
+        self.a_gov = np.zeros(nv)
         self.model_adaptation = (
             ModelAdaptation(model, self.control_dt_s, params.model_gain_g, params.model_gain_m,
                             params.model_radius_g, params.model_radius_m)
@@ -275,6 +277,7 @@ class Composite(SlidingMode):
             self.model_adaptation.reset()
         self.compensator.reset()
         self.theta_hat = np.zeros(self.nv)
+        self.a_gov = np.zeros(self.nv)
         self._xi_rows = np.zeros((2, self.nv))
         self._xi_active = False
 
@@ -315,6 +318,7 @@ class Composite(SlidingMode):
         a_gov, limited, any_limited = self._governed(
             a_nom, v, theta_hat if self.use_compensation else None
         )
+        self.a_gov = a_gov
         if not self.use_compensation:
             if observer is not None:
                 observer.commanded(a_gov)

@@ -17,15 +17,16 @@ image). ``b`` is the controller's own acceleration bound: its governor's
 the joints execute), not on the executed one: the plant differs from the model, and a torque
 limited at tau_max delivers less (``info.saturated`` says where).
 
-The controller's commanded acceleration, for the controllers that have one:
+The controller's commanded acceleration, for the controllers that have one (each law's own,
+before its torque is limited):
 
-- ``computed_torque`` and ``smc``: ``tau = M_hat a_cmd + h_hat``, so
-  ``a_c = M_hat^-1 (tau - h_hat)``, which is ``a_cmd`` unless the torque saturated;
-- ``composite``: ``M_hat^-1 (tau - h_hat) = a_gov - theta_hat``; its governor bounds what it
-  predicts the joints execute, ``a_c = a_gov - theta_hat + delta_hat`` on joints with a
-  disturbance observer and ``a_c = a_gov`` on the others, and so does the residual. Its
-  observer is told of the residual (:meth:`AccelerationObserver.add_commanded`), or it would
-  take the residual for a disturbance and the governor would cancel it.
+- ``computed_torque``: ``a_cmd = a_d - kd e' - kp e`` (its torque is ``M_hat a_cmd + h_hat``);
+- ``smc``: the sliding law's ``a_cmd = a_d - Lambda e' - K sw(s / Phi)``, likewise;
+- ``composite``: what its governor bounds, the acceleration it predicts the joints execute:
+  ``a_c = a_gov - theta_hat + delta_hat`` on joints with a disturbance observer, ``a_gov`` on
+  the others (its torque is ``M_hat (a_gov - theta_hat) + h_hat``). Its observer is told of
+  the residual (:meth:`AccelerationObserver.add_commanded`), or it would take the residual for
+  a disturbance and the governor would cancel it.
 
 PID commands a torque with no model acceleration behind it, and Slotine-Li's model is its
 adapted parameters: neither has a commanded acceleration, and wrapping them is an error.
@@ -155,9 +156,89 @@ class ResidualAcceleration(Controller):
         v_d: ArrayLike,
         a_d: ArrayLike,
     ) -> NDArray[np.float64]:
-        """``inner``'s torque plus the residual's [N m] (see :meth:`Controller.compute`)."""
-        self._t = float(t)
-        return super().compute(t, q, v, q_d, v_d, a_d)
+        """``inner``'s torque plus the residual's [N m] (see :meth:`Controller.compute`).
+
+        ``inner`` checks the inputs; with a zero action its torque and info are returned as
+        they are.
+        """
+        inner = self.inner
+        tau = inner.compute(t, q, v, q_d, v_d, a_d)
+        self.inner_torque = tau
+        if not self._active:
+            self.info = inner.info
+            self.residual_acceleration = self._zeros
+            return tau
+        x = [np.asarray(a, dtype=np.float64) for a in (q, v, q_d, v_d, a_d)]
+        out, self.info = self._add_residual(tau, *x)
+        return out
+
+    def _compute(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        # the base class's path (compute() is overridden so as not to check the inputs twice)
+        tau = self.inner.compute(0.0, q, v, q_d, v_d, a_d)
+        if not self._active:
+            return tau, self.inner.info
+        return self._add_residual(tau, q, v, q_d, v_d, a_d)
+
+    def commanded(  # noqa: PLR0913 - the state and reference the law saw
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> NDArray[np.float64]:
+        """The inner controller's commanded acceleration of its last step [rad/s^2].
+
+        Call it right after ``inner.compute`` on the same arguments (module docstring).
+        """
+        inner = self.inner
+        if isinstance(inner, Composite):
+            observer = inner.observer
+            if observer is None:
+                return inner.a_gov
+            offset = observer.delta_hat - inner.theta_hat if inner.use_compensation else (
+                observer.delta_hat
+            )  # fmt: skip
+            return inner.a_gov + np.where(observer.observed, offset, 0.0)
+        if isinstance(inner, SlidingMode):
+            return inner.nominal_acceleration(q, v, q_d, v_d, a_d)
+        assert isinstance(inner, ComputedTorque)
+        return a_d - inner.kd * (v - v_d) - inner.kp * (q - q_d)
+
+    def _add_residual(  # noqa: PLR0913 - the law's torque, state and reference
+        self,
+        tau: NDArray[np.float64],
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        inner = self.inner
+        a_c = self.commanded(q, v, q_d, v_d, a_d)
+        u = self.action
+        up = np.maximum(self.bound - a_c, 0.0)
+        down = np.maximum(self.bound + a_c, 0.0)
+        a_res = self._scale * (np.maximum(u, 0.0) * up - np.maximum(-u, 0.0) * down)
+        self.commanded_acceleration = a_c
+        self.residual_acceleration = a_res
+        # M_hat a_res, as the difference of two inverse dynamics (C_hat v + g_hat cancel)
+        added = self._torque(q, v, a_res) - self._torque(q, v, self._zeros)
+        out, info = self._limited(tau + added, inner.info.s, inner.info.accel_limited)
+        if isinstance(inner, Composite) and inner.observer is not None:
+            # the model acceleration of the torque actually added (less where it saturated)
+            a_added = a_res
+            if np.count_nonzero(info.saturated):
+                a_added = self.model_acceleration(q, v, out) - self.model_acceleration(q, v, tau)
+            inner.observer.add_commanded(a_added)
+        return out, info
 
     def model_acceleration(
         self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
@@ -170,47 +251,3 @@ class ResidualAcceleration(Controller):
         return np.asarray(
             np.linalg.solve(mass, tau - self._torque(q, v, self._zeros)), dtype=np.float64
         )
-
-    def _offset(self) -> NDArray[np.float64] | None:
-        """What the composite predicts the joints execute beyond its model acceleration."""
-        inner = self.inner
-        if not isinstance(inner, Composite):
-            return None
-        base = inner.theta_hat if inner.use_compensation else None
-        observer = inner.observer
-        if observer is None:
-            return base
-        return np.where(observer.observed, observer.delta_hat, 0.0 if base is None else base)
-
-    def _compute(
-        self,
-        q: NDArray[np.float64],
-        v: NDArray[np.float64],
-        q_d: NDArray[np.float64],
-        v_d: NDArray[np.float64],
-        a_d: NDArray[np.float64],
-    ) -> tuple[NDArray[np.float64], ControlInfo]:
-        inner = self.inner
-        tau = inner.compute(self._t, q, v, q_d, v_d, a_d)
-        self.inner_torque = tau
-        if not self._active:
-            self.residual_acceleration = self._zeros
-            return tau, inner.info
-        a_model = self.model_acceleration(q, v, tau)
-        offset = self._offset()
-        a_c = a_model if offset is None else a_model + offset
-        u = self.action
-        up = np.maximum(self.bound - a_c, 0.0)
-        down = np.maximum(self.bound + a_c, 0.0)
-        a_res = self._scale * (np.maximum(u, 0.0) * up - np.maximum(-u, 0.0) * down)
-        self.commanded_acceleration = a_c
-        self.residual_acceleration = a_res
-        # M_hat a_res, as the difference of two inverse dynamics (C_hat v + g_hat cancel)
-        added = self._torque(q, v, a_model + a_res) - self._torque(q, v, a_model)
-        out, info = self._limited(tau + added, inner.info.s, inner.info.accel_limited)
-        if isinstance(inner, Composite) and inner.observer is not None:
-            # the model acceleration of the torque actually added (less where tau' saturated)
-            exact = not np.count_nonzero(info.saturated)
-            a_added = a_res if exact else self.model_acceleration(q, v, out) - a_model
-            inner.observer.add_commanded(a_added)
-        return out, info

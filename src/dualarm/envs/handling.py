@@ -180,7 +180,7 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._inv_v_max: NDArray[np.float64] = 1.0 / np.asarray(lim.v_max, dtype=float)
         self._inv_a_max: NDArray[np.float64] = 1.0 / np.asarray(lim.a_max, dtype=float)
         self._terms: RewardTerms = RewardTerms(
-            self.reward_weights, np.asarray(lim.a_max, dtype=float)
+            self.reward_weights, np.asarray(lim.a_max, dtype=float), self.action_repeat
         )
         self._last: Step | None = None
         self._needs_reset: bool = True
@@ -247,16 +247,17 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
             step = ep.step()
             self._last = step
             q, _, a = plant.joint_views()
-            terms.add(q - ep.ref_record.q[step.k], a, step.channels)
+            terms.add(q, ep.ref_record.q[step.k], a, step.channels)
             if ep.done:
                 break
         terminated = ep.done and not ep.completed
         truncated = ep.completed
         self._needs_reset = ep.done
-        info: dict[str, Any] = {"t_s": ep.last_t_s, "control_steps": terms.n, **terms.means()}
+        means = terms.means()
+        info: dict[str, Any] = {"t_s": ep.last_t_s, "control_steps": terms.n, **means}
         if ep.safety_event is not None:
             info["safety_event"] = dict(ep.safety_event)
-        return self._observation(), terms.reward(), terminated, truncated, info
+        return self._observation(), terms.reward(means), terminated, truncated, info
 
     # ------------------------------------------------------------------ the parts
     def _apply(self, action: Any) -> None:

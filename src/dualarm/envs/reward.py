@@ -8,9 +8,10 @@ Per control step k (the true state at the step's end against the reference at th
 
 with ``a`` the executed accelerations of the step (each joint's physics substep of largest
 magnitude, as the metrics count violations) and ``f_int = 0.5 (f_R - f_L) . u`` the internal
-(squeeze) force through the box (:func:`dualarm.tasks.handling_metrics.internal_force_series_n`,
-positive squeezing, negative pulling apart). An agent step's reward is the mean of its control
-steps' ``r_k``, so its scale does not depend on the action repeat.
+(squeeze) force through the box, as
+:func:`dualarm.tasks.handling_metrics.internal_force_series_n` defines it (positive
+squeezing, negative pulling apart; 0 where the grasp points coincide). An agent step's reward
+is the mean of its control steps' ``r_k``, so its scale does not depend on the action repeat.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from numpy.typing import NDArray
 
 from dualarm.errors import ConfigError
 
-__all__ = ["RewardTerms", "RewardWeights", "squeeze_force_n"]
+__all__ = ["RewardTerms", "RewardWeights"]
 
 
 @dataclass(frozen=True)
@@ -68,68 +69,74 @@ class RewardWeights:
         return cls(**values)
 
 
-def squeeze_force_n(channels: Mapping[str, NDArray[np.float64]]) -> float:
-    """``f_int`` [N] of one step's handling channels (0 where the grasp points coincide)."""
-    axis = channels["tool_pos_left"] - channels["tool_pos_right"]
-    dist = float(np.sqrt(axis @ axis))
-    if dist <= 0.0:
-        return 0.0
-    force = channels["wrench_right"][:3] - channels["wrench_left"][:3]
-    return 0.5 * float(force @ axis) / dist
-
-
 class RewardTerms:
-    """Sums the reward's three terms over the control steps of one agent step.
+    """Collects the control steps of one agent step; the reward's terms in one pass at its end.
 
     Args:
         weights: the weights and scales.
         a_max: per-joint acceleration limit [rad/s^2], shape (nv,).
+        n_max: control steps per agent step at most (the action repeat).
     """
 
-    def __init__(self, weights: RewardWeights, a_max: NDArray[np.float64]) -> None:
+    def __init__(self, weights: RewardWeights, a_max: NDArray[np.float64], n_max: int) -> None:
         self.weights = weights
         self._a_max = np.asarray(a_max, dtype=float)
-        self._inv_a_max = 1.0 / self._a_max
-        self.clear()
+        nv = self._a_max.size
+        self._q_error = np.zeros((n_max, nv))
+        self._a = np.zeros((n_max, nv))
+        self._points = np.zeros((n_max, 2, 3))  # the left and right grasp points [m]
+        self._forces = np.zeros((n_max, 2, 3))  # the left and right weld forces on the box [N]
+        self.n = 0
 
     def clear(self) -> None:
         """Start a new agent step."""
         self.n = 0
-        self.tracking_rad = 0.0  # the sums of mean |e| [rad], excess [-] and |f_int| [N]
-        self.accel_excess = 0.0
-        self.squeeze_n = 0.0
 
     def add(
         self,
-        q_error: NDArray[np.float64],
+        q: NDArray[np.float64],
+        q_ref: NDArray[np.float64],
         a: NDArray[np.float64],
         channels: Mapping[str, NDArray[np.float64]],
     ) -> None:
-        """Add one control step: the error ``q - q_ref`` [rad], executed ``a`` [rad/s^2]."""
-        self.n += 1
-        self.tracking_rad += float(np.abs(q_error).sum()) / q_error.size
-        over = np.abs(a) - self._a_max
-        if np.count_nonzero(over > 0.0):
-            self.accel_excess += float(np.maximum(over, 0.0) @ self._inv_a_max)
-        self.squeeze_n += abs(squeeze_force_n(channels))
+        """Add one control step: true ``q`` and reference ``q_ref`` [rad], executed ``a``.
 
-    def reward(self) -> float:
-        """The agent step's reward: the mean of its control steps' (0 with none)."""
-        if self.n == 0:
-            return 0.0
-        w = self.weights
-        total = (
-            w.tracking * self.tracking_rad / w.tracking_rad
-            + w.accel_excess * self.accel_excess
-            + w.squeeze * self.squeeze_n / w.squeeze_n
-        )
-        return -total / self.n
+        ``a`` [rad/s^2]; ``channels``: the handling task's channels of the step.
+        """
+        k = self.n
+        np.subtract(q, q_ref, out=self._q_error[k])
+        self._a[k] = a
+        points, forces = self._points[k], self._forces[k]
+        points[0] = channels["tool_pos_left"]
+        points[1] = channels["tool_pos_right"]
+        forces[0] = channels["wrench_left"][:3]
+        forces[1] = channels["wrench_right"][:3]
+        self.n = k + 1
 
     def means(self) -> dict[str, float]:
-        """The mean of each term over the agent step, in its units (for ``info``)."""
-        n = max(self.n, 1)
+        """The mean of each term over the agent step, in its units (0 with no step)."""
+        n = self.n
+        if n == 0:
+            return {"tracking_error_mean_rad": 0.0, "accel_excess": 0.0, "squeeze_abs_mean_n": 0.0}
+        tracking = float(np.abs(self._q_error[:n]).mean())
+        excess = np.maximum(np.abs(self._a[:n]) / self._a_max - 1.0, 0.0)
+        axis = self._points[:n, 0] - self._points[:n, 1]
+        dist = np.sqrt(np.einsum("ij,ij->i", axis, axis))
+        force = self._forces[:n, 1] - self._forces[:n, 0]
+        along = 0.5 * np.einsum("ij,ij->i", force, axis)
+        squeeze = np.divide(np.abs(along), dist, out=np.zeros(n), where=dist > 0.0)
         return {
-            "tracking_error_mean_rad": self.tracking_rad / n,
-            "accel_excess": self.accel_excess / n,
-            "squeeze_abs_mean_n": self.squeeze_n / n,
+            "tracking_error_mean_rad": tracking,
+            "accel_excess": float(excess.sum()) / n,
+            "squeeze_abs_mean_n": float(squeeze.mean()),
         }
+
+    def reward(self, means: Mapping[str, float] | None = None) -> float:
+        """The agent step's reward, the mean of its control steps' (from :meth:`means`)."""
+        m = self.means() if means is None else means
+        w = self.weights
+        return -(
+            w.tracking * m["tracking_error_mean_rad"] / w.tracking_rad
+            + w.accel_excess * m["accel_excess"]
+            + w.squeeze * m["squeeze_abs_mean_n"] / w.squeeze_n
+        )
