@@ -14,14 +14,15 @@ from dualarm.bench import suite
 from dualarm.bench.simulation import StepProbe
 from dualarm.cli.bench import bench_main
 
-SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "ratios", "targets")
+SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "env", "ratios",
+            "targets")  # fmt: skip
 
 
 @pytest.fixture(scope="module")
 def results():
     seen = []
     out = bench.run_benchmarks(quick=True, progress=seen.append)
-    assert seen == ["controllers", "planner", "simulation", "sweep"] == list(bench.SECTIONS)
+    assert seen == ["controllers", "planner", "simulation", "sweep", "env"] == list(bench.SECTIONS)
     return out
 
 
@@ -110,6 +111,26 @@ def test_sweep_has_throughput_for_one_and_two_workers(results):
             assert _positive(row[key]), key
 
 
+def test_env_has_steps_per_second_against_the_plain_loop_and_per_process(results):
+    env = results["env"]
+    rows = {r["case"]: r for r in env["rows"]}
+    assert list(rows) == ["plain loop (run)", "env, zero action", "env, random residual"]
+    assert rows["plain loop (run)"]["ratio_to_plain"] == 1.0
+    for row in rows.values():
+        for key in ("control_steps_per_s", "cpu_control_steps_per_s", "ratio_to_plain"):
+            assert _positive(row[key]), key
+    for case in ("env, zero action", "env, random residual"):  # env steps = control / repeat
+        row = rows[case]
+        assert row["env_steps_per_s"] * env["action_repeat"] == pytest.approx(
+            row["control_steps_per_s"]
+        )
+    assert [r["workers"] for r in env["vector"]] == [1, 2]
+    assert env["vector"][0]["ratio_to_first"] == 1.0
+    assert all(_positive(r["env_steps_per_s"]) for r in env["vector"])
+    targets = {t["target"]: t for t in results["targets"]}
+    assert isinstance(targets["env 2-process / 1-process steps/s"]["met"], bool)
+
+
 def test_ratios_and_targets(results):
     ratios = results["ratios"]
     assert any(k.startswith("controller composite") for k in ratios)
@@ -140,13 +161,14 @@ def test_bench_main_prints_the_tables_and_writes_json(results, tmp_path, monkeyp
 
 def test_results_tables_hold_every_row(results):
     tables = bench.results_tables(results)
-    assert len(tables) == 5
-    controllers, planner, simulation, sweep, targets = tables.values()
+    assert len(tables) == 6
+    controllers, planner, simulation, sweep, env, targets = tables.values()
     assert len(controllers) == len(results["controllers"]["rows"])
     assert list(controllers["case"])[0] == "pinocchio.rnea"
     assert len(planner) == sum("ratio" not in row for row in results["planner"].values())
     assert len(simulation) == 1 + len(results["simulation"]["rows"])
     assert list(sweep["workers"]) == ["1 worker", "2 workers"]
+    assert list(env["case"])[-2:] == ["AsyncVectorEnv, 1 process", "AsyncVectorEnv, 2 processes"]
     assert len(targets) == len(bench.TARGETS)
 
 

@@ -17,12 +17,16 @@ simulation real-time factor (simulated s / wall s) of a shortened    the same mo
            step [us]                                                 with bare ``mj_step``) +
                                                                     the run's ``compute()``
 sweep      trials per second of a sweep run with 1 and 2 workers     the 1-worker throughput
+env        ``dualarm/Handling-v0``: control steps per second in the   the plain loop's control
+           environment (zero action, random residual); env steps per  steps per second; the
+           second in ``AsyncVectorEnv`` with 1 and 2 processes        1-process rate
 fuzzy      the fuzzy bank and FuzzyDynamics (not in the suite)       one ``rnea``, one ufunc
 ========== ======================================================== ===========================
 
 The ratios reported: controller step / one RNEA; simulated control step / (replayed physics +
-control); ours / Ruckig; 2-worker / 1-worker throughput. :data:`TARGETS` are checked and
-reported, never asserted (timings are never tests).
+control); ours / Ruckig; 2-worker / 1-worker throughput; environment / plain loop control
+steps per second, 2-process / 1-process environment steps per second. :data:`TARGETS` are
+checked and reported, never asserted (timings are never tests).
 
 Modules: :mod:`~dualarm.bench.timing` (the harness), :mod:`~dualarm.bench.machine`, one module
 per section, :mod:`~dualarm.bench.suite` (the suite, ratios, targets) and
@@ -31,6 +35,7 @@ command-line wrappers around the section functions.
 """
 
 from dualarm.bench.controllers import CONTROLLER_CASES, bench_controllers
+from dualarm.bench.env import ENV_SCENARIO, bench_env
 from dualarm.bench.fuzzy import bench_fuzzy
 from dualarm.bench.machine import machine_info
 from dualarm.bench.planner import (
@@ -52,6 +57,7 @@ from dualarm.bench.sweep import bench_sweep
 
 __all__ = [
     "CONTROLLER_CASES",
+    "ENV_SCENARIO",
     "PLANNER_JOINTS",
     "PLAN_CASE",
     "RUCKIG_CASE",
@@ -60,6 +66,7 @@ __all__ = [
     "SIMULATION_CASES",
     "TARGETS",
     "bench_controllers",
+    "bench_env",
     "bench_fuzzy",
     "bench_planner",
     "bench_simulation",

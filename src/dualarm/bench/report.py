@@ -92,6 +92,23 @@ def _sweep(section: Mapping[str, Any]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _env(section: Mapping[str, Any]) -> pd.DataFrame:
+    if "skipped" in section:
+        return pd.DataFrame([{"case": section["skipped"]}])
+    rows = [
+        {"case": r["case"], "ctrl/s": r["control_steps_per_s"],
+         "env/s": r["env_steps_per_s"], "x plain": r["ratio_to_plain"],
+         "cpu x": r["cpu_ratio_to_plain"], "x 1 proc": None}
+        for r in section["rows"]
+    ]  # fmt: skip
+    for r in section["vector"]:
+        label = f"AsyncVectorEnv, {r['workers']} process{'es' if r['workers'] > 1 else ''}"
+        rows.append({"case": label, "ctrl/s": r["control_steps_per_s"],
+                     "env/s": r["env_steps_per_s"], "x plain": None, "cpu x": None,
+                     "x 1 proc": r["ratio_to_first"]})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
 def _targets(targets: list[Mapping[str, Any]]) -> pd.DataFrame:
     rows = [
         {"target": f"{t['target']} {t['op']} {t['limit']:g} {t['unit']}", "value": t["value"],
@@ -101,6 +118,14 @@ def _targets(targets: list[Mapping[str, Any]]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _env_title(section: Mapping[str, Any]) -> str:
+    if "skipped" in section:
+        return "environment: skipped"
+    return (
+        f"environment: dualarm/Handling-v0, {section['action_repeat']} control steps per env step"
+    )
+
+
 def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
     """The results of :func:`~dualarm.bench.suite.run_benchmarks` as titled tables.
 
@@ -108,8 +133,9 @@ def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
         title -> frame: the controllers (wall-clock median and p99, mean CPU time [us], ratio
         to one RNEA call), the planner (ratio to Ruckig), the simulation (bare ``mj_step``,
         one control step [us] and its ratio to the replayed physics + control, the real-time
-        factors of the loop and end to end), the sweep (throughput per worker count) and the
-        targets.
+        factors of the loop and end to end), the sweep (throughput per worker count), the
+        environment (control and env steps per second against the plain loop's, and with 1
+        and 2 processes) and the targets.
     """
     sim = results["simulation"]
     return {
@@ -119,6 +145,7 @@ def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
         "replayed) + ctrl":
             _simulation(sim),
         "sweep: throughput": _sweep(results["sweep"]),
+        _env_title(results["env"]): _env(results["env"]),
         "targets": _targets(results["targets"]),
     }  # fmt: skip
 

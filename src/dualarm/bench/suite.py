@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from dualarm.bench.controllers import CONTROLLER_CASES, bench_controllers
+from dualarm.bench.env import HANDLING_ID, bench_env
 from dualarm.bench.machine import load_average, machine_info
 from dualarm.bench.planner import PLAN_CASE, RUCKIG_RATIO, bench_planner
 from dualarm.bench.simulation import SIMULATION_CASES, bench_simulation, tiny_run_overrides
@@ -15,7 +16,7 @@ from dualarm.bench.sweep import bench_sweep
 
 __all__ = ["SECTIONS", "TARGETS", "run_benchmarks"]
 
-SECTIONS = ("controllers", "planner", "simulation", "sweep")
+SECTIONS = ("controllers", "planner", "simulation", "sweep", "env")
 """The suite's sections, in the order they run."""
 
 TARGETS: tuple[tuple[str, str, str, float], ...] = (
@@ -28,6 +29,8 @@ TARGETS: tuple[tuple[str, str, str, float], ...] = (
     ("pid (nominal) step / (physics + control)", "x", "<=", 1.5),
     ("composite (nominal) step / (physics + control)", "x", "<=", 1.5),
     ("sweep 2-worker / 1-worker throughput", "x", ">=", 1.7),
+    ("env control steps/s / plain loop's (random residual)", "x", ">=", 0.8),
+    ("env 2-process / 1-process steps/s", "x", ">=", 1.7),
 )
 """(what, unit, comparison, limit): the performance targets the report checks."""
 
@@ -46,14 +49,26 @@ class _Suite:
     n_mj_steps: int
     tiny: bool  # simulation and sweep on tiny_run_overrides
     sweep_trials: int
+    env_duration_s: float  # the environment's episode, its timed agent steps and rounds
+    env_steps: int
+    env_rounds: int
 
 
 # quick: no fuzzy cases (fitting a FuzzyDynamics to the SDA10 alone takes seconds), tiny runs
 _QUICK = _Suite(
-    300, 100, _NOMINAL_CASES, (("pid", "nominal"), ("composite", "nominal")), 500, True, 2
+    300,
+    100,
+    _NOMINAL_CASES,
+    (("pid", "nominal"), ("composite", "nominal")),
+    500,
+    True,
+    2,
+    0.3,
+    20,
+    1,
 )
 # full: simulation on the first 5 s of paper-nominal, sweeps of whole paper-nominal trials
-_FULL = _Suite(5000, 2000, CONTROLLER_CASES, SIMULATION_CASES, 5000, False, 8)
+_FULL = _Suite(5000, 2000, CONTROLLER_CASES, SIMULATION_CASES, 5000, False, 8, 3.0, 250, 3)
 
 
 def _row(rows: Sequence[Mapping[str, Any]], case: str) -> Mapping[str, Any] | None:
@@ -66,6 +81,10 @@ def _targets(results: Mapping[str, Any]) -> list[dict[str, Any]]:
     sweep_rows = results["sweep"]["rows"]
     sim = results["simulation"]["rows"]
     pid_step, comp_step = _row(sim, "pid (nominal)"), _row(sim, "composite (nominal)")
+    env = results["env"]
+    env_rows = env.get("rows", [])
+    random_residual = _row(env_rows, "env, random residual")
+    vector = env.get("vector", [])
     values = {
         "composite (nominal) median / rnea": nominal["ratio_to_rnea"] if nominal else None,
         "composite (fuzzy) median / rnea": fuzzy["ratio_to_rnea"] if fuzzy else None,
@@ -81,6 +100,12 @@ def _targets(results: Mapping[str, Any]) -> list[dict[str, Any]]:
         ),
         "sweep 2-worker / 1-worker throughput": next(
             (r["ratio_to_1_worker"] for r in sweep_rows if r["workers"] == 2), None
+        ),
+        "env control steps/s / plain loop's (random residual)": (
+            random_residual["ratio_to_plain"] if random_residual else None
+        ),
+        "env 2-process / 1-process steps/s": next(
+            (r["ratio_to_first"] for r in vector if r["workers"] == 2), None
         ),
     }
     out = []
@@ -111,6 +136,14 @@ def _ratios(results: Mapping[str, Any]) -> dict[str, float]:
         out[f"sweep {row['workers']}-worker / {results['sweep']['rows'][0]['workers']}-worker"] = (
             row["ratio_to_1_worker"]
         )
+    env = results["env"]
+    for row in env.get("rows", [])[1:]:
+        out[f"{row['case']} / plain loop, control steps/s"] = row["ratio_to_plain"]
+        out[f"{row['case']} / plain loop, control steps/s (cpu)"] = row["cpu_ratio_to_plain"]
+    for row in env.get("vector", [])[1:]:
+        out[f"env {row['workers']}-process / {env['vector'][0]['workers']}-process steps/s"] = row[
+            "ratio_to_first"
+        ]
     return out
 
 
@@ -125,9 +158,10 @@ def run_benchmarks(
         progress: called with each section's name as it starts.
 
     Returns:
-        ``{"quick", "machine", "controllers", "planner", "simulation", "sweep", "ratios",
-        "targets", "total_wall_s"}``: the sections as their ``bench_*`` functions return them,
-        ``ratios`` (name -> ratio to its baseline) and ``targets`` (value, limit, met).
+        ``{"quick", "machine", "controllers", "planner", "simulation", "sweep", "env",
+        "ratios", "targets", "total_wall_s"}``: the sections as their ``bench_*`` functions
+        return them (``env`` only says "skipped" without gymnasium), ``ratios`` (name ->
+        ratio to its baseline) and ``targets`` (value, limit, met).
     """
     suite = _QUICK if quick else _FULL
     note = progress or (lambda _name: None)
@@ -145,6 +179,12 @@ def run_benchmarks(
     note("sweep")
     sweep_overrides = tiny or {}
     results["sweep"] = bench_sweep((1, 2), suite.sweep_trials, overrides=sweep_overrides)
+    note("env")
+    results["env"] = (
+        bench_env(suite.env_duration_s, suite.env_steps, rounds=suite.env_rounds)
+        if HANDLING_ID
+        else {"benchmark": "env", "skipped": "gymnasium missing: pip install 'dualarm[gym]'"}
+    )
     results["ratios"] = _ratios(results)
     results["targets"] = _targets(results)
     results["machine"]["load_average_end_1_5_15min"] = load_average()

@@ -46,7 +46,7 @@ def bench(
     quick: Annotated[bool, typer.Option(help="Small counts (seconds; indicative only).")] = False,
     json_out: Annotated[str, typer.Option("--json", help="Write the results here.")] = "bench.json",
 ) -> None:
-    """Benchmarks: controllers, planner, simulation real-time factor, sweep scaling."""
+    """Benchmarks: controllers, planner, simulation real-time factor, sweep and env scaling."""
     try:
         bench_main(quick=quick, json_path=json_out)
     except DualArmError as exc:
