@@ -278,9 +278,15 @@ def test_a_safety_stop_terminates_and_the_end_truncates():
         n_steps += 1
         if terminated or truncated:
             break
-    assert terminated and not truncated and n_steps < 30 and reward < 0
+    assert terminated and not truncated and n_steps < 30
     assert info["safety_event"]["reason"] == "grip_force"
     assert info["t_s"] == pytest.approx(info["safety_event"]["t"])
+    # the agent steps the stop cut off are charged w_stop = 1 each, on top of the step's terms
+    k = round(info["t_s"] / 0.001)  # control steps taken
+    assert info["steps_cut_off"] == -(-(300 - k) // 10) >= 30 - n_steps
+    terms = (info["tracking_error_mean_rad"] / 0.01 + 10.0 * info["accel_excess"]
+             + 0.1 * info["squeeze_abs_mean_n"] / 100.0)  # fmt: skip
+    assert reward == pytest.approx(-terms - info["steps_cut_off"], rel=1e-12)
     with pytest.raises(ConfigError, match="reset"):
         env.step(zero)
     # without the stop the same episode runs to its end, truncated there

@@ -254,10 +254,15 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         truncated = ep.completed
         self._needs_reset = ep.done
         means = terms.means()
+        reward = terms.reward(means)
         info: dict[str, Any] = {"t_s": ep.last_t_s, "control_steps": terms.n, **means}
+        if terminated:  # the agent steps the stop cut off are charged w_stop each
+            cut = -(-(ep.n_steps - ep.k) // self.action_repeat)
+            reward -= self.reward_weights.stop * cut
+            info["steps_cut_off"] = cut
         if ep.safety_event is not None:
             info["safety_event"] = dict(ep.safety_event)
-        return self._observation(), terms.reward(means), terminated, truncated, info
+        return self._observation(), reward, terminated, truncated, info
 
     # ------------------------------------------------------------------ the parts
     def _apply(self, action: Any) -> None:

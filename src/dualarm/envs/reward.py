@@ -12,6 +12,10 @@ magnitude, as the metrics count violations) and ``f_int = 0.5 (f_R - f_L) . u`` 
 :func:`dualarm.tasks.handling_metrics.internal_force_series_n` defines it (positive
 squeezing, negative pulling apart; 0 where the grasp points coincide). An agent step's reward
 is the mean of its control steps' ``r_k``, so its scale does not depend on the action repeat.
+
+An episode that a safety stop ends (terminated) is charged ``w_stop`` for every agent step it
+cut off: every step's reward is negative, so without that charge ending early would pay (a
+policy trained without it learns to trip the safety stop).
 """
 
 from __future__ import annotations
@@ -35,6 +39,7 @@ class RewardWeights:
         tracking: w_track >= 0.
         accel_excess: w_accel >= 0.
         squeeze: w_squeeze >= 0.
+        stop: w_stop >= 0, charged per agent step a safety stop cuts off.
         tracking_rad: the tracking error that costs w_track [rad], > 0.
         squeeze_n: the squeeze force that costs w_squeeze [N], > 0.
     """
@@ -42,6 +47,7 @@ class RewardWeights:
     tracking: float = 1.0
     accel_excess: float = 10.0
     squeeze: float = 0.1
+    stop: float = 1.0
     tracking_rad: float = 0.01
     squeeze_n: float = 100.0
 
