@@ -10,7 +10,10 @@ trained with basic random search (Mania, Guy and Recht 2018, "Simple random sear
 a competitive approach to reinforcement learning", ARS V1 with the top directions): each
 iteration draws ``--directions`` Gaussian directions, runs the policy at +nu and -nu along
 each on the same episode seed, and steps along the directions weighted by their return
-differences. Episodes run two at a time in ``gymnasium.vector.AsyncVectorEnv``.
+differences. Episodes run two at a time in ``gymnasium.vector.AsyncVectorEnv``. The residual
+is scaled to a tenth of the headroom (``residual_scale = 0.1``): at the full headroom the
+search's first perturbations already make the two arms fight through the held box and trip
+the grip-force stop, and every candidate scores the same.
 
 The episodes are the first ``--duration`` seconds of paper-fast-nominal (the 1 s pick dwell on
 the table, the 1.13 s lift at the limit-binding reference and the start of the next dwell),
@@ -20,6 +23,7 @@ dualarm and gymnasium.
 
     python examples/train_residual.py [--controller composite] [--iterations 20]
                                       [--directions 4] [--duration 2.5] [--workers 2]
+                                      [--residual-scale 0.1] [--noise 0.02]
 """
 
 from __future__ import annotations
@@ -111,8 +115,11 @@ def main() -> None:
     parser.add_argument("--controller", default="composite", help="composite, smc, computed_torque")
     parser.add_argument("--iterations", type=int, default=20)
     parser.add_argument("--directions", type=int, default=4)
-    parser.add_argument("--noise", type=float, default=0.05, help="nu, the search's step")
-    parser.add_argument("--step-size", type=float, default=0.02, help="alpha")
+    parser.add_argument("--noise", type=float, default=0.02, help="nu, the search's step")
+    parser.add_argument("--step-size", type=float, default=0.01, help="alpha")
+    parser.add_argument(
+        "--residual-scale", type=float, default=0.1, help="the headroom u = +-1 reaches"
+    )
     parser.add_argument("--duration", type=float, default=2.5, help="episode length [s]")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--eval-seeds", type=int, default=6)
@@ -127,6 +134,7 @@ def main() -> None:
         overrides={"timing.settle_s": 0.5},
         duration_s=args.duration,
         action_repeat=10,
+        residual_scale=args.residual_scale,
     )
     t0 = time.perf_counter()
     envs = gymnasium.vector.AsyncVectorEnv([make_env] * args.workers, context="spawn")
