@@ -381,3 +381,20 @@ def test_two_async_workers_give_the_results_of_one():
     one.close()
     assert done2[29].all() and not done2[30:].any()  # the episode ended and restarted
     assert not np.array_equal(obs2[:, 0], obs2[:, 1])
+
+
+def test_the_wrappers_reject_what_they_cannot_do():
+    robot = da.load_robot("sda10")
+    with pytest.raises(ConfigError, match="commands an acceleration.*got 'pid'"):
+        ResidualAcceleration(make_controller("pid", robot, 0.001))
+    with pytest.raises(ConfigError, match=r"residual_scale must be in \(0, 1\].*got 0.0"):
+        ResidualAcceleration(make_controller("smc", robot, 0.001), scale=0.0)
+    scheduled = ScheduledComposite.from_composite(make_controller("composite", robot, 0.001))
+    with pytest.raises(ConfigError, match="gamma must be >= 0; entry 0 is -1"):
+        scheduled.set_gains(gamma=-1.0)
+    with pytest.raises(ConfigError, match="boundary_layer must be > 0; entry 0 is 0"):
+        scheduled.set_gains(boundary_layer=0.0)
+    with pytest.raises(ConfigError, match=r"boundary_layer must be a scalar or have length 15"):
+        scheduled.set_gains(boundary_layer=[0.1, 0.2])
+    wrapped = ResidualAcceleration(make_controller("composite", robot, 0.001))
+    assert wrapped.describe()["inner"]["controller"] == "composite"

@@ -240,6 +240,12 @@ class ResidualAcceleration(Controller):
             inner.observer.add_commanded(a_added)
         return out, info
 
+    def describe(self) -> dict[str, Any]:
+        """The residual's parameters and the wrapped controller's description."""
+        out = super().describe()
+        out["inner"] = self.inner.describe()
+        return out
+
     def model_acceleration(
         self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
     ) -> NDArray[np.float64]:

@@ -99,7 +99,7 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
             scenario that is not a handling task, or a controller the action does not fit.
     """
 
-    metadata: dict[str, Any] = {  # noqa: RUF012 - gymnasium's class attribute
+    metadata: dict[str, Any] = {  # gymnasium's class attribute
         "render_modes": [],
         "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
