@@ -6,7 +6,7 @@ with a zero action and with random residual actions, alternating with the plain 
 ``gymnasium.vector.AsyncVectorEnv`` with 1 and 2 worker processes. The measuring code is
 :func:`dualarm.bench.bench_env` (also run by ``dualarm bench``).
 
-    python benchmarks/bench_env.py [--duration 3.0] [--steps 250] [--rounds 3] [--json out.json]
+    python benchmarks/bench_env.py [--duration 1.5] [--steps 100] [--rounds 7] [--json out.json]
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ def _table(result: dict) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=3.0, help="episode length [s]")
-    parser.add_argument("--steps", type=int, default=250, help="timed agent steps")
-    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--duration", type=float, default=1.5, help="episode length [s]")
+    parser.add_argument("--steps", type=int, default=100, help="timed agent steps")
+    parser.add_argument("--rounds", type=int, default=7)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
     result = bench_env(args.duration, args.steps, rounds=args.rounds)

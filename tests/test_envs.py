@@ -158,7 +158,7 @@ def test_the_residual_bound_holds_on_random_actions(controller):
         assert np.allclose(total[corner], np.sign(u[corner]) * bound[corner], rtol=1e-12)
         # the residual's sign is the action's
         assert np.all(a_res * u >= 0.0)
-        if not residual.info.saturated.any():
+        if not (residual.info.saturated.any() or residual.inner.info.saturated.any()):
             # the torque added is M_hat(q) a_res on the controller's model
             added = step.tau - residual.inner_torque
             m = dyn.mass_matrix(step.q_meas)

@@ -103,10 +103,10 @@ def _vector_rate(make_env: Callable[[], Any], workers: int, actions: np.ndarray)
 
 
 def bench_env(  # noqa: PLR0913 - the benchmark's documented knobs
-    duration_s: float = 3.0,
-    n_agent_steps: int = 250,
+    duration_s: float = 1.5,
+    n_agent_steps: int = 100,
     action_repeat: int = 10,
-    rounds: int = 3,
+    rounds: int = 7,
     workers: Sequence[int] = (1, 2),
     overrides: Mapping[str, Any] | None = None,
     seed: int = 0,

@@ -68,7 +68,7 @@ _QUICK = _Suite(
     1,
 )
 # full: simulation on the first 5 s of paper-nominal, sweeps of whole paper-nominal trials
-_FULL = _Suite(5000, 2000, CONTROLLER_CASES, SIMULATION_CASES, 5000, False, 8, 3.0, 250, 3)
+_FULL = _Suite(5000, 2000, CONTROLLER_CASES, SIMULATION_CASES, 5000, False, 8, 1.5, 100, 7)
 
 
 def _row(rows: Sequence[Mapping[str, Any]], case: str) -> Mapping[str, Any] | None:

@@ -4,27 +4,29 @@ The wrapped controller computes its torque ``tau`` as usual; the residual adds t
 an extra joint acceleration on the controller's own model::
 
     a_c   = the controller's commanded acceleration (below)
-    up    = max(b - a_c, 0),   down = max(b + a_c, 0)        the headroom to +-b per joint
-    a_res = f (max(u, 0) up - max(-u, 0) down),               u in [-1, 1]^nv, f in (0, 1]
-    tau'  = sat(tau + M_hat(q) a_res)                          limited to +-tau_max
+    up    = max(b - a_c, 0),   down = max(b + a_c, 0)       the headroom to +-b per joint
+    a_res = f (max(u, 0) up - max(-u, 0) down),              u in [-1, 1]^nv, f in (0, 1]
+    tau'  = sat(M_hat(q) (a_model + a_res) + h_hat(q, v))    limited to +-tau_max
 
-so that, per joint, ``a_c + a_res`` stays within ``[-b, b]`` whenever ``a_c`` is (u = +-1
-reaches the bound when f = 1), and where the controller's own command is already beyond it
-the residual can only bring it back (``-b <= a_c + a_res <= max(a_c, b)`` and the mirror
-image). ``b`` is the controller's own acceleration bound: its governor's
-``(1 - margin) a_max - reserve`` for the composite with a governor, else ``a_max``; either is
-<= a_max. The bound is on the *commanded* acceleration (what the controller's model predicts
-the joints execute), not on the executed one: the plant differs from the model, and a torque
-limited at tau_max delivers less (``info.saturated`` says where).
+where ``M_hat a_model + h_hat`` is the law's own torque before its limit (``a_model``, its
+model acceleration, below): ``tau' = tau + M_hat a_res`` wherever nothing saturates. Per
+joint, ``a_c + a_res`` stays within ``[-b, b]`` whenever ``a_c`` is (u = +-1 reaches the
+bound when f = 1), and where the controller's own command is already beyond it the residual
+can only bring it back (``-b <= a_c + a_res <= max(a_c, b)`` and the mirror image). ``b`` is
+the controller's own acceleration bound: its governor's ``(1 - margin) a_max - reserve`` for
+the composite with a governor, else ``a_max``; either is <= a_max. The bound is on the
+*commanded* acceleration (what the controller's model predicts the joints execute), not on
+the executed one: the plant differs from the model, and a torque limited at tau_max delivers
+less (``info.saturated`` says where).
 
 The controller's commanded acceleration, for the controllers that have one (each law's own,
 before its torque is limited):
 
-- ``computed_torque``: ``a_cmd = a_d - kd e' - kp e`` (its torque is ``M_hat a_cmd + h_hat``);
-- ``smc``: the sliding law's ``a_cmd = a_d - Lambda e' - K sw(s / Phi)``, likewise;
+- ``computed_torque``: ``a_c = a_d - kd e' - kp e`` (``a_model = a_c``);
+- ``smc``: the sliding law's ``a_c = a_d - Lambda e' - K sw(s / Phi)`` (``a_model = a_c``);
 - ``composite``: what its governor bounds, the acceleration it predicts the joints execute:
   ``a_c = a_gov - theta_hat + delta_hat`` on joints with a disturbance observer, ``a_gov`` on
-  the others (its torque is ``M_hat (a_gov - theta_hat) + h_hat``). Its observer is told of
+  the others (``a_model = a_gov - theta_hat``). Its observer is told of
   the residual (:meth:`AccelerationObserver.add_commanded`), or it would take the residual for
   a disturbance and the governor would cancel it.
 
@@ -193,24 +195,28 @@ class ResidualAcceleration(Controller):
         q_d: NDArray[np.float64],
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
-    ) -> NDArray[np.float64]:
-        """The inner controller's commanded acceleration of its last step [rad/s^2].
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The inner law's ``(a_c, a_model)`` of its last step [rad/s^2].
 
-        Call it right after ``inner.compute`` on the same arguments (module docstring).
+        ``a_c`` is its commanded acceleration (module docstring), ``a_model`` the model
+        acceleration of its torque before the limit (``tau = M_hat a_model + h_hat``). Call it
+        right after ``inner.compute`` on the same arguments.
         """
         inner = self.inner
         if isinstance(inner, Composite):
+            comp = inner.use_compensation
+            a_model = inner.a_gov - inner.theta_hat if comp else inner.a_gov
             observer = inner.observer
             if observer is None:
-                return inner.a_gov
-            offset = observer.delta_hat - inner.theta_hat if inner.use_compensation else (
-                observer.delta_hat
-            )  # fmt: skip
-            return inner.a_gov + np.where(observer.observed, offset, 0.0)
+                return inner.a_gov, a_model
+            offset = observer.delta_hat - inner.theta_hat if comp else observer.delta_hat
+            return inner.a_gov + np.where(observer.observed, offset, 0.0), a_model
         if isinstance(inner, SlidingMode):
-            return inner.nominal_acceleration(q, v, q_d, v_d, a_d)
-        assert isinstance(inner, ComputedTorque)
-        return a_d - inner.kd * (v - v_d) - inner.kp * (q - q_d)
+            a_c = inner.nominal_acceleration(q, v, q_d, v_d, a_d)
+        else:
+            assert isinstance(inner, ComputedTorque)
+            a_c = a_d - inner.kd * (v - v_d) - inner.kp * (q - q_d)
+        return a_c, a_c
 
     def _add_residual(  # noqa: PLR0913 - the law's torque, state and reference
         self,
@@ -222,21 +228,21 @@ class ResidualAcceleration(Controller):
         a_d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], ControlInfo]:
         inner = self.inner
-        a_c = self.commanded(q, v, q_d, v_d, a_d)
+        a_c, a_model = self.commanded(q, v, q_d, v_d, a_d)
         u = self.action
         up = np.maximum(self.bound - a_c, 0.0)
         down = np.maximum(self.bound + a_c, 0.0)
         a_res = self._scale * (np.maximum(u, 0.0) * up - np.maximum(-u, 0.0) * down)
         self.commanded_acceleration = a_c
         self.residual_acceleration = a_res
-        # M_hat a_res, as the difference of two inverse dynamics (C_hat v + g_hat cancel)
-        added = self._torque(q, v, a_res) - self._torque(q, v, self._zeros)
-        out, info = self._limited(tau + added, inner.info.s, inner.info.accel_limited)
+        # the law's torque on its model acceleration plus the residual, limited once
+        tau_new = self._torque(q, v, a_model + a_res)
+        out, info = self._limited(tau_new, inner.info.s, inner.info.accel_limited)
         if isinstance(inner, Composite) and inner.observer is not None:
-            # the model acceleration of the torque actually added (less where it saturated)
+            # the observer was told a_model: tell it the rest the torque commands
             a_added = a_res
             if np.count_nonzero(info.saturated):
-                a_added = self.model_acceleration(q, v, out) - self.model_acceleration(q, v, tau)
+                a_added = self.model_acceleration(q, v, out) - a_model
             inner.observer.add_commanded(a_added)
         return out, info
 

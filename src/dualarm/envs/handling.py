@@ -182,6 +182,7 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         self._terms: RewardTerms = RewardTerms(
             self.reward_weights, np.asarray(lim.a_max, dtype=float), self.action_repeat
         )
+        self._box_ref: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
         self._last: Step | None = None
         self._needs_reset: bool = True
 
@@ -288,6 +289,16 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         pose: NDArray[np.float64] = self._kin.frame_pose(q_ref, "left") @ self._grasp_inv
         return pose
 
+    def _box_reference(self, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(p_ref, R_ref^T)`` after ``k`` recorded steps (cached: the reference is fixed)."""
+        cached = self._box_ref.get(k)
+        if cached is None:
+            ep = self.episode
+            pose = self.box_reference_pose(ep.ref_record.q[k - 1] if k > 0 else ep.ref.q[0])
+            cached = (pose[:3, 3].copy(), pose[:3, :3].T.copy())
+            self._box_ref[k] = cached
+        return cached
+
     def _observation(self) -> NDArray[np.float32]:
         """The observation after the last control step (see :mod:`dualarm.envs.observation`)."""
         ep, sc, sl = self.episode, self.scales, self.slices
@@ -306,12 +317,10 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
             obs[sl["s"]] = s / sc.sliding_rad_s
         if isinstance(self._law, Composite) and last is not None:
             obs[sl["theta"]] = self._law.theta_hat * self._inv_a_max
-        k = ep.k
-        q_ref_now = ep.ref_record.q[k - 1] if k > 0 else ep.ref.q[0]
+        p_ref, rot_ref_t = self._box_reference(max(ep.k, 0))
         box = self.task.box_pose_matrix(ep.plant)
-        ref = self.box_reference_pose(q_ref_now)
-        obs[sl["box_position"]] = (box[:3, 3] - ref[:3, 3]) / sc.box_position_m
-        obs[sl["box_rotation"]] = rotation_vector(ref[:3, :3].T @ box[:3, :3]) / sc.box_rotation_rad
+        obs[sl["box_position"]] = (box[:3, 3] - p_ref) / sc.box_position_m
+        obs[sl["box_rotation"]] = rotation_vector(rot_ref_t @ box[:3, :3]) / sc.box_rotation_rad
         obs[sl["time"]] = ep.last_t_s / (ep.n_steps * ep.control_dt_s)
         np.clip(obs, -OBSERVATION_LIMIT, OBSERVATION_LIMIT, out=obs)
         out: NDArray[np.float32] = obs.astype(np.float32)

@@ -90,13 +90,13 @@ class RewardTerms:
         nv = self._a_max.size
         self._q_error = np.zeros((n_max, nv))
         self._a = np.zeros((n_max, nv))
-        self._points = np.zeros((n_max, 2, 3))  # the left and right grasp points [m]
-        self._forces = np.zeros((n_max, 2, 3))  # the left and right weld forces on the box [N]
+        self._channels: list[Mapping[str, NDArray[np.float64]]] = []
         self.n = 0
 
     def clear(self) -> None:
         """Start a new agent step."""
         self.n = 0
+        self._channels = []
 
     def add(
         self,
@@ -107,16 +107,13 @@ class RewardTerms:
     ) -> None:
         """Add one control step: true ``q`` and reference ``q_ref`` [rad], executed ``a``.
 
-        ``a`` [rad/s^2]; ``channels``: the handling task's channels of the step.
+        ``a`` [rad/s^2]; ``channels``: the handling task's channels of the step (kept, not
+        copied: the task makes them anew each step).
         """
         k = self.n
         np.subtract(q, q_ref, out=self._q_error[k])
         self._a[k] = a
-        points, forces = self._points[k], self._forces[k]
-        points[0] = channels["tool_pos_left"]
-        points[1] = channels["tool_pos_right"]
-        forces[0] = channels["wrench_left"][:3]
-        forces[1] = channels["wrench_right"][:3]
+        self._channels.append(channels)
         self.n = k + 1
 
     def means(self) -> dict[str, float]:
@@ -126,9 +123,12 @@ class RewardTerms:
             return {"tracking_error_mean_rad": 0.0, "accel_excess": 0.0, "squeeze_abs_mean_n": 0.0}
         tracking = float(np.abs(self._q_error[:n]).mean())
         excess = np.maximum(np.abs(self._a[:n]) / self._a_max - 1.0, 0.0)
-        axis = self._points[:n, 0] - self._points[:n, 1]
+        rows = self._channels
+        axis = np.array([c["tool_pos_left"] for c in rows]) - [c["tool_pos_right"] for c in rows]
         dist = np.sqrt(np.einsum("ij,ij->i", axis, axis))
-        force = self._forces[:n, 1] - self._forces[:n, 0]
+        force = np.array([c["wrench_right"][:3] for c in rows]) - [
+            c["wrench_left"][:3] for c in rows
+        ]
         along = 0.5 * np.einsum("ij,ij->i", force, axis)
         squeeze = np.divide(np.abs(along), dist, out=np.zeros(n), where=dist > 0.0)
         return {
