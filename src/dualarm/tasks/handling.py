@@ -205,6 +205,15 @@ def _carrier_stands(section: HandlingSection, robot: RobotModel) -> NDArray[np.f
             f"task.carrier_waypoints has {len(stands)} entries; it needs one per box waypoint "
             f"({len(section.waypoints)})"
         )
+    lim = robot.limits
+    for col, i in enumerate(robot.groups["carrier"]):
+        bad = np.flatnonzero((stands[:, col] < lim.q_min[i]) | (stands[:, col] > lim.q_max[i]))
+        if bad.size:
+            k = int(bad[0])
+            raise ConfigError(
+                f"task.carrier_waypoints[{k}]: {robot.joint_names[i]} = {stands[k, col]:.4g} "
+                f"is outside its range [{lim.q_min[i]:.4g}, {lim.q_max[i]:.4g}]"
+            )
     return stands
 
 
