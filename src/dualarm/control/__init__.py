@@ -6,6 +6,7 @@ from dualarm.control.composite import Composite, CompositeParams
 from dualarm.control.computed_torque import ComputedTorque, ComputedTorqueParams
 from dualarm.control.governor import AccelerationGovernor, GovernedAcceleration
 from dualarm.control.pid import PID, PIDParams
+from dualarm.control.reaching import SuperTwisting, reaching_time_bound, tolerated_disturbance_rate
 from dualarm.control.registry import CONTROLLERS, make_controller
 from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, SlidingSurface
 from dualarm.control.slotine_li import SlotineLi, SlotineLiParams
@@ -29,7 +30,10 @@ __all__ = [
     "SlidingSurface",
     "SlotineLi",
     "SlotineLiParams",
+    "SuperTwisting",
     "make_controller",
     "per_joint",
+    "reaching_time_bound",
     "saturate",
+    "tolerated_disturbance_rate",
 ]

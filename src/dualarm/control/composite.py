@@ -2,6 +2,7 @@
 
     e = q - q_d,   s = e' + Lambda e (+ sync coupling),
     a_nom   = a_d - Lambda e' - K sat(s / Phi)                   (eq. 20, the sliding law)
+              (or sign, tanh, or super-twisting: :mod:`dualarm.control.sliding_mode`)
     theta_i = b_i + zeta(e_i, e'_i)^T Theta_i                    (eq. 25-26, the compensation)
     a_gov   = governor(a_nom):  |a_gov - theta + delta_hat| <= (1 - margin) a_max - reserve
     tau     = M_hat(q) (a_gov - theta) + C_hat(q, v) v + g_hat(q),  clipped to +-tau_max
@@ -239,7 +240,10 @@ class Composite(SlidingMode):
         self._s_learn_max = params.learn_limit * self.boundary_layer
         self._s_learn_min = -self._s_learn_max
         # hedging evaluates K sw(s) and K sw(s - xi) in one pass on the rows s - (0, xi)
-        self._k_switch_rows = ScaledSwitch(self.switching, self.k, self.boundary_layer, rows=2)
+        # (super-twisting: its k1 |s|^(1/2) sign(s) - w, on both rows)
+        self._k_switch_rows = self.twisting or ScaledSwitch(
+            self.switching, self.k, self.boundary_layer, rows=2
+        )
         # With the saturation switch, K sat(s / Phi) = min(max(s K / Phi, -K), K) and the
         # compensator's input clip are one min/max pass over the rows of a work array:
         # (K/Phi s, K/Phi (s - xi), e, e') between (-K, -K, lo) and (K, K, hi).
@@ -269,6 +273,7 @@ class Composite(SlidingMode):
         )  # fmt: skip
 
     def _reset(self) -> None:
+        super()._reset()
         if self.observer is not None:
             self.observer.reset()
         if self.model_adaptation is not None:

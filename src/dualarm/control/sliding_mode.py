@@ -6,7 +6,10 @@
 with ``q``, ``v`` the measured state and ``q_d``, ``q_d' = v_d``, ``q_d'' = a_d`` the
 reference. ``sw`` is ``sign`` (the paper's eq. 22), ``sat`` (boundary layer of half-width
 Phi, the parameter ``boundary_layer`` [rad/s], default: it removes chattering, the paper's own
-future work) or ``tanh``.
+future work) or ``tanh``. ``switching = "super_twisting"`` replaces ``-K sw(s / Phi)`` by the
+second-order law ``-k1 |s|^(1/2) sign(s) + w``, ``w' = -k2 sign(s)``
+(:mod:`dualarm.control.reaching`), the paper's other future work: a reaching law without
+chattering that still rejects a disturbance exactly.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from dualarm.control.base import (
     per_joint,
     torque_function,
 )
+from dualarm.control.reaching import SuperTwisting, default_super_twisting_gains
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
@@ -36,7 +40,8 @@ __all__ = [
     "switch",
 ]
 
-SWITCHING = ("sign", "sat", "tanh")
+SWITCHING = ("sign", "sat", "tanh", "super_twisting")
+"""The reaching laws: the memoryless ``sw`` of :func:`switch`, then the super-twisting law."""
 
 
 def switch(
@@ -45,7 +50,8 @@ def switch(
     """The switching function sw(s / Phi): sign, saturation or tanh, element-wise.
 
     Args:
-        kind: one of :data:`SWITCHING`.
+        kind: "sign", "sat" or "tanh" (super-twisting has a state:
+            :class:`~dualarm.control.reaching.SuperTwisting`).
         s: sliding variable [rad/s].
         boundary_layer: half-width Phi of the boundary layer [rad/s] (unused by sign).
     """
@@ -63,7 +69,7 @@ class ScaledSwitch:
     one call costs three numpy operations and no broadcasting.
 
     Args:
-        kind: one of :data:`SWITCHING`.
+        kind: "sign", "sat" or "tanh".
         k: switching gain K [rad/s^2] per joint, >= 0.
         boundary_layer: half-width Phi [rad/s] per joint, > 0.
         rows: the number of rows of the ``s`` arrays this is called on (shape (rows, nv); 1:
@@ -153,8 +159,12 @@ class SlidingModeParams(ControllerParams):
     lam: surface slope Lambda [1/s] (scalar or per joint).
     k: switching gain K [rad/s^2] (scalar or per joint).
     boundary_layer: boundary-layer half-width Phi [rad/s] (used by sat and tanh).
-    switching: "sign" (paper eq. 22), "sat" (default) or "tanh".
+    switching: "sign" (paper eq. 22), "sat" (default), "tanh" or "super_twisting".
     sync_gain: left/right coupling kappa [1/s] on paired joints; 0 turns it off.
+    st_k1: super-twisting gain k1 on ``|s|^(1/2)`` [(rad/s)^(1/2)/s] (scalar or per joint,
+        > 0); None: ``k / boundary_layer^(1/2)``. Used by "super_twisting" only.
+    st_k2: super-twisting integral gain k2 [rad/s^3] (scalar or per joint, > 0); None:
+        ``k^2 / boundary_layer``. Used by "super_twisting" only.
     """
 
     lam: float | ArrayLike = 20.0
@@ -162,6 +172,8 @@ class SlidingModeParams(ControllerParams):
     boundary_layer: float | ArrayLike = 0.05
     switching: str = "sat"
     sync_gain: float = 0.0
+    st_k1: float | ArrayLike | None = None
+    st_k2: float | ArrayLike | None = None
 
     def __post_init__(self) -> None:
         if self.switching not in SWITCHING:
@@ -178,8 +190,10 @@ class SlidingMode(Controller):
         s = e' + Lambda e,   a_cmd = a_d - Lambda e' - K sw(s / Phi),
         tau = M(q) a_cmd + C(q, v) v + g(q)
 
-    On an exact model the surface obeys ``s' = -K sw(s / Phi)``. ``info.s`` is the last
-    step's sliding variable.
+    On an exact model the surface obeys ``s' = -K sw(s / Phi)``; with
+    ``switching = "super_twisting"``, ``s' = -k1 |s|^(1/2) sign(s) + w``, ``w' = -k2 sign(s)``
+    (:mod:`dualarm.control.reaching`; :attr:`twisting` holds k1, k2 and the state w, zeroed
+    by :meth:`reset`). ``info.s`` is the last step's sliding variable.
     """
 
     name = "smc"
@@ -201,10 +215,51 @@ class SlidingMode(Controller):
         self.boundary_layer = per_joint(params.boundary_layer, "boundary_layer", nv)
         self.surface = SlidingSurface(robot, self.lam, params.sync_gain)
         self.switching = params.switching
-        self._k_switch = ScaledSwitch(self.switching, self.k, self.boundary_layer)
+        self.twisting = self._super_twisting(params) if self.switching == "super_twisting" else None
+        self._k_switch: ScaledSwitch | SuperTwisting = self.twisting or ScaledSwitch(
+            self.switching, self.k, self.boundary_layer
+        )
         self._torque = torque_function(model)
         self._errors = np.empty((2, nv))  # scratch rows (e, e') of the current step
         self._e_row, self._de_row = self._errors
+        if self.twisting is not None:
+            # chosen once here, so the memoryless laws' 1 kHz path carries no extra step
+            self._compute = self._twisting_step  # type: ignore[method-assign]
+
+    def _super_twisting(self, params: SlidingModeParams) -> SuperTwisting:
+        """The super-twisting law of ``params`` (defaults from k and the boundary layer)."""
+        nv = self.nv
+        k1, k2 = default_super_twisting_gains(self.k, self.boundary_layer)
+        if params.st_k1 is not None:
+            k1 = per_joint(params.st_k1, "st_k1", nv)
+        if params.st_k2 is not None:
+            k2 = per_joint(params.st_k2, "st_k2", nv)
+        return SuperTwisting(k1, k2, self.control_dt_s)
+
+    def _reset(self) -> None:
+        if self.twisting is not None:
+            self.twisting.reset()
+
+    def _twisting_step(
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        q_d: NDArray[np.float64],
+        v_d: NDArray[np.float64],
+        a_d: NDArray[np.float64],
+    ) -> tuple[NDArray[np.float64], ControlInfo]:
+        """The class's law with the super-twisting term, then one step of its integrator.
+
+        The integrator holds on the joints the governor limited or whose torque saturated in
+        this step (conditional integration: while the joint cannot follow the law, ``w`` would
+        integrate ``-k2 sign(s)`` without bound, and the stored excess would overshoot when
+        the limit lets go).
+        """
+        assert self.twisting is not None  # only installed with the super-twisting law
+        tau, info = type(self)._compute(self, q, v, q_d, v_d, a_d)
+        assert info.s is not None  # the sliding laws always record s
+        self.twisting.integrate(info.s, info.accel_limited | info.saturated)
+        return tau, info
 
     def nominal_acceleration(
         self,

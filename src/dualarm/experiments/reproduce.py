@@ -6,7 +6,8 @@ of the output folder (``out_dir/trials/``): the runs of E1-E3 and the ablation o
 from them), the E4 trials and the E5 stress cells with their metrics only. A rerun into the
 same folder runs only what is not finished yet, like a sweep. The scorecard
 (:mod:`dualarm.experiments.scorecard`) judges :data:`~dualarm.experiments.paper.TARGETS` on
-the results.
+the results. The full run (not ``quick``) also compares the reaching laws
+(:mod:`dualarm.experiments.reaching`), metrics only, seeds ``seed`` and ``seed + 1``.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from dualarm.experiments.ablation import COMPOSITE_VARIANTS, ablation, ablation_
 from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_store, run_trials
 from dualarm.experiments.handling import E4_SCENARIO, E4_TIMING, TrialOutcome, experiment_e4, run_e4
 from dualarm.experiments.paper import NOMINAL, SCENARIOS, VIBRATION, ExperimentOutput
+from dualarm.experiments.reaching import reaching_comparison, run_reaching
 from dualarm.experiments.scorecard import Score, measured_values, scorecard
 from dualarm.experiments.store import TrialStore
 from dualarm.experiments.stress import E5_SCENARIO, StressOutcome, experiment_e5, run_e5
@@ -36,8 +38,9 @@ from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["STAGES", "Reproduction", "run_paper_experiments"]
 
-STAGES = ("simulations", "E4 trials", "E5 trials")
-"""The stages :func:`run_paper_experiments` reports progress of, in order."""
+STAGES = ("simulations", "E4 trials", "E5 trials", "reaching-law trials")
+"""The stages :func:`run_paper_experiments` reports progress of, in order (the last in the full
+run only)."""
 
 WALL_CLOCK = ("control_compute_us_p50", "control_compute_us_p99")
 
@@ -47,7 +50,7 @@ class Reproduction:
     """Everything ``dualarm reproduce`` produced.
 
     Attributes:
-        experiments: E1, E2, E3, E4, the ablation and E5.
+        experiments: E1, E2, E3, E4, the ablation, E5 and (full run) the reaching laws.
         runs: (variant label, scenario) -> the run's result (E1-E3 and the ablation).
         outcomes: the E4 outcomes, trial by trial.
         config: the run's parameters.
@@ -142,7 +145,8 @@ def run_paper_experiments(
     """Run E1-E5 and the ablation on the trial engine.
 
     Args:
-        quick: 20 E4 trials instead of 200, and E5's reduced grid (one vibration cell of 9).
+        quick: 20 E4 trials instead of 200, E5's reduced grid (one vibration cell of 9) and
+            no reaching-law comparison.
         trials: override the number of E4 trials.
         jobs: worker processes (default: the number of CPUs).
         seed: seeds the plants' mass factors and noise, and the E4 trial generator.
@@ -169,6 +173,10 @@ def run_paper_experiments(
         runs, ran_runs = _run_simulations(store, seed, backend, stage(STAGES[0]))
         outcomes, ran_e4 = run_e4(store, n_trials, seed, backend, stage(STAGES[1]))
         stress, ran_e5 = run_e5(store, quick, seed, backend, stage(STAGES[2]))
+        reaching = None
+        if not quick:  # the quick run's time budget has no room for its 32 runs
+            reaching, ran_reach = run_reaching(store, (seed, seed + 1), backend,
+                                               stage(STAGES[3]))  # fmt: skip
     e4 = experiment_e4(outcomes)
     composites = {s: {v: runs[(v, s)] for v in COMPOSITE_VARIANTS} for s in SCENARIOS}
     experiments = [
@@ -179,11 +187,14 @@ def run_paper_experiments(
         ablation(runs),
         experiment_e5(stress),
     ]
+    trial_runs = dict(zip(STAGES, (ran_runs, ran_e4, ran_e5)))
+    if reaching is not None:
+        experiments.append(reaching_comparison(reaching))
+        trial_runs[STAGES[3]] = ran_reach
     scenarios = list(dict.fromkeys([*SCENARIOS, E4_SCENARIO, E5_SCENARIO]))
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
               "scenarios": scenarios, "e4_timing": E4_TIMING,
               "e5_grid": "quick" if quick else "full"}  # fmt: skip
     scores = scorecard(measured_values(runs, e4.summary))
     return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
-                        dict(zip(STAGES, (ran_runs, ran_e4, ran_e5))), stress,
-                        scores)  # fmt: skip
+                        trial_runs, stress, scores)  # fmt: skip
