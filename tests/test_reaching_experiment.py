@@ -44,7 +44,7 @@ def test_comparison_tables_aggregate_over_seeds():
                     rows.append({"controller": controller, "switching": law,
                                  "scenario": scenario, "seed": seed,
                                  **{k: float(rng.uniform(0, 10)) for k in REACHING_METRICS},
-                                 "stop_reason": ""})  # fmt: skip
+                                 "safety_condition": ""})  # fmt: skip
     runs = pd.DataFrame(rows)
     runs["accel_limit_violations"] = runs["accel_limit_violations"].round()
     out = reaching_comparison(runs)
@@ -60,6 +60,8 @@ def test_comparison_tables_aggregate_over_seeds():
     assert row.tracking_error_max_rad == pick.tracking_error_max_rad.max()
     assert row.accel_limit_violations == pick.accel_limit_violations.sum()
     assert row.accel_peak_ratio == pick.accel_peak_ratio.max()
+    assert row.torque_saturation_fraction == pytest.approx(pick.torque_saturation_fraction.mean())
+    assert row.internal_force_max_n == pick.internal_force_max_n.max()
     assert str(summary["accel_limit_violations"].dtype) == "Int64"
     assert list(out.figures) == ["reaching_laws"]
     key = "composite/super_twisting/fast-vibration"

@@ -43,17 +43,23 @@ REACHING_CONTROLLERS = ("smc", "composite")
 """The controllers each law runs in: plain sliding mode and the composite."""
 
 REACHING_GAINS: dict[str, dict[str, dict[str, Any]]] = {
-    controller: {
-        "sign": {"switching": "sign", "k": 4.0},
+    "smc": {
+        "sign": {"switching": "sign", "k": 1.0},
+        "sat": {"switching": "sat", "k": 4.0, "boundary_layer": 0.2},
+        "tanh": {"switching": "tanh", "k": 4.0, "boundary_layer": 0.2},
+        "super_twisting": {"switching": "super_twisting", "st_k1": 4.4721, "st_k2": 20.0},
+    },
+    "composite": {
+        "sign": {"switching": "sign", "k": 0.5},
         "sat": {"switching": "sat", "k": 4.0, "boundary_layer": 0.05},
         "tanh": {"switching": "tanh", "k": 4.0, "boundary_layer": 0.05},
-        "super_twisting": {"switching": "super_twisting", "st_k1": 17.8885, "st_k2": 320.0},
-    }
-    for controller in REACHING_CONTROLLERS
+        "super_twisting": {"switching": "super_twisting", "st_k1": 2.2361, "st_k2": 5.0},
+    },
 }
 """Controller -> law -> the law's switching parameters, on top of the gains file. Chosen per
-controller and law on paper-fast-nominal and paper-fast-vibration, seeds 0 and 1, from the
-same number of settings per law (docs/tuning.md, "Reaching laws")."""
+controller and law on paper-fast-nominal and paper-fast-vibration, seeds 0 and 1, from six
+settings per law, by the fewest executed violations, then the smallest max error
+(docs/tuning.md, "Reaching laws"); the composite's sat is the shipped setting."""
 
 REACHING_METRICS = (
     "chattering_index",
@@ -62,6 +68,7 @@ REACHING_METRICS = (
     "accel_limit_violations",
     "accel_peak_ratio",
     "torque_saturation_fraction",
+    "internal_force_max_n",
 )
 """The metrics tabulated per run (docs/metrics.md)."""
 
@@ -111,7 +118,9 @@ def run_reaching(
     """Run the unfinished comparison trials into ``store`` (hold its lock); one row per run.
 
     A run that raises a library error (a diverged simulation) is a row with NaN metrics and
-    its error's class in ``stop_reason``.
+    its error's class in ``safety_condition``; otherwise that column is the first safety-stop
+    condition the run met (``acceleration``, ``torque_saturation``, ``grip_force``; the run
+    is not stopped) or "".
 
     Args:
         store: the trial store (``out_dir/trials`` of a reproduction).
@@ -122,7 +131,7 @@ def run_reaching(
 
     Returns:
         The runs' table (controller, switching, scenario, seed, :data:`REACHING_METRICS`,
-        stop_reason) and what the engine ran.
+        safety_condition) and what the engine ran.
     """
     scenarios = {s: load_scenario(s) for s in SCENARIOS}
     pairs = reaching_trials(seeds, scenarios, gains)
@@ -135,11 +144,11 @@ def run_reaching(
                                "scenario": scenario, "seed": seed}  # fmt: skip
         if rec is None or rec.status != "ok":
             row.update({k: float("nan") for k in REACHING_METRICS})
-            row["stop_reason"] = "unfinished" if rec is None else str(rec.error_type)
+            row["safety_condition"] = "unfinished" if rec is None else str(rec.error_type)
         else:
             metrics = store.metrics(trial.trial_id)
             row.update({k: float(metrics[k]) for k in REACHING_METRICS})
-            row["stop_reason"] = rec.safety_stop or ""
+            row["safety_condition"] = rec.safety_stop or ""
         rows.append(row)
     return pd.DataFrame(rows), ran
 
@@ -160,6 +169,8 @@ def reaching_comparison(runs: pd.DataFrame) -> ExperimentOutput:
             tracking_error_max_rad=("tracking_error_max_rad", "max"),
             accel_limit_violations=("accel_limit_violations", "sum"),
             accel_peak_ratio=("accel_peak_ratio", "max"),
+            torque_saturation_fraction=("torque_saturation_fraction", "mean"),
+            internal_force_max_n=("internal_force_max_n", "max"),
         )
         .reset_index()
     )
@@ -168,8 +179,9 @@ def reaching_comparison(runs: pd.DataFrame) -> ExperimentOutput:
     out.tables["reaching laws (over seeds)"] = summary.astype({"accel_limit_violations": "Int64"})
     out.tables["reaching laws (every run)"] = runs.astype({"accel_limit_violations": "Int64"})
     out.notes.append(
-        f"Seeds {', '.join(map(str, seeds))}: chattering index and mean error are means over "
-        "the seeds, the max error and peak ratio the largest, violations the sum. Each law "
+        f"Seeds {', '.join(map(str, seeds))}: chattering index, mean error and saturation "
+        "fraction are means over the seeds, the max error, peak ratio and squeeze the "
+        "largest, violations the sum. Each law "
         "has its own switching gains, chosen on an equal grid (docs/tuning.md); the surface "
         "(lam), the compensation and the governor are the shipped composite's."
     )

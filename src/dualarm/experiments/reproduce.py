@@ -194,7 +194,8 @@ def run_paper_experiments(
     scenarios = list(dict.fromkeys([*SCENARIOS, E4_SCENARIO, E5_SCENARIO]))
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
               "scenarios": scenarios, "e4_timing": E4_TIMING,
-              "e5_grid": "quick" if quick else "full"}  # fmt: skip
+              "e5_grid": "quick" if quick else "full",
+              "reaching_seeds": [] if quick else [seed, seed + 1]}  # fmt: skip
     scores = scorecard(measured_values(runs, e4.summary))
     return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
                         trial_runs, stress, scores)  # fmt: skip
