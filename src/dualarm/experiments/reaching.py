@@ -44,22 +44,22 @@ REACHING_CONTROLLERS = ("smc", "composite")
 
 REACHING_GAINS: dict[str, dict[str, dict[str, Any]]] = {
     "smc": {
-        "sign": {"switching": "sign", "k": 1.0},
-        "sat": {"switching": "sat", "k": 4.0, "boundary_layer": 0.2},
-        "tanh": {"switching": "tanh", "k": 4.0, "boundary_layer": 0.2},
+        "sign": {"switching": "sign", "k": 0.7},
+        "sat": {"switching": "sat", "k": 8.0, "boundary_layer": 0.4},
+        "tanh": {"switching": "tanh", "k": 8.0, "boundary_layer": 0.4},
         "super_twisting": {"switching": "super_twisting", "st_k1": 4.4721, "st_k2": 20.0},
     },
     "composite": {
         "sign": {"switching": "sign", "k": 0.5},
         "sat": {"switching": "sat", "k": 4.0, "boundary_layer": 0.05},
         "tanh": {"switching": "tanh", "k": 4.0, "boundary_layer": 0.05},
-        "super_twisting": {"switching": "super_twisting", "st_k1": 2.2361, "st_k2": 5.0},
+        "super_twisting": {"switching": "super_twisting", "st_k1": 4.4721, "st_k2": 1.25},
     },
 }
 """Controller -> law -> the law's switching parameters, on top of the gains file. Chosen per
-controller and law on paper-fast-nominal and paper-fast-vibration, seeds 0 and 1, from six
-settings per law, by the fewest executed violations, then the smallest max error
-(docs/tuning.md, "Reaching laws"); the composite's sat is the shipped setting."""
+controller and law on paper-fast-nominal and paper-fast-vibration, seeds 0 and 1, from twelve
+settings per law (two rounds of six), by the fewest executed violations, then the smallest
+max error (docs/tuning.md, "Reaching laws"); the composite's sat is the shipped setting."""
 
 REACHING_METRICS = (
     "chattering_index",
