@@ -8,7 +8,7 @@ Per joint, on the sliding variable s [rad/s] of
 in place of the first-order laws' ``-K sw(s / Phi)`` (``a_cmd = a_d - Lambda e' + u``).
 ``k1`` [(rad/s)^(1/2)/s] and ``k2`` [rad/s^3] are the parameters ``st_k1`` and ``st_k2``;
 ``w`` [rad/s^2] is the controller's integrator state (zero after construction and reset). The
-control is continuous in s (no chattering of the first-order ``sign``), yet it rejects a
+control is continuous (not the discontinuous first-order ``sign``), yet it rejects a
 disturbance exactly: on an exact model with a disturbance ``delta(t)`` in joint-acceleration
 units, ``s' = -k1 |s|^(1/2) sign(s) + z`` and ``z' = -k2 sign(s) + delta'`` for
 ``z = w + delta``, so s and s' reach zero in finite time when ``|delta'| <= L`` and the gains

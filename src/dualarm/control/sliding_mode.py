@@ -8,8 +8,8 @@ reference. ``sw`` is ``sign`` (the paper's eq. 22), ``sat`` (boundary layer of h
 Phi, the parameter ``boundary_layer`` [rad/s], default: it removes chattering, the paper's own
 future work) or ``tanh``. ``switching = "super_twisting"`` replaces ``-K sw(s / Phi)`` by the
 second-order law ``-k1 |s|^(1/2) sign(s) + w``, ``w' = -k2 sign(s)``
-(:mod:`dualarm.control.reaching`), the paper's other future work: a reaching law without
-chattering that still rejects a disturbance exactly.
+(:mod:`dualarm.control.reaching`), the paper's future-work "new reaching law": a control
+continuous in s (no sign discontinuity) that still rejects a Lipschitz disturbance exactly.
 """
 
 from __future__ import annotations
