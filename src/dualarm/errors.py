@@ -8,8 +8,10 @@ that go wrong while running), so callers may catch either.
 from __future__ import annotations
 
 __all__ = [
+    "ArmsNotFound",
     "ConfigError",
     "DualArmError",
+    "ExportError",
     "HookError",
     "InfeasibleTrajectory",
     "LimitsError",
@@ -27,12 +29,20 @@ class ModelError(DualArmError, ValueError):
     """A robot description cannot be loaded or does not fit what was asked of it."""
 
 
+class ArmsNotFound(ModelError):
+    """No two arms can be found in a robot description (the message names what was seen)."""
+
+
 class LimitsError(DualArmError, ValueError):
     """Joint limits are malformed (inverted, non-positive, NaN or of the wrong length)."""
 
 
 class InfeasibleTrajectory(DualArmError, ValueError):
     """A requested motion cannot be met within the joint limits."""
+
+
+class ExportError(InfeasibleTrajectory):
+    """A goal to export breaks the target controller's rules or the joint limits."""
 
 
 class UnreachablePose(DualArmError, ValueError):

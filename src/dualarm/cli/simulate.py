@@ -7,11 +7,13 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 
 from dualarm._io import atomic_write_bytes
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
+from dualarm.sim.bag import BagHook
 from dualarm.sim.loop import ProgressHook
 from dualarm.tasks import load_scenario, parse_override
 
@@ -33,19 +35,27 @@ def simulate(
     out: Annotated[
         str | None, typer.Option(help="Write timeseries, metrics and scenario here.")
     ] = None,
+    bag: Annotated[
+        str | None,
+        typer.Option(help="Also write the run as a ROS 2 bag (.mcap), in simulated time."),
+    ] = None,
 ) -> None:
     """Simulate one scenario with one controller; print the metrics and write the results."""
     terminal = console()
     try:
         overrides = dict(parse_override(text) for text in (set_ or []))
         scn = load_scenario(scenario, overrides=overrides)
+        bag_hook = BagHook(bag) if bag else None
         with fraction_bar(terminal, f"{scn.name} / {controller}") as update:
-            res = run_simulation(scn, controller, seed=seed, hooks=[ProgressHook(update)])
+            hooks = [ProgressHook(update), *([bag_hook] if bag_hook else [])]
+            res = run_simulation(scn, controller, seed=seed, hooks=hooks)
     except DualArmError as exc:
         fail(str(exc))
         return
     rows = [[key, num(float(value))] for key, value in res.metrics.items()]
     print_rows(terminal, f"{scn.name}, {controller}, seed {seed}", ("metric", "value"), rows)
+    for warning in res.info.get("task", {}).get("warnings", []):
+        terminal.print(f"[yellow]warning:[/yellow] {escape(warning)}")
     if res.info.get("safety_stop"):
         terminal.print(f"[yellow]safety condition:[/yellow] {res.info['safety_stop']}")
     if out:
@@ -55,3 +65,5 @@ def simulate(
                            (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
         terminal.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}",
                        highlight=False)  # fmt: skip
+    if bag_hook is not None:
+        terminal.print(f"wrote {bag_hook.path}", highlight=False)

@@ -15,6 +15,7 @@ continuous in s (no sign discontinuity) that still rejects a Lipschitz disturban
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,6 +25,7 @@ from dualarm.control.base import (
     Controller,
     ControllerParams,
     DynamicsModel,
+    SearchRange,
     per_joint,
     torque_function,
 )
@@ -165,7 +167,17 @@ class SlidingModeParams(ControllerParams):
         > 0); None: ``k / boundary_layer^(1/2)``. Used by "super_twisting" only.
     st_k2: super-twisting integral gain k2 [rad/s^3] (scalar or per joint, > 0); None:
         ``k^2 / boundary_layer``. Used by "super_twisting" only.
+
+    Search space (``dualarm tune``): ``lam``, ``k`` and ``boundary_layer``. ``k`` reaches
+    300 rad/s^2, above the uncertainty bound of the SDA10's wrists holding the box (about
+    100 rad/s^2), so the tuner can meet the reaching condition K > |uncertainty|.
     """
+
+    SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {
+        "lam": SearchRange(5.0, 60.0, log=True),
+        "k": SearchRange(1.0, 300.0, log=True),
+        "boundary_layer": SearchRange(0.01, 1.0, log=True),
+    }
 
     lam: float | ArrayLike = 20.0
     k: float | ArrayLike = 4.0
