@@ -11,6 +11,7 @@ from dualarm.errors import (
     InfeasibleTrajectory,
     LimitsError,
     ModelError,
+    OutputError,
     SimulationDiverged,
     UnreachablePose,
 )
@@ -41,6 +42,7 @@ __all__ = [
     "JointLimits",
     "LimitsError",
     "ModelError",
+    "OutputError",
     "PathTrajectory",
     "RobotModel",
     "Scenario",

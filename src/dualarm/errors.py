@@ -14,6 +14,7 @@ __all__ = [
     "InfeasibleTrajectory",
     "LimitsError",
     "ModelError",
+    "OutputError",
     "SimulationDiverged",
     "UnreachablePose",
 ]
@@ -49,3 +50,12 @@ class SimulationDiverged(DualArmError, RuntimeError):
 
 class HookError(DualArmError, RuntimeError):
     """A loop hook raised: the run stopped there (the hook's error is the cause)."""
+
+
+class OutputError(DualArmError, OSError):
+    """An output file or folder cannot be written; the message names the path and why.
+
+    Raised for a folder that cannot exist (under ``/proc``, below a regular file), a read-only
+    filesystem, missing permission or a full disk. The write that failed leaves nothing
+    partial behind.
+    """

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, NoReturn
 
 import pandas as pd
 import typer
@@ -14,13 +15,20 @@ from rich.markup import escape
 from rich.measure import Measurement
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
+from typer.core import TyperGroup
 
 from dualarm._format import num
+from dualarm.errors import DualArmError
 
 __all__ = [
+    "EXIT_INTERRUPTED",
+    "EXIT_UNEXPECTED",
+    "EXIT_USER_ERROR",
     "WIDTH",
+    "GuardedGroup",
     "console",
     "fail",
+    "fail_on",
     "fraction_bar",
     "num",
     "print_frame",
@@ -37,10 +45,72 @@ def console() -> Console:
     return Console()
 
 
-def fail(message: str) -> None:
+EXIT_USER_ERROR = 2
+"""Exit code of a library error (bad input, an output that cannot be written)."""
+
+EXIT_UNEXPECTED = 1
+"""Exit code of an unexpected exception (a bug or an environment problem)."""
+
+EXIT_INTERRUPTED = 130
+"""Exit code after Ctrl-C (128 + SIGINT, as shells report it)."""
+
+DEBUG_HINT = "run again as `dualarm --debug ...` to see the traceback"
+
+
+def paragraph(message: str) -> str:
+    """A message as one paragraph: no blank lines, no trailing space."""
+    return "\n".join(line.rstrip() for line in message.strip().splitlines() if line.strip())
+
+
+def fail(message: str) -> NoReturn:
     """Print an error and exit with code 2."""
-    console().print(f"[red]error:[/red] {escape(message)}")
-    raise typer.Exit(code=2)
+    console().print(f"[red]error:[/red] {escape(paragraph(message))}", highlight=False)
+    raise typer.Exit(code=EXIT_USER_ERROR)
+
+
+def fail_on(exc: BaseException) -> NoReturn:
+    """Turn an exception that ended a command into a short message and an exit code.
+
+    A library error (:class:`~dualarm.errors.DualArmError`, output errors included) and an
+    ``OSError`` naming a file: its message, exit code 2. Ctrl-C: "interrupted", exit 130.
+    Anything else is unexpected: its type and first line with the ``--debug`` hint, exit 1.
+    """
+    out = console()
+    if isinstance(exc, DualArmError):
+        fail(str(exc))
+    if isinstance(exc, OSError) and exc.filename is not None:
+        fail(f"{exc.strerror or exc}: {exc.filename}")
+    if isinstance(exc, KeyboardInterrupt):
+        out.print("[yellow]interrupted[/yellow]")
+        raise typer.Exit(code=EXIT_INTERRUPTED)
+    first = (str(exc).strip().splitlines() or [""])[0]
+    text = f"{type(exc).__name__}: {first}" if first else type(exc).__name__
+    out.print(f"[red]unexpected error:[/red] {escape(text)}", highlight=False)
+    out.print(DEBUG_HINT, highlight=False, markup=False)
+    raise typer.Exit(code=EXIT_UNEXPECTED)
+
+
+class GuardedGroup(TyperGroup):
+    """The root command group: every command's exceptions end as :func:`fail_on` says.
+
+    Commands and sub-groups registered on the app (now or later) run inside
+    :meth:`invoke`, so none of them needs its own handler. With the root option ``--debug``
+    the exception propagates and Python prints its traceback.
+    """
+
+    def invoke(self, ctx: Any) -> Any:  # a typer (vendored click) Context
+        """Run the command; turn what it raises into a message and an exit code."""
+        try:
+            return super().invoke(ctx)
+        except (typer.Exit, typer.Abort, typer.TyperException):
+            raise  # exits, usage errors: typer's own handling
+        except BaseException as exc:
+            if ctx.params.get("debug") or isinstance(exc, (SystemExit, GeneratorExit)):
+                raise
+            if not isinstance(exc, Exception | KeyboardInterrupt):
+                raise
+            sys.stdout.flush()
+            fail_on(exc)
 
 
 def _table(title: str, headers: Sequence[str], rows: Sequence[Sequence[str]],

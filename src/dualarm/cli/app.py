@@ -1,9 +1,17 @@
-"""The ``dualarm`` Typer app: every command registered from its own module."""
+"""The ``dualarm`` Typer app: every command registered from its own module.
+
+The root group (:class:`~dualarm.cli._output.GuardedGroup`) runs every command, so each one
+gets the same error handling: a library error is a one-paragraph message and exit code 2,
+an unexpected exception a short message with the ``--debug`` hint and exit code 1.
+"""
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import typer
 
+from dualarm.cli._output import GuardedGroup
 from dualarm.cli.bench import bench
 from dualarm.cli.models import models
 from dualarm.cli.plan import plan
@@ -16,15 +24,21 @@ __all__ = ["app", "main"]
 
 app = typer.Typer(
     name="dualarm",
+    cls=GuardedGroup,
     help="Cooperative control of dual-arm robots under joint angle, velocity and "
     "acceleration limits.",
     no_args_is_help=True,
     add_completion=False,
+    pretty_exceptions_show_locals=False,
 )
 
 
 @app.callback()
-def _root() -> None:
+def _root(
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Show the full traceback of any error.")
+    ] = False,
+) -> None:
     """Cooperative control of dual-arm robots: plan, control, simulate, measure, report."""
 
 

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 
+from dualarm._io import output_dir
 from dualarm.bench import suite
 from dualarm.bench.report import results_tables, title, write_results
 from dualarm.cli._output import console, fail, print_frame
@@ -25,10 +27,16 @@ def bench_main(
 
     Args:
         quick: the quick suite (see :func:`dualarm.bench.run_benchmarks`).
-        json_path: where to write the results as JSON (None: do not write).
+        json_path: where to write the results as JSON (None: do not write); its folder is
+            checked before the suite runs.
         terminal: the console to print to (default: stdout).
+
+    Raises:
+        OutputError: the folder of ``json_path`` cannot be written.
     """
     out = terminal or console()
+    if json_path is not None:
+        output_dir(Path(json_path).expanduser().parent, "folder of --json")  # before the runs
     with out.status("benchmarking") as status:
         results = suite.run_benchmarks(
             quick, progress=lambda name: status.update(f"benchmark: {name}")

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from dualarm._io import output_dir
 from dualarm.cli._output import console, fail, fraction_bar
 from dualarm.errors import DualArmError
 from dualarm.report.video import render_video
@@ -26,6 +28,7 @@ def render(
     """Render a run off-screen with MuJoCo (MUJOCO_GL=egl) to an H.264 video."""
     terminal = console()
     try:
+        output_dir(Path(out).expanduser().parent, "folder of --out")
         with fraction_bar(terminal, f"render {scenario} / {controller}") as update:
             info = render_video(scenario, controller, out, seed=seed, fps=fps, width=width,
                                 height=height, duration_s=duration, progress=update)  # fmt: skip

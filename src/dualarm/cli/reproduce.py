@@ -10,6 +10,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
+from dualarm._io import output_dir
 from dualarm.cli._output import console, fail, num, print_frame, print_rows, stage_bars
 from dualarm.errors import DualArmError
 from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
@@ -105,6 +106,7 @@ def reproduce(
     """
     terminal = console()
     try:
+        output_dir(out, "folder of --out")  # before hours of runs
         with stage_bars(terminal) as progress:
             rep = run_paper_experiments(quick=quick, trials=trials, jobs=jobs, seed=seed,
                                         progress=progress, out_dir=out)  # fmt: skip
@@ -114,7 +116,8 @@ def reproduce(
         return
     print_reproduction(terminal, rep, out)
     for stage, ran in rep.trial_runs.items():
-        terminal.print(f"{stage}: {ran.n_run} run, {ran.n_skipped} already finished",
+        terminal.print(f"{stage}: {ran.n_run} run, {ran.n_skipped} already finished, "
+                       f"{ran.n_failed} failed, {ran.n_retried} retried",
                        highlight=False)  # fmt: skip
     terminal.print(f"wrote {paths['report.html']} and {len(paths) - 1} more files "
                    f"in {num(rep.wall_time_s)} s", highlight=False)  # fmt: skip

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from dualarm._io import atomic_write_bytes
+from dualarm._io import atomic_write_bytes, output_dir, staged_dir
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
@@ -39,6 +38,7 @@ def simulate(
     try:
         overrides = dict(parse_override(text) for text in (set_ or []))
         scn = load_scenario(scenario, overrides=overrides)
+        folder = output_dir(out, "folder of --out") if out else None  # before the long run
         with fraction_bar(terminal, f"{scn.name} / {controller}") as update:
             res = run_simulation(scn, controller, seed=seed, hooks=[ProgressHook(update)])
     except DualArmError as exc:
@@ -48,10 +48,11 @@ def simulate(
     print_rows(terminal, f"{scn.name}, {controller}, seed {seed}", ("metric", "value"), rows)
     if res.info.get("safety_stop"):
         terminal.print(f"[yellow]safety condition:[/yellow] {res.info['safety_stop']}")
-    if out:
-        folder = Path(out)
-        files = res.write(folder)
-        atomic_write_bytes(folder / "scenario.json",
-                           (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
-        terminal.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}",
+    if folder is not None:
+        with staged_dir(folder) as stage:  # all the files, or none
+            files = res.write(stage)
+            atomic_write_bytes(stage / "scenario.json",
+                               (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
+        written = [folder / p.name for p in (files.timeseries, files.metrics)]
+        terminal.print(f"wrote {written[0]}, {written[1]}, {folder / 'scenario.json'}",
                        highlight=False)  # fmt: skip

@@ -58,10 +58,11 @@ def _print_summary(out: Console, sweep: Sweep, summary: SweepSummary) -> None:
             kind = rec.error_type if rec is not None else "?"
             out.print(f"  {trial_id}: {kind}: {message}", highlight=False, markup=False)
     plots = f" and {len(summary.plots)} plots in {summary.plots[0].parent}" if summary.plots else ""
+    lost = f" ({summary.n_lost} by a worker's death)" if summary.n_lost else ""
     out.print(
         f"{summary.n_run} run, {summary.n_skipped} already finished, {summary.n_ok} ok, "
-        f"{summary.n_error} failed in {summary.wall_time_s:.1f} s; wrote {summary.summary_csv}"
-        + plots,
+        f"{summary.n_error} failed{lost}, {summary.n_retried} retried in "
+        f"{summary.wall_time_s:.1f} s; wrote {summary.summary_csv}" + plots,
         highlight=False,
         markup=False,
     )

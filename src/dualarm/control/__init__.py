@@ -6,7 +6,7 @@ from dualarm.control.composite import Composite, CompositeParams
 from dualarm.control.computed_torque import ComputedTorque, ComputedTorqueParams
 from dualarm.control.governor import AccelerationGovernor, GovernedAcceleration
 from dualarm.control.pid import PID, PIDParams
-from dualarm.control.registry import CONTROLLERS, make_controller
+from dualarm.control.registry import CONTROLLERS, make_controller, register_controller
 from dualarm.control.sliding_mode import SlidingMode, SlidingModeParams, SlidingSurface
 from dualarm.control.slotine_li import SlotineLi, SlotineLiParams
 
@@ -31,5 +31,6 @@ __all__ = [
     "SlotineLiParams",
     "make_controller",
     "per_joint",
+    "register_controller",
     "saturate",
 ]

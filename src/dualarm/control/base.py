@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import types
+import typing
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import Any, ClassVar
@@ -27,6 +30,7 @@ __all__ = [
     "Controller",
     "ControllerParams",
     "DynamicsModel",
+    "check_param_type",
     "per_joint",
     "saturate",
     "torque_function",
@@ -133,6 +137,72 @@ def torque_function(model: DynamicsModel) -> TorqueFunction:
     return from_matrices
 
 
+def _is_real(value: Any) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+
+
+def _expected(members: tuple[Any, ...], array: bool, text: bool) -> str:
+    """What a parameter of these union members accepts, in words."""
+    words = []
+    if bool in members:
+        words.append("true or false")
+    if int in members and float not in members and not array:
+        words.append("a whole number")
+    elif float in members or array:
+        words.append("a finite number")
+    if array:
+        words.append("a list of numbers (one per joint)")
+    if text:
+        words.append("a string")
+    if type(None) in members:
+        words.append("None (automatic)")
+    return ", ".join(words[:-1]) + " or " + words[-1] if len(words) > 1 else words[0]
+
+
+def check_param_type(name: str, value: Any, hint: Any, default: Any = None) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is of a kind the type ``hint`` allows.
+
+    Numbers must be real and not booleans (an ``int`` field takes whole numbers only), flags
+    must be booleans, text must be a string; an ``ArrayLike`` gain takes a number or a list
+    of numbers (text only where its default is text, e.g. ``rho = "auto"``). Ranges and
+    lengths are checked where the controller is built.
+
+    Args:
+        name: the parameter as messages name it ("pid parameter 'kp'").
+        value: the given value.
+        hint: the field's resolved type.
+        default: the field's default.
+    """
+    union = typing.get_origin(hint) in (typing.Union, types.UnionType)
+    members = typing.get_args(hint) if union else (hint,)
+    array = any(getattr(m, "__module__", "").startswith("numpy") for m in members)
+    text = isinstance(default, str) or (str in members and not array)
+    expected = _expected(members, array, text)
+    if value is None:
+        ok = type(None) in members
+    elif isinstance(value, (bool, np.bool_)):
+        ok = bool in members
+    elif isinstance(value, str):
+        ok = text
+    elif _is_real(value):
+        whole = int in members and float not in members and not array
+        ok = (float in members or int in members or array) and (
+            not whole or float(value).is_integer()
+        )
+        ok = ok and (math.isfinite(float(value)) or float in members or array)
+    elif array and isinstance(value, (list, tuple, np.ndarray)):
+        try:
+            arr = np.asarray(value)
+        except ValueError:  # ragged
+            ok = False
+        else:
+            ok = arr.ndim == 1 and arr.size > 0 and arr.dtype.kind in "iuf"
+    else:
+        ok = False
+    if not ok:
+        raise ConfigError(f"{name} must be {expected}, got {value!r}")
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerParams:
     """Base of every controller's parameter dataclass (fields are the valid keywords)."""
@@ -144,7 +214,11 @@ class ControllerParams:
 
     @classmethod
     def from_kwargs(cls, controller: str, **kwargs: Any) -> ControllerParams:
-        """Build from keywords, rejecting unknown ones with the list of valid names."""
+        """Build from keywords, rejecting unknown ones with the list of valid names.
+
+        Each value is checked against its field's type first (:func:`check_param_type`), so
+        a gain given as text or a table is a :class:`ConfigError` naming the parameter.
+        """
         valid = cls.field_names()
         unknown = sorted(set(kwargs) - set(valid))
         if unknown:
@@ -152,6 +226,10 @@ class ControllerParams:
                 f"unknown parameter(s) {', '.join(map(repr, unknown))} for controller "
                 f"{controller!r}; valid: {', '.join(valid)}"
             )
+        hints = typing.get_type_hints(cls)
+        defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+        for key, value in kwargs.items():
+            check_param_type(f"{controller} parameter {key!r}", value, hints[key], defaults[key])
         return cls(**kwargs)
 
     def to_dict(self) -> dict[str, Any]:

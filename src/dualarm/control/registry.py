@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from dualarm.control.base import Controller, DynamicsModel
+from dualarm.control.base import Controller, ControllerParams, DynamicsModel
 from dualarm.control.composite import Composite
 from dualarm.control.computed_torque import ComputedTorque
 from dualarm.control.pid import PID
@@ -17,12 +17,52 @@ from dualarm.errors import ConfigError
 from dualarm.fuzzy import FuzzyDynamics
 from dualarm.robot.model import RobotModel
 
-__all__ = ["CONTROLLERS", "fit_fuzzy_model", "make_controller", "resolve_model"]
+__all__ = [
+    "CONTROLLERS",
+    "fit_fuzzy_model",
+    "make_controller",
+    "register_controller",
+    "resolve_model",
+]
 
 CONTROLLERS: dict[str, type[Controller]] = {
     cls.name: cls for cls in (PID, ComputedTorque, SlidingMode, Composite, SlotineLi)
 }
 MODEL_CHOICES = ("nominal", "fuzzy")
+
+
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Add a controller class of one's own to :data:`CONTROLLERS` (also as a decorator).
+
+    Then ``make_controller(cls.name, ...)``, scenarios' ``[controllers.NAME]`` tables and
+    sweeps know it. A sweep's worker processes know it when the sweep lists the module that
+    registers it in ``plugins``. Registering the same class again (a module imported twice)
+    does nothing.
+
+    Raises:
+        ConfigError: not a :class:`Controller` subclass, no valid ``name`` or ``Params``, or
+            the name is already taken by another class.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ConfigError(f"register_controller needs a Controller subclass, got {cls!r}")
+    name = cls.name
+    if not (isinstance(name, str) and name.isidentifier()):
+        raise ConfigError(
+            f"controller {cls.__qualname__}: name must be an identifier, got {name!r}"
+        )
+    if not (isinstance(cls.Params, type) and issubclass(cls.Params, ControllerParams)):
+        raise ConfigError(f"controller {name!r}: Params must be a ControllerParams subclass")
+    taken = CONTROLLERS.get(name)
+    if taken is not None and (taken.__module__, taken.__qualname__) != (
+        cls.__module__,
+        cls.__qualname__,
+    ):
+        raise ConfigError(
+            f"controller name {name!r} is taken by {taken.__module__}.{taken.__qualname__}; "
+            f"taken names: {', '.join(CONTROLLERS)}"
+        )
+    CONTROLLERS[name] = cls
+    return cls
 
 
 def make_controller(

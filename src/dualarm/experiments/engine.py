@@ -7,21 +7,33 @@ extended one finds its finished trials again. :func:`run_trials` runs the unfini
 a :class:`~dualarm.experiments.store.TrialStore` on a pool of spawned local processes or on a
 Dask cluster (:class:`Backend`); each worker writes its own trial into the store, atomically,
 so a run killed at any instant loses at most the trials it was running.
+
+Faults: a local worker process that dies (a segfault, ``os._exit``, the out-of-memory killer)
+is recorded as the failure of the one trial it was running, with its exit code or signal,
+and is replaced by a fresh process; the other trials go on. Each local worker is sent one
+trial at a time over its own pipe, so the parent always knows which trial a dead worker was
+running: no other trial is blamed or rerun. A Dask worker lost mid-trial gets the trial
+retried once (on another or a restarted worker); lost again, the trial is recorded as failed.
+:class:`TrialRun` counts the trials run, failed and retried.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib
 import json
 import multiprocessing
 import os
+import pickle
 import re
+import signal
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +49,10 @@ __all__ = [
     "Trial",
     "TrialOptions",
     "TrialRun",
+    "WORKER_LOST",
     "canonical",
+    "describe_exit",
+    "load_plugins",
     "open_store",
     "run_trial",
     "run_trials",
@@ -48,6 +63,58 @@ BACKENDS = ("local", "dask")
 """Where :func:`run_trials` runs trials: a local process pool, or a Dask cluster."""
 
 _ID_DIGITS = 12
+
+WORKER_LOST = "WorkerLost"
+"""``error_type`` of a trial whose worker process died (or, on Dask, was lost twice) running it."""
+
+_PLUGIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
+
+
+def load_plugins(names: Sequence[str], label: str = "plugins") -> tuple[str, ...]:
+    """Import the plugin modules ``names`` (importable dotted module names), in order.
+
+    A plugin is a module that adds to dualarm when imported, e.g. a controller with
+    :func:`dualarm.control.register_controller`. Sweeps import their plugins before they are
+    validated and in every worker before it runs a trial.
+
+    Returns:
+        The names, as a tuple.
+
+    Raises:
+        ConfigError: a name is not a dotted module name, or the module cannot be imported
+            (the message names it and gives the import error).
+    """
+    if isinstance(names, (str, bytes)) or not isinstance(names, Sequence):
+        raise ConfigError(f"{label} must be a list of module names, got {names!r}")
+    for name in names:
+        if not isinstance(name, str) or not _PLUGIN_NAME.fullmatch(name):
+            raise ConfigError(
+                f"{label}: {name!r} is not a module name (dotted Python identifiers, e.g. "
+                "'my_lab.controllers', importable from the PYTHONPATH)"
+            )
+        try:
+            importlib.import_module(name)
+        except Exception as exc:  # any error of the plugin's own code: its message
+            raise ConfigError(
+                f"{label}: cannot import {name!r}: {type(exc).__name__}: {exc}"
+            ) from None
+    return tuple(names)
+
+
+def describe_exit(exitcode: int | None) -> str:
+    """How a process ended, from its exit code: "exit code 1", "killed by signal SIGSEGV"."""
+    if exitcode is None:
+        return "ended for an unknown reason"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        note = " (the out-of-memory killer sends it)" if name == "SIGKILL" else ""
+        return f"killed by signal {name}{note}"
+    if exitcode == 0:
+        return "exit code 0 without reporting a result"
+    return f"exit code {exitcode}"
 
 
 def canonical(value: Any) -> str:
@@ -69,6 +136,8 @@ class Trial:
         stop_on_safety: end the run at its first safety-stop condition.
         model: the controller's dynamics, one of :data:`dualarm.run.MODELS` ("nominal":
             Pinocchio, "fuzzy": a fitted FuzzyDynamics), the ``model`` of ``simulate``.
+        plugins: modules the worker imports before running the trial (:func:`load_plugins`),
+            e.g. the one that registers ``controller``.
     """
 
     trial_id: str
@@ -78,6 +147,7 @@ class Trial:
     scenario: str = ""
     stop_on_safety: bool = False
     model: str = "nominal"
+    plugins: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.model not in MODELS:
@@ -96,6 +166,7 @@ class Trial:
         label: str,
         stop_on_safety: bool = False,
         model: str = "nominal",
+        plugins: tuple[str, ...] = (),
     ) -> Trial:
         """The trial of ``controller`` and ``seed`` on ``scenario``, its id derived from them.
 
@@ -107,24 +178,26 @@ class Trial:
             label: the base scenario's label (``Trial.scenario``).
             stop_on_safety: end the run at its first safety-stop condition.
             model: the controller's dynamics ("nominal" or "fuzzy").
+            plugins: modules the worker imports first (:func:`load_plugins`).
         """
-        tid = trial_id(controller, seed, scenario, stop_on_safety, model)
-        return cls(tid, controller, seed, overrides, label, stop_on_safety, model)
+        tid = trial_id(controller, seed, scenario, stop_on_safety, model, plugins)
+        return cls(tid, controller, seed, overrides, label, stop_on_safety, model, plugins)
 
 
-def trial_id(
+def trial_id(  # noqa: PLR0913 - what a run depends on
     controller: str,
     seed: int,
     scenario: Scenario,
     stop_on_safety: bool = False,
     model: str = "nominal",
+    plugins: tuple[str, ...] = (),
 ) -> str:
     """``<controller>-s<seed>-<12 hex digits>``: a SHA-256 of what the run depends on.
 
     The digits hash the controller, the seed and the fully resolved scenario (its name and
-    description left out), ``stop_on_safety`` when it is set and ``model`` when it is not
-    "nominal" (so the ids of nominal-model trials are those they had before trials carried a
-    model).
+    description left out), ``stop_on_safety`` when it is set, ``model`` when it is not
+    "nominal" and ``plugins`` when there are any (so the ids of trials without them are those
+    they had before trials carried them).
     """
     content = scenario.to_dict()
     content.pop("name", None)
@@ -134,6 +207,8 @@ def trial_id(
         data["stop_on_safety"] = True
     if model != "nominal":
         data["model"] = model
+    if plugins:
+        data["plugins"] = list(plugins)
     digest = hashlib.sha256(canonical(data).encode()).hexdigest()[:_ID_DIGITS]
     return f"{controller}-s{seed}-{digest}"
 
@@ -215,12 +290,20 @@ class TrialRun:
     Attributes:
         n_trials: trials asked for.
         n_skipped: trials already finished before this run (not run again).
-        n_run: trials run by this call.
+        n_run: trials run by this call (each counted once, retried or not).
+        n_failed: trials run by this call that ended with status "error" (worker deaths
+            included).
+        n_lost: of those, the trials whose worker died running them (``error_type``
+            :data:`WORKER_LOST`).
+        n_retried: trials run a second time because their Dask worker was lost.
     """
 
     n_trials: int
     n_skipped: int
     n_run: int
+    n_failed: int = 0
+    n_lost: int = 0
+    n_retried: int = 0
 
 
 @contextlib.contextmanager
@@ -263,16 +346,10 @@ def run_trial(
     existing = store.record(trial.trial_id)
     if existing is not None and not _needs_run(store, trial, opts):
         return existing
-    common: dict[str, Any] = {
-        "trial_id": trial.trial_id,
-        "controller": trial.controller,
-        "seed": trial.seed,
-        "overrides": trial.overrides,
-        "scenario": trial.scenario,
-        "model": trial.model,
-    }
+    common = _record_fields(trial)
     t0 = time.perf_counter()
     try:
+        load_plugins(trial.plugins)
         scn = Scenario.from_dict(scenario, source=trial.scenario or None,
                                  overrides=trial.overrides)  # fmt: skip
         result = simulate(scn, trial.controller, seed=trial.seed,
@@ -304,6 +381,18 @@ def run_trial(
     return record
 
 
+def _record_fields(trial: Trial) -> dict[str, Any]:
+    """The fields every record of ``trial`` shares, whatever its outcome."""
+    return {
+        "trial_id": trial.trial_id,
+        "controller": trial.controller,
+        "seed": trial.seed,
+        "overrides": trial.overrides,
+        "scenario": trial.scenario,
+        "model": trial.model,
+    }
+
+
 def _needs_run(store: TrialStore, trial: Trial, opts: TrialOptions) -> bool:
     """Whether ``trial`` must run (unfinished, failed with ``retry_failed``, or no time series).
 
@@ -330,6 +419,9 @@ def run_trials(
     Finished trials (status ok or error) are skipped; ``options.retry_failed`` also reruns
     the trials whose status is "error", and a trial finished without its time series (run
     metrics-only by another stage) runs again when ``options.timeseries`` asks for them.
+    A worker that dies running a trial makes that trial's record (status "error",
+    ``error_type`` :data:`WORKER_LOST`, the exit code or signal in ``error``); the other
+    trials go on (see the module docstring).
 
     Args:
         store: the store the workers write into.
@@ -349,48 +441,183 @@ def run_trials(
     missing = sorted({t.scenario for t in trials} - set(scenarios))
     if missing:
         raise ConfigError(f"no base scenario given for {', '.join(map(repr, missing))}")
-    pending = []
-    for trial in trials:
-        if _needs_run(store, trial, opts):
-            pending.append(trial)
+    pending = [trial for trial in trials if _needs_run(store, trial, opts)]
     total = len(trials)
     done = total - len(pending)
     if progress is not None:
         progress(done, total)
+    n_failed = n_lost = n_retried = 0
     if pending:
         data = {label: scn.to_dict() for label, scn in scenarios.items()}
         jobs = [(t, data[t.scenario], str(store.root), opts) for t in pending]
         n = min(backend.n_workers, len(pending))
         run = _run_dask if backend.kind == "dask" else _run_local
-        for _ in run(jobs, n, backend.address):
+        for outcome in run(jobs, n, backend.address):
             done += 1
+            n_failed += outcome.record.status == "error"
+            n_lost += outcome.record.error_type == WORKER_LOST
+            n_retried += outcome.retried
             if progress is not None:
                 progress(done, total)
-    return TrialRun(n_trials=total, n_skipped=total - len(pending), n_run=len(pending))
+    return TrialRun(n_trials=total, n_skipped=total - len(pending), n_run=len(pending),
+                    n_failed=n_failed, n_lost=n_lost, n_retried=n_retried)  # fmt: skip
 
 
 _Job = tuple[Trial, Mapping[str, Any], str, TrialOptions]
 
 
-def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iterator[Any]:
-    """Yield each finished trial's record, from a pool of ``n_workers`` spawned processes."""
+@dataclass(frozen=True)
+class _Outcome:
+    """A finished trial's record, and whether it was run a second time to get it."""
+
+    record: TrialRecord
+    retried: bool = False
+
+
+def _record_lost(job: _Job, cause: str, wall_time_s: float, pid: int | None) -> TrialRecord:
+    """Record the trial of ``job`` as failed: its worker died (``cause``) running it.
+
+    A worker that finished the trial and died afterwards left its record: that one stands.
+    """
+    trial, _, out_dir, opts = job
+    store = TrialStore(Path(out_dir))
+    existing = store.record(trial.trial_id)
+    if existing is not None and pid is not None and existing.pid == pid:
+        return existing
+    if pid is not None:
+        store.discard_partial(trial.trial_id, pid)
+    record = TrialRecord(
+        **_record_fields(trial),
+        status="error",
+        wall_time_s=wall_time_s,
+        error_type=WORKER_LOST,
+        error=f"worker died: {cause}, while running this trial",
+        pid=pid,
+    )
+    if not store.commit(record, None, replace_error=opts.retry_failed):
+        other = store.record(trial.trial_id)
+        return other if other is not None else record
+    return record
+
+
+def _worker_loop(conn: Connection) -> None:
+    """A local pool worker: run each job the parent sends, reply with its record.
+
+    Replies ``("ok", record)``, or ``("raised", exception)`` for an exception that is not a
+    trial's outcome (``TrialOptions.errors``). Ends on ``None`` or when the parent is gone.
+    """
+    while True:
+        try:
+            job = conn.recv()
+        except (EOFError, OSError):
+            return
+        if job is None:
+            return
+        try:
+            reply: tuple[str, Any] = ("ok", run_trial(*job))
+        except Exception as exc:
+            reply = ("raised", _portable(exc))
+        conn.send(reply)
+
+
+def _portable(exc: BaseException) -> BaseException:
+    """``exc`` if it survives pickling, else a RuntimeError with its type, text and traceback."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+    except Exception:
+        text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        return RuntimeError(f"{type(exc).__name__}: {exc}\n{text}")
+    return exc
+
+
+class _Worker:
+    """One spawned worker process and its pipe; it runs one job at a time."""
+
+    def __init__(self, context: Any) -> None:
+        parent, child = context.Pipe()
+        self.process = context.Process(target=_worker_loop, args=(child,), daemon=True)
+        self.process.start()
+        child.close()
+        self.conn: Connection = parent
+        self.job: _Job | None = None
+        self.started = 0.0
+
+    def give(self, job: _Job) -> None:
+        self.job, self.started = job, time.perf_counter()
+        self.conn.send(job)
+
+    def reply(self) -> tuple[str, Any] | None:
+        """The job's reply, or None when the worker died without one."""
+        try:
+            if self.conn.poll():
+                reply: tuple[str, Any] = self.conn.recv()
+                return reply
+        except (EOFError, OSError):
+            pass
+        return None
+
+    def stop(self) -> None:
+        with contextlib.suppress(OSError):
+            self.conn.send(None)
+        self.process.join(timeout=5.0)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join()
+        self.conn.close()
+
+
+def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iterator[_Outcome]:
+    """Yield each finished trial, from ``n_workers`` spawned processes, one job each at a time.
+
+    A worker that dies is joined, its trial recorded with its exit code or signal
+    (:func:`_record_lost`), and a fresh worker takes its place.
+    """
     # spawn: no fork of a process that may hold threads (pyarrow, Dask) or locks
     context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(max_workers=n_workers, mp_context=context)
+    queue = deque(jobs)
+    workers = [_Worker(context) for _ in range(n_workers)]
     try:
-        futures = [pool.submit(run_trial, *job) for job in jobs]
-        for future in as_completed(futures):
-            yield future.result()
-    except BaseException:
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+        for worker in workers:
+            worker.give(queue.popleft())
+        while any(w.job is not None for w in workers):
+            busy = [w for w in workers if w.job is not None]
+            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            for k, worker in enumerate(workers):
+                if worker.job is None or not {worker.conn, worker.process.sentinel} & ready:
+                    continue
+                job, reply = worker.job, worker.reply()
+                if reply is None and worker.process.is_alive():
+                    continue  # woken by a partial message: wait for the rest
+                if reply is None:
+                    worker.process.join()
+                    cause = describe_exit(worker.process.exitcode)
+                    elapsed = time.perf_counter() - worker.started
+                    record = _record_lost(job, cause, elapsed, worker.process.pid)
+                    worker.conn.close()
+                    workers[k] = worker = _Worker(context)  # the pool restarted
+                elif reply[0] == "raised":
+                    raise reply[1]
+                else:
+                    record = reply[1]
+                worker.job = None
+                if queue:
+                    worker.give(queue.popleft())
+                yield _Outcome(record)
+    finally:
+        for worker in workers:
+            worker.stop()
 
 
-def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iterator[Any]:
-    """Yield each finished trial's record, from a Dask cluster (given, or a LocalCluster)."""
+def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iterator[_Outcome]:
+    """Yield each finished trial, from a Dask cluster (given, or a LocalCluster).
+
+    A trial whose worker is lost (``KilledWorker``) is submitted once more; lost again, it
+    is recorded as failed. The LocalCluster started here reports a loss at once
+    (``allowed_failures=0``), so that one retry is the only one; a given scheduler first
+    retries as its own ``distributed.scheduler.allowed-failures`` says.
+    """
     try:
-        from dask.distributed import Client, LocalCluster  # noqa: PLC0415 - the cluster extra
+        from dask.distributed import Client, KilledWorker, LocalCluster  # noqa: PLC0415
         from dask.distributed import as_completed as dask_completed  # noqa: PLC0415
     except ImportError:
         raise ConfigError(
@@ -400,7 +627,8 @@ def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iter
     try:
         if address is None:
             cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)  # fmt: skip
+                                   dashboard_address=None,
+                                   scheduler_kwargs={"allowed_failures": 0})  # fmt: skip
             client = Client(cluster)
         else:
             try:
@@ -411,14 +639,31 @@ def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iter
                 ) from None
         with client:
             token = os.urandom(4).hex()
-            futures = [
-                client.submit(
-                    run_trial, *job, pure=False, key=f"dualarm-trial-{job[0].trial_id}-{token}"
-                )  # fmt: skip
-                for job in jobs
-            ]
-            for future in dask_completed(futures):
-                yield future.result()
+
+            def submit(job: _Job, attempt: int) -> Any:
+                key = f"dualarm-trial-{job[0].trial_id}-{token}-{attempt}"
+                return client.submit(run_trial, *job, pure=False, key=key)
+
+            futures = [submit(job, 0) for job in jobs]
+            job_of = {future.key: job for future, job in zip(futures, jobs)}
+            attempts: dict[str, int] = {}
+            t0 = time.perf_counter()
+            pending = dask_completed(futures)
+            for future in pending:
+                job = job_of.pop(future.key)
+                tid = job[0].trial_id
+                try:
+                    record = future.result()
+                except KilledWorker as exc:
+                    if attempts.get(tid, 0) == 0:
+                        attempts[tid] = 1
+                        again = submit(job, 1)
+                        job_of[again.key] = job
+                        pending.add(again)
+                        continue
+                    cause = f"Dask worker lost twice (the trial was retried once): {exc}"
+                    record = _record_lost(job, cause, time.perf_counter() - t0, None)
+                yield _Outcome(record, retried=attempts.get(tid, 0) > 0)
     finally:
         if cluster is not None:
             cluster.close()

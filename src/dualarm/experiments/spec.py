@@ -6,6 +6,7 @@ A sweep file (TOML)::
     scenario = "paper-vibration"      # a shipped name, or a path relative to this file
     controllers = ["composite", "pid"]
     seeds = [0, 1]                    # or seeds = 2, meaning [0, 1]
+    plugins = ["my_lab.controllers"]  # optional: modules to import first (own controllers)
     [base]                            # overrides applied to every trial (optional)
     "task.dwell_s" = 0.2
     [grid]                            # the cartesian product of these dotted keys
@@ -16,6 +17,11 @@ Keys of ``[base]`` and ``[grid]`` are scenario fields as dotted keys (quoted, or
 tables). Every trial's scenario is built and validated when the sweep is made, so a bad key
 or value fails before anything runs; what only fails at run time (an unreachable waypoint, a
 diverging simulation) is recorded as that trial's error and the sweep goes on.
+
+``plugins`` are importable module names (on the ``PYTHONPATH``), imported before the sweep
+is validated and by every worker before it runs a trial: a plugin adds, for example, a
+controller of one's own (:func:`dualarm.control.register_controller`) that ``controllers``
+then names.
 
 Each trial has a content-derived id, ``<controller>-s<seed>-<12 hex digits>``
 (:func:`dualarm.experiments.engine.trial_id`): the digits are a SHA-256 of the controller, the
@@ -37,7 +43,7 @@ from typing import Any
 
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
-from dualarm.experiments.engine import Trial, canonical
+from dualarm.experiments.engine import Trial, canonical, load_plugins
 from dualarm.tasks.scenario import Scenario, list_scenarios, load_scenario
 from dualarm.tasks.scenario.tables import names_a_file
 
@@ -48,7 +54,9 @@ else:  # Python 3.10
 
 __all__ = ["SWEEP_FIELDS", "Sweep"]
 
-SWEEP_FIELDS = ("name", "description", "scenario", "controllers", "seeds", "base", "grid")
+SWEEP_FIELDS = (
+    "name", "description", "scenario", "controllers", "seeds", "base", "grid", "plugins",
+)  # fmt: skip
 
 
 def _plain(value: Any) -> Any:
@@ -90,6 +98,8 @@ class Sweep:
         grid: dotted key -> the values it takes (non-empty, unique); the trials are the
             cartesian product, in key order.
         description: free text.
+        plugins: modules imported (in this process and in every worker) before anything
+            else, e.g. to register a controller of one's own.
         source: the sweep file this came from (used in messages), or None.
 
     Raises:
@@ -103,6 +113,7 @@ class Sweep:
     base: dict[str, Any] = field(default_factory=dict)
     grid: dict[str, tuple[Any, ...]] = field(default_factory=dict)
     description: str = ""
+    plugins: tuple[str, ...] = ()
     source: str | None = field(default=None, compare=False)
     _scenario: Scenario = field(init=False, repr=False, compare=False)
     _trials: tuple[Trial, ...] = field(init=False, repr=False, compare=False)
@@ -113,6 +124,7 @@ class Sweep:
             raise ConfigError(f"{label}: name must be a non-empty string, got {self.name!r}")
         if not isinstance(self.description, str):
             raise ConfigError(f"{label}: description must be a string, got {self.description!r}")
+        object.__setattr__(self, "plugins", load_plugins(self.plugins, f"{label}: plugins"))
         object.__setattr__(self, "scenario", self._check_scenario(label, self.scenario))
         object.__setattr__(self, "controllers", self._check_controllers(label, self.controllers))
         object.__setattr__(self, "seeds", self._check_seeds(label, self.seeds))
@@ -154,7 +166,8 @@ class Sweep:
 
         Args:
             data: the table: ``name`` (default: the file's stem), ``description``,
-                ``scenario``, ``controllers``, ``seeds`` (default ``[0]``), ``base``, ``grid``.
+                ``scenario``, ``controllers``, ``seeds`` (default ``[0]``), ``base``, ``grid``,
+                ``plugins``.
             source: the file it came from: a relative ``scenario`` path is resolved against
                 its folder (else against the working directory), and messages name it.
 
@@ -195,6 +208,7 @@ class Sweep:
             seeds=data.get("seeds", (0,)),
             base=data.get("base", {}),
             grid=data.get("grid", {}),
+            plugins=data.get("plugins", ()),
             source=None if source is None else str(source),
         )
 
@@ -232,7 +246,7 @@ class Sweep:
                 f"(valid: {valid}), got {short_repr(value)}"
             )
         for name in value:
-            if name not in CONTROLLERS:
+            if not isinstance(name, str) or name not in CONTROLLERS:
                 raise ConfigError(
                     f"{label}: controllers: unknown controller {name!r}; valid: {valid}"
                 )
@@ -337,7 +351,7 @@ class Sweep:
             for controller in self.controllers:
                 for seed in self.seeds:
                     trial = Trial.for_scenario(controller, seed, resolved, _plain(overrides),
-                                               self.scenario)  # fmt: skip
+                                               self.scenario, plugins=self.plugins)  # fmt: skip
                     if trial.trial_id in owner:
                         raise ConfigError(
                             f"{label}: grid points ({owner[trial.trial_id]}) and ({text}) give "
@@ -372,6 +386,7 @@ class Sweep:
             "seeds": list(self.seeds),
             "base": _plain(self.base),
             "grid": _plain(self.grid),
+            **({"plugins": list(self.plugins)} if self.plugins else {}),
             "trial_ids": [t.trial_id for t in self._trials],
         }
 

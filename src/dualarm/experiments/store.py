@@ -43,7 +43,8 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import pandas as pd
 
-from dualarm.errors import ConfigError
+from dualarm._io import output_dir, output_error
+from dualarm.errors import ConfigError, OutputError
 from dualarm.sim.result import TIMESERIES_FILE
 
 if TYPE_CHECKING:
@@ -91,7 +92,7 @@ class TrialRecord:
         traceback: the formatted traceback, for status "error".
         finished_at: UTC time the record was written, ISO 8601.
         host: the machine that ran the trial.
-        pid: the process that ran the trial.
+        pid: the process that ran the trial (None: not known, e.g. a lost Dask worker's).
         completed: for status "ok": the run reached the end of its reference.
         safety_stop: for status "ok": the reason of the run's first safety-stop condition
             ("acceleration", "torque_saturation", "grip_force"), or None.
@@ -111,7 +112,7 @@ class TrialRecord:
     traceback: str | None = None
     finished_at: str = field(default_factory=lambda: datetime.now(timezone.utc).isoformat())
     host: str = field(default_factory=socket.gethostname)
-    pid: int = field(default_factory=os.getpid)
+    pid: int | None = field(default_factory=os.getpid)
     completed: bool | None = None
     safety_stop: str | None = None
     model: str = "nominal"
@@ -217,23 +218,42 @@ class TrialStore:
                 n += 1
         return n
 
+    def discard_partial(self, trial_id: str, pid: int) -> int:
+        """Remove the temp folders process ``pid`` left writing ``trial_id``; returns how many.
+
+        For a writer known to be dead (its worker process died mid-commit).
+        """
+        if not self.trials_dir.is_dir():
+            return 0
+        n = 0
+        for p in self.trials_dir.glob(f"{_TMP_PREFIX}{self.path(trial_id).name}-{pid}-*"):
+            shutil.rmtree(p, ignore_errors=True)
+            n += 1
+        return n
+
     @contextlib.contextmanager
     def lock(self) -> Iterator[Path]:
         """Hold an exclusive lock on ``root/.lock`` (POSIX ``flock``) for a run.
 
-        The lock dies with its process (a SIGKILL leaves nothing to clean up).
+        The lock dies with its process (a SIGKILL leaves nothing to clean up). The folder is
+        created and checked first (:func:`dualarm._io.output_dir`).
 
         Raises:
             ConfigError: another process holds the lock (a sweep is running into root).
+            OutputError: root cannot be created or written (the message names it).
         """
-        self.root.mkdir(parents=True, exist_ok=True)
+        output_dir(self.root)
         path = self.root / LOCK_FILE
         try:
             import fcntl  # noqa: PLC0415 - POSIX only
         except ImportError:  # not POSIX: no lock
             yield path
             return
-        with open(path, "a+b") as fh:
+        try:
+            fh = open(path, "a+b")  # closed by the with below
+        except OSError as exc:
+            raise output_error(path, exc) from None
+        with fh:
             try:
                 fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
@@ -266,13 +286,20 @@ class TrialStore:
             True if this call's folder became the trial's folder; False if the trial was
             already finished (by another writer, or an error record without
             ``replace_error``) and this copy was discarded.
+
+        Raises:
+            OutputError: the store cannot be written (full disk, read-only); the temp folder
+                is removed and the trial stays unfinished.
         """
         final = self.path(record.trial_id)
-        self.trials_dir.mkdir(parents=True, exist_ok=True)
         tmp = self.trials_dir / (
             f"{_TMP_PREFIX}{record.trial_id}-{os.getpid()}-{secrets.token_hex(4)}"
         )
-        tmp.mkdir()
+        try:
+            self.trials_dir.mkdir(parents=True, exist_ok=True)
+            tmp.mkdir()
+        except OSError as exc:
+            raise output_error(tmp, exc, "folder") from None
         try:
             if result is not None and timeseries:
                 result.write(tmp)
@@ -282,8 +309,10 @@ class TrialStore:
             _fsync_dir(tmp)
             won = self._install(tmp, final, replace_error, adds_timeseries=result is not None
                                 and timeseries)  # fmt: skip
-        except BaseException:
+        except BaseException as exc:
             shutil.rmtree(tmp, ignore_errors=True)
+            if isinstance(exc, OSError) and not isinstance(exc, OutputError):
+                raise output_error(final, exc, "trial folder") from exc
             raise
         if not won:
             shutil.rmtree(tmp, ignore_errors=True)

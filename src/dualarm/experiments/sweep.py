@@ -34,10 +34,13 @@ class SweepSummary:
     Attributes:
         out_dir: the output folder.
         n_trials: trials in the sweep.
-        n_ok: finished trials with status "ok".
-        n_error: finished trials with status "error".
+        n_ok: finished trials with status "ok" (completed).
+        n_error: finished trials with status "error" (failed), worker deaths included.
         n_skipped: trials already finished before this run (not run again).
         n_run: trials run by this call.
+        n_retried: trials this call ran a second time because their Dask worker was lost.
+        n_lost: trials of this call recorded as failed because their worker died running
+            them (``error_type`` "WorkerLost": the exit code or signal is in the record).
         n_stale_cleaned: temp folders of dead writers removed at the start.
         wall_time_s: wall time of the whole call [s].
         summary_csv: the summary table's file.
@@ -52,6 +55,8 @@ class SweepSummary:
     n_error: int
     n_skipped: int
     n_run: int
+    n_retried: int
+    n_lost: int
     n_stale_cleaned: int
     wall_time_s: float
     summary_csv: Path
@@ -89,9 +94,15 @@ def run_sweep(
         progress: called as ``progress(done, total)`` with finished trials out of all.
         retry_failed: run again the trials whose record has status "error".
 
+    A worker that dies running a trial (segfault, ``os._exit``, out of memory) makes that
+    trial's error record, with the exit code or signal, and is replaced; a Dask worker lost
+    mid-trial gets the trial retried once (see :mod:`dualarm.experiments.engine`).
+
     Raises:
         ConfigError: unknown backend, bad workers / address, dask missing (with the install
             hint), or ``out_dir`` in use by another run.
+        OutputError: ``out_dir`` cannot be created or written (checked before any trial
+            runs), or the disk filled up; the message names the path.
     """
     t0 = time.perf_counter()
     where = Backend(backend, workers, address)
@@ -119,6 +130,8 @@ def run_sweep(
         n_error=len(failed),
         n_skipped=ran.n_skipped,
         n_run=ran.n_run,
+        n_retried=ran.n_retried,
+        n_lost=ran.n_lost,
         n_stale_cleaned=n_stale,
         wall_time_s=time.perf_counter() - t0,
         summary_csv=summary_csv,

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from dualarm._io import atomic_write  # noqa: E402
 from dualarm.planning.base import TrajectoryBase  # noqa: E402
 from dualarm.robot.limits import JointLimits  # noqa: E402
 
@@ -18,11 +19,17 @@ __all__ = ["plot_trajectory", "save"]
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write a figure to ``path`` (PNG by suffix) and close it."""
+    """Write a figure to ``path`` (format by suffix, PNG by default), atomically; close it.
+
+    Raises:
+        OutputError: the file cannot be written (see :func:`dualarm._io.atomic_write`).
+    """
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    fmt = out.suffix.lstrip(".").lower() or "png"
+    try:
+        atomic_write(out, lambda fh: fig.savefig(fh, dpi=dpi, bbox_inches="tight", format=fmt))
+    finally:
+        plt.close(fig)
     return out
 
 

@@ -14,6 +14,7 @@ from pydantic import BeforeValidator
 
 from dualarm._schema import format_value
 from dualarm.control.registry import CONTROLLERS
+from dualarm.errors import ConfigError
 
 __all__ = ["ControllerTables", "ParamValue", "check_controller_tables"]
 
@@ -58,7 +59,12 @@ def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
                 f"controllers.{ctrl}.{key}: unknown parameter of controller {ctrl!r}; "
                 f"valid: {', '.join(valid)}"
             )
-    return {str(key): _param(ctrl, key, item) for key, item in table.items()}
+    params = {str(key): _param(ctrl, key, item) for key, item in table.items()}
+    try:  # the controller's own checks that need no robot: types, options, ranges
+        CONTROLLERS[ctrl].Params.from_kwargs(ctrl, **params)
+    except ConfigError as exc:
+        raise ValueError(f"controllers.{ctrl}: {exc}") from None
+    return params
 
 
 def check_controller_tables(value: Any) -> dict[str, dict[str, ParamValue]]:
@@ -66,8 +72,9 @@ def check_controller_tables(value: Any) -> dict[str, dict[str, ParamValue]]:
 
     Raises:
         ValueError: not a table of tables, an unknown controller or parameter (the message
-            names ``controllers.NAME[.KEY]`` and lists the valid names), or a value that is
-            not a finite number, bool, string or a list of them.
+            names ``controllers.NAME[.KEY]`` and lists the valid names), a value that is
+            not a finite number, bool, string or a list of them, or one the controller's
+            ``Params`` rejects (a gain given as text, an unknown switching function, ...).
     """
     if not isinstance(value, Mapping):
         raise ValueError(f"must be a table of controller tables; got {format_value(value)}")
