@@ -146,9 +146,9 @@ def staged_dir(folder: str | os.PathLike[str]) -> Iterator[Path]:
         yield stage
         for entry in sorted(stage.iterdir()):
             os.replace(entry, out / entry.name)
+    except OutputError as exc:  # name the file where it was to go, not the staging folder
+        raise OutputError(str(exc).replace(str(stage), str(out))) from exc
     except OSError as exc:
-        if isinstance(exc, OutputError):
-            raise
         raise output_error(out, exc, "folder") from exc
     finally:
         shutil.rmtree(stage, ignore_errors=True)

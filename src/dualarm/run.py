@@ -125,7 +125,18 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     """Build the task, plant, controller, sensor and safety rules of one run, as an Episode.
 
     See :func:`simulate` for the arguments.
+
+    Raises:
+        ConfigError: a seed that is not a whole number >= 0, controller parameters that are
+            not a mapping, and every error of the scenario, controller and task.
     """
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed must be a whole number >= 0, got {seed!r}")
+    if controller_params is not None and not isinstance(controller_params, Mapping):
+        raise ConfigError(
+            f"controller_params must be a mapping of parameter names to values, got "
+            f"{controller_params!r}"
+        )
     scn = _scenario(scenario)
     timing = Timing.from_section(scn.timing)
     task = task or build_task(scn)

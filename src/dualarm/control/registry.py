@@ -87,11 +87,16 @@ def make_controller(
         **params: the controller's parameters (see its ``Params`` dataclass).
 
     Raises:
-        ConfigError: unknown controller, unknown parameter (the message lists the valid ones),
-            or an invalid value.
+        ConfigError: unknown controller, a robot that is not a RobotModel, unknown parameter
+            (the message lists the valid ones), or an invalid value.
     """
-    if name not in CONTROLLERS:
+    if not isinstance(name, str) or name not in CONTROLLERS:
         raise ConfigError(f"unknown controller {name!r}; valid: {', '.join(CONTROLLERS)}")
+    if not isinstance(robot, RobotModel):
+        raise ConfigError(
+            f"robot must be a RobotModel (dualarm.load_robot(...)), got {type(robot).__name__} "
+            f"{robot!r}"
+        )
     cls = CONTROLLERS[name]
     parsed = cls.Params.from_kwargs(name, **params)
     return cls(robot, dt, resolve_model(robot, model), parsed)

@@ -613,10 +613,14 @@ def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iter
 
     A trial whose worker is lost (``KilledWorker``) is submitted once more; lost again, it
     is recorded as failed. The LocalCluster started here reports a loss at once
-    (``allowed_failures=0``), so that one retry is the only one; a given scheduler first
-    retries as its own ``distributed.scheduler.allowed-failures`` says.
+    (``allowed_failures=0``), so that one retry is the only one, and gives each worker one
+    task at a time (``worker-saturation`` 1.0), so a loss suspects only the trial that was
+    running. A given scheduler first retries as its own
+    ``distributed.scheduler.allowed-failures`` says, and may also suspect tasks that were
+    only queued on the lost worker (its ``worker-saturation``).
     """
     try:
+        import dask  # noqa: PLC0415 - the cluster extra
         from dask.distributed import Client, KilledWorker, LocalCluster  # noqa: PLC0415
         from dask.distributed import as_completed as dask_completed  # noqa: PLC0415
     except ImportError:
@@ -626,9 +630,12 @@ def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iter
     cluster = None
     try:
         if address is None:
-            cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None,
-                                   scheduler_kwargs={"allowed_failures": 0})  # fmt: skip
+            # one task per worker at a time (saturation 1.0; the default queues a second one,
+            # which a worker's death would blame too): only the trial that ran is suspected
+            with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
+                cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
+                                       processes=True, dashboard_address=None,
+                                       scheduler_kwargs={"allowed_failures": 0})  # fmt: skip
             client = Client(cluster)
         else:
             try:

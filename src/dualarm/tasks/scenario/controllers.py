@@ -60,8 +60,16 @@ def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
                 f"valid: {', '.join(valid)}"
             )
     params = {str(key): _param(ctrl, key, item) for key, item in table.items()}
-    try:  # the controller's own checks that need no robot: types, options, ranges
-        CONTROLLERS[ctrl].Params.from_kwargs(ctrl, **params)
+    build = CONTROLLERS[ctrl].Params.from_kwargs
+    # the controller's own checks that need no robot (types, options, ranges): each key
+    # alone first, so that a message names it, then the table as a whole
+    for key, item in params.items():
+        try:
+            build(ctrl, **{key: item})
+        except ConfigError as exc:
+            raise ValueError(f"controllers.{ctrl}.{key}: {exc}") from None
+    try:
+        build(ctrl, **params)
     except ConfigError as exc:
         raise ValueError(f"controllers.{ctrl}: {exc}") from None
     return params

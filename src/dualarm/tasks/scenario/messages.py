@@ -33,6 +33,12 @@ def _message(err: ErrorDetails, root: type[BaseModel]) -> tuple[str, str]:
         valid = ", ".join(section.model_fields) if section is not None else "?"
         table = f"[{dotted(loc[:-1])}]" if loc[:-1] else "the top level"
         return where, f"unknown field; valid fields of {table}: {valid}"
+    if err_type in ("union_tag_invalid", "union_tag_not_found"):  # the task's kind
+        ctx = err.get("ctx", {})
+        field = str(ctx.get("discriminator", "kind")).strip("'")
+        valid = str(ctx.get("expected_tags", "")).replace("'", "")
+        got = f"unknown {field} {format_value(ctx['tag'])}" if "tag" in ctx else f"no {field}"
+        return dotted((*loc, field)), f"{got}; valid: {valid}"
     if err_type == "missing" and loc and isinstance(loc[-1], int):
         return where, f"missing entry: {dotted(loc[:-1])} needs more than {loc[-1]} values"
     if err_type == "value_error":
