@@ -18,9 +18,17 @@ from dualarm.cli import app
 from dualarm.cli._output import GuardedGroup
 from dualarm.cli.sweep import sweep_main
 from dualarm.control import CONTROLLERS
-from dualarm.errors import ConfigError, DualArmError, OutputError
+from dualarm.errors import ConfigError, DualArmError, OutputError, WorkerLost
 from dualarm.experiments import Sweep, TrialRecord, TrialStore, run_sweep
-from dualarm.experiments.engine import WORKER_LOST, describe_exit, load_plugins
+from dualarm.experiments.engine import (
+    WORKER_LOST,
+    Backend,
+    TrialOptions,
+    describe_exit,
+    load_plugins,
+    open_store,
+    run_trials,
+)
 
 runner = CliRunner()
 
@@ -141,6 +149,17 @@ def test_dask_retries_a_lost_worker_trial_once(tmp_path, plugin_registry):
     assert lost.error.startswith("worker died: Dask worker lost twice (the trial was retried")
     assert lost.pid is None
     assert leftovers(summary.out_dir) == []
+
+
+def test_a_death_ends_a_run_where_no_failure_is_an_outcome(tmp_path, plugin_registry):
+    """TrialOptions(errors=()) (reproduce's E1-E3): a worker's death ends the run as
+    WorkerLost and leaves the trial unfinished, so a rerun runs it again."""
+    sweep = Sweep.from_toml(sweep_file(tmp_path / "e.toml", ["crash_exit"]))
+    with open_store(tmp_path / "out") as (store, _):
+        with pytest.raises(WorkerLost, match=r"trial crash_exit-s0-\w+: worker died: exit code 1"):
+            run_trials(store, sweep.trials(), {sweep.scenario: sweep.base_scenario},
+                       Backend("local", workers=1), TrialOptions(errors=()))  # fmt: skip
+        assert store.finished_ids() == [] and leftovers(tmp_path / "out") == []
 
 
 def test_plugins_are_checked_and_named(tmp_path, plugin_registry):

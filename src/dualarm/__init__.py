@@ -14,6 +14,7 @@ from dualarm.errors import (
     OutputError,
     SimulationDiverged,
     UnreachablePose,
+    WorkerLost,
 )
 from dualarm.planning import (
     PathTrajectory,
@@ -51,6 +52,7 @@ __all__ = [
     "Trajectory",
     "TrajectorySample",
     "UnreachablePose",
+    "WorkerLost",
     "__version__",
     "list_scenarios",
     "load_robot",

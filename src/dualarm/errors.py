@@ -17,6 +17,7 @@ __all__ = [
     "OutputError",
     "SimulationDiverged",
     "UnreachablePose",
+    "WorkerLost",
 ]
 
 
@@ -59,3 +60,7 @@ class OutputError(DualArmError, OSError):
     filesystem, missing permission or a full disk. The write that failed leaves nothing
     partial behind.
     """
+
+
+class WorkerLost(DualArmError, RuntimeError):
+    """A worker process died (segfault, exit, out-of-memory kill) while it ran a trial."""

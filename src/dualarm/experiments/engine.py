@@ -37,7 +37,7 @@ from multiprocessing.connection import Connection, wait
 from pathlib import Path
 from typing import Any
 
-from dualarm.errors import ConfigError
+from dualarm.errors import ConfigError, WorkerLost
 from dualarm.experiments.store import TrialRecord, TrialStore
 from dualarm.run import MODELS, simulate
 from dualarm.sim.result import TIMESERIES_FILE
@@ -64,7 +64,7 @@ BACKENDS = ("local", "dask")
 
 _ID_DIGITS = 12
 
-WORKER_LOST = "WorkerLost"
+WORKER_LOST = WorkerLost.__name__
 """``error_type`` of a trial whose worker process died (or, on Dask, was lost twice) running it."""
 
 _PLUGIN_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)*")
@@ -276,6 +276,8 @@ class TrialOptions:
         timeseries: write each ok trial's ``timeseries.parquet`` (False: metrics only).
         errors: the exceptions that are a trial's outcome, recorded with status "error";
             any other exception propagates (and ends the run). Default: every Exception.
+            A worker's death is recorded too (error_type "WorkerLost"), unless ``errors`` is
+            empty: then it ends the run as :class:`~dualarm.errors.WorkerLost`.
     """
 
     retry_failed: bool = False
@@ -478,6 +480,10 @@ def _record_lost(job: _Job, cause: str, wall_time_s: float, pid: int | None) -> 
     """Record the trial of ``job`` as failed: its worker died (``cause``) running it.
 
     A worker that finished the trial and died afterwards left its record: that one stands.
+
+    Raises:
+        WorkerLost: ``TrialOptions.errors`` is empty (no failure is a trial's outcome: the
+            run ends, and the trial stays unfinished for a rerun).
     """
     trial, _, out_dir, opts = job
     store = TrialStore(Path(out_dir))
@@ -486,12 +492,15 @@ def _record_lost(job: _Job, cause: str, wall_time_s: float, pid: int | None) -> 
         return existing
     if pid is not None:
         store.discard_partial(trial.trial_id, pid)
+    message = f"worker died: {cause}, while running this trial"
+    if not opts.errors:
+        raise WorkerLost(f"trial {trial.trial_id}: {message}")
     record = TrialRecord(
         **_record_fields(trial),
         status="error",
         wall_time_s=wall_time_s,
         error_type=WORKER_LOST,
-        error=f"worker died: {cause}, while running this trial",
+        error=message,
         pid=pid,
     )
     if not store.commit(record, None, replace_error=opts.retry_failed):
@@ -556,7 +565,10 @@ class _Worker:
             pass
         return None
 
-    def stop(self) -> None:
+    def stop(self, kill: bool = False) -> None:
+        """End the process: asked to (it finishes its job first), or killed."""
+        if kill:
+            self.process.kill()
         with contextlib.suppress(OSError):
             self.conn.send(None)
         self.process.join(timeout=5.0)
@@ -587,7 +599,7 @@ def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Ite
                     continue
                 job, reply = worker.job, worker.reply()
                 if reply is None and worker.process.is_alive():
-                    continue  # woken by a partial message: wait for the rest
+                    continue  # its pipe closed as it exits: wait for its exit code
                 if reply is None:
                     worker.process.join()
                     cause = describe_exit(worker.process.exitcode)
@@ -605,7 +617,7 @@ def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Ite
                 yield _Outcome(record)
     finally:
         for worker in workers:
-            worker.stop()
+            worker.stop(kill=worker.job is not None)  # a trial cut short stays unfinished
 
 
 def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iterator[_Outcome]:
