@@ -4,6 +4,7 @@ import errno
 import io
 import json
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import typer
 from rich.console import Console
 from typer.testing import CliRunner
 
+import dualarm
 import dualarm._io as dio
 from dualarm._io import atomic_write_bytes, output_dir, staged_dir
 from dualarm.cli import app
@@ -341,6 +343,21 @@ def test_cli_unwritable_outputs_exit_2_before_any_work(monkeypatch, argv, heavy)
     result = runner.invoke(app, argv, env={"COLUMNS": "300"})
     assert result.exit_code == 2, result.output
     assert "cannot write the output folder" in result.output and "/proc/no" in result.output
+
+
+def test_the_reported_case_end_to_end_no_traceback():
+    """``dualarm simulate paper-nominal --out /proc/no/such/dir`` as a user runs it."""
+    src = Path(dualarm.__file__).resolve().parents[1]
+    env = {**os.environ, "PYTHONPATH": str(src), "COLUMNS": "300"}
+    proc = subprocess.run([sys.executable, "-m", "dualarm", "simulate", "paper-nominal", "--out",
+                           UNDER_PROC], capture_output=True, text=True, env=env, timeout=300,
+                          check=False)  # fmt: skip
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stdout == (
+        "error: cannot write the output folder of --out '/proc/no/such/dir': No such file or "
+        "directory (at '/proc/no')\n"
+    )
+    assert proc.stderr == ""
 
 
 # ------------------------------------------------------------------ CLI errors

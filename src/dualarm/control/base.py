@@ -168,7 +168,7 @@ def check_param_type(name: str, value: Any, hint: Any, default: Any = None) -> N
     lengths are checked where the controller is built.
 
     Args:
-        name: the parameter as messages name it ("pid parameter 'kp'").
+        name: the parameter as messages name it ("pid parameter kp").
         value: the given value.
         hint: the field's resolved type.
         default: the field's default.
@@ -216,8 +216,10 @@ class ControllerParams:
     def from_kwargs(cls, controller: str, **kwargs: Any) -> ControllerParams:
         """Build from keywords, rejecting unknown ones with the list of valid names.
 
-        Each value is checked against its field's type first (:func:`check_param_type`), so
-        a gain given as text or a table is a :class:`ConfigError` naming the parameter.
+        The parameters' own checks (``__post_init__``, with their ranges) run first; then
+        every value is checked against its field's type (:func:`check_param_type`), so a gain
+        given as text or a table is a :class:`ConfigError` naming the parameter, not a
+        ``ValueError`` later or a value silently kept.
         """
         valid = cls.field_names()
         unknown = sorted(set(kwargs) - set(valid))
@@ -228,9 +230,21 @@ class ControllerParams:
             )
         hints = typing.get_type_hints(cls)
         defaults = {f.name: f.default for f in dataclasses.fields(cls)}
-        for key, value in kwargs.items():
-            check_param_type(f"{controller} parameter {key!r}", value, hints[key], defaults[key])
-        return cls(**kwargs)
+
+        def check_types() -> None:
+            for key, value in kwargs.items():
+                check_param_type(f"{controller} parameter {key}", value, hints[key],
+                                 defaults[key])  # fmt: skip
+
+        try:
+            params = cls(**kwargs)
+        except ConfigError:
+            raise
+        except (TypeError, ValueError, ArithmeticError) as exc:  # a check met a wrong type
+            check_types()
+            raise ConfigError(f"invalid parameters for controller {controller!r}: {exc}") from None
+        check_types()
+        return params
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-Python form (arrays as lists), for logs and reports."""

@@ -552,8 +552,10 @@ class _Worker:
         self.started = 0.0
 
     def give(self, job: _Job) -> None:
+        """Send ``job``; a worker already dead gets it too, and is found dead by its sentinel."""
         self.job, self.started = job, time.perf_counter()
-        self.conn.send(job)
+        with contextlib.suppress(OSError):  # broken pipe: it died (e.g. at start-up)
+            self.conn.send(job)
 
     def reply(self) -> tuple[str, Any] | None:
         """The job's reply, or None when the worker died without one."""
