@@ -164,6 +164,27 @@ def test_a_death_ends_a_run_where_no_failure_is_an_outcome(tmp_path, plugin_regi
         assert store.finished_ids() == [] and leftovers(tmp_path / "out") == []
 
 
+@pytest.mark.slow
+def test_workers_that_die_while_starting_end_the_run_blaming_no_trial(tmp_path):
+    """A script without the ``__main__`` guard: every spawned worker dies importing it."""
+    sweep = sweep_file(tmp_path / "s.toml", ["pid"], plugins=())
+    script = tmp_path / "unguarded.py"
+    script.write_text("from dualarm.experiments import Sweep, run_sweep\n"
+                      f"run_sweep(Sweep.from_toml({str(sweep)!r}), {str(tmp_path / 'out')!r}, "
+                      "workers=1)\n")  # fmt: skip
+    src = Path(dualarm.__file__).resolve().parents[1]
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(src)}, timeout=300,
+                          check=False)  # fmt: skip
+    assert proc.returncode == 1
+    assert proc.stderr.rstrip().endswith(
+        "dualarm.errors.WorkerLost: a worker process died while starting (exit code 1), before "
+        "it ran a trial; workers are spawned and import the main module, so a script must "
+        "start the run under `if __name__ == '__main__':`"
+    )
+    assert TrialStore(tmp_path / "out").finished_ids() == []
+
+
 def test_plugins_are_checked_and_named(tmp_path, plugin_registry):
     with pytest.raises(ConfigError, match=r"p\.toml: plugins: 'no such' is not a module name"):
         Sweep.from_toml(sweep_file(tmp_path / "p.toml", ["pid"], plugins=["no such"]))

@@ -512,9 +512,11 @@ def _record_lost(job: _Job, cause: str, wall_time_s: float, pid: int | None) -> 
 def _worker_loop(conn: Connection) -> None:
     """A local pool worker: run each job the parent sends, reply with its record.
 
-    Replies ``("ok", record)``, or ``("raised", exception)`` for an exception that is not a
-    trial's outcome (``TrialOptions.errors``). Ends on ``None`` or when the parent is gone.
+    Says ``("ready", None)`` once started; then replies ``("ok", record)``, or
+    ``("raised", exception)`` for an exception that is not a trial's outcome
+    (``TrialOptions.errors``). Ends on ``None`` or when the parent is gone.
     """
+    conn.send(("ready", None))
     while True:
         try:
             job = conn.recv()
@@ -550,6 +552,7 @@ class _Worker:
         self.conn: Connection = parent
         self.job: _Job | None = None
         self.started = 0.0
+        self.ready = False  # it started (its bootstrap, the main module's import, passed)
 
     def give(self, job: _Job) -> None:
         """Send ``job``; a worker already dead gets it too, and is found dead by its sentinel."""
@@ -558,11 +561,13 @@ class _Worker:
             self.conn.send(job)
 
     def reply(self) -> tuple[str, Any] | None:
-        """The job's reply, or None when the worker died without one."""
+        """The job's reply, or None when there is none (yet, or the worker died)."""
         try:
-            if self.conn.poll():
+            while self.conn.poll():
                 reply: tuple[str, Any] = self.conn.recv()
-                return reply
+                if reply[0] != "ready":
+                    return reply
+                self.ready = True
         except (EOFError, OSError):
             pass
         return None
@@ -584,7 +589,9 @@ def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Ite
     """Yield each finished trial, from ``n_workers`` spawned processes, one job each at a time.
 
     A worker that dies is joined, its trial recorded with its exit code or signal
-    (:func:`_record_lost`), and a fresh worker takes its place.
+    (:func:`_record_lost`), and a fresh worker takes its place. A worker that dies before
+    it has started (say, a script without the ``__main__`` guard) ends the run with
+    :class:`~dualarm.errors.WorkerLost`: no trial is blamed for it.
     """
     # spawn: no fork of a process that may hold threads (pyarrow, Dask) or locks
     context = multiprocessing.get_context("spawn")
@@ -605,6 +612,12 @@ def _run_local(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Ite
                 if reply is None:
                     worker.process.join()
                     cause = describe_exit(worker.process.exitcode)
+                    if not worker.ready:  # not the trial's doing: every worker would die
+                        raise WorkerLost(
+                            f"a worker process died while starting ({cause}), before it ran "
+                            "a trial; workers are spawned and import the main module, so a "
+                            "script must start the run under `if __name__ == '__main__':`"
+                        )
                     elapsed = time.perf_counter() - worker.started
                     record = _record_lost(job, cause, elapsed, worker.process.pid)
                     worker.conn.close()
