@@ -321,18 +321,21 @@ def test_sweep_into_an_unwritable_folder_fails_before_any_trial(tmp_path, plugin
     assert "/proc/no/such/dir" in result.output and "Traceback" not in result.output
 
 
-@pytest.mark.parametrize("where", ["proc", "below_file"])
-def test_cli_simulate_unwritable_out_exits_2_before_running(tmp_path, monkeypatch, where):
+@pytest.mark.parametrize(("where", "option"), [("proc", "--out"), ("below_file", "--out"),
+                                              ("proc", "--bag")])  # fmt: skip
+def test_cli_simulate_unwritable_out_exits_2_before_running(tmp_path, monkeypatch, where,
+                                                            option):  # fmt: skip
     def must_not_run(*args, **kwargs):
-        raise AssertionError("the simulation ran although --out is unwritable")
+        raise AssertionError(f"the simulation ran although {option} is unwritable")
 
     monkeypatch.setattr("dualarm.cli.simulate.run_simulation", must_not_run)
     (tmp_path / "file").write_text("")
     out = UNDER_PROC if where == "proc" else str(tmp_path / "file" / "run")
-    result = runner.invoke(app, ["simulate", "paper-nominal", "--out", out],
+    arg = out if option == "--out" else out + "/run.mcap"
+    result = runner.invoke(app, ["simulate", "paper-nominal", option, arg],
                            env={"COLUMNS": "300"})  # fmt: skip
     assert result.exit_code == 2, result.output
-    assert f"error: cannot write the output folder of --out '{out}'" in result.output
+    assert f"error: cannot write the output folder of {option} '{out}'" in result.output
     assert "Traceback" not in result.output and not isinstance(result.exception, Exception)
 
 
