@@ -19,6 +19,7 @@ from dualarm.cli.render import render
 from dualarm.cli.reproduce import reproduce
 from dualarm.cli.simulate import simulate
 from dualarm.cli.sweep import sweep
+from dualarm.cli.tune import tune
 
 __all__ = ["app", "main"]
 
@@ -42,7 +43,7 @@ def _root(
     """Cooperative control of dual-arm robots: plan, control, simulate, measure, report."""
 
 
-for _command in (models, plan, simulate, reproduce, sweep, render, bench):
+for _command in (models, plan, simulate, reproduce, sweep, tune, render, bench):
     app.command()(_command)
 
 
