@@ -85,11 +85,13 @@ SCN = "paper-nominal.toml"
 API_ROWS = [
     # ---------------------------------------------------------------- robots
     ("robot-unknown-name", lambda c: da.load_robot("nope"), ModelError,
-     r"unknown robot 'nope'; valid built-in names: sda10, baxter, or a path"),
+     r"unknown robot 'nope'; valid built-in names: sda10, baxter, talos, tiago_pro, or a path"),
     ("robot-missing-file", lambda c: da.load_robot(c.tmp / "absent.urdf"), ModelError,
      r"robot description file not found: .*absent\.urdf"),
     ("robot-bad-tool-frame", lambda c: da.load_robot("sda10", tools={"left": "nolink",
      "right": "arm_right_link_7_t"}), ModelError, r"tools\['left'\] = 'nolink' is not a frame"),
+    ("robot-tools-missing-right", lambda c: da.load_robot("sda10", tools={"left": "x"}),
+     ModelError, r"tools must name 'left' and 'right' frames, got keys \['left'\]"),
     ("robot-unknown-carrier", lambda c: da.load_robot("sda10", carrier="wheels"), ModelError,
      r"unknown carrier 'wheels'; valid: None, planar"),
     ("robot-empty-group", lambda c: da.load_robot("sda10", groups={"left": ["nojoint"]}),
@@ -180,7 +182,8 @@ API_ROWS = [
      ConfigError, r"v must be finite; entry 0 is nan"),
     # ---------------------------------------------------------------- scenarios
     ("scn-unknown-name", lambda c: da.load_scenario("nope"), ConfigError,
-     r"unknown scenario 'nope'; shipped scenarios: baxter-free-tracking, .*paper-nominal"),
+     r"unknown scenario 'nope'; shipped scenarios: auto-handling, baxter-free-tracking, .*"
+     r"paper-nominal"),
     ("scn-missing-file", lambda c: da.load_scenario(c.tmp / "absent.toml"), ConfigError,
      r"scenario file not found: .*absent\.toml"),
     ("scn-malformed-toml", lambda c: da.load_scenario(c.scenario_file(
@@ -226,7 +229,8 @@ API_ROWS = [
     ("ovr-periods-not-dividing", lambda c: c.override("timing.control_dt_s", 0.0007),
      ConfigError, r"timing\.control_dt_s = 0\.0007 is not a multiple of timing\.physics_dt_s"),
     ("ovr-unknown-task-kind", lambda c: c.override("task.kind", "juggle"), ConfigError,
-     r"task\.kind: unknown kind 'juggle'; valid: handling, free_tracking \[set by override "
+     r"task\.kind: unknown kind 'juggle'; valid: handling, free_tracking, auto_handling \[set "
+     r"by override "
      r"task\.kind\]"),
     ("ovr-unknown-robot", lambda c: c.override("robot.name", "nope"), ConfigError,
      r"robot\.name: unknown robot 'nope'; valid: sda10, baxter"),

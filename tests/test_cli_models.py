@@ -107,10 +107,14 @@ def test_models_check_zero_effort(tmp_path):
 
 
 def test_models_check_missing_file_raises_the_library_error(tmp_path):
-    result = runner.invoke(app, ["models", "check", str(tmp_path / "nope.urdf")])
-    assert result.exit_code != 0
-    assert isinstance(result.exception, ModelError)
-    assert "not found" in str(result.exception)
+    result = runner.invoke(app, ["models", "check", str(tmp_path / "nope.urdf")],
+                           env={"COLUMNS": "300"})  # fmt: skip
+    assert result.exit_code == 2  # the root group turns the ModelError into a message
+    assert not isinstance(result.exception, Exception)
+    assert "error: robot description file not found" in result.output
+    assert "nope.urdf" in result.output and "Traceback" not in result.output
+    debug = runner.invoke(app, ["--debug", "models", "check", str(tmp_path / "nope.urdf")])
+    assert isinstance(debug.exception, ModelError) and "not found" in str(debug.exception)
 
 
 def test_models_check_arguments():
