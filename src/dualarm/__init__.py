@@ -12,8 +12,10 @@ from dualarm.errors import (
     InfeasibleTrajectory,
     LimitsError,
     ModelError,
+    OutputError,
     SimulationDiverged,
     UnreachablePose,
+    WorkerLost,
 )
 from dualarm.planning import (
     PathTrajectory,
@@ -48,6 +50,7 @@ __all__ = [
     "JointLimits",
     "LimitsError",
     "ModelError",
+    "OutputError",
     "PathTrajectory",
     "RobotModel",
     "Scenario",
@@ -56,6 +59,7 @@ __all__ = [
     "Trajectory",
     "TrajectorySample",
     "UnreachablePose",
+    "WorkerLost",
     "__version__",
     "export_trajectory",
     "list_scenarios",

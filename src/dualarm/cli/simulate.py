@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.markup import escape
 
-from dualarm._io import atomic_write_bytes
+from dualarm._io import atomic_write_bytes, output_dir, staged_dir
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
@@ -45,6 +45,9 @@ def simulate(
     try:
         overrides = dict(parse_override(text) for text in (set_ or []))
         scn = load_scenario(scenario, overrides=overrides)
+        folder = output_dir(out, "folder of --out") if out else None  # before the long run
+        if bag:
+            output_dir(Path(bag).expanduser().parent, "folder of --bag")
         bag_hook = BagHook(bag) if bag else None
         with fraction_bar(terminal, f"{scn.name} / {controller}") as update:
             hooks = [ProgressHook(update), *([bag_hook] if bag_hook else [])]
@@ -58,12 +61,13 @@ def simulate(
         terminal.print(f"[yellow]warning:[/yellow] {escape(warning)}")
     if res.info.get("safety_stop"):
         terminal.print(f"[yellow]safety condition:[/yellow] {res.info['safety_stop']}")
-    if out:
-        folder = Path(out)
-        files = res.write(folder)
-        atomic_write_bytes(folder / "scenario.json",
-                           (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
-        terminal.print(f"wrote {files.timeseries}, {files.metrics}, {folder / 'scenario.json'}",
+    if folder is not None:
+        with staged_dir(folder) as stage:  # all the files, or none
+            files = res.write(stage)
+            atomic_write_bytes(stage / "scenario.json",
+                               (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
+        written = [folder / p.name for p in (files.timeseries, files.metrics)]
+        terminal.print(f"wrote {written[0]}, {written[1]}, {folder / 'scenario.json'}",
                        highlight=False)  # fmt: skip
     if bag_hook is not None:
         terminal.print(f"wrote {bag_hook.path}", highlight=False)

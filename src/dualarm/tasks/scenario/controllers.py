@@ -15,6 +15,7 @@ from pydantic import BeforeValidator
 from dualarm._schema import format_value
 from dualarm.control.internal_force import LAYER_PARAMS
 from dualarm.control.registry import CONTROLLERS
+from dualarm.errors import ConfigError
 
 __all__ = ["ControllerTables", "ParamValue", "check_controller_tables"]
 
@@ -59,7 +60,20 @@ def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
                 f"controllers.{ctrl}.{key}: unknown parameter of controller {ctrl!r}; "
                 f"valid: {', '.join(valid)}"
             )
-    return {str(key): _param(ctrl, key, item) for key, item in table.items()}
+    params = {str(key): _param(ctrl, key, item) for key, item in table.items()}
+    build = CONTROLLERS[ctrl].Params.from_kwargs
+    # the controller's own checks that need no robot (types, options, ranges): each key
+    # alone first, so that a message names it, then the table as a whole
+    for key, item in params.items():
+        try:
+            build(ctrl, **{key: item})
+        except ConfigError as exc:
+            raise ValueError(f"controllers.{ctrl}.{key}: {exc}") from None
+    try:
+        build(ctrl, **params)
+    except ConfigError as exc:
+        raise ValueError(f"controllers.{ctrl}: {exc}") from None
+    return params
 
 
 def check_controller_tables(value: Any) -> dict[str, dict[str, ParamValue]]:
@@ -67,8 +81,9 @@ def check_controller_tables(value: Any) -> dict[str, dict[str, ParamValue]]:
 
     Raises:
         ValueError: not a table of tables, an unknown controller or parameter (the message
-            names ``controllers.NAME[.KEY]`` and lists the valid names), or a value that is
-            not a finite number, bool, string or a list of them.
+            names ``controllers.NAME[.KEY]`` and lists the valid names), a value that is
+            not a finite number, bool, string or a list of them, or one the controller's
+            ``Params`` rejects (a gain given as text, an unknown switching function, ...).
     """
     if not isinstance(value, Mapping):
         raise ValueError(f"must be a table of controller tables; got {format_value(value)}")
