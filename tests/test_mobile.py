@@ -76,7 +76,8 @@ def test_bad_carrier_waypoints_are_config_errors():
     with pytest.raises(da.ConfigError, match="task.carrier_waypoints needs a robot on the planar"):
         build_handling_task(without)
     far = [[0, 0, 0], [0, 0, 0], [9.0, 0, 0], [9.0, 0, 0]]
-    with pytest.raises(da.ConfigError, match=r"task.carrier_waypoints\[2\]: carrier_x = 9 is outside its range \[-5, 5\]"):
+    message = r"task.carrier_waypoints\[2\]: carrier_x = 9 is outside its range \[-5, 5\]"
+    with pytest.raises(da.ConfigError, match=message):
         build_handling_task(load_scenario(SCENARIO, overrides={"task.carrier_waypoints": far}))
 
 

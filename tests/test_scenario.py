@@ -41,6 +41,7 @@ SHIPPED = (
     "paper-nominal",
     "paper-vibration",
     "sda10-free-tracking",
+    "sda10-mobile",
 )
 HANDLING = ("baxter-handling", "paper-nominal", "paper-vibration")
 SECTIONS = (

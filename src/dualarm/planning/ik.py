@@ -215,7 +215,9 @@ class DualArmIK:
             for side in ("left", "right")
         }
 
-    def _carrier_values(self, carrier: ArrayLike | None, n_poses: int) -> NDArray[np.float64] | None:
+    def _carrier_values(
+        self, carrier: ArrayLike | None, n_poses: int
+    ) -> NDArray[np.float64] | None:
         """``carrier`` checked: shape (n_poses, n_carrier), finite, within the joint limits."""
         if carrier is None:
             return None

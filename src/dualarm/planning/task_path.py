@@ -181,7 +181,7 @@ def _segment_duration(
     return seg_t
 
 
-def plan_box_path(
+def plan_box_path(  # noqa: PLR0913 - the path, its limits, its timing, where the base stands
     ik: DualArmIK,
     box_waypoints: Sequence[ArrayLike],
     q_seed: ArrayLike,
@@ -223,9 +223,7 @@ def plan_box_path(
         raise ConfigError(f"box_waypoints needs at least 2 poses, got {k}")
     stands = None if carrier is None else np.asarray(carrier, dtype=float)
     if stands is not None and (stands.ndim != 2 or stands.shape[0] != k):
-        raise ConfigError(
-            f"carrier needs one row per box waypoint ({k}), got shape {stands.shape}"
-        )
+        raise ConfigError(f"carrier needs one row per box waypoint ({k}), got shape {stands.shape}")
     accel_scale = check_accel_scale(accel_scale)
     if n_knots < 4:
         raise ConfigError(f"n_knots must be >= 4, got {n_knots}")
@@ -248,8 +246,10 @@ def plan_box_path(
                   f"box pose {100 * u:.0f} % of the way from box waypoint {i} to {i + 1}"
                   for u in u_knots]  # fmt: skip
         labels[0] = f"box waypoint {i}"
-        on_line = None if stands is None else np.outer(1.0 - u_knots, stands[i]) + np.outer(
-            u_knots, stands[i + 1]
+        on_line = (
+            None
+            if stands is None
+            else np.outer(1.0 - u_knots, stands[i]) + np.outer(u_knots, stands[i + 1])
         )
         q_knots = ik.solve(path, q, labels=labels, carrier=on_line).q
         q = q_knots[-1]
