@@ -38,6 +38,13 @@ _SHORT = {
     "worst_peak_ratio": "worst |a|/a_max",
     "precision_pct": "precision [%]",
     "completed": "done",
+    "slip_max_mm": "slip [mm]",
+    "box_dropped": "dropped",
+    "squeeze_error_rms_over_setpoint": "sq RMS/set",
+    "squeeze_peak_over_setpoint": "sq peak/set",
+    "tracking_error_mean_rad_over_weld": "e mean/weld",
+    "tracking_error_max_rad_over_weld": "e max/weld",
+    "slip_over_1mm": "slip>1mm",
 }
 _UNITS = (("_pct", " [%]"), ("_rad_s2", " [rad/s^2]"), ("_rad", " [rad]"))
 
@@ -112,7 +119,7 @@ def reproduce(
         typer.Option(help="--retune: the studies' storage (default: sqlite in --out)."),
     ] = None,
 ) -> None:
-    """Run the paper's experiments E1-E4, the ablation and the E5 stress suite.
+    """Run the paper's experiments E1-E4, the grasp section, the ablation and E5.
 
     Prints the scorecard and one small table per experiment; writes the report, figures,
     every table, the results and the metrics (with the scorecard) into ``--out``. The runs

@@ -20,6 +20,13 @@ tolerance (5 mm and 1 deg, the paper's sense). The rates (:func:`count_outcomes`
 The final box errors of the placed trials are reported as distributions (p50, p95, max:
 :func:`error_percentiles`; a histogram: :func:`error_histogram`), since a success rate at a
 tolerance far above them says little about them.
+
+The trials also run with the friction grasp (``grasp="friction"``: ``task.grasp.mode =
+"friction"``, the auto set-point, each controller with the internal-force layer on, its
+default there). Then a correct placement also needs the box held: no drop and a slip of at most
+:data:`SLIP_TOLERANCE_MM` (1 mm) over the pads (``slip_max_mm``); a trial placed within the
+error tolerance with 2 mm of slip is placed but not correct (:func:`placement_correct`).
+:func:`experiment_e4_friction` reports those trials.
 """
 
 from __future__ import annotations
@@ -41,8 +48,10 @@ from dualarm.tasks.scenario import Scenario, SuccessSection, load_scenario
 
 __all__ = [
     "E4_CONTROLLERS",
+    "E4_GRASPS",
     "E4_SCENARIO",
     "E4_TIMING",
+    "SLIP_TOLERANCE_MM",
     "STRICT_TOLERANCE",
     "TrialOutcome",
     "count_outcomes",
@@ -50,7 +59,9 @@ __all__ = [
     "error_histogram",
     "error_percentiles",
     "experiment_e4",
+    "experiment_e4_friction",
     "make_trials",
+    "placement_correct",
     "run_e4",
     "trial_overrides",
 ]
@@ -64,6 +75,13 @@ E4_CONTROLLERS = ("composite", "pid")
 STRICT_TOLERANCE = SuccessSection(position_tol_m=0.001, orientation_tol_deg=0.2)
 """A strict success tolerance: 1 mm and 0.2 deg (the paper's sense is 5 mm and 1 deg)."""
 
+E4_GRASPS = ("weld", "friction")
+"""The grasps E4 runs with (``task.grasp.mode``): the weld (Table 3) and the friction grasp."""
+
+SLIP_TOLERANCE_MM = 1.0
+"""The most slip of the box over the pads a correct placement may have with the friction
+grasp [mm] (``slip_max_mm``; a drop is never correct)."""
+
 
 @dataclass(frozen=True)
 class TrialOutcome:
@@ -75,9 +93,13 @@ class TrialOutcome:
         correct: placed, final box error within the scenario's ``[success]`` tolerances.
         position_error_m: final box position error [m] (NaN: the run failed).
         orientation_error_deg: final box orientation error [deg] (NaN: the run failed).
-        stop_reason: the safety stop ("acceleration", "torque_saturation", "grip_force") or
-            an error type (e.g. "SimulationDiverged"), or "".
+        stop_reason: the safety stop ("acceleration", "torque_saturation", "grip_force",
+            with the friction grasp also "dropped" and "friction_cone") or an error type
+            (e.g. "SimulationDiverged"), or "".
         params: the trial's parameters (box mass, offset, place pose, vibration).
+        grasp: "weld" or "friction".
+        slip_mm: friction grasp: the run's ``slip_max_mm`` [mm] (NaN: weld, or failed).
+        dropped: friction grasp: the run's ``box_dropped``.
     """
 
     trial: int
@@ -88,10 +110,14 @@ class TrialOutcome:
     orientation_error_deg: float
     stop_reason: str
     params: dict[str, Any]
+    grasp: str = "weld"
+    slip_mm: float = float("nan")
+    dropped: bool = False
 
     def within(self, tolerance: SuccessSection) -> bool:
-        """Placed, with the final box error within ``tolerance`` (a NaN error is not)."""
-        return _within(self.placed, self.position_error_m, self.orientation_error_deg, tolerance)
+        """A correct placement at ``tolerance`` (:func:`placement_correct`)."""
+        return placement_correct(self.placed, self.position_error_m, self.orientation_error_deg,
+                                 tolerance, self.grasp, self.slip_mm, self.dropped)  # fmt: skip
 
     @property
     def correct_strict(self) -> bool:
@@ -99,10 +125,25 @@ class TrialOutcome:
         return self.correct and self.within(STRICT_TOLERANCE)
 
 
-def _within(placed: bool, position_error_m: float, orientation_error_deg: float,
-            tolerance: SuccessSection) -> bool:  # fmt: skip
-    return bool(placed and position_error_m <= tolerance.position_tol_m
-                and orientation_error_deg <= tolerance.orientation_tol_deg)  # fmt: skip
+def placement_correct(  # noqa: PLR0913 - the placement's measured figures
+    placed: bool,
+    position_error_m: float,
+    orientation_error_deg: float,
+    tolerance: SuccessSection,
+    grasp: str = "weld",
+    slip_mm: float = float("nan"),
+    dropped: bool = False,
+) -> bool:
+    """Whether a trial is a correct placement.
+
+    Placed, the final box error within ``tolerance`` (a NaN error is not); with the friction
+    grasp also held: not dropped and ``slip_mm <= SLIP_TOLERANCE_MM`` (a NaN slip is not).
+    """
+    ok = bool(placed and position_error_m <= tolerance.position_tol_m
+              and orientation_error_deg <= tolerance.orientation_tol_deg)  # fmt: skip
+    if grasp == "friction":
+        ok = ok and not dropped and bool(slip_mm <= SLIP_TOLERANCE_MM)
+    return ok
 
 
 def _by_controller(outcomes: Sequence[TrialOutcome]) -> dict[str, list[TrialOutcome]]:
@@ -283,15 +324,23 @@ def trial_overrides(params: dict[str, Any]) -> dict[str, Any]:
     return overrides
 
 
+def _check_grasp(grasp: str) -> None:
+    if grasp not in E4_GRASPS:
+        raise ConfigError(f"unknown E4 grasp {grasp!r}; valid: {', '.join(E4_GRASPS)}")
+
+
 def e4_trials(
     params: Sequence[dict[str, Any]],
     seed: int = 0,
     controllers: Sequence[str] = E4_CONTROLLERS,
     base: Scenario | None = None,
+    grasp: str = "weld",
 ) -> list[tuple[Trial, dict[str, Any]]]:
     """The engine trials of E4: for each trial's parameters, one per controller.
 
     Trial ``k`` runs with seed ``seed + k`` and stops at the first safety-stop condition.
+    ``grasp="friction"`` adds ``task.grasp.mode = "friction"`` (the weld trials' ids are
+    what they were).
 
     Returns:
         (trial, its parameters) pairs, trial by trial, controllers in the given order.
@@ -299,10 +348,13 @@ def e4_trials(
     Raises:
         ConfigError: a trial's overrides give an invalid scenario.
     """
+    _check_grasp(grasp)
     base = base or load_scenario(E4_SCENARIO)
     out = []
     for p in params:
         overrides = trial_overrides(p)
+        if grasp == "friction":
+            overrides["task.grasp.mode"] = "friction"
         scn = base.with_overrides(overrides)
         run_seed = int(seed) + int(p["trial"])
         for controller in controllers:
@@ -313,24 +365,27 @@ def e4_trials(
 
 
 def _outcome(
-    store: TrialStore, trial: Trial, params: dict[str, Any], tol: SuccessSection
+    store: TrialStore, trial: Trial, params: dict[str, Any], tol: SuccessSection, grasp: str
 ) -> TrialOutcome:
     """The outcome of a finished E4 trial, from its record and metrics."""
     rec = store.record(trial.trial_id)
     if rec is None:
         raise ConfigError(f"E4 trial {trial.trial_id} did not finish")
     k = int(params["trial"])
+    nan = float("nan")
     if rec.status == "error":  # a build or run failure (e.g. an unreachable place pose)
-        nan = float("nan")
         return TrialOutcome(k, trial.controller, False, False, nan, nan, str(rec.error_type),
-                            params)  # fmt: skip
+                            params, grasp)  # fmt: skip
     metrics = store.metrics(trial.trial_id)
     placed = rec.safety_stop is None and bool(rec.completed)
     # the final box error against the place pose is a metric of the run
     dp = float(metrics["object_position_error_final_m"])
     dr_deg = float(metrics["object_orientation_error_final_deg"])
-    return TrialOutcome(k, trial.controller, placed, _within(placed, dp, dr_deg, tol), dp,
-                        dr_deg, rec.safety_stop or "", params)  # fmt: skip
+    slip = float(metrics.get("slip_max_mm", nan))
+    dropped = bool(metrics.get("box_dropped", 0.0))
+    correct = placement_correct(placed, dp, dr_deg, tol, grasp, slip, dropped)
+    return TrialOutcome(k, trial.controller, placed, correct, dp, dr_deg,
+                        rec.safety_stop or "", params, grasp, slip, dropped)  # fmt: skip
 
 
 def run_e4(
@@ -340,6 +395,7 @@ def run_e4(
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
     controllers: Sequence[str] = E4_CONTROLLERS,
+    grasp: str = "weld",
 ) -> tuple[list[TrialOutcome], TrialRun]:
     """Run the unfinished E4 trials into ``store`` (hold its lock) and read every outcome.
 
@@ -355,16 +411,18 @@ def run_e4(
         backend: where the trials run (default: a local pool).
         progress: called as ``progress(done, total)``.
         controllers: the controllers (default: :data:`E4_CONTROLLERS`).
+        grasp: "weld" or "friction" (:data:`E4_GRASPS`; with friction a correct placement
+            also needs the box held, :func:`placement_correct`).
 
     Returns:
         The outcomes, trial by trial and controllers in order, and what the engine ran.
     """
     base = load_scenario(E4_SCENARIO)
-    pairs = e4_trials(make_trials(n_trials, seed), seed, controllers, base=base)
+    pairs = e4_trials(make_trials(n_trials, seed), seed, controllers, base=base, grasp=grasp)
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
     ran = run_trials(store, [t for t, _ in pairs], {E4_SCENARIO: base}, backend, options,
                      progress)  # fmt: skip
-    outcomes = [_outcome(store, trial, params, base.success) for trial, params in pairs]
+    outcomes = [_outcome(store, trial, params, base.success, grasp) for trial, params in pairs]
     return outcomes, ran
 
 
@@ -445,6 +503,65 @@ def experiment_e4(
         "recall / (precision + recall).",
         "The final box error percentiles and histogram are over the placed trials only (a "
         "stopped or failed run has no final placement).",
+    ]
+    stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
+    if len(stops):
+        out.notes.append("Safety stops and failures: " + ", ".join(
+            f"{reason} x{count}" for reason, count in stops.value_counts().items()))  # fmt: skip
+    return out
+
+
+def _slip_table(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
+    """Per controller: trials that ran, their slip (p50, p95, max) [mm], drops, over 1 mm."""
+    rows = []
+    for controller, mine in _by_controller(outcomes).items():
+        slip = np.array([o.slip_mm for o in mine], dtype=float)
+        ran = slip[np.isfinite(slip)]
+        p50, p95, top = _p50_p95_max(ran)
+        rows.append({"controller": controller, "n": len(mine), "n_ran": int(len(ran)),
+                     "slip_p50_mm": p50, "slip_p95_mm": p95, "slip_max_mm": top,
+                     "dropped": sum(o.dropped for o in mine),
+                     "placed_but_slipped": sum(o.placed and not o.dropped
+                                               and not o.slip_mm <= SLIP_TOLERANCE_MM
+                                               for o in mine)})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def experiment_e4_friction(
+    outcomes: Sequence[TrialOutcome], tolerance: SuccessSection | None = None
+) -> ExperimentOutput:
+    """E4 with the friction grasp: the rates, counts and errors of Table 3, and the slip.
+
+    Args:
+        outcomes: the friction-grasp trials (``run_e4(..., grasp="friction")``).
+        tolerance: the tolerance ``correct`` was judged at (default: the ``[success]`` table
+            of :data:`E4_SCENARIO`).
+    """
+    tol = tolerance if tolerance is not None else load_scenario(E4_SCENARIO).success
+    out = ExperimentOutput("E4 friction: randomised handling trials, friction grasp")
+    counts = count_outcomes(outcomes).set_index("controller")
+    out.tables["E4 friction rates"] = _rates_table(counts, tol)
+    tallies = ["n", "placed", "correct", "correct_strict"]
+    out.tables["E4 friction trial counts"] = counts[tallies].reset_index()
+    out.tables["E4 friction final box error (placed trials)"] = error_percentiles(outcomes)
+    slip = _slip_table(outcomes)
+    out.tables["E4 friction slip"] = slip
+    out.summary = {
+        c: {**{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
+            **{k: float(v) for k, v in row.items() if k != "controller"}}
+        for c in counts.index
+        for row in [slip.set_index("controller").loc[c].to_dict()]
+    }  # fmt: skip
+    out.summary["slip_tolerance_mm"] = SLIP_TOLERANCE_MM
+    out.notes += [
+        "The E4 trials (the same boxes, place poses and seeds) with the friction grasp: "
+        "task.grasp.mode = friction, the auto set-point from the friction cone, each "
+        "controller with the internal-force layer (its default with a friction grasp).",
+        f"A correct placement also needs the box held: no drop and a slip over the pads of at "
+        f"most {SLIP_TOLERANCE_MM:g} mm (slip_max_mm); a trial placed within the error "
+        "tolerance with more slip is placed but not correct.",
+        "A trial whose auto set-point is above the grip limit (a heavy or far off-centre box) "
+        "cannot be built: it is recorded as failed (ConfigError), not placed.",
     ]
     stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
     if len(stops):

@@ -19,7 +19,15 @@ from typing import Any, Literal
 import pandas as pd
 from matplotlib.figure import Figure
 
-__all__ = ["OURS", "PAPER", "SCENARIOS", "TARGETS", "ExperimentOutput", "Target"]
+__all__ = [
+    "GRASP_REGULATED",
+    "OURS",
+    "PAPER",
+    "SCENARIOS",
+    "TARGETS",
+    "ExperimentOutput",
+    "Target",
+]
 
 #: The paper's reported figures.
 PAPER: dict[str, Any] = {
@@ -61,6 +69,10 @@ OURS = "composite, rigid-body model"
 composite on the rigid-body model with the governor of the executed acceleration (the
 scorecard judges it; the paper's method as written runs beside it, see
 :mod:`dualarm.experiments.ablation`)."""
+
+GRASP_REGULATED = "composite, regulation"
+"""The label of the grasp section's headline arm: :data:`OURS` with the friction grasp and
+internal-force regulation (:mod:`dualarm.experiments.grasp`)."""
 
 Op = Literal["<=", ">=", "=="]
 
@@ -105,11 +117,36 @@ def _run_targets(scenario: str, mean_rad: float, max_rad: float, experiment: str
     ]  # fmt: skip
 
 
+def _grasp_targets(scenario: str) -> list[Target]:
+    """The friction grasp's targets: the regulated composite on ``scenario``."""
+    scope = "grasp, " + scenario.replace("paper-", "")
+
+    def path(key: str) -> tuple[str, ...]:
+        return ("Grasp", scenario, GRASP_REGULATED, key)
+
+    return [
+        Target(scope, "box dropped", path("box_dropped"), "==", 0, count=True),
+        Target(scope, "slip max [mm]", path("slip_max_mm"), "<=", 1.0),
+        Target(scope, "squeeze err RMS/set-point", path("squeeze_error_rms_over_setpoint"),
+               "<=", 0.10),
+        Target(scope, "squeeze peak/set-point", path("squeeze_peak_over_setpoint"), "<=", 1.5),
+        Target(scope, "samples |a| > a_max", path("accel_limit_violations"), "==", 0,
+               count=True),
+        Target(scope, "mean error / weld's", path("tracking_error_mean_rad_over_weld"),
+               "<=", 2.0),
+        Target(scope, "RMS error / weld's", path("tracking_error_rms_rad_over_weld"),
+               "<=", 2.0),
+        Target(scope, "max error / weld's", path("tracking_error_max_rad_over_weld"),
+               "<=", 2.0),
+    ]  # fmt: skip
+
+
 TARGETS: tuple[Target, ...] = (
     *_run_targets(NOMINAL, 0.001, 0.005, "e2"),
     *_run_targets(VIBRATION, 0.002, 0.01, "e3"),
     Target("E4", "success 5 mm/1 deg [%]", ("E4", "composite", "success_pct"), ">=", 99.5,
            PAPER["table3"]["composite"][1]),
+    *_grasp_targets(VIBRATION),
 )  # fmt: skip
 """The reproduction's targets, all for the composite method, seed 0.
 
@@ -117,7 +154,10 @@ Tracking errors are ``|q - q_ref|`` over every joint and control period; violati
 executed acceleration of every joint at every physics substep (``accel_limit_violations``); the
 mismatch is ``lr_accel_mismatch_rms`` (RMS of the left/right acceleration difference over
 a_max). E4's success is the share of its randomised trials placed within 5 mm and 1 deg; the
-paper's figure beside it is its recall (the same rate). The paper's tracking errors (E2, E3)
+paper's figure beside it is its recall (the same rate). The grasp targets are the regulated
+composite's with the friction grasp on paper-fast-vibration (no drop, slip <= 1 mm, squeeze
+error RMS <= 10 % and peak <= 1.5 x the set-point, no executed violation, tracking error mean,
+RMS and max each <= 2 x the weld run's). The paper's tracking errors (E2, E3)
 are hardware figures and are not comparable with simulated ones: 0.062 rad at one shoulder
 joint (S or L) moves the tool 40-50 mm in this task's poses.
 """

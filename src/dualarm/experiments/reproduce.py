@@ -6,7 +6,10 @@ of the output folder (``out_dir/trials/``): the runs of E1-E3 and the ablation o
 from them), the E4 trials and the E5 stress cells with their metrics only. A rerun into the
 same folder runs only what is not finished yet, like a sweep. The scorecard
 (:mod:`dualarm.experiments.scorecard`) judges :data:`~dualarm.experiments.paper.TARGETS` on
-the results. The full run (not ``quick``) also compares the reaching laws
+the results. The grasp section (:mod:`dualarm.experiments.grasp`) runs E1-E3's binding
+scenarios with the friction grasp, with their time series: seed ``seed`` in the quick run,
+``seed`` and ``seed + 1`` in the full run. The full run (not ``quick``) also runs E4 and E5
+with the friction grasp (E5 for ours and PID only) and compares the reaching laws
 (:mod:`dualarm.experiments.reaching`), metrics only, seeds ``seed`` and ``seed + 1``.
 """
 
@@ -26,12 +29,27 @@ import pandas as pd
 from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import COMPOSITE_VARIANTS, ablation, ablation_trials
 from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_store, run_trials
-from dualarm.experiments.handling import E4_SCENARIO, E4_TIMING, TrialOutcome, experiment_e4, run_e4
+from dualarm.experiments.grasp import GraspRuns, run_grasp
+from dualarm.experiments.grasp_section import experiment_grasp
+from dualarm.experiments.handling import (
+    E4_SCENARIO,
+    E4_TIMING,
+    TrialOutcome,
+    experiment_e4,
+    experiment_e4_friction,
+    run_e4,
+)
 from dualarm.experiments.paper import NOMINAL, SCENARIOS, VIBRATION, ExperimentOutput
 from dualarm.experiments.reaching import reaching_comparison, run_reaching
 from dualarm.experiments.scorecard import Score, measured_values, scorecard
 from dualarm.experiments.store import TrialStore
-from dualarm.experiments.stress import E5_SCENARIO, StressOutcome, experiment_e5, run_e5
+from dualarm.experiments.stress import (
+    E5_FRICTION_VARIANTS,
+    E5_SCENARIO,
+    StressOutcome,
+    experiment_e5,
+    run_e5,
+)
 from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
 from dualarm.experiments.tuned_gains import gains_output
 from dualarm.experiments.tuning_protocol import ProtocolResult, tuning_output
@@ -40,9 +58,10 @@ from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["STAGES", "Reproduction", "run_paper_experiments"]
 
-STAGES = ("simulations", "E4 trials", "E5 trials", "reaching-law trials")
-"""The stages :func:`run_paper_experiments` reports progress of, in order (the last in the full
-run only)."""
+STAGES = ("simulations", "grasp trials", "E4 trials", "E5 trials", "E4 friction trials",
+          "E5 friction trials", "reaching-law trials")  # fmt: skip
+"""The stages :func:`run_paper_experiments` reports progress of, in order (the last three in
+the full run only)."""
 
 WALL_CLOCK = ("control_compute_us_p50", "control_compute_us_p99")
 
@@ -61,6 +80,9 @@ class Reproduction:
         stress: the E5 outcomes, variant by variant and cell by cell.
         scores: the scorecard: every target of
             :data:`~dualarm.experiments.paper.TARGETS` judged on these results.
+        grasp: the grasp section's runs (None: not run).
+        friction_outcomes: the E4 outcomes with the friction grasp (full run).
+        friction_stress: the E5 outcomes with the friction grasp (full run).
     """
 
     experiments: list[ExperimentOutput]
@@ -71,12 +93,17 @@ class Reproduction:
     trial_runs: dict[str, TrialRun] = field(default_factory=dict)
     stress: list[StressOutcome] = field(default_factory=list)
     scores: list[Score] = field(default_factory=list)
+    grasp: GraspRuns | None = None
+    friction_outcomes: list[TrialOutcome] = field(default_factory=list)
+    friction_stress: list[StressOutcome] = field(default_factory=list)
 
     def results_frame(self) -> pd.DataFrame:
         """One row per simulation run, E4 trial outcome and E5 cell (for results.parquet).
 
         An E4 row's ``correct`` is at the scenario's ``[success]`` tolerance,
-        ``correct_strict`` at :data:`~dualarm.experiments.handling.STRICT_TOLERANCE` too.
+        ``correct_strict`` at :data:`~dualarm.experiments.handling.STRICT_TOLERANCE` too (with
+        the friction grasp, "E4 friction", both also need the box held). The grasp section's
+        runs are experiment "Grasp" (variant: the arm), E5's friction cells "E5 friction".
         """
         rows = []
         for (label, scenario), res in self.runs.items():
@@ -84,8 +111,18 @@ class Reproduction:
             rows.append({"experiment": "E1-E3+ablation", "variant": label, "scenario": scenario,
                          "controller": res.controller, "seed": res.seed, "trial": -1,
                          **metrics})  # fmt: skip
-        for o in self.outcomes:
-            rows.append({"experiment": "E4", "variant": o.controller, "scenario": E4_SCENARIO,
+        for g in self.grasp.outcomes if self.grasp is not None else ():
+            arm, scenario, seed = g.key
+            row = {"experiment": "Grasp", "variant": arm, "scenario": scenario, "seed": seed,
+                   "trial": -1, "error": g.error}  # fmt: skip
+            if g.result is not None:
+                row["controller"] = g.result.controller
+                row.update({k: v for k, v in g.result.metrics.items() if k not in WALL_CLOCK})
+            rows.append(row)
+        for o in [*self.outcomes, *self.friction_outcomes]:
+            experiment = "E4" if o.grasp == "weld" else "E4 friction"
+            rows.append({"experiment": experiment, "variant": o.controller,
+                         "scenario": E4_SCENARIO,
                          "controller": o.controller, "seed": -1, "trial": o.trial,
                          "placed": o.placed, "correct": o.correct,
                          "correct_strict": o.correct_strict,
@@ -93,16 +130,20 @@ class Reproduction:
                          "object_orientation_error_final_deg": o.orientation_error_deg,
                          "stop_reason": o.stop_reason,
                          "box_mass_kg": o.params["box_mass_kg"],
-                         "vibration": o.params["vibration"]})  # fmt: skip
-        for c in self.stress:
-            rows.append({"experiment": "E5", "variant": c.variant, "scenario": E5_SCENARIO,
+                         "vibration": o.params["vibration"], "slip_max_mm": o.slip_mm,
+                         "box_dropped": float(o.dropped)})  # fmt: skip
+        stress = [("E5", c) for c in self.stress]
+        stress += [("E5 friction", c) for c in self.friction_stress]
+        for name, c in stress:
+            rows.append({"experiment": name, "variant": c.variant, "scenario": E5_SCENARIO,
                          "controller": c.controller, "seed": self.config.get("seed", -1),
                          "trial": -1, "cell": c.cell, "completed": c.completed,
                          "accel_limit_violations": c.violations,
                          "accel_peak_ratio": c.peak_ratio,
                          "tracking_error_mean_rad": c.error_mean_rad,
                          "tracking_error_max_rad": c.error_max_rad,
-                         "stop_reason": c.stop_reason})  # fmt: skip
+                         "stop_reason": c.stop_reason, "slip_max_mm": c.slip_mm,
+                         "box_dropped": c.dropped})  # fmt: skip
         return pd.DataFrame(rows)
 
 
@@ -148,8 +189,9 @@ def run_paper_experiments(
     """Run E1-E5 and the ablation on the trial engine.
 
     Args:
-        quick: 20 E4 trials instead of 200, E5's reduced grid (one vibration cell of 9) and
-            no reaching-law comparison.
+        quick: 20 E4 trials instead of 200, E5's reduced grid (one vibration cell of 9), the
+            grasp section at seed ``seed`` only, and no E4 or E5 with the friction grasp and
+            no reaching-law comparison (the quick run's time budget).
         trials: override the number of E4 trials.
         jobs: worker processes (default: the number of CPUs).
         seed: seeds the plants' mass factors and noise, and the E4 trial generator.
@@ -174,36 +216,50 @@ def run_paper_experiments(
     def stage(name: str) -> Callable[[int, int], None] | None:
         return None if progress is None else (lambda d, n: progress(name, d, n))
 
+    grasp_seeds = (seed,) if quick else (seed, seed + 1)
+    ran: dict[str, TrialRun] = {}
+    friction_e4: list[TrialOutcome] = []
+    friction_e5: list[StressOutcome] = []
     with _folder(out_dir) as folder, open_store(folder) as (store, _):
-        runs, ran_runs = _run_simulations(store, seed, backend, stage(STAGES[0]))
-        outcomes, ran_e4 = run_e4(store, n_trials, seed, backend, stage(STAGES[1]))
-        stress, ran_e5 = run_e5(store, quick, seed, backend, stage(STAGES[2]))
+        runs, ran[STAGES[0]] = _run_simulations(store, seed, backend, stage(STAGES[0]))
+        grasp, ran[STAGES[1]] = run_grasp(store, grasp_seeds, backend, stage(STAGES[1]))
+        outcomes, ran[STAGES[2]] = run_e4(store, n_trials, seed, backend, stage(STAGES[2]))
+        stress, ran[STAGES[3]] = run_e5(store, quick, seed, backend, stage(STAGES[3]))
         reaching = None
-        if not quick:  # the quick run's time budget has no room for its 32 runs
-            reaching, ran_reach = run_reaching(store, (seed, seed + 1), backend,
-                                               stage(STAGES[3]))  # fmt: skip
+        if not quick:  # the quick run's time budget has no room for these
+            friction_e4, ran[STAGES[4]] = run_e4(store, n_trials, seed, backend,
+                                                 stage(STAGES[4]), grasp="friction")  # fmt: skip
+            friction_e5, ran[STAGES[5]] = run_e5(store, False, seed, backend, stage(STAGES[5]),
+                                                 E5_FRICTION_VARIANTS,
+                                                 grasp="friction")  # fmt: skip
+            reaching, ran[STAGES[6]] = run_reaching(store, (seed, seed + 1), backend,
+                                                    stage(STAGES[6]))  # fmt: skip
     e4 = experiment_e4(outcomes)
+    grasp_out = experiment_grasp(grasp.outcomes, grasp.weld, seed)
     composites = {s: {v: runs[(v, s)] for v in COMPOSITE_VARIANTS} for s in SCENARIOS}
     experiments = [
         experiment_e1(runs[("PID", NOMINAL)], composites[NOMINAL]),
         experiment_e2(composites[NOMINAL]),
         experiment_e3(runs[("PID", VIBRATION)], composites[VIBRATION]),
+        grasp_out,
         e4,
+        *([experiment_e4_friction(friction_e4)] if friction_e4 else []),
         ablation(runs),
         experiment_e5(stress),
+        *([experiment_e5(friction_e5, grasp="friction")] if friction_e5 else []),
         gains_output(),
     ]
-    trial_runs = dict(zip(STAGES, (ran_runs, ran_e4, ran_e5)))
     if reaching is not None:
         experiments.append(reaching_comparison(reaching))
-        trial_runs[STAGES[3]] = ran_reach
     if tuning is not None:
         experiments.append(tuning_output(tuning))
     scenarios = list(dict.fromkeys([*SCENARIOS, E4_SCENARIO, E5_SCENARIO]))
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
               "scenarios": scenarios, "e4_timing": E4_TIMING,
               "e5_grid": "quick" if quick else "full",
+              "grasp_seeds": list(grasp_seeds),
+              "friction_e4_e5": not quick,
               "reaching_seeds": [] if quick else [seed, seed + 1]}  # fmt: skip
-    scores = scorecard(measured_values(runs, e4.summary))
+    scores = scorecard(measured_values(runs, e4.summary, grasp_out.summary))
     return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
-                        trial_runs, stress, scores)  # fmt: skip
+                        ran, stress, scores, grasp, friction_e4, friction_e5)  # fmt: skip

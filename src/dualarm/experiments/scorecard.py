@@ -37,6 +37,8 @@ _OPS = {"<=": operator.le, ">=": operator.ge, "==": operator.eq}
 SCORECARD_NOTES = (
     "Every target is the composite method's, seed 0; tracking errors and acceleration "
     "violations over all joints, violations at every physics substep.",
+    "The grasp targets: the composite with internal-force regulation and the friction grasp "
+    "on paper-fast-vibration; its tracking errors over the weld run's on the same scenario.",
     "The paper's figures are from hardware and are not comparable with simulated errors: "
     "its 0.062 rad, at one shoulder joint, moves the tool 40-50 mm in this task's poses.",
     'A target whose run or trial is missing or failed is "not run", and counts as missed.',
@@ -65,20 +67,28 @@ class Score:
 
 
 def measured_values(
-    runs: Mapping[tuple[str, str], SimResult], e4_summary: Mapping[str, Any] | None = None
+    runs: Mapping[tuple[str, str], SimResult],
+    e4_summary: Mapping[str, Any] | None = None,
+    grasp_summary: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The values :data:`TARGETS` read: ``{scenario: {variant: metrics}, "E4": summary}``.
+    """The values :data:`TARGETS` read.
+
+    ``{scenario: {variant: metrics}, "E4": summary, "Grasp": {scenario: {arm: values}}}``.
 
     Args:
         runs: (variant label, scenario) -> the run's result (its ``metrics``).
         e4_summary: E4's summary (:func:`~dualarm.experiments.handling.experiment_e4`),
             controller -> its rates; None when E4 was not run.
+        grasp_summary: the grasp section's summary
+            (:func:`~dualarm.experiments.grasp_section.grasp_summary`); None when not run.
     """
     out: dict[str, Any] = {}
     for (variant, scenario), res in runs.items():
         out.setdefault(scenario, {})[variant] = dict(res.metrics)
     if e4_summary is not None:
         out["E4"] = dict(e4_summary)
+    if grasp_summary is not None:
+        out["Grasp"] = dict(grasp_summary)
     return out
 
 

@@ -17,6 +17,12 @@ run to its end: the runs do not stop at a safety-stop condition, so the metrics 
 whole run, and a run is *completed* when it met no safety-stop condition and did not fail
 (what a run with ``stop_on_safety`` would have called completed). A failure of the library
 (``SimulationDiverged``, ...) is the cell's outcome, recorded, not a crash.
+
+With ``grasp="friction"`` (the full reproduction, :data:`E5_FRICTION_VARIANTS`) every cell
+also has ``task.grasp.mode = "friction"`` (the auto set-point, the internal-force layer on):
+the table then also gives each cell's slip and drop. A cell whose auto set-point is above the
+grip limit (the payload step and the shock size it for their peaks) cannot be built: it is
+recorded as failed (``ConfigError``).
 """
 
 from __future__ import annotations
@@ -52,6 +58,7 @@ from dualarm.tasks.scenario.gains import tuned_variant_params
 __all__ = [
     "BASELINE",
     "CARRY_SEGMENT",
+    "E5_FRICTION_VARIANTS",
     "E5_METRICS",
     "E5_SCENARIO",
     "E5_QUICK_VARIANTS",
@@ -85,6 +92,12 @@ three composites and the four baselines of the ablation, with the same labels.""
 
 E5_QUICK_VARIANTS: dict[str, Variant] = {k: v for k, v in E5_VARIANTS.items() if k != FIXED_VARIANT}
 """The variants of the quick grid: all but the fixed fuzzy model (a fuzzy run costs ~10x)."""
+
+E5_FRICTION_VARIANTS: dict[str, Variant] = {k: E5_VARIANTS[k] for k in (RIGID_VARIANT, "PID")}
+"""The variants of the friction-grasp grid (full run only): ours and PID, each with the
+internal-force layer; a friction run costs 3-5 weld runs."""
+
+GRASPS = ("weld", "friction")
 
 E5_METRICS = (
     "accel_limit_violations",
@@ -180,11 +193,13 @@ def e5_trials(
     variants: Mapping[str, Variant] = E5_VARIANTS,
     seed: int = 0,
     base: Scenario | None = None,
+    grasp: str = "weld",
 ) -> list[tuple[tuple[str, str], Trial]]:
     """The engine trials of E5: one per variant and cell, all with the same seed.
 
     A variant's parameters become overrides of its ``[controllers.NAME]`` table, on top of
-    the cell's overrides (as in the ablation).
+    the cell's overrides (as in the ablation); ``grasp="friction"`` adds
+    ``task.grasp.mode = "friction"`` (the weld trials' ids are what they were).
 
     Returns:
         ((variant label, cell name), trial) pairs, variant by variant, cells in order.
@@ -193,11 +208,15 @@ def e5_trials(
         ConfigError: a cell's or a variant's overrides give an invalid scenario (the message
             names the cell and the variant).
     """
+    if grasp not in GRASPS:
+        raise ConfigError(f"unknown E5 grasp {grasp!r}; valid: {', '.join(GRASPS)}")
     base = base or load_scenario(E5_SCENARIO)
     out = []
     for label, (controller, params, model) in variants.items():
         tuned = tuned_variant_params("sda10", label)  # the tuning protocol's, if it ran
         own = {f"controllers.{controller}.{k}": v for k, v in sorted({**params, **tuned}.items())}
+        if grasp == "friction":
+            own["task.grasp.mode"] = "friction"
         for cell, overrides in cells.items():
             both = {**overrides, **own}
             try:
@@ -221,6 +240,8 @@ class StressOutcome:
         error_mean_rad, error_max_rad: tracking error, mean and max over every joint [rad].
         stop_reason: the first safety-stop condition met ("acceleration", ...) or the error
             type of a failed run (e.g. "SimulationDiverged"); "" when none.
+        slip_mm: friction grasp: ``slip_max_mm`` [mm] (NaN: weld or failed).
+        dropped: friction grasp: ``box_dropped`` (NaN: weld or failed).
     """
 
     variant: str
@@ -232,6 +253,8 @@ class StressOutcome:
     error_mean_rad: float
     error_max_rad: float
     stop_reason: str
+    slip_mm: float = math.nan
+    dropped: float = math.nan
 
 
 def _outcome(store: TrialStore, key: tuple[str, str], trial: Trial) -> StressOutcome:
@@ -249,7 +272,8 @@ def _outcome(store: TrialStore, key: tuple[str, str], trial: Trial) -> StressOut
     return StressOutcome(label, trial.controller, cell, bool(rec.completed) and not stop,
                          float(m["accel_limit_violations"]), float(m["accel_peak_ratio"]),
                          float(m["tracking_error_mean_rad"]), float(m["tracking_error_max_rad"]),
-                         stop)  # fmt: skip
+                         stop, float(m.get("slip_max_mm", math.nan)),
+                         float(m.get("box_dropped", math.nan)))  # fmt: skip
 
 
 def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
@@ -260,6 +284,7 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
     progress: Callable[[int, int], None] | None = None,
     variants: Mapping[str, Variant] | None = None,
     cells: Mapping[str, Mapping[str, Any]] | None = None,
+    grasp: str = "weld",
 ) -> tuple[list[StressOutcome], TrialRun]:
     """Run the unfinished E5 trials into ``store`` (hold its lock) and read every outcome.
 
@@ -273,6 +298,7 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
             :data:`E5_QUICK_VARIANTS` when quick, else :data:`E5_VARIANTS`).
         cells: the grid, cell name -> overrides (default: :func:`e5_cells` at the carry's
             midpoint, quick or full).
+        grasp: "weld" or "friction" (:func:`e5_trials`).
 
     Returns:
         The outcomes, variant by variant, cells in grid order; and what the engine ran.
@@ -281,7 +307,7 @@ def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
     grid = e5_cells(carry_midpoint_s(base), quick) if cells is None else cells
     if variants is None:
         variants = E5_QUICK_VARIANTS if quick else E5_VARIANTS
-    pairs = e5_trials(grid, variants, seed, base)
+    pairs = e5_trials(grid, variants, seed, base, grasp)
     unique = list({t.trial_id: t for _, t in pairs}.values())
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
     ran = run_trials(store, unique, {E5_SCENARIO: base}, backend, options, progress)
@@ -298,13 +324,21 @@ _COLUMNS = {
     "completed": "completed",
     "stop_reason": "stop",
 }
+_FRICTION_COLUMNS = {"slip_mm": "slip_max_mm", "dropped": "box_dropped"}
 
 
-def _table(outcomes: Sequence[StressOutcome]) -> pd.DataFrame:
-    """The long-form table: controller (variant label), cell, the metrics, completion."""
-    rows = [{column: getattr(o, attr) for attr, column in _COLUMNS.items()} for o in outcomes]
-    table = pd.DataFrame(rows, columns=list(_COLUMNS.values()))
-    return table.astype({"accel_limit_violations": "Int64"})
+def _table(outcomes: Sequence[StressOutcome], grasp: str = "weld") -> pd.DataFrame:
+    """The long-form table: controller (variant label), cell, the metrics, completion.
+
+    With ``grasp="friction"`` also each cell's slip and drop.
+    """
+    columns = {**_COLUMNS, **(_FRICTION_COLUMNS if grasp == "friction" else {})}
+    rows = [{column: getattr(o, attr) for attr, column in columns.items()} for o in outcomes]
+    table = pd.DataFrame(rows, columns=list(columns.values()))
+    counts = {"accel_limit_violations": "Int64"}
+    if grasp == "friction":
+        counts["box_dropped"] = "Int64"
+    return table.astype(counts)
 
 
 def stress_figure(table: pd.DataFrame, title: str) -> Figure:
@@ -383,15 +417,23 @@ def _notes(outcomes: Sequence[StressOutcome]) -> list[str]:
     return notes
 
 
-def experiment_e5(outcomes: Sequence[StressOutcome]) -> ExperimentOutput:
-    """E5: the stress suite's table (long form), heat map, summary and notes."""
-    out = ExperimentOutput("E5: stress suite")
-    table = _table(outcomes)
-    out.tables["e5_stress"] = table
-    out.figures["e5_stress"] = stress_figure(
-        table, f"E5 stress suite on {E5_SCENARIO}: colour = peak executed |a| / a_max over "
-        "every joint;\nnumbers = samples over a_max (* a safety-stop condition was met) and "
-        "the peak ratio"
+def experiment_e5(outcomes: Sequence[StressOutcome], grasp: str = "weld") -> ExperimentOutput:
+    """E5: the stress suite's table (long form), heat map, summary and notes.
+
+    ``grasp="friction"``: the friction-grasp grid, named "E5 friction" (its table and figure
+    ``e5_friction_stress``), with each cell's slip and drop in the table and the summary.
+    """
+    friction = grasp == "friction"
+    out = ExperimentOutput("E5 friction: stress suite, friction grasp" if friction
+                           else "E5: stress suite")  # fmt: skip
+    stem = "e5_friction_stress" if friction else "e5_stress"
+    table = _table(outcomes, grasp)
+    out.tables[stem] = table
+    which = " with the friction grasp" if friction else ""
+    out.figures[stem] = stress_figure(
+        table, f"E5 stress suite on {E5_SCENARIO}{which}: colour = peak executed |a| / a_max "
+        "over every joint;\nnumbers = samples over a_max (* a safety-stop condition was met) "
+        "and the peak ratio"
     )  # fmt: skip
     out.summary = {
         variant: {
@@ -405,5 +447,11 @@ def experiment_e5(outcomes: Sequence[StressOutcome]) -> ExperimentOutput:
         for variant in dict.fromkeys(o.variant for o in outcomes)
         for mine in [[o for o in outcomes if o.variant == variant]]
     }
+    if friction:
+        for variant, values in out.summary.items():
+            mine = [o for o in outcomes if o.variant == variant]
+            values["dropped"] = sum(o.dropped == 1 for o in mine)
+            values["slip_over_1mm"] = sum(o.slip_mm > 1.0 for o in mine)
+            values["failed"] = sum(not math.isfinite(o.peak_ratio) for o in mine)
     out.notes.extend(_notes(outcomes))
     return out

@@ -6,10 +6,15 @@ an experiment's own tables and summary, generic over the variants and controller
 
 - E1: the lower joints' peak acceleration ratio and samples over a_max, per controller;
 - E2, E3: the tracking-error table (the paper's, ours, the target);
-- E4: the rates of each controller [%], the paper's Table 3 beside them;
+- the grasp section: per arm and scenario (the first seed), how it held the box (slip, drop,
+  squeeze error RMS and peak over the set-point) and how it moved (samples over a_max, peak
+  ratio, mean and max tracking error over the weld run's);
+- E4: the rates of each controller [%], the paper's Table 3 beside them; E4 with the friction
+  grasp: the rates and the drops and slips over 1 mm;
 - the ablation: per scenario, each variant's max error, samples over a_max, peak ratio and
   left/right mismatch;
-- E5: per variant, the cells run, over a_max and completed, and the worst peak ratio;
+- E5 (and E5 with the friction grasp): per variant, the cells run, over a_max and completed,
+  and the worst peak ratio;
 - any other experiment: its first table, cut to :data:`MAX_COLUMNS` columns.
 """
 
@@ -156,13 +161,48 @@ def _e5(exp: ExperimentOutput) -> list[BriefTable]:
     return [BriefTable(f"{exp.name}, per controller over its cells", frame.iloc[:, :MAX_COLUMNS])]
 
 
+_GRASP_HOLD = ("arm", "scenario", "slip_max_mm", "box_dropped",
+               "squeeze_error_rms_over_setpoint", "squeeze_peak_over_setpoint")  # fmt: skip
+_GRASP_MOTION = ("arm", "scenario", "accel_limit_violations", "accel_peak_ratio",
+                 "tracking_error_mean_rad_over_weld",
+                 "tracking_error_max_rad_over_weld")  # fmt: skip
+
+
+def _grasp(exp: ExperimentOutput) -> list[BriefTable]:
+    hold, motion = exp.tables.get("grasp_hold"), exp.tables.get("grasp_motion")
+    if hold is None or motion is None or hold.empty:
+        return _first(exp)
+    seed = hold["seed"].iloc[0]
+    out = []
+    for frame, columns, what in ((hold, _GRASP_HOLD, "hold"), (motion, _GRASP_MOTION, "motion")):
+        part = _columns(frame[frame["seed"] == seed], columns)
+        out.append(BriefTable(f"{exp.name}, {what} (seed {seed})", part))
+    return out
+
+
+def _e4_friction(exp: ExperimentOutput) -> list[BriefTable]:
+    controllers = [c for c, v in exp.summary.items() if isinstance(v, Mapping) and "n" in v]
+    if not controllers:
+        return _first(exp)
+    keys = (("completion [%]", "completion_pct"), ("success [%]", "success_pct"),
+            ("dropped", "dropped"), ("placed, slip > 1 mm", "placed_but_slipped"),
+            ("slip p95 [mm]", "slip_p95_mm"))  # fmt: skip
+    rows = [{"measure": label, **{c: exp.summary[c].get(key) for c in controllers}}
+            for label, key in keys]  # fmt: skip
+    n = ", ".join(f"{c} {exp.summary[c]['n']}" for c in controllers)
+    return [BriefTable(f"{exp.name}, trials: {n}", pd.DataFrame(rows).iloc[:, :MAX_COLUMNS])]
+
+
 _BRIEF: dict[str, Callable[[ExperimentOutput], list[BriefTable]]] = {
     "E1": _e1,
     "E2": _tracking("E2 tracking error"),
     "E3": _tracking("E3 tracking error"),
+    "Grasp": _grasp,
     "E4": _e4,
+    "E4 friction": _e4_friction,
     "Ablation": _ablation,
     "E5": _e5,
+    "E5 friction": _e5,
 }
 
 

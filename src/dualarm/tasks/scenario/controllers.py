@@ -13,7 +13,7 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator
 
 from dualarm._schema import format_value
-from dualarm.control.internal_force import LAYER_PARAMS
+from dualarm.control.internal_force import LAYER_PARAMS, resolve_internal_force
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 
@@ -61,16 +61,25 @@ def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
                 f"valid: {', '.join(valid)}"
             )
     params = {str(key): _param(ctrl, key, item) for key, item in table.items()}
+    # the layer's parameters are the run's, not the controller's: their values are checked
+    # here (whether the grasp allows them, when the run is built)
+    for key in LAYER_PARAMS:
+        if key in params:
+            try:
+                resolve_internal_force(params[key], friction_grasp=True)
+            except ConfigError as exc:
+                raise ValueError(f"controllers.{ctrl}.{key}: {exc}") from None
+    own = {k: v for k, v in params.items() if k not in LAYER_PARAMS}
     build = CONTROLLERS[ctrl].Params.from_kwargs
     # the controller's own checks that need no robot (types, options, ranges): each key
     # alone first, so that a message names it, then the table as a whole
-    for key, item in params.items():
+    for key, item in own.items():
         try:
             build(ctrl, **{key: item})
         except ConfigError as exc:
             raise ValueError(f"controllers.{ctrl}.{key}: {exc}") from None
     try:
-        build(ctrl, **params)
+        build(ctrl, **own)
     except ConfigError as exc:
         raise ValueError(f"controllers.{ctrl}: {exc}") from None
     return params

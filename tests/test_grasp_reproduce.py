@@ -1,0 +1,355 @@
+"""The reproduction's friction grasp: the grasp section's tables and figures, E4's placement
+rule with slip, the grasp targets of the scorecard, and the engine trials behind them."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import dualarm.metrics as m
+from dualarm.errors import ConfigError
+from dualarm.experiments.ablation import ablation_trials
+from dualarm.experiments.engine import open_store
+from dualarm.experiments.grasp import (
+    GRASP_ARMS,
+    PID_ARM,
+    REGULATED,
+    UNREGULATED,
+    GraspOutcome,
+    grasp_trials,
+    run_grasp,
+    weld_trials,
+)
+from dualarm.experiments.grasp_section import (
+    experiment_grasp,
+    hold_table,
+    motion_table,
+    pad_normal_forces_n,
+    slip_in_excess,
+)
+from dualarm.experiments.handling import (
+    SLIP_TOLERANCE_MM,
+    STRICT_TOLERANCE,
+    TrialOutcome,
+    count_outcomes,
+    e4_trials,
+    experiment_e4_friction,
+    make_trials,
+    placement_correct,
+)
+from dualarm.experiments.paper import NOMINAL, OURS, SCENARIOS, TARGETS, VIBRATION
+from dualarm.experiments.scorecard import measured_values, scorecard
+from dualarm.experiments.stress import E5_FRICTION_VARIANTS, e5_cells, e5_trials
+from dualarm.sim import SimResult
+from dualarm.tasks import handling_metrics
+from dualarm.tasks.scenario import load_scenario
+
+DT_S = 0.01
+STEPS = 200  # 2 s
+NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
+A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
+SETPOINT_N = 150.0
+GRASP_INFO = {
+    "mode": "friction",
+    "friction": 0.8,
+    "squeeze_setpoint_n": SETPOINT_N,
+    "violation_stop_s": 0.05,
+    "normal_box": {"left": [0.0, 1.0, 0.0], "right": [0.0, -1.0, 0.0]},
+    "pad_half_m": {"left": [0.04, 0.005, 0.04], "right": [0.04, 0.005, 0.04]},
+}
+
+
+def friction_run(scenario, seed=0, slip_steps=(), excess=(), n_left=150.0, n_right=150.0,
+                 error=1e-4, controller="composite"):  # fmt: skip
+    """A 2 s friction-grasp run with known channels.
+
+    The pads sit on the box's +y / -y faces, the box and pads unrotated; each pad presses with
+    ``n_left`` / ``n_right`` [N] (the squeeze is their mean). The left pad slides 1 mm along
+    the box's x in each step of ``slip_steps`` (the right one stays); some joint's executed
+    |a| is 1.5 a_max at each step of ``excess``; the tracking error is ``error`` everywhere.
+    """
+    t = (np.arange(STEPS) + 1) * DT_S
+    q_ref = np.outer(np.sin(t), [0.1, 0.2, -0.1, -0.2])
+    q = q_ref + error
+    a = 0.2 * np.outer(np.ones(STEPS), A_MAX)
+    for k in excess:
+        a[k, 1] = 1.5 * A_MAX[1]
+    zeros = np.zeros_like(q)
+    x_left = 1e-3 * np.cumsum(np.isin(np.arange(STEPS), slip_steps))
+    ident = np.tile([1.0, 0.0, 0.0, 0.0], (STEPS, 1))
+    pad_left = np.column_stack([x_left, np.full(STEPS, 0.2), np.zeros(STEPS), ident])
+    pad_right = np.column_stack([np.zeros(STEPS), np.full(STEPS, -0.2), np.zeros(STEPS), ident])
+    force = np.zeros((STEPS, 6))
+    wrench_left, wrench_right = force.copy(), force.copy()
+    wrench_left[:, 1] = -n_left  # on the box, against the +y face's outward normal
+    wrench_right[:, 1] = n_right
+    pose = ("x", "y", "z", "qw", "qx", "qy", "qz")
+    channels = {
+        "box_pose": np.column_stack([np.zeros((STEPS, 3)), ident]),
+        "pad_pose_left": pad_left, "pad_pose_right": pad_right,
+        "wrench_left": wrench_left, "wrench_right": wrench_right,
+        "tool_pos_left": np.tile([0.0, 0.2, 0.0], (STEPS, 1)),
+        "tool_pos_right": np.tile([0.0, -0.2, 0.0], (STEPS, 1)),
+        "pad_contacts": np.full((STEPS, 2), 4.0),
+    }  # fmt: skip
+    wrench = ("fx", "fy", "fz", "mx", "my", "mz")
+    columns = {"box_pose": pose, "pad_pose_left": pose, "pad_pose_right": pose,
+               "wrench_left": wrench, "wrench_right": wrench, "tool_pos_left": ("x", "y", "z"),
+               "tool_pos_right": ("x", "y", "z"), "pad_contacts": ("left", "right")}  # fmt: skip
+    res = SimResult(
+        t=t, q=q, v=zeros, a=a, tau=zeros,
+        tau_saturated=np.zeros(q.shape, dtype=bool), accel_limited=np.zeros(q.shape, dtype=bool),
+        q_ref=q_ref, v_ref=zeros, a_ref=zeros, q_meas=q, v_meas=zeros,
+        channels=channels, channel_columns=columns, compute_time_s=np.full(STEPS, 2e-5),
+        joint_names=NAMES, groups={"left": (0, 1), "right": (2, 3)}, pairs=((0, 2), (1, 3)),
+        mirror=np.array([1.0, -1.0]), a_max=A_MAX, v_max=np.full(4, 2.0),
+        tau_max=np.full(4, 100.0), controller=controller, seed=seed, control_dt_s=DT_S,
+        scenario={"name": scenario, "safety": {"grip_force_limit_n": 200.0}},
+        info={"task": {"kind": "handling", "box_target": [0, 0, 0, 1, 0, 0, 0],
+                       "grasp": GRASP_INFO}},
+    )  # fmt: skip
+    return res.with_metrics({**m.compute_all(res), **handling_metrics.compute_all(res)})
+
+
+def test_the_synthetic_run_has_the_metrics_it_was_built_with():
+    res = friction_run(VIBRATION, slip_steps=(50, 51, 52), n_left=140.0, n_right=160.0)
+    assert res.metrics["slip_max_mm"] == pytest.approx(3.0)
+    assert res.metrics["box_dropped"] == 0.0
+    assert res.metrics["internal_force_error_rms_n"] == pytest.approx(0.0, abs=1e-9)  # mean 150
+    np.testing.assert_allclose(pad_normal_forces_n(res), [[140.0, 160.0]] * STEPS)
+
+
+def test_slip_in_excess_counts_the_slip_that_grew_at_or_just_after_an_excess():
+    # 4 mm of slip: 2 steps right after an excess at step 100 (within 20 ms), 2 far from any
+    res = friction_run(VIBRATION, slip_steps=(101, 102, 150, 151), excess=(100,))
+    share, time_share = slip_in_excess(res)
+    assert share == pytest.approx(50.0)
+    # the window: the excess step and the 2 control periods after it, of 199 step increments
+    assert time_share == pytest.approx(100 * 3 / 199)
+    # no slip at all: the share is undefined, not 0
+    assert math.isnan(slip_in_excess(friction_run(VIBRATION, excess=(100,)))[0])
+
+
+def outcomes_and_welds(slip_steps=(50,), excess=(), seed=0):
+    outcomes, weld = [], {}
+    for arm in GRASP_ARMS:
+        for scenario in SCENARIOS:
+            pid = arm == PID_ARM
+            res = friction_run(scenario, seed, slip_steps, excess if pid else (),
+                               error=4e-4 if pid else 1.5e-4)  # fmt: skip
+            outcomes.append(GraspOutcome((arm, scenario, seed), res))
+            variant = GRASP_ARMS[arm].variant
+            weld[(variant, scenario, seed)] = friction_run(scenario, seed, error=1e-4)
+    return outcomes, weld
+
+
+def test_the_tables_are_computed_from_the_runs():
+    outcomes, weld = outcomes_and_welds(slip_steps=(50, 51), excess=(20, 21, 22))
+    outcomes[-1] = GraspOutcome((PID_ARM, VIBRATION, 0), None, "SimulationDiverged: at 1.2 s")
+    hold = hold_table(outcomes).set_index(["arm", "scenario"])
+    assert len(hold) == 6
+    row = hold.loc[(REGULATED, "fast-vibration")]
+    assert row["slip_max_mm"] == pytest.approx(2.0) and row["box_dropped"] == 0
+    assert row["setpoint_n"] == SETPOINT_N
+    assert row["squeeze_error_rms_over_setpoint"] == pytest.approx(0.0, abs=1e-12)
+    assert row["squeeze_peak_over_setpoint"] == pytest.approx(1.0)
+    assert row["friction_margin_min"] == math.inf  # no tangential force at all
+    assert row["first_event"] == "none"
+    assert hold.loc[(PID_ARM, "fast-nominal"), "slip_in_excess_pct"] == pytest.approx(0.0)
+    failed = hold.loc[(PID_ARM, "fast-vibration")]
+    assert failed["first_event"] == "SimulationDiverged" and pd.isna(failed["slip_max_mm"])
+    motion = motion_table(outcomes, weld).set_index(["arm", "scenario"])
+    ours = motion.loc[(UNREGULATED, "fast-nominal")]
+    assert ours["accel_limit_violations"] == 0
+    assert ours["tracking_error_mean_rad_over_weld"] == pytest.approx(1.5)
+    assert ours["tracking_error_max_rad_over_weld"] == pytest.approx(1.5)
+    pid = motion.loc[(PID_ARM, "fast-nominal")]
+    assert pid["accel_limit_violations"] == 3 and pid["accel_peak_ratio"] == pytest.approx(1.5)
+    assert pid["tracking_error_rms_rad_over_weld"] == pytest.approx(4.0)
+    assert pd.isna(motion.loc[(PID_ARM, "fast-vibration"), "accel_peak_ratio"])
+
+
+def test_a_tracking_ratio_without_its_weld_run_is_nan():
+    outcomes, _ = outcomes_and_welds()
+    motion = motion_table(outcomes, {})
+    assert motion["tracking_error_mean_rad_over_weld"].isna().all()
+
+
+def test_the_figures_are_drawn_with_labelled_axes():
+    outcomes, weld = outcomes_and_welds(slip_steps=(30, 31), excess=(29,))
+    out = experiment_grasp(outcomes, weld, seed=0)
+    assert set(out.figures) == {"grasp_squeeze", "grasp_slip"}
+    squeeze = out.figures["grasp_squeeze"]
+    assert len(squeeze.axes) == 6  # 3 arms x 2 scenarios
+    for ax in squeeze.axes:
+        assert ax.get_ylabel() == "pad normal force [N]"
+        labels = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert labels[:2] == ["left pad", "right pad"]
+        assert "set-point 150 N" in labels and "grip limit 200 N" in labels
+    assert all(ax.get_xlabel() == "time [s]" for ax in squeeze.axes[-2:])
+    slip = out.figures["grasp_slip"]
+    assert len(slip.axes) == 12  # a slip and an acceleration panel per arm and scenario
+    tops, lows = slip.axes[0::2], slip.axes[1::2]
+    assert all(ax.get_ylabel() == "slip [mm]" and ax.get_yscale() == "log" for ax in tops)
+    assert all(ax.get_ylabel() == "max |a| / a_max" for ax in lows)
+    assert all(ax.get_xlabel() == "time [s]" for ax in lows)
+    pid_top = tops[4]  # PID on fast-nominal: its one excess is shaded and in the legend
+    assert "|a| > a_max" in [t.get_text() for t in pid_top.get_legend().get_texts()]
+    assert "|a| > a_max" not in [t.get_text() for t in tops[0].get_legend().get_texts()]
+    assert REGULATED in tops[0].get_title()
+
+
+def test_the_figures_show_a_failed_run_as_one(tmp_path):
+    outcomes, weld = outcomes_and_welds()
+    outcomes[0] = GraspOutcome((REGULATED, NOMINAL, 0), None, "ConfigError: too heavy")
+    out = experiment_grasp(outcomes, weld)
+    texts = [t.get_text() for t in out.figures["grasp_squeeze"].axes[0].texts]
+    assert texts == ["no run (failed)"]
+    assert any("failed (ConfigError)" in n for n in out.notes)
+
+
+def grasp_values(**changes):
+    """The grasp section's summary of the regulated composite on fast-vibration, as measured
+    in docs/grasp.md (seed 0), with ``changes``."""
+    values = {"box_dropped": 0.0, "slip_max_mm": 0.175, "squeeze_error_rms_over_setpoint": 0.021,
+              "squeeze_peak_over_setpoint": 1.13, "accel_limit_violations": 4.0,
+              "tracking_error_mean_rad_over_weld": 4.3, "tracking_error_rms_rad_over_weld": 1.97,
+              "tracking_error_max_rad_over_weld": 1.03, **changes}  # fmt: skip
+    return {VIBRATION: {REGULATED: values}}
+
+
+def _grasp_status(summary):
+    scores = scorecard(measured_values({}, None, summary))
+    return {s.target.measure: s.status for s in scores if s.target.scope.startswith("grasp")}
+
+
+def test_the_grasp_targets_are_judged_on_the_given_numbers():
+    status = _grasp_status(grasp_values())
+    assert status == {
+        "box dropped": "met",
+        "slip max [mm]": "met",
+        "squeeze err RMS/set-point": "met",
+        "squeeze peak/set-point": "met",
+        "samples |a| > a_max": "missed",  # 4
+        "mean error / weld's": "missed",  # 4.3 x
+        "RMS error / weld's": "met",
+        "max error / weld's": "met",
+    }
+    worse = _grasp_status(grasp_values(box_dropped=1.0, slip_max_mm=1.01,
+                                       squeeze_error_rms_over_setpoint=0.11,
+                                       squeeze_peak_over_setpoint=1.6,
+                                       accel_limit_violations=0.0,
+                                       tracking_error_mean_rad_over_weld=2.0))  # fmt: skip
+    assert worse["box dropped"] == worse["slip max [mm]"] == "missed"
+    assert worse["squeeze err RMS/set-point"] == worse["squeeze peak/set-point"] == "missed"
+    assert worse["samples |a| > a_max"] == worse["mean error / weld's"] == "met"
+    assert set(_grasp_status(None).values()) == {"not run"}
+    # the grasp targets judge the regulated composite on the vibration scenario
+    grasp = [t for t in TARGETS if t.path[0] == "Grasp"]
+    assert len(grasp) == 8 and {t.path[1:3] for t in grasp} == {(VIBRATION, REGULATED)}
+
+
+def test_the_summary_of_the_section_is_what_the_scorecard_reads():
+    outcomes, weld = outcomes_and_welds(slip_steps=(50, 51, 52))
+    summary = experiment_grasp(outcomes, weld).summary
+    ours = summary[VIBRATION][REGULATED]
+    assert ours["slip_max_mm"] == pytest.approx(3.0)
+    assert ours["tracking_error_mean_rad_over_weld"] == pytest.approx(1.5)
+    status = _grasp_status(summary)
+    assert status["slip max [mm]"] == "missed" and status["box dropped"] == "met"
+    assert status["mean error / weld's"] == "met"
+    assert status["samples |a| > a_max"] == "met"  # the excess is PID's only
+
+
+def placed(slip_mm, dropped=False, grasp="friction", error_m=1e-4):
+    return TrialOutcome(0, "composite", True, placement_correct(
+        True, error_m, 0.01, load_scenario("paper-fast-nominal").success, grasp, slip_mm,
+        dropped), error_m, 0.01, "", {}, grasp, slip_mm, dropped)  # fmt: skip
+
+
+def test_e4_placement_with_the_friction_grasp_needs_the_slip_within_1_mm():
+    assert SLIP_TOLERANCE_MM == 1.0
+    assert placed(0.5).correct and placed(0.5).correct_strict
+    assert not placed(2.0).correct and not placed(2.0).within(STRICT_TOLERANCE)
+    assert placed(1.0).correct  # at the tolerance
+    assert not placed(0.5, dropped=True).correct
+    assert not placed(float("nan")).correct  # no slip measured: not a correct placement
+    assert placed(float("nan"), grasp="weld").correct  # the weld has no slip
+    assert not placed(0.5, error_m=0.006).correct  # the box error still counts
+    counts = count_outcomes([placed(0.5), placed(2.0), placed(0.2)]).iloc[0]
+    assert (counts["placed"], counts["correct"]) == (3, 2)
+
+
+def test_e4_friction_reports_slips_and_drops():
+    stopped = TrialOutcome(3, "composite", False, False, float("nan"), float("nan"), "dropped",
+                           {}, "friction", 25.0, True)  # fmt: skip
+    out = experiment_e4_friction([placed(0.5), placed(2.0), stopped])
+    c = out.summary["composite"]
+    assert (c["n"], c["placed"], c["correct"]) == (3, 2, 1)
+    assert (c["dropped"], c["placed_but_slipped"]) == (1, 1)
+    assert c["slip_max_mm"] == 25.0 and c["success_pct"] == pytest.approx(100 / 3)
+    assert any("at most 1 mm" in n for n in out.notes)
+    assert any("dropped x1" in n for n in out.notes)
+
+
+def test_friction_trials_add_only_the_grasp_to_the_weld_ones():
+    base = load_scenario("paper-fast-nominal")
+    params = make_trials(2, seed=0)
+    weld = e4_trials(params, 0, ("composite",), base)
+    friction = e4_trials(params, 0, ("composite",), base, grasp="friction")
+    for (w, _), (f, _) in zip(weld, friction):
+        assert f.overrides == {**w.overrides, "task.grasp.mode": "friction"}
+        assert f.trial_id != w.trial_id and f.stop_on_safety
+    cells = e5_cells(4.0, quick=True)
+    e5 = e5_trials(cells, E5_FRICTION_VARIANTS, 0, base, grasp="friction")
+    assert [k for k, _ in e5][: len(cells)] == [(OURS, c) for c in cells]
+    assert all(t.overrides["task.grasp.mode"] == "friction" for _, t in e5)
+    assert {t.controller for _, t in e5} == {"composite", "pid"}
+
+
+def test_grasp_trials_set_the_grasp_and_the_layer_on_the_variant():
+    pairs = dict(grasp_trials((0, 1)))
+    assert len(pairs) == 3 * 2 * 2
+    regulated = pairs[(REGULATED, VIBRATION, 1)]
+    assert regulated.controller == "composite" and regulated.seed == 1
+    assert regulated.overrides["task.grasp.mode"] == "friction"
+    assert regulated.overrides["controllers.composite.internal_force"] is True
+    assert pairs[(UNREGULATED, VIBRATION, 1)].overrides[
+        "controllers.composite.internal_force"] is False  # fmt: skip
+    assert pairs[(PID_ARM, NOMINAL, 0)].overrides["controllers.pid.internal_force"] is True
+    assert len({t.trial_id for t in pairs.values()}) == 12
+    # the weld counterparts are the ablation's own trials (found in the store, not rerun)
+    ablation = {t.trial_id for _, t in ablation_trials(1)}
+    welds = weld_trials((1,))
+    assert {k[0] for k, _ in welds} == {OURS, "PID"}
+    assert {t.trial_id for _, t in welds} <= ablation
+
+
+@pytest.mark.slow
+def test_run_grasp_stores_and_reads_back_the_runs(tmp_path):
+    # one arm, 0.6 s of each binding scenario: the engine's runs, stored with time series
+    arms = {UNREGULATED: GRASP_ARMS[UNREGULATED]}
+    short = {"task.waypoints": [[0.85, 0.0, 0.80, 0.0, 0.0, 0.0], [0.85, 0.0, 0.83, 0.0, 0.0, 0.0]],
+             "task.dwell_s": [0.1, 0.1], "task.segment_duration_s": "min",
+             "timing.settle_s": 0.2}  # fmt: skip
+    with open_store(tmp_path) as (store, _):
+        runs, ran = run_grasp(store, (0,), arms=arms, overrides=short)
+        again, ran_again = run_grasp(store, (0,), arms=arms, overrides=short)
+    assert (ran.n_run, ran.n_failed) == (4, 0)  # 2 friction runs, 2 weld counterparts
+    assert (ran_again.n_run, ran_again.n_skipped) == (0, 4)
+    assert [o.key for o in runs.outcomes] == [(UNREGULATED, s, 0) for s in SCENARIOS]
+    res = runs.outcomes[0].result
+    assert res is not None and res.t[-1] < 1.5
+    assert res.metrics["squeeze_setpoint_n"] > 0 and "slip_max_mm" in res.metrics
+    assert set(runs.weld) == {(OURS, s, 0) for s in SCENARIOS}
+    assert again.outcomes[1].result.metrics == runs.outcomes[1].result.metrics
+    hold = hold_table(runs.outcomes)
+    assert hold["slip_max_mm"].notna().all()
+
+
+def test_the_scenario_controller_tables_take_the_layer_setting():
+    scn = load_scenario("paper-fast-nominal", overrides={"controllers.pid.internal_force": False})
+    assert scn.controller_params("pid")["internal_force"] is False
+    with pytest.raises(ConfigError, match=r"controllers.composite.internal_force: .*valid: 'auto'"):
+        load_scenario("paper-fast-nominal", overrides={"controllers.composite.internal_force": 1})
