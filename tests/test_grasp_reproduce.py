@@ -7,7 +7,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import dualarm.metrics as m
 from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import ablation_trials
 from dualarm.experiments.engine import open_store
@@ -22,11 +21,14 @@ from dualarm.experiments.grasp import (
     weld_trials,
 )
 from dualarm.experiments.grasp_section import (
+    _notes,
     experiment_grasp,
+    grasp_summary,
     hold_table,
     motion_table,
     pad_normal_forces_n,
     slip_in_excess,
+    squeeze_figure,
 )
 from dualarm.experiments.handling import (
     SLIP_TOLERANCE_MM,
@@ -41,75 +43,8 @@ from dualarm.experiments.handling import (
 from dualarm.experiments.paper import NOMINAL, OURS, SCENARIOS, TARGETS, VIBRATION
 from dualarm.experiments.scorecard import measured_values, scorecard
 from dualarm.experiments.stress import E5_FRICTION_VARIANTS, e5_cells, e5_trials
-from dualarm.sim import SimResult
-from dualarm.tasks import handling_metrics
 from dualarm.tasks.scenario import load_scenario
-
-DT_S = 0.01
-STEPS = 200  # 2 s
-NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
-A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
-SETPOINT_N = 150.0
-GRASP_INFO = {
-    "mode": "friction",
-    "friction": 0.8,
-    "squeeze_setpoint_n": SETPOINT_N,
-    "violation_stop_s": 0.05,
-    "normal_box": {"left": [0.0, 1.0, 0.0], "right": [0.0, -1.0, 0.0]},
-    "pad_half_m": {"left": [0.04, 0.005, 0.04], "right": [0.04, 0.005, 0.04]},
-}
-
-
-def friction_run(scenario, seed=0, slip_steps=(), excess=(), n_left=150.0, n_right=150.0,
-                 error=1e-4, controller="composite"):  # fmt: skip
-    """A 2 s friction-grasp run with known channels.
-
-    The pads sit on the box's +y / -y faces, the box and pads unrotated; each pad presses with
-    ``n_left`` / ``n_right`` [N] (the squeeze is their mean). The left pad slides 1 mm along
-    the box's x in each step of ``slip_steps`` (the right one stays); some joint's executed
-    |a| is 1.5 a_max at each step of ``excess``; the tracking error is ``error`` everywhere.
-    """
-    t = (np.arange(STEPS) + 1) * DT_S
-    q_ref = np.outer(np.sin(t), [0.1, 0.2, -0.1, -0.2])
-    q = q_ref + error
-    a = 0.2 * np.outer(np.ones(STEPS), A_MAX)
-    for k in excess:
-        a[k, 1] = 1.5 * A_MAX[1]
-    zeros = np.zeros_like(q)
-    x_left = 1e-3 * np.cumsum(np.isin(np.arange(STEPS), slip_steps))
-    ident = np.tile([1.0, 0.0, 0.0, 0.0], (STEPS, 1))
-    pad_left = np.column_stack([x_left, np.full(STEPS, 0.2), np.zeros(STEPS), ident])
-    pad_right = np.column_stack([np.zeros(STEPS), np.full(STEPS, -0.2), np.zeros(STEPS), ident])
-    force = np.zeros((STEPS, 6))
-    wrench_left, wrench_right = force.copy(), force.copy()
-    wrench_left[:, 1] = -n_left  # on the box, against the +y face's outward normal
-    wrench_right[:, 1] = n_right
-    pose = ("x", "y", "z", "qw", "qx", "qy", "qz")
-    channels = {
-        "box_pose": np.column_stack([np.zeros((STEPS, 3)), ident]),
-        "pad_pose_left": pad_left, "pad_pose_right": pad_right,
-        "wrench_left": wrench_left, "wrench_right": wrench_right,
-        "tool_pos_left": np.tile([0.0, 0.2, 0.0], (STEPS, 1)),
-        "tool_pos_right": np.tile([0.0, -0.2, 0.0], (STEPS, 1)),
-        "pad_contacts": np.full((STEPS, 2), 4.0),
-    }  # fmt: skip
-    wrench = ("fx", "fy", "fz", "mx", "my", "mz")
-    columns = {"box_pose": pose, "pad_pose_left": pose, "pad_pose_right": pose,
-               "wrench_left": wrench, "wrench_right": wrench, "tool_pos_left": ("x", "y", "z"),
-               "tool_pos_right": ("x", "y", "z"), "pad_contacts": ("left", "right")}  # fmt: skip
-    res = SimResult(
-        t=t, q=q, v=zeros, a=a, tau=zeros,
-        tau_saturated=np.zeros(q.shape, dtype=bool), accel_limited=np.zeros(q.shape, dtype=bool),
-        q_ref=q_ref, v_ref=zeros, a_ref=zeros, q_meas=q, v_meas=zeros,
-        channels=channels, channel_columns=columns, compute_time_s=np.full(STEPS, 2e-5),
-        joint_names=NAMES, groups={"left": (0, 1), "right": (2, 3)}, pairs=((0, 2), (1, 3)),
-        mirror=np.array([1.0, -1.0]), a_max=A_MAX, v_max=np.full(4, 2.0),
-        tau_max=np.full(4, 100.0), controller=controller, seed=seed, control_dt_s=DT_S,
-        scenario={"name": scenario, "safety": {"grip_force_limit_n": 200.0}},
-        info={"task": {"kind": "handling", "box_target": [0, 0, 0, 1, 0, 0, 0],
-                       "grasp": GRASP_INFO}},
-    )  # fmt: skip
-    return res.with_metrics({**m.compute_all(res), **handling_metrics.compute_all(res)})
+from grasp_fakes import SETPOINT_N, STEPS, friction_run, outcomes_and_welds
 
 
 def test_the_synthetic_run_has_the_metrics_it_was_built_with():
@@ -129,19 +64,6 @@ def test_slip_in_excess_counts_the_slip_that_grew_at_or_just_after_an_excess():
     assert time_share == pytest.approx(100 * 3 / 199)
     # no slip at all: the share is undefined, not 0
     assert math.isnan(slip_in_excess(friction_run(VIBRATION, excess=(100,)))[0])
-
-
-def outcomes_and_welds(slip_steps=(50,), excess=(), seed=0):
-    outcomes, weld = [], {}
-    for arm in GRASP_ARMS:
-        for scenario in SCENARIOS:
-            pid = arm == PID_ARM
-            res = friction_run(scenario, seed, slip_steps, excess if pid else (),
-                               error=4e-4 if pid else 1.5e-4)  # fmt: skip
-            outcomes.append(GraspOutcome((arm, scenario, seed), res))
-            variant = GRASP_ARMS[arm].variant
-            weld[(variant, scenario, seed)] = friction_run(scenario, seed, error=1e-4)
-    return outcomes, weld
 
 
 def test_the_tables_are_computed_from_the_runs():
@@ -200,13 +122,14 @@ def test_the_figures_are_drawn_with_labelled_axes():
     assert REGULATED in tops[0].get_title()
 
 
-def test_the_figures_show_a_failed_run_as_one(tmp_path):
+def test_the_figures_and_notes_show_a_failed_run_as_one():
     outcomes, weld = outcomes_and_welds()
     outcomes[0] = GraspOutcome((REGULATED, NOMINAL, 0), None, "ConfigError: too heavy")
-    out = experiment_grasp(outcomes, weld)
-    texts = [t.get_text() for t in out.figures["grasp_squeeze"].axes[0].texts]
+    texts = [t.get_text() for t in squeeze_figure(outcomes, 0).axes[0].texts]
     assert texts == ["no run (failed)"]
-    assert any("failed (ConfigError)" in n for n in out.notes)
+    hold, motion = hold_table(outcomes), motion_table(outcomes, weld)
+    notes = _notes(hold, motion)
+    assert f"{REGULATED}, fast-nominal, seed 0: failed (ConfigError)." in notes
 
 
 def grasp_values(**changes):
@@ -252,7 +175,7 @@ def test_the_grasp_targets_are_judged_on_the_given_numbers():
 
 def test_the_summary_of_the_section_is_what_the_scorecard_reads():
     outcomes, weld = outcomes_and_welds(slip_steps=(50, 51, 52))
-    summary = experiment_grasp(outcomes, weld).summary
+    summary = grasp_summary(hold_table(outcomes), motion_table(outcomes, weld), 0)
     ours = summary[VIBRATION][REGULATED]
     assert ours["slip_max_mm"] == pytest.approx(3.0)
     assert ours["tracking_error_mean_rad_over_weld"] == pytest.approx(1.5)

@@ -55,6 +55,17 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert set(ablation["scenario"]) == {"paper-fast-nominal", "paper-fast-vibration"}
     results = pd.read_parquet(out / "results.parquet")
     assert (results["experiment"] == "E4").sum() == 40  # 20 trials x 2 controllers
+    # the grasp section: 3 arms on paper-fast-vibration (quick), seed 0, every run ran
+    grasp = results[results["experiment"] == "Grasp"]
+    assert len(grasp) == 3 and (grasp["error"] == "").all()
+    assert set(grasp["seed"]) == {0} and grasp["slip_max_mm"].notna().all()
+    hold = pd.read_csv(out / "tables" / "grasp_hold.csv")
+    assert len(hold) == 3 and set(hold["scenario"]) == {"fast-vibration"}
+    assert set(hold["arm"]) == {"composite, regulation", "composite, no regulation",
+                                "PID, regulation"}  # fmt: skip
+    motion = pd.read_csv(out / "tables" / "grasp_motion.csv")
+    assert motion["tracking_error_mean_rad_over_weld"].notna().all()
+    assert not (results["experiment"] == "E4 friction").any()  # the full run only
     stress = pd.read_csv(out / "tables" / "e5_stress.csv")
     assert len(stress) == 36  # quick grid: 6 cells x 6 variants
     assert stress["cell"].iloc[0] == "no disturbance"
@@ -62,9 +73,12 @@ def test_quick_reproduce_writes_everything(quick_run):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["E4"]["composite"]["n"] == 20
     card = metrics["scorecard"]
-    assert len(card) == 9 and all(c["status"] in ("met", "missed") for c in card)
+    assert len(card) == 17 and all(c["status"] in ("met", "missed") for c in card)
+    assert card[9]["path"] == ["Grasp", "paper-fast-vibration", "composite, regulation",
+                               "box_dropped"]  # fmt: skip
     assert card[0]["path"] == ["paper-fast-nominal", OURS, "tracking_error_mean_rad"]
     assert html.index("<h2>Scorecard:") < html.index("<h2>E1:")
+    assert html.index("<h2>E3:") < html.index("<h2>Grasp:") < html.index("<h2>E4:")
     assert metrics["E5"][OURS]["cells"] == 6
     assert "E5: stress suite" in html and "E5: stress suite" in output
     # the terminal: the scorecard first, the paper's figure beside ours, in 80 columns
@@ -88,16 +102,19 @@ def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
 def test_rerun_into_the_same_folder_resumes(quick_run):
     out, first_output = quick_run
     assert "simulations: 18 run, 0 already finished" in first_output
+    # the grasp section's weld counterparts are the ablation's runs of ours and PID
+    assert "grasp trials: 3 run, 2 already finished" in first_output
     assert "E4 trials: 40 run, 0 already finished" in first_output
     # E5's baseline cell of each of its 6 quick variants is the ablation's run on
     # paper-fast-nominal (the same trial)
     assert "E5 trials: 30 run, 6 already finished" in first_output
     trials = sorted((out / "trials").iterdir())
-    assert len(trials) == 18 + 40 + 30
+    assert len(trials) == 18 + 3 + 40 + 30
     before = {p.name: (p / "trial.json").read_bytes() for p in trials}
     tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
     output = _reproduce(out).output
     assert "simulations: 0 run, 18 already finished" in output
+    assert "grasp trials: 0 run, 5 already finished" in output
     assert "E4 trials: 0 run, 40 already finished" in output
     assert "E5 trials: 0 run, 36 already finished" in output
     assert {p.name: (p / "trial.json").read_bytes() for p in (out / "trials").iterdir()} == before

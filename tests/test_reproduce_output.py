@@ -12,6 +12,7 @@ from rich.console import Console
 import dualarm.metrics as m
 from dualarm.cli.reproduce import print_reproduction
 from dualarm.experiments.ablation import ablation
+from dualarm.experiments.grasp_section import experiment_grasp
 from dualarm.experiments.handling import TrialOutcome, experiment_e4
 from dualarm.experiments.paper import NOMINAL, OURS, PAPER, SCENARIOS, VIBRATION
 from dualarm.experiments.reproduce import Reproduction
@@ -27,6 +28,7 @@ from dualarm.experiments.tracking import (
 )
 from dualarm.report.outputs import write_reproduction
 from dualarm.sim import SimResult
+from grasp_fakes import outcomes_and_welds
 
 NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
 A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
@@ -80,15 +82,17 @@ def reproduction():
     stress = [StressOutcome(v, v.lower(), cell, True, n, peak, 1e-4, 2e-3, "")
               for v in ("composite", "PID") for cell, n, peak in cells]  # fmt: skip
     e4 = experiment_e4(outcomes)
+    grasp = experiment_grasp(*outcomes_and_welds(slip_steps=(40, 41), excess=(39,)))
     experiments = [
         experiment_e1(runs[("PID", NOMINAL)], {OURS: runs[(OURS, NOMINAL)]}),
         experiment_e2({OURS: runs[(OURS, NOMINAL)]}),
         experiment_e3(runs[("PID", VIBRATION)], {OURS: runs[(OURS, VIBRATION)]}),
+        grasp,
         e4,
         ablation(runs),
         experiment_e5(stress),
     ]
-    scores = scorecard(measured_values(runs, e4.summary))
+    scores = scorecard(measured_values(runs, e4.summary, grasp.summary))
     config = {"quick": True, "seed": 0, "scenarios": list(SCENARIOS)}
     return Reproduction(experiments, runs, outcomes, config, 12.3, {}, stress, scores)
 
@@ -110,6 +114,12 @@ def test_the_terminal_summary_fits_80_columns_and_shows_no_rounded_zeros(reprodu
     # the scorecard first, then the experiments, then where the full tables are
     assert lines[0].strip().startswith("Scorecard:")
     assert text.index("Scorecard") < text.index("E1:") < text.index("E5: stress suite")
+    assert (
+        text.index("E3:")
+        < text.index("Grasp: E1-E3 with the friction grasp, hold")
+        < (text.index("Grasp: E1-E3 with the friction grasp, motion"))
+        < text.index("E4:")
+    )
     assert "results/reproduce/tables/*.csv" in text and "report.html" in text
     assert "96.4" in text and "paper" in text
 

@@ -58,7 +58,8 @@ def test_the_scorecard_judges_every_target_in_order_and_writes_it():
 
 def test_the_targets_are_the_composites_on_the_binding_scenarios_and_e4():
     assert SCENARIOS == (NOMINAL, VIBRATION) == ("paper-fast-nominal", "paper-fast-vibration")
-    bounds = {(t.path[0], t.path[2]): (t.op, t.bound) for t in TARGETS}
+    run_targets = [t for t in TARGETS if t.path[0] != "Grasp"]
+    bounds = {(t.path[0], t.path[2]): (t.op, t.bound) for t in run_targets}
     assert bounds == {
         (NOMINAL, "tracking_error_mean_rad"): ("<=", 0.001),
         (NOMINAL, "tracking_error_max_rad"): ("<=", 0.005),
@@ -71,7 +72,19 @@ def test_the_targets_are_the_composites_on_the_binding_scenarios_and_e4():
         ("E4", "success_pct"): (">=", 99.5),
     }
     # ours on the binding scenarios; E4 runs the composite controller with the shipped gains
-    assert all(t.path[1] == (OURS if t.path[0] != "E4" else "composite") for t in TARGETS)
+    assert all(t.path[1] == (OURS if t.path[0] != "E4" else "composite") for t in run_targets)
+    # the grasp targets: the regulated composite with the friction grasp under vibration
+    grasp = {t.path[3]: (t.op, t.bound) for t in TARGETS if t.path[0] == "Grasp"}
+    assert grasp == {
+        "box_dropped": ("==", 0),
+        "slip_max_mm": ("<=", 1.0),
+        "squeeze_error_rms_over_setpoint": ("<=", 0.10),
+        "squeeze_peak_over_setpoint": ("<=", 1.5),
+        "accel_limit_violations": ("==", 0),
+        "tracking_error_mean_rad_over_weld": ("<=", 2.0),
+        "tracking_error_rms_rad_over_weld": ("<=", 2.0),
+        "tracking_error_max_rad_over_weld": ("<=", 2.0),
+    }
     papers = {(t.path[0], t.path[2]): t.paper for t in TARGETS if t.paper is not None}
     assert papers == {
         (NOMINAL, "tracking_error_mean_rad"): PAPER["e2_mean_rad"],

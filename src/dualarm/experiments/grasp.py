@@ -147,13 +147,13 @@ def _trials(
     seeds: Sequence[int],
     scenarios: Mapping[str, Scenario],
 ) -> list[tuple[GraspKey, Trial]]:
-    """The trials of ``variant`` with ``overrides`` (on top of its own) on every scenario."""
+    """The trials of ``variant`` with ``overrides`` (on top of its own) on ``scenarios``."""
     controller, _, model = ABLATION[variant]
     own = {f"controllers.{controller}.{k}": v for k, v in sorted(variant_params(variant).items())}
     both = {**own, **overrides}
     out = []
-    for name in SCENARIOS:
-        scn = scenarios[name].with_overrides(both)
+    for name, base in scenarios.items():
+        scn = base.with_overrides(both)
         for seed in seeds:
             trial = Trial.for_scenario(controller, int(seed), scn, both, name, model=model)
             out.append(((label, name, int(seed)), trial))
@@ -174,7 +174,8 @@ def grasp_trials(
 
     Args:
         seeds: the seeds, each run on every arm and scenario.
-        scenarios: the loaded :data:`SCENARIOS` by name (default: loaded here).
+        scenarios: the loaded scenarios by name, in order (default: the binding
+            :data:`SCENARIOS`).
         arms: the arms (default: :data:`GRASP_ARMS`).
         overrides: more overrides of every run (e.g. a shorter task, for a test).
 
@@ -259,6 +260,7 @@ def run_grasp(
     progress: Callable[[int, int], None] | None = None,
     arms: Mapping[str, GraspArm] = GRASP_ARMS,
     overrides: Mapping[str, Any] | None = None,
+    scenarios: Sequence[str] = SCENARIOS,
 ) -> tuple[GraspRuns, TrialRun]:
     """Run the unfinished trials of the grasp section into ``store`` and read every run.
 
@@ -275,16 +277,17 @@ def run_grasp(
         progress: ``progress(done, total)`` over the trials.
         arms: the arms (default: :data:`GRASP_ARMS`).
         overrides: more overrides of every run, friction and weld (e.g. a shorter task).
+        scenarios: the shipped scenarios to run (default: both binding ones).
 
     Returns:
         The runs read back, and what the engine ran.
     """
-    scenarios = {name: load_scenario(name) for name in SCENARIOS}
-    pairs = grasp_trials(seeds, scenarios, arms, overrides)
-    welds = weld_trials(seeds, scenarios, arms, overrides)
+    scns = {name: load_scenario(name) for name in scenarios}
+    pairs = grasp_trials(seeds, scns, arms, overrides)
+    welds = weld_trials(seeds, scns, arms, overrides)
     options = TrialOptions(errors=(DualArmError,))
     trials = [t for _, t in pairs] + [t for _, t in welds]
-    ran = run_trials(store, trials, scenarios, backend, options, progress)
+    ran = run_trials(store, trials, scns, backend, options, progress)
     outcomes = [_read(store, key, trial) for key, trial in pairs]
     weld = {}
     for key, trial in welds:

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from dualarm._format import num
 from dualarm.experiments.grasp import GRASP_ARMS, GraspOutcome
 from dualarm.experiments.handling import SLIP_TOLERANCE_MM
-from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
+from dualarm.experiments.paper import ExperimentOutput
 from dualarm.sim.result import SimResult
 from dualarm.tasks.box import SIDES
 from dualarm.tasks.grasp_hold import DROP_SLIP_M, quat_rows_to_matrices
@@ -219,6 +219,12 @@ def _grid(outcomes: Sequence[GraspOutcome], seed: int) -> dict[tuple[str, str], 
     return {(o.key[0], o.key[1]): o.result for o in outcomes if o.key[2] == seed}
 
 
+def _arms_and_scenarios(outcomes: Sequence[GraspOutcome]) -> tuple[list[str], list[str]]:
+    """The arms and the scenarios of the runs, each in the order they first appear."""
+    arms = list(dict.fromkeys(o.key[0] for o in outcomes))
+    return arms, list(dict.fromkeys(o.key[1] for o in outcomes))
+
+
 def _no_run(ax: Any, what: str) -> None:
     ax.text(0.5, 0.5, f"no run ({what})", transform=ax.transAxes, ha="center")
 
@@ -229,11 +235,11 @@ def squeeze_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
     One panel per arm (rows) and scenario (columns), the runs of seed ``seed``.
     """
     grid = _grid(outcomes, seed)
-    arms = list(dict.fromkeys(o.key[0] for o in outcomes))
-    fig = Figure(figsize=(13, 3.0 * len(arms) + 1.0))
-    axes = np.atleast_2d(fig.subplots(len(arms), len(SCENARIOS), sharex=True, squeeze=False))
+    arms, scenarios = _arms_and_scenarios(outcomes)
+    fig = Figure(figsize=(6.5 * len(scenarios), 3.0 * len(arms) + 1.0))
+    axes = fig.subplots(len(arms), len(scenarios), sharex=True, squeeze=False)
     for i, arm in enumerate(arms):
-        for j, scenario in enumerate(SCENARIOS):
+        for j, scenario in enumerate(scenarios):
             ax = axes[i, j]
             ax.set_title(f"{arm}, {_short(scenario)}", fontsize=10)
             ax.set_ylabel("pad normal force [N]")
@@ -245,6 +251,7 @@ def squeeze_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
             forces = pad_normal_forces_n(res)
             for k, side in enumerate(SIDES):
                 ax.plot(res.t, forces[:, k], lw=0.8, label=f"{side} pad")
+            top = 0.0
             setpoint = float(res.metrics["squeeze_setpoint_n"])
             ax.axhline(setpoint, color="black", ls="--", lw=1.0,
                        label=f"set-point {num(setpoint)} N")  # fmt: skip
@@ -252,7 +259,11 @@ def squeeze_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
             if limit is not None:
                 ax.axhline(float(limit), color="tab:red", ls=":", lw=1.2,
                            label=f"grip limit {num(float(limit))} N")  # fmt: skip
-            ax.legend(fontsize=8, loc="lower right")
+                top = float(limit)
+            finite = forces[np.isfinite(forces)]
+            top = max(top, setpoint, float(finite.max()) if finite.size else 0.0)
+            ax.set_ylim(top=1.3 * top)  # room for the legend above the traces
+            ax.legend(fontsize=7, loc="upper right", ncol=2)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     fig.suptitle(f"Friction grasp: each pad's normal force on the box against the squeeze "
@@ -276,12 +287,12 @@ def slip_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
     the largest executed |a| / a_max over the joints, with the limit at 1.
     """
     grid = _grid(outcomes, seed)
-    arms = list(dict.fromkeys(o.key[0] for o in outcomes))
-    fig = Figure(figsize=(13, 3.6 * len(arms) + 1.0))
-    spec = fig.add_gridspec(2 * len(arms), len(SCENARIOS), height_ratios=[2.2, 1.0] * len(arms))
+    arms, scenarios = _arms_and_scenarios(outcomes)
+    fig = Figure(figsize=(6.5 * len(scenarios), 3.6 * len(arms) + 1.0))
+    spec = fig.add_gridspec(2 * len(arms), len(scenarios), height_ratios=[2.2, 1.0] * len(arms))
     floor = 1e-3
     for i, arm in enumerate(arms):
-        for j, scenario in enumerate(SCENARIOS):
+        for j, scenario in enumerate(scenarios):
             top = fig.add_subplot(spec[2 * i, j])
             low = fig.add_subplot(spec[2 * i + 1, j], sharex=top)
             top.set_title(f"{arm}, {_short(scenario)}", fontsize=10)
@@ -294,28 +305,34 @@ def slip_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
             if res is None:
                 _no_run(top, "failed")
                 continue
-            slip = slip_series_mm(res)
-            over = accel_ratio_series(res) > 1.0
+            slip = np.maximum(slip_series_mm(res), floor)
+            ratio = accel_ratio_series(res)
+            over = ratio > 1.0
             for k, (a, b) in enumerate(_spans(over, res.t)):
                 for ax in (top, low):
                     ax.axvspan(a - 0.5 * res.control_dt_s, b + 0.5 * res.control_dt_s,
                                color="tab:red", alpha=0.25, lw=0,
                                label="|a| > a_max" if k == 0 and ax is top else None)  # fmt: skip
             for k, side in enumerate(SIDES):
-                top.plot(res.t, np.maximum(slip[:, k], floor), lw=0.9, label=f"{side} pad")
+                top.plot(res.t, slip[:, k], lw=0.9, label=f"{side} pad")
+            # every sample over a_max also as a marker: a 1 ms span is too thin to see
+            top.plot(res.t[over], slip[over].max(axis=1), ls="none", marker="x", ms=5,
+                     color="tab:red", zorder=5)  # fmt: skip
+            low.plot(res.t[over], ratio[over], ls="none", marker="x", ms=5, color="tab:red",
+                     zorder=5)  # fmt: skip
             top.axhline(SLIP_TOLERANCE_MM, color="black", ls="--", lw=1.0,
                         label=f"tolerance {SLIP_TOLERANCE_MM:g} mm")  # fmt: skip
             top.axhline(1e3 * DROP_SLIP_M, color="tab:red", ls=":", lw=1.2,
                         label=f"drop {1e3 * DROP_SLIP_M:g} mm")  # fmt: skip
             top.set_yscale("log")
-            top.legend(fontsize=7, loc="upper left", ncol=2)
-            ratio = accel_ratio_series(res)
+            top.set_ylim(floor / 2, 1e3 * DROP_SLIP_M * 40)  # room for the legend at the top
+            top.legend(fontsize=7, loc="upper left", ncol=5)
             low.plot(res.t, ratio, color="0.3", lw=0.7)
             low.axhline(1.0, color="tab:red", ls="--", lw=1.0)
             low.set_yscale("log")
             n = int(res.metrics["accel_limit_violations"])
-            low.text(0.99, 0.9, f"{n} samples over a_max", transform=low.transAxes, ha="right",
-                     va="top", fontsize=8)  # fmt: skip
+            low.text(0.01, 0.06, f"{n} samples over a_max (x)", transform=low.transAxes,
+                     fontsize=8, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})  # fmt: skip
     fig.suptitle(f"Friction grasp: slip over the pads against executed acceleration "
                  f"(red: some joint's |a| > a_max; seed {seed})", fontsize=11)  # fmt: skip
     fig.tight_layout()

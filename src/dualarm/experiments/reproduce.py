@@ -7,10 +7,11 @@ from them), the E4 trials and the E5 stress cells with their metrics only. A rer
 same folder runs only what is not finished yet, like a sweep. The scorecard
 (:mod:`dualarm.experiments.scorecard`) judges :data:`~dualarm.experiments.paper.TARGETS` on
 the results. The grasp section (:mod:`dualarm.experiments.grasp`) runs E1-E3's binding
-scenarios with the friction grasp, with their time series: seed ``seed`` in the quick run,
-``seed`` and ``seed + 1`` in the full run. The full run (not ``quick``) also runs E4 and E5
-with the friction grasp (E5 for ours and PID only) and compares the reaching laws
-(:mod:`dualarm.experiments.reaching`), metrics only, seeds ``seed`` and ``seed + 1``.
+scenarios with the friction grasp, with their time series: ``paper-fast-vibration`` at seed
+``seed`` in the quick run, both scenarios at ``seed`` and ``seed + 1`` in the full run. The
+full run (not ``quick``) also runs E4 and E5 with the friction grasp (E5 for ours and PID
+only) and compares the reaching laws (:mod:`dualarm.experiments.reaching`), metrics only,
+seeds ``seed`` and ``seed + 1``.
 """
 
 from __future__ import annotations
@@ -190,8 +191,8 @@ def run_paper_experiments(
 
     Args:
         quick: 20 E4 trials instead of 200, E5's reduced grid (one vibration cell of 9), the
-            grasp section at seed ``seed`` only, and no E4 or E5 with the friction grasp and
-            no reaching-law comparison (the quick run's time budget).
+            grasp section on paper-fast-vibration at seed ``seed`` only, no E4 or E5 with the
+            friction grasp and no reaching-law comparison (the quick run's time budget).
         trials: override the number of E4 trials.
         jobs: worker processes (default: the number of CPUs).
         seed: seeds the plants' mass factors and noise, and the E4 trial generator.
@@ -216,13 +217,17 @@ def run_paper_experiments(
     def stage(name: str) -> Callable[[int, int], None] | None:
         return None if progress is None else (lambda d, n: progress(name, d, n))
 
+    # the quick run's budget: the scorecard's scenario only, one seed (a friction run costs
+    # 3-10 weld runs); the full run: both binding scenarios, two seeds
     grasp_seeds = (seed,) if quick else (seed, seed + 1)
+    grasp_scenarios = (VIBRATION,) if quick else SCENARIOS
     ran: dict[str, TrialRun] = {}
     friction_e4: list[TrialOutcome] = []
     friction_e5: list[StressOutcome] = []
     with _folder(out_dir) as folder, open_store(folder) as (store, _):
         runs, ran[STAGES[0]] = _run_simulations(store, seed, backend, stage(STAGES[0]))
-        grasp, ran[STAGES[1]] = run_grasp(store, grasp_seeds, backend, stage(STAGES[1]))
+        grasp, ran[STAGES[1]] = run_grasp(store, grasp_seeds, backend, stage(STAGES[1]),
+                                          scenarios=grasp_scenarios)  # fmt: skip
         outcomes, ran[STAGES[2]] = run_e4(store, n_trials, seed, backend, stage(STAGES[2]))
         stress, ran[STAGES[3]] = run_e5(store, quick, seed, backend, stage(STAGES[3]))
         reaching = None
@@ -257,7 +262,7 @@ def run_paper_experiments(
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
               "scenarios": scenarios, "e4_timing": E4_TIMING,
               "e5_grid": "quick" if quick else "full",
-              "grasp_seeds": list(grasp_seeds),
+              "grasp_seeds": list(grasp_seeds), "grasp_scenarios": list(grasp_scenarios),
               "friction_e4_e5": not quick,
               "reaching_seeds": [] if quick else [seed, seed + 1]}  # fmt: skip
     scores = scorecard(measured_values(runs, e4.summary, grasp_out.summary))

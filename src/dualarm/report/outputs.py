@@ -22,9 +22,10 @@ from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["FIGURES", "TABLES", "table_stem", "write_reproduction"]
 
-FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "ablation",
-           "e5_stress")  # fmt: skip
-TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "ablation", "e5_stress")
+FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "grasp_squeeze",
+           "grasp_slip", "ablation", "e5_stress")  # fmt: skip
+TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "grasp_hold", "grasp_motion",
+          "ablation", "e5_stress")  # fmt: skip
 """The tables named as files already (every other table gets a file name by :func:`table_stem`)."""
 
 
