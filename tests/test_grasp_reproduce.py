@@ -42,7 +42,14 @@ from dualarm.experiments.handling import (
 )
 from dualarm.experiments.paper import NOMINAL, OURS, SCENARIOS, TARGETS, VIBRATION
 from dualarm.experiments.scorecard import measured_values, scorecard
-from dualarm.experiments.stress import E5_FRICTION_VARIANTS, e5_cells, e5_trials
+from dualarm.experiments.stress import (
+    BASELINE,
+    E5_FRICTION_VARIANTS,
+    StressOutcome,
+    e5_cells,
+    e5_trials,
+    experiment_e5,
+)
 from dualarm.tasks.scenario import load_scenario
 from grasp_fakes import SETPOINT_N, STEPS, friction_run, outcomes_and_welds
 
@@ -276,3 +283,26 @@ def test_the_scenario_controller_tables_take_the_layer_setting():
     assert scn.controller_params("pid")["internal_force"] is False
     with pytest.raises(ConfigError, match=r"controllers.composite.internal_force: .*valid: 'auto'"):
         load_scenario("paper-fast-nominal", overrides={"controllers.composite.internal_force": 1})
+
+
+def test_e5_with_the_friction_grasp_reports_slip_drops_and_failed_cells():
+    nan = float("nan")
+    cells = [
+        StressOutcome(OURS, "composite", BASELINE, True, 0, 0.99, 1e-4, 4e-3, "", 0.2, 0.0),
+        StressOutcome(
+            OURS, "composite", "payload +50 %", False, nan, nan, nan, nan, "ConfigError"
+        ),  # fmt: skip
+        StressOutcome(
+            "PID", "pid", BASELINE, False, 3000, 33.0, 1e-2, 0.13, "acceleration", 25.0, 1.0
+        ),  # fmt: skip
+    ]
+    out = experiment_e5(cells, grasp="friction")
+    assert out.name.startswith("E5 friction:")
+    table = out.tables["e5_friction_stress"]
+    assert list(table["slip_max_mm"].iloc[[0, 2]]) == [0.2, 25.0]
+    assert table["box_dropped"].tolist()[::2] == [0, 1]
+    assert set(out.figures) == {"e5_friction_stress"}
+    assert out.summary[OURS]["failed"] == 1 and out.summary[OURS]["dropped"] == 0
+    assert out.summary["PID"]["dropped"] == 1 and out.summary["PID"]["slip_over_1mm"] == 1
+    # the weld table is what it was: no friction columns
+    assert "slip_max_mm" not in experiment_e5(cells[:1]).tables["e5_stress"].columns

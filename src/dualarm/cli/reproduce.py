@@ -98,7 +98,10 @@ def print_reproduction(out: Console, rep: Reproduction, out_dir: str | Path | No
 def reproduce(
     quick: Annotated[
         bool,
-        typer.Option(help="20 E4 trials instead of 200 and a reduced E5 grid (about 3-5 min)."),
+        typer.Option(
+            help="20 E4 trials instead of 200, a reduced E5 grid, the friction grasp on one "
+            "scenario and no E4/E5 with it (about 3-5 min)."
+        ),
     ] = False,
     out: Annotated[
         str, typer.Option(help="Output folder; a rerun into it runs only unfinished trials.")
