@@ -160,6 +160,12 @@ def test_the_report_opens_with_the_scorecard_and_metrics_json_holds_it(reproduct
     n_tables = sum(len(e.tables) for e in reproduction.experiments) + 1
     assert len([p for p in paths if p.startswith("tables/")]) == n_tables
     assert (tmp_path / "tables" / "scorecard.csv").is_file()
+    # the grasp section's figures and tables are files too, and in the report
+    for stem in ("grasp_squeeze", "grasp_slip"):
+        assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 20_000, stem
+        assert f'alt="{stem}"' in html
+    hold = pd.read_csv(tmp_path / "tables" / "grasp_hold.csv")
+    assert len(hold) == 6 and np.allclose(hold["slip_max_mm"], 2.0)
     # the report's cells: 3 significant digits, no rounded zeros
     cells = re.findall(r"<td[^>]*>([^<]*)</td>", html)
     assert "1.23e+04" not in cells and not any(ZEROS.fullmatch(c) for c in cells)
