@@ -102,3 +102,28 @@ def test_box_follows_its_world_path_while_the_carrier_moves(scenario, task):
     assert m["accel_peak_ratio"] >= m["accel_peak_ratio_carrier"] > 0.5
     parts = sum(m[f"accel_limit_violations_{g}"] for g in res.groups)
     assert m["accel_limit_violations"] == parts
+
+
+def test_per_group_gains_expand_on_the_robots_groups():
+    from dualarm.control.base import per_group
+
+    table = {"carrier": 1.0, "torso": 2.0, "left": 3.0, "right": 4.0}
+    fixed = da.load_robot("sda10")
+    assert per_group(table, "g", fixed) == [2.0] + [3.0] * 7 + [4.0] * 7
+    mobile = da.load_robot("sda10", carrier="planar")
+    assert per_group(table, "g", mobile) == [1.0] * 3 + [2.0] + [3.0] * 7 + [4.0] * 7
+    with pytest.raises(da.ConfigError, match=r"g: robot 'sda10' has group\(s\) carrier not given"):
+        per_group({"torso": 2.0, "left": 3.0, "right": 4.0}, "g", mobile)
+    with pytest.raises(da.ConfigError, match=r"g: unknown group\(s\) 'wrist'; valid: carrier"):
+        per_group({**table, "wrist": 1.0}, "g", fixed)
+    with pytest.raises(da.ConfigError, match=r"g.left must be a finite number, got nan"):
+        per_group({**table, "left": float("nan")}, "g", fixed)
+    # through make_controller: the table is the per-joint vector it names
+    by_group = da.make_controller("composite", mobile, 0.001, observer_bandwidth=table)
+    by_joint = da.make_controller(
+        "composite", mobile, 0.001, observer_bandwidth=per_group(table, "g", mobile)
+    )
+    q = np.zeros(mobile.nv)
+    np.testing.assert_array_equal(
+        by_group.compute(0.0, q, q, q + 0.01, q, q), by_joint.compute(0.0, q, q, q + 0.01, q, q)
+    )

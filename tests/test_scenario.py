@@ -112,7 +112,7 @@ def test_every_shipped_scenario_loads(name):
         assert scn.controller_params("pid")["omega_n"] == 30.0
     else:
         assert scn.controllers == {}
-    if name in HANDLING or name.startswith("paper-"):
+    if name in HANDLING or name.startswith("paper-") or name == "sda10-mobile":
         assert scn.task.kind == "handling"
         assert scn.task.grasp_right is None
     else:
@@ -539,8 +539,16 @@ def test_unknown_controller_parameter_lists_the_valid_ones(tmp_path):
 
 
 def test_controller_parameter_value_must_be_a_toml_scalar_or_list(tmp_path):
-    path = write(tmp_path, MINIMAL + "[controllers.pid]\nkp = { a = 1 }\n")
+    path = write(tmp_path, MINIMAL + "[controllers.pid]\nkp = [1.0, { left = 1 }]\n")
     with pytest.raises(ConfigError, match=r"controllers\.pid\.kp: must be a finite number"):
+        load_scenario(path)
+    # a table of numbers is a per-group gain: its keys must be group names, its values numbers
+    path = write(tmp_path, MINIMAL + '[controllers.pid]\nkp = { left = "x" }\n')
+    with pytest.raises(ConfigError, match=r"controllers\.pid\.kp\.left: must be a finite number"):
+        load_scenario(path)
+    path = write(tmp_path, MINIMAL + "[controllers.pid]\nkp = { a = 1 }\n")
+    message = r"controllers\.pid\.kp: unknown group\(s\) 'a'; valid: carrier, torso, left, right"
+    with pytest.raises(ConfigError, match=message):
         load_scenario(path)
 
 

@@ -35,12 +35,12 @@ SDA10_GAINS = {
     "computed_torque": {"omega_n": 25.0, "zeta": 1.0},
 }
 # ... plus what the governor that bounds the executed acceleration added to the composite's
-_ARM = (1.0,) * 14
+# (per group: torso first, then the arms; the carrier's entry serves the SDA10 on a carrier)
 SDA10_GAINS["composite"].update(
     compensator_bias=True,
-    observer_bandwidth=[10.0, *(150.0 * x for x in _ARM)],
-    governor_margin=[0.15, *(0.05 * x for x in _ARM)],
-    governor_reserve=[0.0, *_ARM],
+    observer_bandwidth={"carrier": 10.0, "torso": 10.0, "left": 150.0, "right": 150.0},
+    governor_margin={"carrier": 0.15, "torso": 0.15, "left": 0.05, "right": 0.05},
+    governor_reserve={"carrier": 0.0, "torso": 0.0, "left": 1.0, "right": 1.0},
     prediction_weight_s=0.05,
 )
 BEFORE = {"paper-nominal": SDA10_GAINS, "paper-vibration": SDA10_GAINS, "baxter-handling": {}}
@@ -350,7 +350,7 @@ def test_gains_for_a_robot_file(tmp_path):
         ),
         (
             'robot = "sda10"\n[controllers.pid]\nkp = { a = 1 }\n',
-            "my-gains.toml: controllers.pid.kp: must be a finite number",
+            "my-gains.toml: controllers.pid.kp: unknown group(s) 'a'; valid: carrier",
         ),
         (
             'robot = "sda10"\ntuned = true\n',

@@ -26,12 +26,14 @@ from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 
 __all__ = [
+    "GROUP_NAMES",
     "ControlInfo",
     "Controller",
     "ControllerParams",
     "DynamicsModel",
     "SearchRange",
     "check_param_type",
+    "per_group",
     "per_joint",
     "saturate",
     "torque_function",
@@ -43,6 +45,46 @@ _F8 = np.dtype(np.float64)
 TorqueFunction = Callable[
     [NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]
 ]
+
+
+GROUP_NAMES = ("carrier", "torso", "left", "right")
+"""The joint groups a per-group gain may name (a robot has left and right, maybe the rest)."""
+
+
+def per_group(value: Mapping[str, Any], name: str, robot: RobotModel) -> list[float]:
+    """A per-group gain ``{group: number}`` as one value per joint, in the robot's order.
+
+    Gains files give per-joint gains by group, so one file serves the robot with and without
+    its carrier: every group the robot has must be given; a group it lacks (``carrier`` on a
+    fixed base, ``torso`` on Baxter) is allowed and unused.
+
+    Raises:
+        ConfigError: a key that is no group name, a group of the robot left out, a value
+            that is not a finite number, or joints in no group.
+    """
+    unknown = [k for k in value if k not in GROUP_NAMES]
+    if unknown:
+        raise ConfigError(
+            f"{name}: unknown group(s) {', '.join(map(repr, unknown))}; valid: "
+            f"{', '.join(GROUP_NAMES)}"
+        )
+    missing = [g for g in robot.groups if g not in value]
+    if missing:
+        raise ConfigError(
+            f"{name}: robot {robot.name!r} has group(s) {', '.join(missing)} not given (its "
+            f"groups: {', '.join(robot.groups)})"
+        )
+    out = [math.nan] * robot.nv
+    for group, joints in robot.groups.items():
+        given = value[group]
+        if not _is_real(given) or isinstance(given, bool) or not math.isfinite(float(given)):
+            raise ConfigError(f"{name}.{group} must be a finite number, got {given!r}")
+        for i in joints:
+            out[i] = float(given)
+    loose = [robot.joint_names[i] for i, x in enumerate(out) if math.isnan(x)]
+    if loose:
+        raise ConfigError(f"{name}: joints {', '.join(loose)} are in no group of {robot.name!r}")
+    return out
 
 
 def per_joint(
@@ -152,7 +194,7 @@ def _expected(members: tuple[Any, ...], array: bool, text: bool) -> str:
     elif float in members or array:
         words.append("a finite number")
     if array:
-        words.append("a list of numbers (one per joint)")
+        words.append("a list of numbers (one per joint), a table of numbers by group")
     if text:
         words.append("a string")
     if type(None) in members:
@@ -191,6 +233,10 @@ def check_param_type(name: str, value: Any, hint: Any, default: Any = None) -> N
             not whole or float(value).is_integer()
         )
         ok = ok and (math.isfinite(float(value)) or float in members or array)
+    elif array and isinstance(value, Mapping):  # per group: resolved on the robot
+        ok = bool(value) and all(
+            isinstance(k, str) and _is_real(v) and not isinstance(v, bool) for k, v in value.items()
+        )
     elif array and isinstance(value, (list, tuple, np.ndarray)):
         try:
             arr = np.asarray(value)

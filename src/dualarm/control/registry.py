@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from dualarm.control.base import Controller, ControllerParams, DynamicsModel
+from dualarm.control.base import Controller, ControllerParams, DynamicsModel, per_group
 from dualarm.control.composite import Composite
 from dualarm.control.computed_torque import ComputedTorque
 from dualarm.control.pid import PID
@@ -98,6 +99,11 @@ def make_controller(
             f"{robot!r}"
         )
     cls = CONTROLLERS[name]
+    params = {
+        key: per_group(value, f"{name} parameter {key}", robot) if isinstance(value, Mapping)
+        else value
+        for key, value in params.items()
+    }  # fmt: skip
     parsed = cls.Params.from_kwargs(name, **params)
     return cls(robot, dt, resolve_model(robot, model), parsed)
 

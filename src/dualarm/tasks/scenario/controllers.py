@@ -13,14 +13,17 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator
 
 from dualarm._schema import format_value
+from dualarm.control.base import GROUP_NAMES
 from dualarm.control.internal_force import LAYER_PARAMS
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 
 __all__ = ["ControllerTables", "ParamValue", "check_controller_tables"]
 
-ParamValue = bool | int | float | str | list[bool | int | float | str]
-"""One controller parameter: a TOML scalar or a list of them."""
+ParamValue = bool | int | float | str | list[bool | int | float | str] | dict[str, float]
+"""One controller parameter: a TOML scalar, a list of them, or a per-group table of numbers
+(``{torso = 10.0, left = 150.0, right = 150.0}``: resolved on the robot's groups when the
+controller is built, :func:`dualarm.control.base.per_group`)."""
 
 
 def _scalar(value: Any) -> bool | int | float | str | None:
@@ -40,10 +43,32 @@ def _param(ctrl: str, key: str, item: Any) -> ParamValue:
         entries = [_scalar(v) for v in item]
         if all(e is not None for e in entries):
             return [e for e in entries if e is not None]
+    if isinstance(item, Mapping) and item:
+        return _per_group(ctrl, key, item)
     raise ValueError(
-        f"controllers.{ctrl}.{key}: must be a finite number, bool, string or a list of them; "
-        f"got {format_value(item)}"
+        f"controllers.{ctrl}.{key}: must be a finite number, bool, string, a list of them or "
+        f"a table of numbers by group ({', '.join(GROUP_NAMES)}); got {format_value(item)}"
     )
+
+
+def _per_group(ctrl: str, key: str, item: Mapping[Any, Any]) -> dict[str, float]:
+    """A per-group gain table: group names as keys, a finite number for each."""
+    unknown = [str(g) for g in item if g not in GROUP_NAMES]
+    if unknown:
+        raise ValueError(
+            f"controllers.{ctrl}.{key}: unknown group(s) {', '.join(map(repr, unknown))}; "
+            f"valid: {', '.join(GROUP_NAMES)}"
+        )
+    out = {}
+    for group, value in item.items():
+        number = _scalar(value)
+        if not isinstance(number, (int, float)) or isinstance(number, bool):
+            raise ValueError(
+                f"controllers.{ctrl}.{key}.{group}: must be a finite number (the gain of the "
+                f"{group} group); got {format_value(value)}"
+            )
+        out[str(group)] = float(number)
+    return out
 
 
 def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
@@ -63,14 +88,16 @@ def _params(ctrl: str, table: Any) -> dict[str, ParamValue]:
     params = {str(key): _param(ctrl, key, item) for key, item in table.items()}
     build = CONTROLLERS[ctrl].Params.from_kwargs
     # the controller's own checks that need no robot (types, options, ranges): each key
-    # alone first, so that a message names it, then the table as a whole
-    for key, item in params.items():
+    # alone first, so that a message names it, then the table as a whole; the layer's
+    # parameters (internal_force) are checked where the run composes the layer
+    own = {key: item for key, item in params.items() if key not in LAYER_PARAMS}
+    for key, item in own.items():
         try:
             build(ctrl, **{key: item})
         except ConfigError as exc:
             raise ValueError(f"controllers.{ctrl}.{key}: {exc}") from None
     try:
-        build(ctrl, **params)
+        build(ctrl, **own)
     except ConfigError as exc:
         raise ValueError(f"controllers.{ctrl}: {exc}") from None
     return params
