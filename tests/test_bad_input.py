@@ -5,10 +5,11 @@ given, a :class:`~dualarm.errors.DualArmError`) whose message matches the patter
 named and its valid range, options or shape. Never another exception, never acceptance.
 The CLI rows must exit with code 2 and print the message, without a traceback.
 
-Row groups: robots, limits, plans, controllers, scenarios (files), overrides, simulate,
-sweeps, CLI arguments. Exports (``export_trajectory``) are not here yet.
+Row groups: robots, limits, plans, exports (``export_trajectory``), controllers, scenarios
+(files), overrides, simulate, sweeps, CLI arguments (``dualarm plan --export`` included).
 """
 
+import dataclasses
 import math
 import re
 
@@ -21,9 +22,11 @@ from dualarm.cli import app
 from dualarm.errors import (
     ConfigError,
     DualArmError,
+    ExportError,
     InfeasibleTrajectory,
     LimitsError,
     ModelError,
+    OutputError,
 )
 from dualarm.experiments import Sweep, run_sweep
 from dualarm.experiments.engine import Backend
@@ -52,6 +55,21 @@ class Ctx:
         self.robot, self.lim, self.tmp = robot, robot.limits, tmp_path
         self.nv = robot.nv
         self.z = np.zeros(robot.nv)
+
+    def plan(self, accel_scale=0.8):
+        """home -> ready, as ``dualarm plan --to ready`` plans it (exports in 3 points)."""
+        rob = self.robot
+        return da.plan_synchronized(rob.pose("home"), rob.pose("ready"), rob.limits,
+                                    accel_scale=accel_scale)  # fmt: skip
+
+    def export(self, name="p.yaml", **kwargs):
+        return da.export_trajectory(self.plan(), self.tmp / name, **kwargs)
+
+    def blocker(self):
+        """A regular file, to put an output path below it."""
+        path = self.tmp / "file"
+        path.write_text("keep me")
+        return path
 
     def limits(self, **changes):
         lim = self.lim
@@ -90,6 +108,22 @@ API_ROWS = [
      r"robot description file not found: .*absent\.urdf"),
     ("robot-bad-tool-frame", lambda c: da.load_robot("sda10", tools={"left": "nolink",
      "right": "arm_right_link_7_t"}), ModelError, r"tools\['left'\] = 'nolink' is not a frame"),
+    ("robot-name-int", lambda c: da.load_robot(123), ModelError,
+     r"name_or_path must be a built-in robot name \(sda10, baxter, talos, tiago_pro\) or a path "
+     r"\(str or pathlib\.Path\) to a \.urdf or MJCF \.xml file, got 123 \(int\)"),
+    ("robot-name-none", lambda c: da.load_robot(None), ModelError,
+     r"name_or_path must be a built-in robot name .* got None \(NoneType\)"),
+    ("robot-name-list", lambda c: da.load_robot(["sda10"]), ModelError,
+     r"name_or_path must be .* got \['sda10'\] \(list\)"),
+    ("robot-bad-tool-frame-lists-links", lambda c: da.load_robot("sda10", tools=("nope",
+     "arm_right_link_7_t")), ModelError, r"tools\['left'\] = 'nope' is not a frame of "
+     r"sda10\.urdf; valid links: base_link, torso_link_b1, arm_left_link_1_s, .*arm_right_tcp$"),
+    ("robot-bad-tool-frame-closest", lambda c: da.load_robot("baxter", tools=("left_hnd",
+     "right_hand")), ModelError, r"tools\['left'\] = 'left_hnd' is not a frame of "
+     r"baxter\.urdf; closest of its \d+ links: left_hand_link, "),
+    ("robot-bad-tool-frame-found-tree", lambda c: da.load_robot("talos", tools=(
+     "arm_left_7_lnk", "arm_right_7_link")), ModelError, r"tools left frame 'arm_left_7_lnk' is "
+     r"not a frame of the model; closest of its \d+ links: arm_left_7_link, "),
     ("robot-tools-missing-right", lambda c: da.load_robot("sda10", tools={"left": "x"}),
      ModelError, r"tools must name 'left' and 'right' frames, got keys \['left'\]"),
     ("robot-unknown-carrier", lambda c: da.load_robot("sda10", carrier="wheels"), ModelError,
@@ -140,6 +174,72 @@ API_ROWS = [
      ConfigError, r"dwell must be a finite number of seconds >= 0, got -1\.0"),
     ("path-durations-length", lambda c: da.plan_path([c.z, c.z + 0.1], c.lim,
      durations=[1.0, 2.0]), ConfigError, r"durations must have one entry per segment \(1\)"),
+    # ---------------------------------------------------------------- exports
+    ("export-unknown-suffix", lambda c: c.export("p.json"), ConfigError,
+     r"export path must end in \.yaml \(or \.yml\), \.mcap or \.csv \(or give format=, one "
+     r"of yaml, mcap, csv\); got '.*p\.json'"),
+    ("export-no-suffix", lambda c: c.export("plan"), ConfigError,
+     r"export path must end in \.yaml .*; got '.*plan'"),
+    ("export-unknown-format", lambda c: c.export(format="xml"), ConfigError,
+     r"format must be one of yaml, mcap, csv \(or None: from the file's suffix\); got 'xml'"),
+    ("export-format-contradicts-suffix", lambda c: c.export("p.yaml", format="csv"),
+     ConfigError, r"format='csv' contradicts the suffix of '.*p\.yaml' \(yaml\); give a path "
+     r"ending in \.csv or format='yaml'"),
+    ("export-mcap-without-suffix", lambda c: c.export("p.bag", format="mcap"), ConfigError,
+     r"an mcap export's path must end in \.mcap, got '.*p\.bag'"),
+    ("export-unknown-robot-format", lambda c: c.export(robot_format="abb"), ConfigError,
+     r"robot_format must be one of motoros2, jtc; got 'abb'"),
+    ("export-max-points-1", lambda c: c.export(max_points=1), ConfigError,
+     r"max_points must be an integer in \[2, 200\] for robot_format 'motoros2', got 1"),
+    ("export-max-points-over-cap", lambda c: c.export(max_points=201), ConfigError,
+     r"max_points must be an integer in \[2, 200\] for robot_format 'motoros2', got 201"),
+    ("export-max-points-text", lambda c: c.export(max_points="many"), ConfigError,
+     r"max_points must be an integer in \[2, 200\] for robot_format 'motoros2', got 'many'"),
+    ("export-max-points-jtc-1", lambda c: c.export(robot_format="jtc", max_points=1),
+     ConfigError, r"max_points must be an integer >= 2 for robot_format 'jtc', got 1"),
+    ("export-tolerance-negative", lambda c: c.export(tolerance_rad=-1e-4), ConfigError,
+     r"tolerance_rad must be a finite number > 0, got -0\.0001"),
+    ("export-tolerance-zero", lambda c: c.export(tolerance_rad=0.0), ConfigError,
+     r"tolerance_rad must be a finite number > 0, got 0\.0"),
+    ("export-tolerance-nan", lambda c: c.export(tolerance_rad=NAN), ConfigError,
+     r"tolerance_rad must be a finite number > 0, got nan"),
+    ("export-goal-tolerance-negative", lambda c: c.export(goal_tolerance_rad=-0.1), ConfigError,
+     r"goal_tolerance_rad must be a finite number >= 0, got -0\.1"),
+    ("export-goal-time-tolerance-negative", lambda c: c.export(goal_time_tolerance_s=-1.0),
+     ConfigError, r"goal_time_tolerance_s must be a finite number >= 0, got -1\.0"),
+    ("export-check-dt-zero", lambda c: c.export(check_dt_s=0.0), ConfigError,
+     r"check_dt_s must be a finite number > 0, got 0\.0"),
+    ("export-unknown-option", lambda c: c.export(points=3), ConfigError,
+     r"unknown export option\(s\) \['points'\]; valid: robot_format, max_points, "
+     r"tolerance_rad, goal_tolerance_rad, goal_time_tolerance_s, check_dt_s"),
+    ("export-options-not-options", lambda c: c.export(options={"max_points": 3}), ConfigError,
+     r"options must be an ExportOptions \(dualarm\.ExportOptions\(\.\.\.\)\) or None, got "
+     r"dict"),
+    ("export-no-limits", lambda c: da.export_trajectory(dataclasses.replace(c.plan(),
+     limits=None), c.tmp / "p.yaml"), ConfigError,
+     r"export needs the joint limits: the trajectory carries none, pass limits=robot\.limits"),
+    ("export-limits-not-limits", lambda c: c.export(limits="sda10"), ConfigError,
+     r"limits must be a JointLimits \(robot\.limits\) or None \(the plan's own\), got str"),
+    ("export-path-not-a-path", lambda c: da.export_trajectory(c.plan(), 5), ConfigError,
+     r"path must be a file path \(str or pathlib\.Path\) ending in \.yaml, \.mcap or \.csv, "
+     r"got int"),
+    ("export-not-a-trajectory", lambda c: da.export_trajectory(c.z, c.tmp / "p.yaml"),
+     ConfigError, r"traj must be a planned trajectory, got ndarray"),
+    ("export-accel-scale-1", lambda c: da.export_trajectory(c.plan(accel_scale=1.0),
+     c.tmp / "p.yaml"), ExportError, r"joint '\w+': the cubic's peak \|acceleration\| "
+     r"3\.00001 is beyond a_max = 3 \(a plan that uses a limit fully leaves no room for the "
+     r"controller's cubic: plan at a lower accel_scale\)"),
+    ("export-yaml-under-proc", lambda c: c.export("/proc/no/p.yaml"), OutputError,
+     r"cannot write the output file '/proc/no/p\.yaml': No such file or directory \(at "
+     r"'/proc/no'\)"),
+    ("export-mcap-under-proc", lambda c: c.export("/proc/no/p.mcap"), OutputError,
+     r"cannot write the output folder of p\.mcap '/proc/no': No such file or directory"),
+    ("export-csv-below-a-file", lambda c: c.export(str(c.blocker() / "p.csv")), OutputError,
+     r"cannot write the output file '.*/file/p\.csv': a file of that name exists where a "
+     r"folder is needed"),
+    ("export-mcap-below-a-file", lambda c: c.export(str(c.blocker() / "p.mcap")), OutputError,
+     r"cannot write the output folder of p\.mcap '.*/file': a file of that name exists where "
+     r"a folder is needed"),
     # ---------------------------------------------------------------- controllers
     ("ctrl-unknown-name", lambda c: da.make_controller("lqr", c.robot, dt=0.001), ConfigError,
      r"unknown controller 'lqr'; valid: pid, computed_torque, smc, composite, slotine_li"),
@@ -300,6 +400,19 @@ def test_bad_api_input(robot, tmp_path, call, error, pattern):
     assert re.search(pattern, str(caught.value), re.S), str(caught.value)
 
 
+EXPORT_ROWS = [r for r in API_ROWS if r[0].startswith("export-")]
+
+
+@pytest.mark.parametrize("call", [r[1] for r in EXPORT_ROWS], ids=[r[0] for r in EXPORT_ROWS])
+def test_a_refused_export_writes_nothing(robot, tmp_path, call):
+    """No file, no temp file, no folder: only the blocker file a row may have made."""
+    with pytest.raises(DualArmError):
+        call(Ctx(robot, tmp_path))
+    assert sorted(p.name for p in tmp_path.iterdir()) in ([], ["file"])
+    if (tmp_path / "file").exists():
+        assert (tmp_path / "file").read_text() == "keep me"
+
+
 SWEEP_TOML = """name = "t"
 scenario = "paper-vibration"
 controllers = ["pid"]
@@ -328,6 +441,46 @@ CLI_ROWS = [
      r"mode must be one of 'min_accel', 'fixed_accel'; got 'fast'"),
     ("cli-plan-accel-scale", ["plan", "--to", "ready", "--accel-scale", "2"],
      r"accel_scale must be in \(0, 1\], got 2\.0"),
+    ("cli-export-robot-format", ["plan", "--to", "ready", "--export", "{tmp}/out/p.yaml",
+     "--robot-format", "foo"], r"error: --robot-format: robot_format must be one of motoros2, "
+     r"jtc; got 'foo'"),
+    ("cli-export-max-points-0", ["plan", "--to", "ready", "--export", "{tmp}/out/p.yaml",
+     "--max-points", "0"], r"error: --max-points: max_points must be an integer in \[2, 200\] "
+     r"for robot_format 'motoros2', got 0"),
+    ("cli-export-max-points-jtc-1", ["plan", "--to", "ready", "--export", "{tmp}/out/p.yaml",
+     "--robot-format", "jtc", "--max-points", "1"], r"error: --max-points: max_points must be "
+     r"an integer >= 2 for robot_format 'jtc', got 1"),
+    ("cli-export-max-points-text", ["plan", "--to", "ready", "--export", "{tmp}/out/p.yaml",
+     "--max-points", "many"], r"Invalid value for '--max-points': .*valid integer"),
+    ("cli-export-tolerance-nan", ["plan", "--to", "ready", "--export", "{tmp}/out/p.yaml",
+     "--tolerance", "nan"], r"error: --tolerance: tolerance_rad must be a finite number > 0, "
+     r"got nan"),
+    ("cli-export-tolerance-zero", ["plan", "--to", "ready", "--export", "{tmp}/out/p.yaml",
+     "--tolerance", "0"], r"error: --tolerance: tolerance_rad must be a finite number > 0, "
+     r"got 0\.0"),
+    ("cli-export-goal-tolerance-negative", ["plan", "--to", "ready", "--export",
+     "{tmp}/out/p.yaml", "--goal-tolerance", "-0.1"], r"error: --goal-tolerance: "
+     r"goal_tolerance_rad must be a finite number >= 0, got -0\.1"),
+    ("cli-export-goal-time-tolerance-negative", ["plan", "--to", "ready", "--export",
+     "{tmp}/out/p.yaml", "--goal-time-tolerance", "-1"], r"error: --goal-time-tolerance: "
+     r"goal_time_tolerance_s must be a finite number >= 0, got -1\.0"),
+    ("cli-export-unknown-suffix", ["plan", "--to", "ready", "--export", "{tmp}/out/p.json"],
+     r"error: export path must end in \.yaml \(or \.yml\), \.mcap or \.csv"),
+    ("cli-export-accel-scale-1", ["plan", "--to", "ready", "--accel-scale", "1.0", "--export",
+     "{tmp}/out/p.yaml"], r"error: no cubic from t = .* is beyond a_max = 3 .*plan at a lower "
+     r"accel_scale"),
+    ("cli-export-mcap-under-proc", ["plan", "--to", "ready", "--export", "/proc/no/x.mcap"],
+     r"error: cannot write the output folder of x\.mcap '/proc/no': No such file or directory"),
+    ("cli-export-yaml-under-proc", ["plan", "--to", "ready", "--export", "/proc/no/x.yaml"],
+     r"error: cannot write the output file '/proc/no/x\.yaml': No such file or directory"),
+    ("cli-export-below-a-file", ["plan", "--to", "ready", "--export", "{tmp}/s.toml/p.mcap"],
+     r"error: cannot write the output folder of p\.mcap '.*s\.toml': a file of that name "
+     r"exists where a folder is needed"),
+    ("cli-export-option-without-export", ["plan", "--to", "ready", "--robot-format", "jtc"],
+     r"error: --robot-format only applies to an export: add --export PATH \(\.yaml, \.mcap or "
+     r"\.csv\) or leave it out"),
+    ("cli-export-options-without-export", ["plan", "--to", "ready", "--max-points", "50",
+     "--tolerance", "1e-5"], r"error: --max-points, --tolerance only apply to an export"),
     ("cli-models-unknown-robot", ["models", "nope"], r"unknown robot 'nope'; valid built-in"),
     ("cli-sweep-missing-file", ["sweep", "{tmp}/absent.toml", "--out", "{tmp}/out"],
      r"sweep file not found"),
@@ -348,10 +501,13 @@ def test_bad_cli_input(tmp_path, argv, pattern):
     assert "Traceback" not in result.output and not isinstance(result.exception, Exception)
     assert re.search(pattern, result.output, re.S), result.output
     assert not (tmp_path / "out").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
 
 
 def test_the_table_is_large_and_distinct():
     ids = [r[0] for r in API_ROWS] + [r[0] for r in CLI_ROWS]
     assert len(ids) == len(set(ids)) and len(ids) >= 60
     groups = {i.split("-")[0] for i in ids}
-    assert {"robot", "limits", "plan", "ctrl", "scn", "ovr", "sim", "sweep", "cli"} <= groups
+    assert {"robot", "limits", "plan", "export", "ctrl", "scn", "ovr", "sim", "sweep",
+            "cli"} <= groups  # fmt: skip
+    assert len(EXPORT_ROWS) >= 10 and sum(i.startswith("cli-export-") for i in ids) >= 10

@@ -301,13 +301,13 @@ def test_goal_rules(sda10):
 
 def test_export_errors_name_the_problem(tmp_path, sda10, handling_reference):
     traj = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), sda10.limits)
-    with pytest.raises(da.ConfigError, match=r"max_points must be in \[2, 200\].*got 201"):
+    with pytest.raises(da.ConfigError, match=r"max_points must be an integer in \[2, 200\].*201"):
         da.export_trajectory(traj, tmp_path / "p.yaml", max_points=201)
     with pytest.raises(da.ConfigError, match="robot_format must be one of motoros2, jtc"):
         da.export_trajectory(traj, tmp_path / "p.yaml", robot_format="kuka")
     with pytest.raises(da.ConfigError, match=r"unknown export option\(s\) \['points'\]"):
         da.export_trajectory(traj, tmp_path / "p.yaml", points=3)
-    with pytest.raises(da.ConfigError, match="one of yaml, mcap, csv.*'json'"):
+    with pytest.raises(da.ConfigError, match=r"must end in \.yaml .*\.mcap or \.csv.*p\.json'"):
         da.export_trajectory(traj, tmp_path / "p.json")
     with pytest.raises(da.ConfigError, match="tolerance_rad must be a finite number > 0"):
         da.export_trajectory(traj, tmp_path / "p.yaml", tolerance_rad=0.0)
@@ -355,7 +355,8 @@ def test_plan_cli_exports(tmp_path):
     assert "3 points" in result.output and out.exists()
     result = CliRunner().invoke(app, ["plan", "--to", "ready", "--export", str(out),
                                       "--max-points", "300"])  # fmt: skip
-    assert result.exit_code == 2 and "max_points must be in [2, 200]" in result.output
+    assert result.exit_code == 2
+    assert "--max-points: max_points must be an integer in [2, 200]" in result.output
 
 
 def test_a_waypoint_path_with_dwells_exports_within_the_error(tmp_path, sda10):

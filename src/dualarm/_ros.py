@@ -12,6 +12,8 @@ ROS 2 Humble (identical in Jazzy for every type used here).
 
 from __future__ import annotations
 
+import contextlib
+import os
 import shutil
 import tempfile
 from collections.abc import Sequence
@@ -22,7 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dualarm.errors import ConfigError
+from dualarm._io import output_dir, output_error
+from dualarm.errors import ConfigError, OutputError
 
 __all__ = [
     "INSTALL_HINT",
@@ -186,13 +189,22 @@ class McapBag:
     """A ROS 2 bag in one MCAP file, written atomically: a context manager.
 
     The rosbags writer makes a bag folder (the ``.mcap`` file and its ``metadata.yaml``) in a
-    temporary folder beside ``path``; on a clean exit the MCAP file is moved to ``path``
-    (Foxglove, PlotJuggler, Rerun and ``rosbags`` read it directly). On an error nothing is
-    left behind and an existing ``path`` is untouched.
+    temporary folder beside ``path``; on a clean exit the MCAP file is fsynced and moved to
+    ``path`` (Foxglove, PlotJuggler, Rerun and ``rosbags`` read it directly). On an error
+    nothing is left behind and an existing ``path`` is untouched.
+
+    Every write goes through the checks of :mod:`dualarm._io`: the folder is created and
+    checked first (:func:`~dualarm._io.output_dir`), and a write that fails later (a full
+    disk mid-bag, a read-only filesystem) drops the partial bag and raises
+    :class:`~dualarm.errors.OutputError` naming ``path`` and the reason.
 
     Args:
         path: the ``.mcap`` file to write; its folder is created.
         messages: the message builder (its typestore gives the message definitions).
+
+    Raises:
+        ConfigError: the path does not end in ``.mcap``, or rosbags is missing.
+        OutputError: the folder cannot be created or written.
     """
 
     def __init__(self, path: str | Path, messages: RosMessages) -> None:
@@ -200,19 +212,30 @@ class McapBag:
             from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: PLC0415 - the ros extra
         except ImportError as exc:  # pragma: no cover - typestore() above already needs it
             raise ConfigError(f"writing an MCAP bag needs rosbags: {INSTALL_HINT}") from exc
-        self.path = Path(path)
+        self.path = Path(path).expanduser()
         if self.path.suffix != ".mcap":
             raise ConfigError(f"the bag path must end in .mcap, got {str(self.path)!r}")
         self.messages = messages
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = Path(tempfile.mkdtemp(dir=self.path.parent, prefix=f".{self.path.name}."))
+        folder = output_dir(self.path.parent, f"folder of {self.path.name}")
+        try:
+            self._tmp = Path(tempfile.mkdtemp(dir=folder, prefix=f".{self.path.name}."))
+        except OSError as exc:
+            raise output_error(self.path, exc) from None
         self._writer = Writer(self._tmp / "bag", version=9, storage_plugin=StoragePlugin.MCAP)
         self._connections: dict[str, Any] = {}
         self._open = False
 
+    def _failed(self, exc: OSError) -> OutputError:
+        """Drop the partial bag; the OutputError of ``exc`` naming ``path``."""
+        self.abort()
+        return output_error(self.path, exc)
+
     def open(self) -> McapBag:
         """Open the bag for writing (the ``with`` statement calls it)."""
-        self._writer.open()
+        try:
+            self._writer.open()
+        except OSError as exc:
+            raise self._failed(exc) from exc
         self._open = True
         return self
 
@@ -220,30 +243,51 @@ class McapBag:
         """Declare ``topic`` with its message type, e.g. ``"sensor_msgs/msg/JointState"``."""
         if topic in self._connections:
             raise ConfigError(f"topic {topic!r} is already in the bag")
-        self._connections[topic] = self._writer.add_connection(
-            topic, msgtype, typestore=self.messages.store
-        )
+        try:
+            self._connections[topic] = self._writer.add_connection(
+                topic, msgtype, typestore=self.messages.store
+            )
+        except OSError as exc:
+            raise self._failed(exc) from exc
 
     def write(self, topic: str, stamp_ns: int, msg: Any) -> None:
-        """Write ``msg`` on ``topic`` with log time ``stamp_ns`` [ns]."""
-        self._writer.write(self._connections[topic], int(stamp_ns), self.messages.serialize(msg))
+        """Write ``msg`` on ``topic`` with log time ``stamp_ns`` [ns].
+
+        Raises:
+            OutputError: the write failed (the partial bag is dropped).
+        """
+        data = self.messages.serialize(msg)
+        try:
+            self._writer.write(self._connections[topic], int(stamp_ns), data)
+        except OSError as exc:
+            raise self._failed(exc) from exc
 
     def close(self) -> Path:
-        """Finish the file and move it to ``path``; returns ``path``."""
+        """Finish the file, fsync it and move it to ``path``; returns ``path``.
+
+        Raises:
+            OutputError: the file could not be finished (nothing is left behind).
+        """
         try:
             if self._open:
                 self._writer.close()
                 self._open = False
-            (self._tmp / "bag" / "bag.mcap").replace(self.path)
+            done = self._tmp / "bag" / "bag.mcap"
+            with done.open("rb") as fh:
+                os.fsync(fh.fileno())
+            done.replace(self.path)
+        except OSError as exc:
+            raise self._failed(exc) from exc
         finally:
             shutil.rmtree(self._tmp, ignore_errors=True)
         return self.path
 
     def abort(self) -> None:
-        """Drop the partial bag (``path`` is not touched)."""
+        """Drop the partial bag (``path`` is not touched); never raises an ``OSError``."""
         if self._open:
-            self._writer.abort()
             self._open = False
+            with contextlib.suppress(OSError):
+                self._writer.abort()
         shutil.rmtree(self._tmp, ignore_errors=True)
 
     def __enter__(self) -> McapBag:

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from dataclasses import replace
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -11,11 +12,11 @@ from rich.console import Console
 from dualarm.cli._output import console, fail, num, print_rows
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.planning import plan_synchronized
-from dualarm.planning.export import ExportReport, export_trajectory
+from dualarm.planning.export import ExportOptions, ExportReport, export_trajectory
 from dualarm.report.figures import plot_trajectory, save
 from dualarm.robot import RobotModel, load_robot
 
-__all__ = ["parse_joint_target", "plan"]
+__all__ = ["EXPORT_OPTIONS", "export_options", "parse_joint_target", "plan"]
 
 
 def parse_joint_target(robot: RobotModel, text: str) -> np.ndarray:
@@ -32,6 +33,45 @@ def parse_joint_target(robot: RobotModel, text: str) -> np.ndarray:
     if values.shape != (robot.nv,):
         raise ConfigError(f"--to needs {robot.nv} joint values, got {values.size}")
     return values
+
+
+EXPORT_OPTIONS = {
+    "robot_format": "--robot-format",
+    "max_points": "--max-points",
+    "tolerance_rad": "--tolerance",
+    "goal_tolerance_rad": "--goal-tolerance",
+    "goal_time_tolerance_s": "--goal-time-tolerance",
+}
+"""The command-line option of each :class:`ExportOptions` field ``dualarm plan`` sets."""
+
+
+def export_options(export: str | None, **values: Any) -> ExportOptions:
+    """The export's options from the command line, checked before anything is planned.
+
+    Each field is set in the order of :data:`EXPORT_OPTIONS`, so an error names the first bad
+    option (``--max-points: max_points must be ...``). An export option given a value other
+    than its default without ``--export`` is an error: it would do nothing.
+
+    Raises:
+        ConfigError: a bad option value, or an export option without ``--export``.
+    """
+    options = ExportOptions()
+    for field, option in EXPORT_OPTIONS.items():
+        try:
+            options = replace(options, **{field: values[field]})
+        except ConfigError as exc:
+            raise ConfigError(f"{option}: {exc}") from None
+    if not export:
+        given = [
+            opt for f, opt in EXPORT_OPTIONS.items() if values[f] != getattr(ExportOptions(), f)
+        ]
+        if given:
+            verb, them = ("applies", "it") if len(given) == 1 else ("apply", "them")
+            raise ConfigError(
+                f"{', '.join(given)} only {verb} to an export: add --export PATH (.yaml, .mcap "
+                f"or .csv) or leave {them} out"
+            )
+    return options
 
 
 def plan(  # noqa: PLR0913 - one CLI option per parameter
@@ -70,16 +110,15 @@ def plan(  # noqa: PLR0913 - one CLI option per parameter
     """Plan a synchronised three-phase move and print its phases per joint."""
     report = None
     try:
+        options = export_options(export, robot_format=robot_format, max_points=max_points,
+                                 tolerance_rad=tolerance, goal_tolerance_rad=goal_tolerance,
+                                 goal_time_tolerance_s=goal_time_tolerance)  # fmt: skip
         rob = load_robot(robot)
         q0, q1 = parse_joint_target(rob, start), parse_joint_target(rob, to)
         traj = plan_synchronized(q0, q1, rob.limits, mode=mode, duration=duration,
                                  accel_scale=accel_scale)  # fmt: skip
         if export:
-            report = export_trajectory(
-                traj, export, robot_format=robot_format, max_points=max_points,
-                tolerance_rad=tolerance, goal_tolerance_rad=goal_tolerance,
-                goal_time_tolerance_s=goal_time_tolerance,
-            )  # fmt: skip
+            report = export_trajectory(traj, export, options=options)
     except DualArmError as exc:
         fail(str(exc))
         return

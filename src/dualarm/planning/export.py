@@ -20,6 +20,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
@@ -106,13 +107,26 @@ class ExportReport:
 
 
 def _format(path: Path, format: str | None) -> str:
-    fmt = format if format is not None else path.suffix.lstrip(".").lower()
-    fmt = "yaml" if fmt == "yml" else fmt
-    if fmt not in FORMATS:
+    """The format of ``path``: ``format`` if given (it must agree with a known suffix)."""
+    suffix = path.suffix.lstrip(".").lower()
+    format = "yaml" if format == "yml" else format
+    from_suffix = "yaml" if suffix == "yml" else suffix
+    if format is not None and (not isinstance(format, str) or format not in FORMATS):
+        raise ConfigError(f"format must be one of {', '.join(FORMATS)} (or None: from the "
+                          f"file's suffix); got {format!r}")  # fmt: skip
+    if format is None and from_suffix not in FORMATS:
         raise ConfigError(
-            f"export format must be one of {', '.join(FORMATS)} (from format= or the file's "
-            f"suffix); got {fmt!r} for {str(path)!r}"
+            f"export path must end in .yaml (or .yml), .mcap or .csv (or give format=, one of "
+            f"{', '.join(FORMATS)}); got {str(path)!r}"
         )
+    fmt = format if format is not None else from_suffix
+    if from_suffix in FORMATS and from_suffix != fmt:
+        raise ConfigError(
+            f"format={fmt!r} contradicts the suffix of {str(path)!r} ({from_suffix}); give a "
+            f"path ending in .{fmt} or format={from_suffix!r}"
+        )
+    if fmt == "mcap" and from_suffix != "mcap":
+        raise ConfigError(f"an mcap export's path must end in .mcap, got {str(path)!r}")
     return fmt
 
 
@@ -121,7 +135,31 @@ def _options(options: ExportOptions | None, overrides: dict[str, Any]) -> Export
     unknown = sorted(set(overrides) - set(valid))
     if unknown:
         raise ConfigError(f"unknown export option(s) {unknown}; valid: {', '.join(valid)}")
+    if options is not None and not isinstance(options, ExportOptions):
+        raise ConfigError(
+            f"options must be an ExportOptions (dualarm.ExportOptions(...)) or None, got "
+            f"{type(options).__name__}; option values go as keywords (max_points=100)"
+        )
     return replace(options or ExportOptions(), **overrides)
+
+
+def _limits(traj: TrajectoryBase, limits: JointLimits | None) -> JointLimits:
+    """The limits to check against: ``limits``, else those the plan carries."""
+    if limits is not None and not isinstance(limits, JointLimits):
+        raise ConfigError(
+            f"limits must be a JointLimits (robot.limits) or None (the plan's own), got "
+            f"{type(limits).__name__}"
+        )
+    lim = limits if limits is not None else getattr(traj, "limits", None)
+    if not isinstance(lim, JointLimits):
+        raise ConfigError(
+            "export needs the joint limits: the trajectory carries none, pass limits=robot.limits"
+        )
+    if tuple(lim.names) != tuple(traj.names):
+        raise ConfigError(
+            f"limits are for joints {list(lim.names)}, the trajectory's are {list(traj.names)}"
+        )
+    return lim
 
 
 def export_trajectory(
@@ -149,25 +187,25 @@ def export_trajectory(
         The :class:`ExportReport`.
 
     Raises:
-        ConfigError: unknown format or option, a bad option value, no limits, or a missing
-            ``ros`` extra (with the install hint).
+        ConfigError: unknown format or option, a ``format`` that contradicts the path's
+            suffix, a bad option value, no limits, or a missing ``ros`` extra (with the
+            install hint).
         ExportError: the plan cannot be exported within the rules (too many points needed,
             a limit broken by the controller's cubic, a nonzero final velocity, ...).
+        OutputError: the file cannot be written (naming the path and why); nothing partial
+            is left and an existing file is untouched.
     """
     if not isinstance(traj, TrajectoryBase):
         raise ConfigError(f"traj must be a planned trajectory, got {type(traj).__name__}")
-    target = Path(path)
+    if not isinstance(path, (str, os.PathLike)):
+        raise ConfigError(
+            f"path must be a file path (str or pathlib.Path) ending in .yaml, .mcap or .csv, "
+            f"got {type(path).__name__}"
+        )
+    target = Path(path).expanduser()
     fmt = _format(target, format)
     opts = _options(options, option_values)
-    lim = limits if limits is not None else getattr(traj, "limits", None)
-    if not isinstance(lim, JointLimits):
-        raise ConfigError(
-            "export needs the joint limits: the trajectory carries none, pass limits=robot.limits"
-        )
-    if tuple(lim.names) != tuple(traj.names):
-        raise ConfigError(
-            f"limits are for joints {list(lim.names)}, the trajectory's are {list(traj.names)}"
-        )
+    lim = _limits(traj, limits)
     if not traj.duration > 0.0:
         raise ConfigError(
             f"the trajectory lasts {traj.duration} s: a goal needs a duration > 0 (start and "

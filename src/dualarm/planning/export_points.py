@@ -153,12 +153,11 @@ def check_max_points(max_points: int, robot_format: str) -> int:
     """``max_points`` if it is an int >= 2 within the format's cap, else ConfigError."""
     rules = _robot_format(robot_format)
     cap = rules.point_cap
-    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)):
-        raise ConfigError(f"max_points must be an integer >= 2, got {max_points!r}")
-    if max_points < 2 or (cap is not None and max_points > cap):
-        valid = f"[2, {cap}]" if cap is not None else ">= 2"
+    valid = f"an integer in [2, {cap}]" if cap is not None else "an integer >= 2"
+    is_int = isinstance(max_points, (int, np.integer)) and not isinstance(max_points, bool)
+    if not is_int or max_points < 2 or (cap is not None and max_points > cap):
         raise ConfigError(
-            f"max_points must be in {valid} for robot_format {rules.name!r}, got {max_points}"
+            f"max_points must be {valid} for robot_format {rules.name!r}, got {max_points!r}"
         )
     return int(max_points)
 

@@ -14,6 +14,7 @@ came from is kept in ``RobotModel.limit_sources``.
 from __future__ import annotations
 
 import importlib.metadata
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -103,6 +104,12 @@ def read_description(
     """The first half of :func:`load_robot`: the file, its sidecar and its structure."""
     if carrier is not None and carrier not in CARRIERS:
         raise ModelError(f"unknown carrier {carrier!r}; valid: None, {', '.join(CARRIERS)}")
+    if not isinstance(name_or_path, (str, os.PathLike)):
+        raise ModelError(
+            f"name_or_path must be a built-in robot name ({', '.join(BUILTIN_ROBOTS)}) or a path "
+            f"(str or pathlib.Path) to a .urdf or MJCF .xml file, got {name_or_path!r} "
+            f"({type(name_or_path).__name__})"
+        )
     sidecar: dict[str, Any] = {}
     sidecar_path: Path | None = None
     text = str(name_or_path)
@@ -565,7 +572,10 @@ def _tool_frames(parsed: _Parsed) -> dict[str, str]:
     tool_frames = {"left": parsed.tools[0], "right": parsed.tools[1]}
     for side, frame in tool_frames.items():
         if not model.existFrame(frame):
-            raise ModelError(f"tools[{side!r}] = {frame!r} is not a frame of {parsed.path.name}")
+            raise ModelError(
+                f"tools[{side!r}] = {frame!r} is not a frame of {parsed.path.name}; "
+                + tree.valid_links(frame, tree.link_names(model))
+            )
     return tool_frames
 
 

@@ -22,6 +22,7 @@ Every decision is recorded as a sentence, for :meth:`RobotModel.describe`.
 
 from __future__ import annotations
 
+import difflib
 import re
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
@@ -34,8 +35,11 @@ __all__ = [
     "FINGER_WORDS",
     "SIDE_RULES",
     "TOOL_WORDS",
+    "LISTED_LINKS",
     "ArmStructure",
     "find_arms",
+    "link_names",
+    "valid_links",
 ]
 
 TOOL_WORDS = ("tcp", "tool", "ee", "gripper", "hand", "palm", "flange", "wrist")
@@ -309,14 +313,38 @@ def find_arms(
     )
 
 
+LISTED_LINKS = 30
+"""Up to this many links, a message about an unknown frame lists them all."""
+
+
+def link_names(model: pin.Model) -> list[str]:
+    """The model's link (body frame) names, in the model's order."""
+    return [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+
+
+def valid_links(frame: str, links: Sequence[str]) -> str:
+    """What to say about an unknown ``frame``: every link, or the closest of many and the count.
+
+    Up to :data:`LISTED_LINKS` links are listed; of more, the (up to 5) closest names by
+    ``difflib.get_close_matches`` and how many there are.
+    """
+    if len(links) <= LISTED_LINKS:
+        return "valid links: " + ", ".join(links)
+    close = difflib.get_close_matches(str(frame), list(links), n=5, cutoff=0.4)
+    if close:
+        return f"closest of its {len(links)} links: " + ", ".join(close)
+    return f"none of its {len(links)} links is close; the first {LISTED_LINKS}: " + ", ".join(
+        links[:LISTED_LINKS]
+    )
+
+
 def _given_tools(tree: _Tree, tools: Sequence[str]) -> tuple[str, str, str]:
     """The given tool frames, checked: they exist and sit on two arms."""
     for side, frame in zip(("left", "right"), tools):
         if frame not in tree.frame_ids:
-            bodies = [f.name for f in tree.model.frames if f.type == pin.FrameType.BODY]
             raise ModelError(
-                f"tools {side} frame {frame!r} is not a frame of the model; links: "
-                + ", ".join(bodies)
+                f"tools {side} frame {frame!r} is not a frame of the model; "
+                + valid_links(frame, link_names(tree.model))
             )
     chains = _arm_chains(tree, tools[0], tools[1])
     if isinstance(chains, str):
