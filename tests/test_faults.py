@@ -1,6 +1,7 @@
 """Faults survived: dying sweep workers, unwritable or full outputs, every CLI error path."""
 
 import errno
+import gc
 import io
 import json
 import os
@@ -293,6 +294,95 @@ def test_staged_dir_is_all_or_nothing(tmp_path, full_disk):
     with staged_dir(out) as stage:
         atomic_write_bytes(stage / "a.txt", b"small")
     assert sorted(p.name for p in out.iterdir()) == ["a.txt"]
+
+
+@pytest.fixture
+def full_disk_mcap(monkeypatch):
+    """``room(n)``: every MCAP file rosbags writes gets n bytes, then the disk is full.
+
+    Returns the list of the fake disks made (one per bag), to see how much was written.
+    """
+    from rosbags.rosbag2 import storage_mcap
+
+    real = storage_mcap.McapWriter.__init__
+    disks = []
+
+    def room(n):
+        def init(self, path, compression):
+            real(self, path, compression)  # writes the 8-byte magic and the header record
+            self.bio = FullDisk(self.bio, room=n)
+            disks.append(self.bio)
+
+        monkeypatch.setattr(storage_mcap.McapWriter, "__init__", init)
+        return disks
+
+    return room
+
+
+def home_to_ready():
+    robot = dualarm.load_robot("sda10")
+    return dualarm.plan_synchronized(robot.pose("home"), robot.pose("ready"), robot.limits)
+
+
+@pytest.mark.parametrize("suffix", ["yaml", "csv", "mcap"])
+def test_an_export_on_a_full_disk_leaves_the_old_file_and_no_partial(
+    tmp_path, monkeypatch, full_disk_mcap, suffix
+):
+    traj = home_to_ready()
+    target = tmp_path / f"plan.{suffix}"
+    target.write_bytes(b"old")
+    if suffix == "mcap":
+        full_disk_mcap(100)
+    else:
+        real = os.fdopen
+        monkeypatch.setattr(dio.os, "fdopen", lambda fd, *a, **k: FullDisk(real(fd, *a, **k), 100))
+    with pytest.raises(OutputError, match=rf"cannot write the output file '{target}': no space "
+                                          r"left on the device$"):  # fmt: skip
+        dualarm.export_trajectory(traj, target)
+    assert target.read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [target.name]  # no temp file or folder
+
+
+def test_plan_export_on_a_full_disk_exits_2_naming_the_file(tmp_path, full_disk_mcap):
+    full_disk_mcap(100)
+    out = tmp_path / "plan.mcap"
+    result = runner.invoke(app, ["plan", "--to", "ready", "--export", str(out)],
+                           env={"COLUMNS": "300"})  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert f"error: cannot write the output file '{out}': no space left on the device" in (
+        result.output.replace("\n", ""))  # fmt: skip
+    assert "Traceback" not in result.output and list(tmp_path.iterdir()) == []
+
+
+def test_a_run_bag_on_a_disk_that_fills_mid_run_is_an_output_error(tmp_path, full_disk_mcap):
+    """1.5 MB of room: the first 1 MiB chunk is written during the run, the next one fails.
+
+    The error is the OutputError itself (the loop passes it on, not as a HookError), and the
+    partial bag (its temp folder) is gone.
+    """
+    disks = full_disk_mcap(1_500_000)
+    bag = tmp_path / "run.mcap"
+    scn = dualarm.load_scenario("paper-vibration", overrides=SHORT)
+    with pytest.raises(OutputError) as caught:
+        dualarm.simulate(scn, "pid", hooks=[dualarm.BagHook(bag)])
+    assert str(caught.value) == f"cannot write the output file '{bag}': no space left on the device"
+    (disk,) = disks
+    assert disk.room < 1_500_000 - 2**20  # more than one chunk had reached the disk
+    gc.collect()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_cli_simulate_bag_on_a_full_disk_exits_2_naming_the_bag(tmp_path, full_disk_mcap):
+    full_disk_mcap(100)
+    bag = tmp_path / "run.mcap"
+    result = runner.invoke(app, ["simulate", "paper-vibration", "--controller", "pid", *SHORT_SET,
+                                 "--bag", str(bag)], env={"COLUMNS": "300"})  # fmt: skip
+    assert result.exit_code == 2, result.output
+    assert f"error: cannot write the output file '{bag}': no space left on the device" in (
+        result.output.replace("\n", ""))  # fmt: skip
+    assert "Traceback" not in result.output
+    gc.collect()
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_store_commit_on_a_full_disk_leaves_the_trial_unfinished(tmp_path, monkeypatch):

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.control.base import Controller
-from dualarm.errors import ConfigError, HookError
+from dualarm.errors import ConfigError, HookError, OutputError
 from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.sim.config import SafetySection
 from dualarm.sim.hooks import RUN, SETTLE, Hook, ProgressHook, Step
@@ -264,6 +264,8 @@ def _hook_error(hook: Hook, method: str, episode: Episode, exc: Exception) -> Ho
 def _call(hook: Hook, method: str, episode: Episode) -> None:
     try:
         getattr(hook, method)(episode)
+    except OutputError:
+        raise  # a file a hook writes (a bag, a video) failed: the error names it already
     except Exception as exc:
         raise _hook_error(hook, method, episode, exc) from exc
 
@@ -284,6 +286,8 @@ def run(
 
     Raises:
         HookError: a hook raised (the run stops there; the original error is its cause).
+        OutputError: a hook's output (a bag, a video) could not be written; passed on as it
+            is, since it names the file and the reason.
         SimulationDiverged: the physics blew up.
     """
     episode.reset(seed)
@@ -296,6 +300,8 @@ def run(
         for hook in watchers:
             try:
                 hook.on_step(episode, step)
+            except OutputError:
+                raise
             except Exception as exc:
                 raise _hook_error(hook, "on_step", episode, exc) from exc
     for hook in watchers:
