@@ -1,4 +1,6 @@
+import re
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +10,7 @@ import dualarm as da
 imageio = pytest.importorskip("imageio.v2")
 pytest.importorskip("imageio_ffmpeg")
 
+from dualarm.errors import OutputError  # noqa: E402
 from dualarm.report.video import (  # noqa: E402
     FrameHook,
     VideoInfo,
@@ -138,3 +141,67 @@ def test_missing_ffmpeg_says_how_to_install(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
     with pytest.raises(da.ConfigError, match=r'pip install "dualarm\[video\]"'):
         render_video("paper-nominal", "pid", tmp_path / "a.mp4")
+
+
+class _StoppingEncoder:
+    """A frame sink that takes ``good`` frames, then fails as imageio-ffmpeg's does when
+    ffmpeg has stopped (a full disk): an OSError whose text starts with the pipe's error."""
+
+    def __init__(self, path, good):
+        self.path, self.good, self.sent = Path(path), good, 0
+
+    def send(self, frame):
+        if frame is None:  # the start
+            return
+        if self.sent == self.good:
+            raise OSError("[Errno 32] Broken pipe\n\nFFMPEG COMMAND:\nffmpeg -y ...\n\nFFMPEG "
+                          "STDERR OUTPUT:\n")  # fmt: skip
+        with self.path.open("ab") as fh:
+            fh.write(b"part of a frame")
+        self.sent += 1
+
+    def close(self):
+        pass
+
+
+@pytest.fixture
+def stopping_encoder(monkeypatch):
+    """The video writer fails at frame 3; returns the encoders made."""
+    made = []
+
+    def writer(path, width, height, fps):
+        made.append(_StoppingEncoder(path, good=3))
+        return made[-1]
+
+    monkeypatch.setattr("dualarm.report.video._video_writer", writer)
+    return made
+
+
+def test_an_encoder_failing_mid_way_is_an_output_error(short_scenario, tmp_path,
+                                                       stopping_encoder):  # fmt: skip
+    out = tmp_path / "clip.mp4"
+    out.write_bytes(b"old video")
+    expected = (f"cannot write the output file '{out}': the encoder (ffmpeg) stopped taking "
+                "frames at frame 3 of 5 ([Errno 32] Broken pipe)")  # fmt: skip
+    with pytest.raises(OutputError, match=re.escape(expected)):
+        render_video(short_scenario, "pid", out, fps=10, width=32, height=32, duration_s=0.5)
+    (encoder,) = stopping_encoder
+    assert encoder.sent == 3 and encoder.path.parent == tmp_path and encoder.path != out
+    assert not encoder.path.exists()  # the partial video is removed
+    assert out.read_bytes() == b"old video" and sorted(tmp_path.iterdir()) == [out]
+
+
+def test_cli_render_failing_mid_way_exits_2_and_leaves_nothing(tmp_path, stopping_encoder):
+    from typer.testing import CliRunner
+
+    from dualarm.cli import app
+
+    out = tmp_path / "clip.mp4"
+    result = CliRunner().invoke(app, ["render", "paper-nominal", "--controller", "pid", "--out",
+                                      str(out), "--duration", "0.5", "--fps", "10", "--width",
+                                      "32", "--height", "32"], env={"COLUMNS": "400"})  # fmt: skip
+    assert result.exit_code == 2, result.output
+    text = result.output.lstrip("\n")  # after the (transient) progress bar
+    assert text.startswith(f"error: cannot write the output file '{out}': the encoder (ffmpeg) "
+                           "stopped taking frames at frame 3 of 5")  # fmt: skip
+    assert "Traceback" not in result.output and list(tmp_path.iterdir()) == []

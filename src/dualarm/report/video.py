@@ -14,6 +14,8 @@ an .mp4.
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,7 +25,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from dualarm.errors import ConfigError
+from dualarm._io import output_dir, output_error
+from dualarm.errors import ConfigError, OutputError
 from dualarm.report.overlay import ReferenceOverlay, task_camera
 from dualarm.report.rendering import check_size, render_frame, renderer, set_shadows
 from dualarm.run import prepare_run
@@ -199,6 +202,9 @@ def render_video(  # noqa: PLR0913 - the documented keywords of `dualarm render`
     Raises:
         ConfigError: bad suffix, size, fps or duration; imageio-ffmpeg missing; no OpenGL.
         SimulationDiverged: the physics blew up (the partial video is removed).
+        OutputError: the video cannot be written: its folder, or the encoder failing part
+            way (a full disk); the partial video is removed and an existing file at
+            ``out_path`` is left as it was.
     """
     settings = VideoSettings(float(fps), width, height, duration_s, shadows)
     scn = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -224,24 +230,49 @@ def _film(
     q_ref = task.reference.sample(np.arange(n_frames) / fps).q
     camera = task_camera(task)  # type: ignore[arg-type]
     overlay = ReferenceOverlay(plant, task)  # type: ignore[arg-type]
-    out.parent.mkdir(parents=True, exist_ok=True)
+    folder = output_dir(out.parent, "folder of the video")
+    try:  # ffmpeg writes a temp file beside ``out``, moved into place when it is complete
+        fd, name = tempfile.mkstemp(dir=folder, prefix=f".{out.name}.", suffix=".mp4")
+        os.close(fd)
+    except OSError as exc:
+        raise output_error(out, exc) from None
+    tmp = Path(name)
     with renderer(plant.model, settings.width, settings.height) as frames:
-        writer = _video_writer(out, settings.width, settings.height, fps)
+        writer = _video_writer(tmp, settings.width, settings.height, fps)
         ok = False
         try:
 
             def on_frame(k: int, t_run: float) -> None:
                 _draw(frames, plant.data, camera, overlay, q_ref[k], settings.shadows)
-                writer.send(np.ascontiguousarray(frames.render()))
+                try:
+                    writer.send(np.ascontiguousarray(frames.render()))
+                except OSError as exc:
+                    raise _encoder_failed(out, k, n_frames, exc) from exc
 
             run(episode, [FrameHook(fps, n_frames, on_frame), *hooks], seed=seed)
+            writer.close()
+            os.replace(tmp, out)
             ok = True
+        except OSError as exc:
+            if isinstance(exc, OutputError):
+                raise
+            raise output_error(out, exc) from exc
         finally:
             writer.close()
             if not ok:
-                out.unlink(missing_ok=True)
+                tmp.unlink(missing_ok=True)
     return VideoInfo(path=out, n_frames=n_frames, width=settings.width,
                      height=settings.height, fps=fps)  # fmt: skip
+
+
+def _encoder_failed(out: Path, k: int, n_frames: int, exc: OSError) -> OutputError:
+    """The OutputError of the encoder failing at frame ``k``: a full disk, a vanished folder."""
+    first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+    return OutputError(
+        f"cannot write the output file {str(out)!r}: the encoder (ffmpeg) stopped taking "
+        f"frames at frame {k} of {n_frames} ({first}); ffmpeg's own message on stderr says "
+        f"why (e.g. no space left on the device); no partial video is left"
+    )
 
 
 def _draw(  # noqa: PLR0913 - one frame's inputs
