@@ -8,12 +8,15 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pandas as pd
 import pytest
 from rich.console import Console
+from typer.testing import CliRunner
 
 import dualarm.experiments as experiments
+from dualarm.cli import app
 from dualarm.cli.sweep import sweep_main
 from dualarm.errors import ConfigError
 from dualarm.experiments import (
@@ -264,6 +267,38 @@ def test_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     text = buffer.getvalue()
     assert "1 trial(s) failed" in text and "UnreachablePose" in text
     assert "0 run, 2 already finished, 1 ok, 1 failed" in text
+    # the command: the summary is written, the last line says it failed, exit code 3
+    (out / "summary.csv").unlink()
+    result = CliRunner().invoke(app, ["sweep", str(path), "--out", str(out)],
+                                env={"COLUMNS": "400"})  # fmt: skip
+    assert result.exit_code == 3, result.output
+    assert (out / "summary.csv").is_file()
+    assert result.output.splitlines()[-1] == (
+        f"failed: 1 of 2 trials ended in an error (listed above; their records are in "
+        f"{out / 'trials'}); exit code 3. Fix the cause and run again with --retry-failed to "
+        f"rerun them"
+    )
+
+
+@pytest.mark.parametrize(("n_error", "code"), [(0, 0), (2, 3)])
+def test_the_sweep_command_exits_3_when_any_trial_failed(tmp_path, monkeypatch, n_error, code):
+    """0: every trial ok; 3: the sweep ran to its end with failures (its summary written)."""
+    out = tmp_path / "out"
+    summary = SimpleNamespace(n_error=n_error, n_trials=3, out_dir=out)
+    calls = []
+    monkeypatch.setattr("dualarm.cli.sweep.sweep_main",
+                        lambda *args: calls.append(args) or summary)  # fmt: skip
+    result = CliRunner().invoke(app, ["sweep", "s.toml", "--out", str(out)],
+                                env={"COLUMNS": "400"})  # fmt: skip
+    assert len(calls) == 1 and result.exit_code == code, result.output
+    if n_error:
+        assert result.output == (
+            f"failed: 2 of 3 trials ended in an error (listed above; their records are in "
+            f"{out / 'trials'}); exit code 3. Fix the cause and run again with --retry-failed "
+            f"to rerun them\n"
+        )
+    else:
+        assert result.output == ""
 
 
 def finished(trials_dir):

@@ -22,6 +22,7 @@ from dualarm.errors import DualArmError
 
 __all__ = [
     "EXIT_INTERRUPTED",
+    "EXIT_TRIALS_FAILED",
     "EXIT_UNEXPECTED",
     "EXIT_USER_ERROR",
     "WIDTH",
@@ -50,6 +51,9 @@ EXIT_USER_ERROR = 2
 
 EXIT_UNEXPECTED = 1
 """Exit code of an unexpected exception (a bug or an environment problem)."""
+
+EXIT_TRIALS_FAILED = 3
+"""Exit code of a sweep that ran to its end with failed trials (the summary is written)."""
 
 EXIT_INTERRUPTED = 130
 """Exit code after Ctrl-C (128 + SIGINT, as shells report it)."""

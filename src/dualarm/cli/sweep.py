@@ -10,14 +10,21 @@ import pandas as pd
 import typer
 from rich.console import Console
 
-from dualarm.cli._output import console, fail, num, print_rows, stage_bars
+from dualarm.cli._output import (
+    EXIT_TRIALS_FAILED,
+    console,
+    fail,
+    num,
+    print_rows,
+    stage_bars,
+)
 from dualarm.errors import DualArmError
 from dualarm.experiments.engine import Backend
 from dualarm.experiments.spec import Sweep
 from dualarm.experiments.store import TrialStore
 from dualarm.experiments.sweep import SweepSummary, run_sweep
 
-__all__ = ["summary_rows", "sweep", "sweep_main"]
+__all__ = ["failed_line", "summary_rows", "sweep", "sweep_main"]
 
 _HEADERS = {
     "tracking_error_max_rad": "track err max [rad]",
@@ -120,8 +127,25 @@ def sweep(
         bool, typer.Option("--retry-failed", help="Run again the trials that ended in an error.")
     ] = False,
 ) -> None:
-    """Run a sweep (resumable), then print a summary table and write summary.csv and plots."""
+    """Run a sweep (resumable), then print a summary table and write summary.csv and plots.
+
+    Exit code 0 when every trial of the sweep is ok; 3 when the sweep ran to its end but
+    some trials failed (this run's or earlier ones'; the summary is written all the same);
+    2 on bad input or an output that cannot be written.
+    """
     try:
-        sweep_main(sweep_file, out, Backend(backend, workers, address), retry_failed)
+        summary = sweep_main(sweep_file, out, Backend(backend, workers, address), retry_failed)
     except DualArmError as exc:
         fail(str(exc))
+    if summary.n_error:
+        console().print(failed_line(summary), highlight=False, markup=False)
+        raise typer.Exit(code=EXIT_TRIALS_FAILED)
+
+
+def failed_line(summary: SweepSummary) -> str:
+    """The last line of a sweep with failed trials: how many, and what to do."""
+    return (
+        f"failed: {summary.n_error} of {summary.n_trials} trials ended in an error (listed "
+        f"above; their records are in {TrialStore(summary.out_dir).trials_dir}); exit code "
+        f"{EXIT_TRIALS_FAILED}. Fix the cause and run again with --retry-failed to rerun them"
+    )
