@@ -8,6 +8,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 import dualarm as da
+from dualarm._ros import McapBag, RosMessages
 from dualarm.errors import HookError
 from dualarm.sim.bag import BAG_TOPICS, BagHook
 from dualarm.sim.loop import Hook
@@ -177,3 +178,14 @@ def test_bag_of_a_free_tracking_run(tmp_path):
     assert counts["/dualarm/tool_pos_left"] == ("geometry_msgs/msg/PointStamped", n)
     assert set(counts) == {f"/dualarm/{k}" for k in (*BAG_TOPICS, *res.channels)}
     np.testing.assert_array_equal(np.array([m.points[0].positions for m in ref]), res.q_ref)
+
+
+def test_a_message_on_an_undeclared_topic_is_a_config_error(tmp_path):
+    bag = McapBag(tmp_path / "b.mcap", RosMessages()).open()
+    bag.add_topic("/a", "sensor_msgs/msg/JointState")
+    msg = bag.messages.joint_state(0, ["j"], [0.0], [0.0])
+    with pytest.raises(da.ConfigError, match=r"topic '/nope' is not in the bag; declared: /a "
+                                             r"\(add_topic first\)"):  # fmt: skip
+        bag.write("/nope", 0, msg)
+    bag.abort()
+    assert list(tmp_path.iterdir()) == []

@@ -254,8 +254,14 @@ class McapBag:
         """Write ``msg`` on ``topic`` with log time ``stamp_ns`` [ns].
 
         Raises:
+            ConfigError: ``topic`` was not declared with :meth:`add_topic`.
             OutputError: the write failed (the partial bag is dropped).
         """
+        if topic not in self._connections:
+            raise ConfigError(
+                f"topic {topic!r} is not in the bag; declared: "
+                f"{', '.join(self._connections) or 'none'} (add_topic first)"
+            )
         data = self.messages.serialize(msg)
         try:
             self._writer.write(self._connections[topic], int(stamp_ns), data)
