@@ -50,6 +50,7 @@ from dualarm.experiments.stress import (
     e5_trials,
     experiment_e5,
 )
+from dualarm.run import prepare_run
 from dualarm.tasks.scenario import load_scenario
 from grasp_fakes import SETPOINT_N, STEPS, friction_run, outcomes_and_welds
 
@@ -281,8 +282,10 @@ def test_run_grasp_stores_and_reads_back_the_runs(tmp_path):
 def test_the_scenario_controller_tables_take_the_layer_setting():
     scn = load_scenario("paper-fast-nominal", overrides={"controllers.pid.internal_force": False})
     assert scn.controller_params("pid")["internal_force"] is False
-    with pytest.raises(ConfigError, match=r"controllers.composite.internal_force: .*valid: 'auto'"):
-        load_scenario("paper-fast-nominal", overrides={"controllers.composite.internal_force": 1})
+    # a bad value is the run's error, where the layer is composed
+    with pytest.raises(ConfigError, match=r"internal_force = 1; valid: 'auto'"):
+        bad = {"controllers.composite.internal_force": 1}
+        prepare_run(load_scenario("paper-fast-nominal", overrides=bad))
 
 
 def test_e5_with_the_friction_grasp_reports_slip_drops_and_failed_cells():
