@@ -31,6 +31,7 @@ error tolerance with 2 mm of slip is placed but not correct (:func:`placement_co
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -111,7 +112,7 @@ class TrialOutcome:
     stop_reason: str
     params: dict[str, Any]
     grasp: str = "weld"
-    slip_mm: float = float("nan")
+    slip_mm: float = math.nan  # one NaN object: equal outcomes compare equal
     dropped: bool = False
 
     def within(self, tolerance: SuccessSection) -> bool:
@@ -131,7 +132,7 @@ def placement_correct(  # noqa: PLR0913 - the placement's measured figures
     orientation_error_deg: float,
     tolerance: SuccessSection,
     grasp: str = "weld",
-    slip_mm: float = float("nan"),
+    slip_mm: float = math.nan,
     dropped: bool = False,
 ) -> bool:
     """Whether a trial is a correct placement.
@@ -372,7 +373,7 @@ def _outcome(
     if rec is None:
         raise ConfigError(f"E4 trial {trial.trial_id} did not finish")
     k = int(params["trial"])
-    nan = float("nan")
+    nan = math.nan  # the one NaN object (float() of it is itself): outcomes compare equal
     if rec.status == "error":  # a build or run failure (e.g. an unreachable place pose)
         return TrialOutcome(k, trial.controller, False, False, nan, nan, str(rec.error_type),
                             params, grasp)  # fmt: skip
