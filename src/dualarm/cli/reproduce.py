@@ -38,6 +38,13 @@ _SHORT = {
     "worst_peak_ratio": "worst |a|/a_max",
     "precision_pct": "precision [%]",
     "completed": "done",
+    "slip_max_mm": "slip [mm]",
+    "box_dropped": "dropped",
+    "squeeze_error_rms_over_setpoint": "sq RMS/set",
+    "squeeze_peak_over_setpoint": "sq peak/set",
+    "tracking_error_mean_rad_over_weld": "e mean/weld",
+    "tracking_error_max_rad_over_weld": "e max/weld",
+    "slip_over_1mm": "slip>1mm",
 }
 _UNITS = (("_pct", " [%]"), ("_rad_s2", " [rad/s^2]"), ("_rad", " [rad]"))
 
@@ -91,7 +98,10 @@ def print_reproduction(out: Console, rep: Reproduction, out_dir: str | Path | No
 def reproduce(
     quick: Annotated[
         bool,
-        typer.Option(help="20 E4 trials instead of 200 and a reduced E5 grid (about 3-5 min)."),
+        typer.Option(
+            help="20 E4 trials instead of 200, a reduced E5 grid, the friction grasp on one "
+            "scenario and no E4/E5 with it (about 3-5 min)."
+        ),
     ] = False,
     out: Annotated[
         str, typer.Option(help="Output folder; a rerun into it runs only unfinished trials.")
@@ -112,7 +122,7 @@ def reproduce(
         typer.Option(help="--retune: the studies' storage (default: sqlite in --out)."),
     ] = None,
 ) -> None:
-    """Run the paper's experiments E1-E4, the ablation and the E5 stress suite.
+    """Run the paper's experiments E1-E4, the grasp section, the ablation and E5.
 
     Prints the scorecard and one small table per experiment; writes the report, figures,
     every table, the results and the metrics (with the scorecard) into ``--out``. The runs
