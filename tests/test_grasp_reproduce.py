@@ -160,8 +160,8 @@ def test_the_grasp_targets_are_judged_on_the_given_numbers():
     assert status == {
         "box dropped": "met",
         "slip max [mm]": "met",
-        "squeeze err RMS/set-point": "met",
-        "squeeze peak/set-point": "met",
+        "squeeze RMS err / set": "met",
+        "squeeze peak / set": "met",
         "samples |a| > a_max": "missed",  # 4
         "mean error / weld's": "missed",  # 4.3 x
         "RMS error / weld's": "met",
@@ -173,7 +173,7 @@ def test_the_grasp_targets_are_judged_on_the_given_numbers():
                                        accel_limit_violations=0.0,
                                        tracking_error_mean_rad_over_weld=2.0))  # fmt: skip
     assert worse["box dropped"] == worse["slip max [mm]"] == "missed"
-    assert worse["squeeze err RMS/set-point"] == worse["squeeze peak/set-point"] == "missed"
+    assert worse["squeeze RMS err / set"] == worse["squeeze peak / set"] == "missed"
     assert worse["samples |a| > a_max"] == worse["mean error / weld's"] == "met"
     assert set(_grasp_status(None).values()) == {"not run"}
     # the grasp targets judge the regulated composite on the vibration scenario

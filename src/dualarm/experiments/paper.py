@@ -119,7 +119,10 @@ def _run_targets(scenario: str, mean_rad: float, max_rad: float, experiment: str
 
 def _grasp_targets(scenario: str) -> list[Target]:
     """The friction grasp's targets: the regulated composite on ``scenario``."""
-    scope = "grasp, " + scenario.replace("paper-", "")
+    # "grasp" alone when it is the vibration scenario (the scorecard's note names it), so that
+    # the terminal's scorecard keeps its result column in 80 columns
+    short = scenario.replace("paper-", "")
+    scope = "grasp" if short == "fast-vibration" else f"grasp, {short}"
 
     def path(key: str) -> tuple[str, ...]:
         return ("Grasp", scenario, GRASP_REGULATED, key)
@@ -127,9 +130,9 @@ def _grasp_targets(scenario: str) -> list[Target]:
     return [
         Target(scope, "box dropped", path("box_dropped"), "==", 0, count=True),
         Target(scope, "slip max [mm]", path("slip_max_mm"), "<=", 1.0),
-        Target(scope, "squeeze err RMS/set-point", path("squeeze_error_rms_over_setpoint"),
+        Target(scope, "squeeze RMS err / set", path("squeeze_error_rms_over_setpoint"),
                "<=", 0.10),
-        Target(scope, "squeeze peak/set-point", path("squeeze_peak_over_setpoint"), "<=", 1.5),
+        Target(scope, "squeeze peak / set", path("squeeze_peak_over_setpoint"), "<=", 1.5),
         Target(scope, "samples |a| > a_max", path("accel_limit_violations"), "==", 0,
                count=True),
         Target(scope, "mean error / weld's", path("tracking_error_mean_rad_over_weld"),
