@@ -227,9 +227,10 @@ def test_the_residual_is_told_to_the_composites_observer():
 
 
 # ---------------------------------------------------------------------------- the gains
-def test_scheduled_gains_equal_a_composite_built_with_them():
+@pytest.mark.parametrize("switching", ["sat", "tanh"])  # sat: the fused clip; tanh: not
+def test_scheduled_gains_equal_a_composite_built_with_them(switching):
     robot = da.load_robot("sda10")
-    params = dict(da.load_scenario(SCENARIO).controller_params("composite"))
+    params = {**da.load_scenario(SCENARIO).controller_params("composite"), "switching": switching}
     other = {**params, "gamma": 1234.5, "boundary_layer": 0.021}
     rng = np.random.default_rng(0)
     q0 = np.array(robot.poses["ready"])

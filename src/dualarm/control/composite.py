@@ -248,13 +248,7 @@ class Composite(SlidingMode):
         self.freeze_when_limited = bool(params.freeze_when_limited)
         self.limited_adaptation = params.limited_adaptation
         self._hedge = params.limited_adaptation == "hedge"
-        self._s_learn_max = params.learn_limit * self.boundary_layer
-        self._s_learn_min = -self._s_learn_max
-        # hedging evaluates K sw(s) and K sw(s - xi) in one pass on the rows s - (0, xi)
-        # (super-twisting: its k1 |s|^(1/2) sign(s) - w, on both rows)
-        self._k_switch_rows = self.twisting or ScaledSwitch(
-            self.switching, self.k, self.boundary_layer, rows=2
-        )
+        self._learn_limit = params.learn_limit
         # With the saturation switch, K sat(s / Phi) = min(max(s K / Phi, -K), K) and the
         # compensator's input clip are one min/max pass over the rows of a work array:
         # (K/Phi s, K/Phi (s - xi), e, e') between (-K, -K, lo) and (K, K, hi).
@@ -267,7 +261,7 @@ class Composite(SlidingMode):
             lo, hi = self.compensator.input_bounds
             self._work_lo = np.vstack((-self.k, -self.k, lo.T))
             self._work_hi = np.vstack((self.k, self.k, hi.T))
-            self._k_over_phi_rows = np.tile(self.k / self.boundary_layer, (2, 1))
+        self._use_boundary_layer(self.boundary_layer)
         # every joint adapts unless a torque saturates (freeze_when_limited) or the governor
         # holds joints back with limited_adaptation = "freeze"
         self._all_adapt = self._hedge and not self.freeze_when_limited
@@ -283,6 +277,16 @@ class Composite(SlidingMode):
             if params.model_adaptation
             else None
         )  # fmt: skip
+
+    def _use_boundary_layer(self, phi: NDArray[np.float64]) -> None:
+        super()._use_boundary_layer(phi)
+        self._s_learn_max = self._learn_limit * phi  # the adaptation's clip of s
+        self._s_learn_min = -self._s_learn_max
+        # hedging evaluates K sw(s) and K sw(s - xi) in one pass on the rows s - (0, xi)
+        # (super-twisting: its k1 |s|^(1/2) sign(s) - w, on both rows)
+        self._k_switch_rows = self.twisting or ScaledSwitch(self.switching, self.k, phi, rows=2)
+        if self._fused_clip:
+            self._k_over_phi_rows = np.tile(self.k / phi, (2, 1))
 
     def _reset(self) -> None:
         super()._reset()

@@ -19,7 +19,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from dualarm.control.base import DynamicsModel, per_joint
 from dualarm.control.composite import Composite, CompositeParams
-from dualarm.control.sliding_mode import ScaledSwitch
 from dualarm.robot.model import RobotModel
 
 __all__ = ["ScheduledComposite"]
@@ -78,18 +77,6 @@ class ScheduledComposite(Composite):
             self.compensator.set_gamma(per_joint(gamma, "gamma", nv, allow_zero=True))
         if boundary_layer is not None:
             self._use_boundary_layer(per_joint(boundary_layer, "boundary_layer", nv))
-
-    def _use_boundary_layer(self, phi: NDArray[np.float64]) -> None:
-        """Every term the constructors derived from Phi, derived again from ``phi``."""
-        self.boundary_layer = phi
-        self._k_switch = ScaledSwitch(self.switching, self.k, phi)
-        self._k_switch_rows = ScaledSwitch(self.switching, self.k, phi, rows=2)
-        params = self.params
-        assert isinstance(params, CompositeParams)
-        self._s_learn_max = params.learn_limit * phi
-        self._s_learn_min = -self._s_learn_max
-        if self._fused_clip:
-            self._k_over_phi_rows = np.tile(self.k / phi, (2, 1))
 
     def _reset(self) -> None:
         super()._reset()

@@ -238,6 +238,15 @@ class SlidingMode(Controller):
             # chosen once here, so the memoryless laws' 1 kHz path carries no extra step
             self._compute = self._twisting_step  # type: ignore[method-assign]
 
+    def _use_boundary_layer(self, phi: NDArray[np.float64]) -> None:
+        """Use the boundary layer ``phi`` [rad/s] per joint from the next step on.
+
+        Every term derived from Phi is derived again (a subclass adds its own); super-twisting's
+        gains keep the values they were built with.
+        """
+        self.boundary_layer = phi
+        self._k_switch = self.twisting or ScaledSwitch(self.switching, self.k, phi)
+
     def _super_twisting(self, params: SlidingModeParams) -> SuperTwisting:
         """The super-twisting law of ``params`` (defaults from k and the boundary layer)."""
         nv = self.nv
