@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import mink
 import mujoco
@@ -173,6 +174,8 @@ class DualArmIK:
             if carrier
             else []
         )
+        self._point_tasks: dict[str, Any] | None = None  # reach_points' tasks, made once
+        self._point_posture: Any = None
 
     def _to_mujoco(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         qpos = self.model.qpos0.copy()
@@ -214,6 +217,48 @@ class DualArmIK:
             ).as_matrix()
             for side in ("left", "right")
         }
+
+    def reach_points(
+        self, points: dict[str, NDArray[np.float64]], q_seed: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], float]:
+        """Position-only IK: both tool frames' origins at ``points`` ("left"/"right" -> [m]).
+
+        No box and no orientation: what a robot's comfortable pose is found with. Starts at
+        ``q_seed`` with a light posture task toward it, within the limits less the margin and
+        the carrier frozen; 400 iterations at most.
+
+        Returns:
+            ``(q, worst)``: the configuration and the larger tool point's distance from its
+            target [m] (the caller decides what is close enough).
+        """
+        if self._point_tasks is None:
+            self._point_tasks = {
+                side: self._mink.FrameTask(self.robot.tool_frames[side], "body",
+                                           position_cost=1.0, orientation_cost=0.0,
+                                           lm_damping=1e-6)
+                for side in ("left", "right")
+            }  # fmt: skip
+            self._point_posture = self._mink.PostureTask(self.model, cost=1e-3)
+        conf = self.configuration
+        conf.update(self._to_mujoco(q_seed))
+        self._point_posture.set_target(self._to_mujoco(q_seed))
+        for side, point in points.items():
+            pose = np.eye(4)
+            pose[:3, 3] = point
+            self._point_tasks[side].set_target(self._mink.SE3.from_matrix(pose))
+        tasks = [*self._point_tasks.values(), self._point_posture]
+        for _ in range(400):
+            vel = self._mink.solve_ik(conf, tasks, 1.0, "daqp", damping=1e-9,
+                                      limits=self.limits, constraints=self.freeze)  # fmt: skip
+            conf.integrate_inplace(vel, 1.0)
+            if float(np.linalg.norm(vel)) < 1e-10:
+                break
+        q = conf.q[self._qadr].copy()
+        worst = 0.0
+        for side, point in points.items():
+            actual = conf.get_transform_frame_to_world(self.robot.tool_frames[side], "body")
+            worst = max(worst, float(np.linalg.norm(actual.translation() - point)))
+        return q, worst
 
     def _carrier_values(
         self, carrier: ArrayLike | None, n_poses: int

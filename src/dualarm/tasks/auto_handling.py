@@ -48,7 +48,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
-import mink
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
@@ -185,50 +184,6 @@ def _shoulders_and_reach(
     return shoulders, min(reaches)
 
 
-class _PositionIK:
-    """Position-only IK of both tool points (mink), within the limits less a margin."""
-
-    def __init__(self, robot: RobotModel, margin: float) -> None:
-        ik = DualArmIK(robot, np.eye(4), np.eye(4), limit_margin_rad=margin)
-        self.ik = ik
-        self.tasks = {
-            side: mink.FrameTask(
-                robot.tool_frames[side],
-                "body",
-                position_cost=1.0,
-                orientation_cost=0.0,
-                lm_damping=1e-6,
-            )  # fmt: skip
-            for side in ("left", "right")
-        }
-        self.posture = mink.PostureTask(ik.model, cost=1e-3)
-
-    def solve(
-        self, targets: dict[str, NDArray[np.float64]], q_seed: NDArray[np.float64]
-    ) -> tuple[NDArray[np.float64], float]:
-        ik = self.ik
-        conf = ik.configuration
-        conf.update(ik._to_mujoco(q_seed))
-        self.posture.set_target(ik._to_mujoco(q_seed))
-        for side, point in targets.items():
-            pose = np.eye(4)
-            pose[:3, 3] = point
-            self.tasks[side].set_target(mink.SE3.from_matrix(pose))
-        tasks = [*self.tasks.values(), self.posture]
-        for _ in range(400):
-            vel = mink.solve_ik(conf, tasks, 1.0, "daqp", damping=1e-9, limits=ik.limits,
-                                constraints=ik.freeze)  # fmt: skip
-            conf.integrate_inplace(vel, 1.0)
-            if float(np.linalg.norm(vel)) < 1e-10:
-                break
-        q = conf.q[ik._qadr].copy()
-        worst = 0.0
-        for side, point in targets.items():
-            actual = conf.get_transform_frame_to_world(ik.robot.tool_frames[side], "body")
-            worst = max(worst, float(np.linalg.norm(actual.translation() - point)))
-        return q, worst
-
-
 def comfortable_pose(
     robot: RobotModel, margin: float = 0.05, floor_z_m: float | None = None
 ) -> tuple[NDArray[np.float64], float, float, list[str]]:
@@ -261,12 +216,12 @@ def comfortable_pose(
     bottom = {h: middle[2] + h * reach - 0.5 * HEIGHT_PER_WIDTH * width for h in CENTRE_HEIGHTS}
     above = [h for h in CENTRE_HEIGHTS if floor_z_m is None or bottom[h] > floor_z_m]
     order = above + [h for h in CENTRE_HEIGHTS if h not in above]
-    solver = _PositionIK(robot, margin)
+    solver = DualArmIK(robot, np.eye(4), np.eye(4), limit_margin_rad=margin)
     best = math.inf
     for height in order:
         centre = middle + CENTRE_FORWARD * reach * x_axis + height * reach * np.array([0, 0, 1.0])
         targets = {"left": centre + 0.5 * width * y_axis, "right": centre - 0.5 * width * y_axis}
-        q, residual = solver.solve(targets, q_ref)
+        q, residual = solver.reach_points(targets, q_ref)
         best = min(best, residual)
         if residual <= COMFORT_TOL_M:
             decision = (
