@@ -32,6 +32,7 @@ __all__ = [
     "ControllerParams",
     "DynamicsModel",
     "SearchRange",
+    "check_group_names",
     "check_param_type",
     "per_group",
     "per_joint",
@@ -51,6 +52,16 @@ GROUP_NAMES = ("carrier", "torso", "left", "right")
 """The joint groups a per-group gain may name (a robot has left and right, maybe the rest)."""
 
 
+def check_group_names(table: Mapping[Any, Any], name: str) -> None:
+    """Raise :class:`ConfigError` naming ``name`` if a key of ``table`` is no group name."""
+    unknown = [str(k) for k in table if k not in GROUP_NAMES]
+    if unknown:
+        raise ConfigError(
+            f"{name}: unknown group(s) {', '.join(map(repr, unknown))}; valid: "
+            f"{', '.join(GROUP_NAMES)}"
+        )
+
+
 def per_group(value: Mapping[str, Any], name: str, robot: RobotModel) -> list[float]:
     """A per-group gain ``{group: number}`` as one value per joint, in the robot's order.
 
@@ -62,12 +73,7 @@ def per_group(value: Mapping[str, Any], name: str, robot: RobotModel) -> list[fl
         ConfigError: a key that is no group name, a group of the robot left out, a value
             that is not a finite number, or joints in no group.
     """
-    unknown = [k for k in value if k not in GROUP_NAMES]
-    if unknown:
-        raise ConfigError(
-            f"{name}: unknown group(s) {', '.join(map(repr, unknown))}; valid: "
-            f"{', '.join(GROUP_NAMES)}"
-        )
+    check_group_names(value, name)
     missing = [g for g in robot.groups if g not in value]
     if missing:
         raise ConfigError(

@@ -24,7 +24,15 @@ from dualarm._validation import as_finite_vector
 from dualarm.errors import ConfigError, UnreachablePose
 from dualarm.robot.model import RobotModel
 
-__all__ = ["DualArmIK", "IKResult", "as_pose", "mirror_grasp", "pose_from_xyzrpy", "pose_to_xyzrpy"]
+__all__ = [
+    "DualArmIK",
+    "IKResult",
+    "as_pose",
+    "check_carrier_range",
+    "mirror_grasp",
+    "pose_from_xyzrpy",
+    "pose_to_xyzrpy",
+]
 
 _S = np.diag([1.0, -1.0, 1.0])  # reflection through the robot's x-z plane
 
@@ -101,6 +109,23 @@ class IKResult:
     q: NDArray[np.float64]
     position_error_m: NDArray[np.float64]
     orientation_error_rad: NDArray[np.float64]
+
+
+def check_carrier_range(values: NDArray[np.float64], robot: RobotModel, name: str) -> None:
+    """Raise unless every row of carrier values (K, n_carrier) is within the carrier's range.
+
+    The columns are in the order of ``robot.groups["carrier"]``; ``name`` is how the message
+    names the rows (``name[k]: joint = value is outside its range [lo, hi]``).
+    """
+    lim = robot.limits
+    for col, i in enumerate(robot.groups["carrier"]):
+        bad = np.flatnonzero((values[:, col] < lim.q_min[i]) | (values[:, col] > lim.q_max[i]))
+        if bad.size:
+            k = int(bad[0])
+            raise ConfigError(
+                f"{name}[{k}]: {robot.joint_names[i]} = {values[k, col]:.4g} is outside its "
+                f"range [{lim.q_min[i]:.4g}, {lim.q_max[i]:.4g}]"
+            )
 
 
 class DualArmIK:
@@ -278,14 +303,7 @@ class DualArmIK:
                 f"carrier must be finite with shape ({n_poses}, {len(idx)}) (one row per box "
                 f"pose, one column per carrier joint), got shape {values.shape}"
             )
-        lim = self.robot.limits
-        for col, i in enumerate(idx):
-            bad = np.flatnonzero((values[:, col] < lim.q_min[i]) | (values[:, col] > lim.q_max[i]))
-            if bad.size:
-                raise ConfigError(
-                    f"carrier[{int(bad[0])}] {self.robot.joint_names[i]} = "
-                    f"{values[bad[0], col]:.4g} is outside [{lim.q_min[i]:.4g}, {lim.q_max[i]:.4g}]"
-                )
+        check_carrier_range(values, self.robot, "carrier")
         return values
 
     def _ok(self, dp: float, dr: float) -> bool:

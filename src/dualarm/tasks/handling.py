@@ -58,7 +58,7 @@ from pydantic import Field, StrictBool, field_validator
 from dualarm._schema import Pose6, PositiveReal, Vector3
 from dualarm.dynamics import Dynamics
 from dualarm.errors import ConfigError
-from dualarm.planning.ik import DualArmIK, pose_from_xyzrpy
+from dualarm.planning.ik import DualArmIK, check_carrier_range, pose_from_xyzrpy
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import Plant
@@ -205,15 +205,7 @@ def _carrier_stands(section: HandlingSection, robot: RobotModel) -> NDArray[np.f
             f"task.carrier_waypoints has {len(stands)} entries; it needs one per box waypoint "
             f"({len(section.waypoints)})"
         )
-    lim = robot.limits
-    for col, i in enumerate(robot.groups["carrier"]):
-        bad = np.flatnonzero((stands[:, col] < lim.q_min[i]) | (stands[:, col] > lim.q_max[i]))
-        if bad.size:
-            k = int(bad[0])
-            raise ConfigError(
-                f"task.carrier_waypoints[{k}]: {robot.joint_names[i]} = {stands[k, col]:.4g} "
-                f"is outside its range [{lim.q_min[i]:.4g}, {lim.q_max[i]:.4g}]"
-            )
+    check_carrier_range(stands, robot, "task.carrier_waypoints")
     return stands
 
 

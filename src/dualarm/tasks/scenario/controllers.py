@@ -13,7 +13,7 @@ from typing import Annotated, Any
 from pydantic import BeforeValidator
 
 from dualarm._schema import format_value
-from dualarm.control.base import GROUP_NAMES
+from dualarm.control.base import GROUP_NAMES, check_group_names
 from dualarm.control.internal_force import LAYER_PARAMS
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
@@ -53,12 +53,7 @@ def _param(ctrl: str, key: str, item: Any) -> ParamValue:
 
 def _per_group(ctrl: str, key: str, item: Mapping[Any, Any]) -> dict[str, float]:
     """A per-group gain table: group names as keys, a finite number for each."""
-    unknown = [str(g) for g in item if g not in GROUP_NAMES]
-    if unknown:
-        raise ValueError(
-            f"controllers.{ctrl}.{key}: unknown group(s) {', '.join(map(repr, unknown))}; "
-            f"valid: {', '.join(GROUP_NAMES)}"
-        )
+    check_group_names(item, f"controllers.{ctrl}.{key}")
     out = {}
     for group, value in item.items():
         number = _scalar(value)
