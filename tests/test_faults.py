@@ -137,7 +137,6 @@ def test_a_dying_worker_fails_only_its_own_trial(tmp_path, plugin_registry):
 def test_dask_retries_a_lost_worker_trial_once(tmp_path, plugin_registry):
     """Dask: a trial whose worker dies once succeeds on its retry; one that always kills its
     worker is retried once, then recorded as failed."""
-    pytest.importorskip("dask.distributed")
     marker = tmp_path / "crashed-once"
     path = sweep_file(tmp_path / "dask.toml", ["crash_once", "crash_exit"],
                       base={"controllers.crash_once.marker": str(marker)})  # fmt: skip

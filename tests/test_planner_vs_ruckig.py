@@ -20,11 +20,10 @@ import math
 
 import numpy as np
 import pytest
+import ruckig
 
 from dualarm import JointLimits
 from dualarm.planning import JointMove, duration_bounds, plan_synchronized, solve_min_accel
-
-ruckig = pytest.importorskip("ruckig")
 
 N_MOVES = 200
 N_JOINTS = 15

@@ -355,7 +355,6 @@ def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
 
 @pytest.mark.slow
 def test_dask_matches_local(tmp_path):
-    pytest.importorskip("dask.distributed")
     sweep = Sweep.from_toml(write_sweep(tmp_path / "d.toml", controllers=["composite", "pid"],
                                         grid={AMPLITUDE: [0.0, 1.0]}))  # fmt: skip
     local = run_sweep(sweep, tmp_path / "local", workers=2)

@@ -2,25 +2,23 @@ import re
 import sys
 from pathlib import Path
 
+import imageio.v2 as imageio
+import imageio_ffmpeg  # noqa: F401 - the video extra's encoder: a missing one fails here
 import numpy as np
 import pytest
 
 import dualarm as da
-
-imageio = pytest.importorskip("imageio.v2")
-pytest.importorskip("imageio_ffmpeg")
-
-from dualarm.errors import OutputError  # noqa: E402
-from dualarm.report.video import (  # noqa: E402
+from dualarm.errors import OutputError
+from dualarm.report.video import (
     FrameHook,
     VideoInfo,
     render_frame,
     render_video,
     task_camera,
 )
-from dualarm.run import build_plant, prepare_run  # noqa: E402
-from dualarm.sim import Episode, run  # noqa: E402
-from dualarm.tasks import build_task  # noqa: E402
+from dualarm.run import build_plant, prepare_run
+from dualarm.sim import Episode, run
+from dualarm.tasks import build_task
 
 WIDTH, HEIGHT, FPS, DURATION_S = 160, 128, 10, 1.0
 

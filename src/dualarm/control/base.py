@@ -83,7 +83,7 @@ def per_group(value: Mapping[str, Any], name: str, robot: RobotModel) -> list[fl
     out = [math.nan] * robot.nv
     for group, joints in robot.groups.items():
         given = value[group]
-        if not _is_real(given) or isinstance(given, bool) or not math.isfinite(float(given)):
+        if not _is_real(given) or not math.isfinite(float(given)):
             raise ConfigError(f"{name}.{group} must be a finite number, got {given!r}")
         for i in joints:
             out[i] = float(given)
@@ -241,7 +241,7 @@ def check_param_type(name: str, value: Any, hint: Any, default: Any = None) -> N
         ok = ok and (math.isfinite(float(value)) or float in members or array)
     elif array and isinstance(value, Mapping):  # per group: resolved on the robot
         ok = bool(value) and all(
-            isinstance(k, str) and _is_real(v) and not isinstance(v, bool) for k, v in value.items()
+            isinstance(k, str) and _is_real(v) for k, v in value.items()
         )
     elif array and isinstance(value, (list, tuple, np.ndarray)):
         try:
