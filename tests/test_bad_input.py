@@ -31,16 +31,9 @@ from dualarm.errors import (
 from dualarm.experiments import Sweep, run_sweep
 from dualarm.experiments.engine import Backend
 from dualarm.tasks import parse_override
+from short_trial import SHORT
 
 runner = CliRunner()
-
-PICK = [0.85, 0.0, 0.8, 0.0, 0.0, 0.0]
-SHORT = {
-    "task.waypoints": [PICK, [0.85, 0.0, 0.9, 0.0, 0.0, 0.0]],
-    "task.segment_duration_s": [1.0],
-    "task.dwell_s": [0.1, 0.1],
-    "timing.settle_s": 0.1,
-}
 
 
 @pytest.fixture(scope="module")

@@ -32,18 +32,11 @@ from dualarm.experiments.engine import (
     open_store,
     run_trials,
 )
+from short_trial import SHORT
 
 runner = CliRunner()
 
 PLUGIN = "fault_plugin"  # tests/fault_plugin.py
-# A ~1 s trial: one 1 s lift of 0.1 m, 0.1 s rests, 0.1 s settle (as in test_sweep.py).
-PICK = [0.85, 0.0, 0.8, 0.0, 0.0, 0.0]
-SHORT = {
-    "task.waypoints": [PICK, [0.85, 0.0, 0.9, 0.0, 0.0, 0.0]],
-    "task.segment_duration_s": [1.0],
-    "task.dwell_s": [0.1, 0.1],
-    "timing.settle_s": 0.1,
-}
 SHORT_SET = [arg for key, value in SHORT.items() for arg in ("--set", f"{key}={json.dumps(value)}")]
 # paths that cannot be output folders, even for root: under /proc, below a regular file
 UNDER_PROC = "/proc/no/such/dir"

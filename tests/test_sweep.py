@@ -30,15 +30,8 @@ from dualarm.experiments.engine import Backend, Trial, TrialOptions, open_store,
 from dualarm.sim.result import TIMESERIES_FILE, SimResult
 from dualarm.tasks import SCENARIO_DIR
 from dualarm.tasks.scenario import load_scenario
+from short_trial import PICK, SHORT
 
-# A ~1 s trial (about 0.3 s of CPU): one 1 s lift of 0.1 m, 0.1 s rests, 0.1 s settle.
-PICK = [0.85, 0.0, 0.8, 0.0, 0.0, 0.0]
-SHORT = {
-    "task.waypoints": [PICK, [0.85, 0.0, 0.9, 0.0, 0.0, 0.0]],
-    "task.segment_duration_s": [1.0],
-    "task.dwell_s": [0.1, 0.1],
-    "timing.settle_s": 0.1,
-}
 FAR = [PICK, [3.0, 0.0, 0.9, 0.0, 0.0, 0.0]]  # 2 m beyond the arms' reach
 AMPLITUDE = "disturbance.vibration.amplitude_mps2"
 WALL_CLOCK = {"control_compute_us_p50", "control_compute_us_p99"}
