@@ -240,9 +240,7 @@ def check_param_type(name: str, value: Any, hint: Any, default: Any = None) -> N
         )
         ok = ok and (math.isfinite(float(value)) or float in members or array)
     elif array and isinstance(value, Mapping):  # per group: resolved on the robot
-        ok = bool(value) and all(
-            isinstance(k, str) and _is_real(v) for k, v in value.items()
-        )
+        ok = bool(value) and all(isinstance(k, str) and _is_real(v) for k, v in value.items())
     elif array and isinstance(value, (list, tuple, np.ndarray)):
         try:
             arr = np.asarray(value)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +50,8 @@ __all__ = [
     "InternalForceLayer",
     "InternalForceParams",
     "SiteWrenches",
+    "ToolKinematics",
+    "tool_kinematics",
     "WrenchSource",
     "resolve_internal_force",
 ]
@@ -101,6 +103,25 @@ class GraspFrames:
     stiffness_n_per_m: tuple[float, float]
 
 
+class ToolKinematics(NamedTuple):
+    """The tools' kinematics at the measured q, computed once per step by the layer.
+
+    Attributes:
+        poses: "left"/"right" -> 4x4 world pose of the tool frame.
+        jacobian: (12, nv) the tools' Jacobians stacked, left then right, each [linear;
+            angular], world-aligned at the tool frame's origin.
+    """
+
+    poses: dict[str, NDArray[np.float64]]
+    jacobian: NDArray[np.float64]
+
+
+def tool_kinematics(dynamics: Dynamics, q: NDArray[np.float64]) -> ToolKinematics:
+    """Both tools' poses and stacked Jacobians at ``q``."""
+    jacobian = np.vstack([dynamics.frame_jacobian(q, side) for side in SIDES])
+    return ToolKinematics(dynamics.tool_poses(q), jacobian)
+
+
 class WrenchSource(Protocol):
     """Measures the wrench each tool exerts on the object: world frame, about the tool frame."""
 
@@ -109,11 +130,16 @@ class WrenchSource(Protocol):
         ...
 
     def measure(
-        self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        tau: NDArray[np.float64],
+        kinematics: ToolKinematics,
     ) -> NDArray[np.float64]:
         """(2, 6): left then right, force [N] and moment [N m].
 
-        From the measured state and the torque commanded in the last period.
+        From the measured state, the torque commanded in the last period and the tools'
+        kinematics at q (the layer's, so that a source computes none of its own).
         """
         ...
 
@@ -140,11 +166,15 @@ class SiteWrenches:
         self._reset()
 
     def measure(
-        self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        tau: NDArray[np.float64],
+        kinematics: ToolKinematics,
     ) -> NDArray[np.float64]:
         """Both wrenches in the world frame (see :class:`WrenchSource`)."""
         local = self._read()
-        poses = self.dynamics.tool_poses(q)
+        poses = kinematics.poses
         out = np.empty((2, 6))
         for k, side in enumerate(SIDES):
             rot = poses[side][:3, :3]
@@ -251,8 +281,9 @@ class InternalForceLayer(Controller):
         a_d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], ControlInfo]:
         dyn, frames, gains = self.dynamics, self.frames, self._gains
-        wrench = self.source.measure(q, v, self._tau_prev)
-        poses = dyn.tool_poses(q)
+        kinematics = tool_kinematics(dyn, q)
+        wrench = self.source.measure(q, v, self._tau_prev, kinematics)
+        poses = kinematics.poses
         p_l, p_r = poses["left"][:3, 3], poses["right"][:3, 3]
         c = (poses["left"] @ self._box_in_left @ self._com)[:3]
         g = grasp_matrix(p_l, p_r, c)
@@ -272,7 +303,7 @@ class InternalForceLayer(Controller):
         w_cmd = w_set + gains.kp * error + self._integral
         s_cmd = squeeze_n(w_cmd, p_l, p_r)
         self.squeeze_cmd_n = s_cmd
-        jac = np.vstack([dyn.frame_jacobian(q, "left"), dyn.frame_jacobian(q, "right")])
+        jac = kinematics.jacobian
         u = (p_l - p_r) / np.linalg.norm(p_l - p_r)
         ds = s_cmd - frames.squeeze_n
         dx = np.zeros(12)

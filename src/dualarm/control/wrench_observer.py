@@ -17,11 +17,16 @@ joint friction, its mass and inertia differences, the torques lost to saturation
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm.dynamics import Dynamics
 from dualarm.errors import ConfigError
+
+if TYPE_CHECKING:
+    from dualarm.control.internal_force import ToolKinematics
 
 __all__ = ["MomentumObserver"]
 
@@ -50,7 +55,11 @@ class MomentumObserver:
         self.residual = np.zeros(0)
 
     def measure(
-        self, q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]
+        self,
+        q: NDArray[np.float64],
+        v: NDArray[np.float64],
+        tau: NDArray[np.float64],
+        kinematics: ToolKinematics,
     ) -> NDArray[np.float64]:
         """Both tool wrenches on the object, (2, 6), world frame, about the tool frames.
 
@@ -58,6 +67,7 @@ class MomentumObserver:
             q: the measured joint positions [rad].
             v: the measured joint velocities [rad/s].
             tau: the torque commanded over the last period [N m].
+            kinematics: the tools' kinematics at q (their stacked Jacobian is used).
         """
         dyn = self.dynamics
         p = dyn.mass_matrix(q) @ v
@@ -69,6 +79,5 @@ class MomentumObserver:
             beta = dyn.coriolis_matrix(q, v).T @ v - dyn.gravity(q)
             self._sum += (np.asarray(tau, dtype=float) + beta + self.residual) * self.dt
             self.residual = self.k * (p - self._p0 - self._sum)
-        jac = np.vstack([dyn.frame_jacobian(q, "left"), dyn.frame_jacobian(q, "right")])
-        on_robot = np.linalg.lstsq(jac.T, self.residual, rcond=None)[0]
+        on_robot = np.linalg.lstsq(kinematics.jacobian.T, self.residual, rcond=None)[0]
         return -on_robot.reshape(2, 6)
