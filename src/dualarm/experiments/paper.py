@@ -117,15 +117,16 @@ def _run_targets(scenario: str, mean_rad: float, max_rad: float, experiment: str
     ]  # fmt: skip
 
 
-def _grasp_targets(scenario: str) -> list[Target]:
-    """The friction grasp's targets: the regulated composite on ``scenario``."""
-    # "grasp" alone when it is the vibration scenario (the scorecard's note names it), so that
-    # the terminal's scorecard keeps its result column in 80 columns
-    short = scenario.replace("paper-", "")
-    scope = "grasp" if short == "fast-vibration" else f"grasp, {short}"
+def _grasp_targets() -> list[Target]:
+    """The friction grasp's targets: the regulated composite on the vibration scenario.
+
+    Their scope is "grasp" (the scorecard's note names the scenario), short enough for the
+    terminal's scorecard to keep its result column within 80 columns.
+    """
+    scope = "grasp"
 
     def path(key: str) -> tuple[str, ...]:
-        return ("Grasp", scenario, GRASP_REGULATED, key)
+        return ("Grasp", VIBRATION, GRASP_REGULATED, key)
 
     return [
         Target(scope, "box dropped", path("box_dropped"), "==", 0, count=True),
@@ -149,7 +150,7 @@ TARGETS: tuple[Target, ...] = (
     *_run_targets(VIBRATION, 0.002, 0.01, "e3"),
     Target("E4", "success 5 mm/1 deg [%]", ("E4", "composite", "success_pct"), ">=", 99.5,
            PAPER["table3"]["composite"][1]),
-    *_grasp_targets(VIBRATION),
+    *_grasp_targets(),
 )  # fmt: skip
 """The reproduction's targets, all for the composite method, seed 0.
 
