@@ -13,6 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 import optuna
+import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
@@ -36,13 +37,19 @@ from dualarm.experiments.tuning import (
 )
 from dualarm.experiments.tuning_protocol import (
     ProtocolResult,
-    TrialPoint,
-    pareto_figure,
     protocol_table,
     run_protocol,
     study_name,
+)
+from dualarm.experiments.tuning_record import (
+    RECORD_COLUMNS,
+    TrialPoint,
+    pareto_figure,
+    read_record,
+    record_table,
     trial_points,
     tuning_output,
+    write_record,
 )
 from dualarm.experiments.tuning_spec import evaluation_of, planned_samples
 from dualarm.tasks.scenario import load_scenario
@@ -469,6 +476,16 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     out = run_protocol(storage, study_seeds=(0, 1, 2), trials=2, seeds=1, scenarios=(SCENARIO,),
                        overrides=CHEAP, variants=("computed torque",),
                        gains_out=tmp_path / "sda10-tuned.toml")  # fmt: skip
+    # the record: one row per finished trial, written beside the tuned file
+    assert out.record_file == tmp_path / "sda10-protocol.csv"
+    assert len(out.record) == 6 and list(out.record.columns) == list(RECORD_COLUMNS)
+    shipped_record = read_record(out.record_file)
+    pd.testing.assert_frame_equal(shipped_record, out.record)
+    for row in out.record.itertuples():
+        trial = trials_of(next(r for _, r in out.studies if r.spec.study == row.study).spec)[
+            row.number]  # fmt: skip
+        assert row.error_mean_rad == trial.value
+        assert row.violations == trial.user_attrs["constraints"][0]
     assert [s.spec.study for _, s in out.studies] == [study_name("computed torque", k)
                                                       for k in range(3)]  # fmt: skip
     assert (
@@ -483,7 +500,7 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     assert out.shipped["computed torque"] == shipped.spec.study
     tuned = read_tuned(tmp_path / "sda10-tuned.toml")
     assert tuned.controllers["computed_torque"] == shipped.best_params
-    assert out.compute_s["computed torque"] > 0
+    assert row["compute_s"] > 0 and row["shipped_study"] == shipped.spec.study
     points = trial_points(out.studies[0][1].spec)
     assert len(points) == 2
     for point in points:
@@ -494,10 +511,64 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     ax = fig.axes[0]
     drawn = sum(len(c.get_offsets()) for c in ax.collections)
     assert drawn == 2 and ax.get_xlabel().startswith("peak executed |a| / a_max")
-    # the report's section: the table, the figure and the compute
-    section = tuning_output(out)
+    # the report's section, from the record alone: the table, the figure and the compute
+    section = tuning_output(shipped_record, "a test")
     assert section.tables["tuning"].equals(table) and "tuning_pareto" in section.figures
-    assert section.summary["tuning_compute_s"] == out.compute_s["computed torque"]
+    assert section.summary["tuning_compute_s"] == row["compute_s"]
+
+
+def _record(rows):
+    base = {"study_seed": 0, "state": "COMPLETE", "stopped": False, "trial_s": 2.0,
+            "commit": "c0ffee"}  # fmt: skip
+    return pd.DataFrame([{**base, **r} for r in rows], columns=list(RECORD_COLUMNS))
+
+
+def test_record_table_counts_by_hand_and_never_calls_an_infeasible_trial_best(tmp_path):
+    # variant A: study a0 best feasible 2e-4, a1 best 1e-4, a2 best 3e-4 -> median a0 (2e-4);
+    # variant B: nothing feasible; of the trials that ran to the end, the fewest violations
+    # is 3 (error 5e-4), a stopped trial with 1 violation does not count; one failed trial
+    rows = [
+        {"variant": "A", "study": "a0", "number": 0, "error_mean_rad": 2e-4, "peak_ratio": 0.9,
+         "violations": 0.0, "feasible": True},
+        {"variant": "A", "study": "a0", "number": 1, "error_mean_rad": 1e-5, "peak_ratio": 1.3,
+         "violations": 7.0, "feasible": False},
+        {"variant": "A", "study": "a1", "number": 0, "error_mean_rad": 1e-4, "peak_ratio": 0.95,
+         "violations": 0.0, "feasible": True},
+        {"variant": "A", "study": "a2", "number": 0, "error_mean_rad": 3e-4, "peak_ratio": 0.8,
+         "violations": 0.0, "feasible": True},
+        {"variant": "B", "study": "b0", "number": 0, "error_mean_rad": 5e-4, "peak_ratio": 1.1,
+         "violations": 3.0, "feasible": False},
+        {"variant": "B", "study": "b0", "number": 1, "error_mean_rad": 4e-4, "peak_ratio": 1.2,
+         "violations": 9.0, "feasible": False},
+        {"variant": "B", "study": "b0", "number": 2, "error_mean_rad": 1e-6, "peak_ratio": 2.0,
+         "violations": 1.0, "feasible": False, "stopped": True},
+        {"variant": "B", "study": "b0", "number": 3, "state": "FAIL", "error_mean_rad": np.nan,
+         "peak_ratio": np.nan, "violations": np.nan, "feasible": False},
+    ]  # fmt: skip
+    record = _record(rows)
+    path = write_record(record, tmp_path / "r.csv")
+    table = record_table(read_record(path)).set_index("variant")
+    a, b = table.loc["A"], table.loc["B"]
+    assert (a["studies"], a["trials"], a["feasible"], a["ran_to_end"]) == (3, 4, 3, 4)
+    assert (a["best_error_median_rad"], a["best_error_min_rad"]) == (2e-4, 1e-4)
+    assert a["best_error_max_rad"] == 3e-4 and a["shipped_study"] == "a0"
+    assert (a["fewest_violations"], a["its_error_mean_rad"]) == (0.0, 1e-4)
+    assert (b["trials"], b["failed"], b["feasible"], b["ran_to_end"]) == (4, 1, 0, 2)
+    assert b["shipped_study"] == "none feasible" and np.isnan(b["best_error_median_rad"])
+    closest = (b["fewest_violations"], b["its_error_mean_rad"], b["its_peak_ratio"])
+    assert closest == (3.0, 5e-4, 1.1)
+    assert a["compute_s"] == 8.0 and b["compute_s"] == 8.0
+    section = tuning_output(read_record(path), "a test")
+    assert "none feasible" not in section.notes[0] and "for: B." in section.notes[1]
+    assert "commit c0ffee" in section.notes[0]
+
+
+def test_read_record_rejects_a_missing_file_or_column(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        read_record(tmp_path / "none.csv")
+    (tmp_path / "bad.csv").write_text("variant,study\nA,a0\n")
+    with pytest.raises(ConfigError, match="lacks the columns study_seed"):
+        read_record(tmp_path / "bad.csv")
 
 
 def test_reproduce_retune_runs_the_protocol_first_and_reports_it(tmp_path, monkeypatch):
@@ -580,3 +651,19 @@ def test_ctrl_c_interrupts_a_trial_that_is_retried_not_counted(tmp_path, monkeyp
     assert result.n_finished == 4 == count_finished(open_study(spec)) and len(trials) == 5
     (retry,) = [t for t in trials if t.user_attrs.get("retry_of") == 2]
     assert retry.state.name == "COMPLETE" and retry.params == stopped.params == calls[2]
+
+
+def test_reproduce_shows_the_shipped_record_or_the_retune_it_just_ran(tmp_path):
+    from dualarm.experiments.reproduce import tuning_section_of
+
+    shipped = tmp_path / "sda10-protocol.csv"
+    assert tuning_section_of(None, shipped) is None  # nothing ships: no section
+    record = _record([{"variant": "PID", "study": "p0", "number": 0, "error_mean_rad": 1e-3,
+                       "peak_ratio": 2.0, "violations": 9.0, "feasible": False}])  # fmt: skip
+    write_record(record, shipped)
+    section = tuning_section_of(None, shipped)
+    assert section is not None and "the shipped record sda10-protocol.csv" in section.notes[0]
+    assert section.tables["tuning"]["shipped_study"].tolist() == ["none feasible"]
+    fresh = ProtocolResult([], record=record, record_file=tmp_path / "x-protocol.csv")
+    section = tuning_section_of(fresh, shipped)  # a --retune run wins over the shipped record
+    assert section is not None and "run with --retune, record x-protocol.csv" in section.notes[0]

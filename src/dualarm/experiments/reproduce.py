@@ -53,11 +53,12 @@ from dualarm.experiments.stress import (
 )
 from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
 from dualarm.experiments.tuned_gains import gains_output
-from dualarm.experiments.tuning_protocol import ProtocolResult, tuning_output
+from dualarm.experiments.tuning_protocol import ProtocolResult
+from dualarm.experiments.tuning_record import default_record_file, read_record, tuning_output
 from dualarm.sim.result import SimResult
 from dualarm.tasks.scenario import load_scenario
 
-__all__ = ["STAGES", "Reproduction", "run_paper_experiments"]
+__all__ = ["STAGES", "Reproduction", "run_paper_experiments", "tuning_section_of"]
 
 STAGES = ("simulations", "grasp trials", "E4 trials", "E5 trials", "E4 friction trials",
           "E5 friction trials", "reaching-law trials")  # fmt: skip
@@ -200,7 +201,9 @@ def run_paper_experiments(
         out_dir: the folder whose trial store keeps every run (``out_dir/trials``); a rerun
             into it runs only the unfinished ones. None: a temporary folder.
         tuning: the fair-comparison protocol just run (``--retune``): its table and Pareto
-            figure join the report. The gains every run uses are stated either way.
+            figure join the report. Without it, the protocol's shipped record
+            (``<robot>-protocol.csv`` beside the gains) gives them, when one ships. The gains
+            every run uses are stated either way.
 
     Raises:
         ConfigError: bad jobs or trials; ``out_dir`` in use by another run.
@@ -256,8 +259,9 @@ def run_paper_experiments(
     ]
     if reaching is not None:
         experiments.append(reaching_comparison(reaching))
-    if tuning is not None:
-        experiments.append(tuning_output(tuning))
+    tuning_section = tuning_section_of(tuning, default_record_file("sda10"))
+    if tuning_section is not None:
+        experiments.append(tuning_section)
     scenarios = list(dict.fromkeys([*SCENARIOS, E4_SCENARIO, E5_SCENARIO]))
     config = {"quick": quick, "trials": n_trials, "jobs": jobs, "seed": seed,
               "scenarios": scenarios, "e4_timing": E4_TIMING,
@@ -268,3 +272,14 @@ def run_paper_experiments(
     scores = scorecard(measured_values(runs, e4.summary, grasp_out.summary))
     return Reproduction(experiments, runs, outcomes, config, time.perf_counter() - start,
                         ran, stress, scores, grasp, friction_e4, friction_e5)  # fmt: skip
+
+
+def tuning_section_of(tuning: ProtocolResult | None, shipped: Path) -> ExperimentOutput | None:
+    """The protocol's section: the run just made, else the ``shipped`` record, else none."""
+    if tuning is not None:
+        where = "run with --retune" + (f", record {tuning.record_file.name}"
+                                       if tuning.record_file is not None else "")  # fmt: skip
+        return tuning_output(tuning.record, where)
+    if not shipped.is_file():
+        return None
+    return tuning_output(read_record(shipped), f"the shipped record {shipped.name}")

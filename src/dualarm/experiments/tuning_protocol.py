@@ -19,23 +19,22 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
-import numpy as np
 import pandas as pd
-from matplotlib.figure import Figure
 
 from dualarm.experiments.ablation import ABLATION, FIXED_VARIANT, PAPER_VARIANT, RIGID_VARIANT
-from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
-from dualarm.experiments.tuned_gains import write_best_gains
-from dualarm.experiments.tuning import (
-    DEFAULT_STORAGE,
-    StudyResult,
-    TuneSpec,
-    open_study,
-    pareto_front,
-    run_study,
+from dualarm.experiments.paper import SCENARIOS
+from dualarm.experiments.tuned_gains import default_tuned_file, project_commit, write_best_gains
+from dualarm.experiments.tuning import DEFAULT_STORAGE, StudyResult, TuneSpec, run_study
+from dualarm.experiments.tuning_record import (
+    RECORD_COLUMNS,
+    RECORD_SUFFIX,
+    record_table,
+    study_record,
+    write_record,
 )
+from dualarm.tasks.scenario.gains import TUNED_SUFFIX
 
 __all__ = [
     "PROTOCOL_SEEDS",
@@ -43,14 +42,11 @@ __all__ = [
     "PROTOCOL_TRIALS",
     "PROTOCOL_VARIANTS",
     "ProtocolResult",
-    "TrialPoint",
-    "pareto_figure",
+    "protocol_record",
     "protocol_specs",
     "protocol_table",
     "run_protocol",
     "study_name",
-    "trial_points",
-    "tuning_output",
 ]
 
 PROTOCOL_TRIALS = 48
@@ -104,63 +100,23 @@ def protocol_specs(  # noqa: PLR0913 - the protocol's documented knobs
     return out
 
 
-class TrialPoint(NamedTuple):
-    """One finished trial of a study, as the Pareto figure shows it.
-
-    Attributes:
-        number: the trial's number.
-        error_mean_rad: its objective, the mean tracking error [rad].
-        peak_ratio: its largest executed ``|a| / a_max``.
-        feasible: whether it met every constraint.
-        stopped: a run stopped on a safety condition (its error covers the record until then).
-    """
-
-    number: int
-    error_mean_rad: float
-    peak_ratio: float
-    feasible: bool
-    stopped: bool = False
-
-
-def trial_points(spec: TuneSpec) -> list[TrialPoint]:
-    """The complete trials of a stored study (failed ones have no measurements)."""
-    study = open_study(spec)
-    out = []
-    for t in study.get_trials(deepcopy=False):
-        if "error_mean_rad" in t.user_attrs and t.state.name == "COMPLETE":
-            stopped = any(r["safety_stop"] is not None for r in t.user_attrs["runs"])
-            out.append(TrialPoint(t.number, float(t.user_attrs["error_mean_rad"]),
-                                  float(t.user_attrs["peak_ratio"]),
-                                  bool(t.user_attrs["feasible"]), stopped))  # fmt: skip
-    return out
-
-
-def _trial_seconds(spec: TuneSpec) -> float:
-    """Wall time of every finished trial of a study, summed [s] (resumed runs included)."""
-    total = 0.0
-    for t in open_study(spec).get_trials(deepcopy=False):
-        if t.datetime_start is not None and t.datetime_complete is not None:
-            total += (t.datetime_complete - t.datetime_start).total_seconds()
-    return total
-
-
 @dataclass
 class ProtocolResult:
     """What the protocol produced.
 
     Attributes:
         studies: (variant label, study result), in the order run.
-        points: variant label -> the complete trials of all its studies.
-        compute_s: variant label -> wall time of all its finished trials [s].
         shipped: variant label -> the study whose gains were written (None: none feasible).
         written: the tuned files written.
+        record: every finished trial (:mod:`dualarm.experiments.tuning_record`).
+        record_file: where the record was written (None: not written).
     """
 
     studies: list[tuple[str, StudyResult]]
-    points: dict[str, list[TrialPoint]] = field(default_factory=dict)
-    compute_s: dict[str, float] = field(default_factory=dict)
     shipped: dict[str, str | None] = field(default_factory=dict)
     written: list[Path] = field(default_factory=list)
+    record: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=RECORD_COLUMNS))
+    record_file: Path | None = None
 
 
 def _median_study(results: Sequence[StudyResult]) -> StudyResult | None:
@@ -180,8 +136,9 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
     overrides: Mapping[str, Any] | None = None,
     scenarios: Sequence[str] = SCENARIOS,
     variants: Sequence[str] = PROTOCOL_VARIANTS,
+    record_out: str | os.PathLike[str] | None = None,
 ) -> ProtocolResult:
-    """Run (or continue) every study of the protocol, then write the shipped gains.
+    """Run (or continue) every study of the protocol, then write the gains and the record.
 
     Args:
         storage: the studies' storage (one for all).
@@ -194,6 +151,8 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
         overrides: scenario overrides on every study (tests on a cheap task).
         scenarios: the scenarios (default: the binding ones).
         variants: the variants tuned (default: all of :data:`PROTOCOL_VARIANTS`).
+        record_out: the record's CSV (default: beside the tuned file, ``<robot>-protocol.csv``),
+            which ``dualarm reproduce`` shows when it ships.
     """
     specs = protocol_specs(storage, study_seeds, trials, seeds, scenarios, overrides, jobs or 1,
                            variants)  # fmt: skip
@@ -201,8 +160,6 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
     for label, spec in specs:
         stage = None if progress is None else (lambda d, n, s=spec.study: progress(s, d, n))
         out.studies.append((label, run_study(spec, stage)))
-        out.points.setdefault(label, []).extend(trial_points(spec))
-        out.compute_s[label] = out.compute_s.get(label, 0.0) + _trial_seconds(spec)
     for label in variants:
         chosen = _median_study([r for lab, r in out.studies if lab == label])
         out.shipped[label] = None if chosen is None else chosen.spec.study
@@ -211,81 +168,31 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
                                     None if label in _DEFAULT_TABLE else label)  # fmt: skip
             if path is not None and path not in out.written:
                 out.written.append(path)
+    out.record = protocol_record(out, project_commit())
+    if specs:
+        out.record_file = write_record(out.record, _record_path(specs[0][1], gains_out, record_out))
     return out
+
+
+def _record_path(
+    spec: TuneSpec,
+    gains_out: str | os.PathLike[str] | None,
+    record_out: str | os.PathLike[str] | None,
+) -> Path:
+    """``record_out``, else the tuned file's name with the record's suffix."""
+    if record_out is not None:
+        return Path(record_out)
+    tuned = Path(gains_out) if gains_out is not None else default_tuned_file(spec)
+    name = tuned.name.removesuffix(TUNED_SUFFIX).removesuffix(".toml")
+    return tuned.with_name(name + RECORD_SUFFIX)
+
+
+def protocol_record(result: ProtocolResult, commit: str = "unknown") -> pd.DataFrame:
+    """The record (:data:`~dualarm.experiments.tuning_record.RECORD_COLUMNS`) of every study."""
+    parts = [study_record(label, r.spec, commit) for label, r in result.studies]
+    return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=RECORD_COLUMNS)
 
 
 def protocol_table(result: ProtocolResult) -> pd.DataFrame:
-    """Per variant: studies, trials, feasible ones, the best error's median and spread."""
-    rows = []
-    labels = list(dict.fromkeys(label for label, _ in result.studies))
-    for label in labels:
-        runs = [r for lab, r in result.studies if lab == label]
-        best = np.array([r.best_value for r in runs if r.best_value is not None], dtype=float)
-        rows.append({
-            "variant": label,
-            "studies": len(runs),
-            "trials": sum(r.n_finished for r in runs),
-            "feasible": sum(r.n_feasible for r in runs),
-            "failed": sum(r.n_failed for r in runs),
-            "best_error_median_rad": float(np.median(best)) if best.size else np.nan,
-            "best_error_min_rad": float(best.min()) if best.size else np.nan,
-            "best_error_max_rad": float(best.max()) if best.size else np.nan,
-            "compute_s": result.compute_s.get(label, np.nan),
-            "shipped_study": result.shipped.get(label) or "none feasible",
-        })  # fmt: skip
-    return pd.DataFrame(rows)
-
-
-def pareto_figure(points: Mapping[str, Sequence[TrialPoint]]) -> Figure:
-    """Error against peak ``|a| / a_max`` of every trial, one colour per variant.
-
-    Feasible trials are filled circles, infeasible ones that ran to the end hollow circles,
-    trials a safety condition stopped crosses (their error covers the record until the stop,
-    so it is not comparable); the line joins each variant's non-dominated trials among those
-    that ran to the end; the dashed line is a_max.
-    """
-    fig = Figure(figsize=(8, 5.5))
-    ax = fig.subplots()
-    for k, (label, pts) in enumerate(points.items()):
-        colour = f"C{k % 10}"
-        kinds: tuple[tuple[str, Callable[[TrialPoint], bool], dict[str, Any]], ...] = (
-                 ("feasible", lambda p: p.feasible, {"color": colour}),
-                 ("infeasible", lambda p: not p.feasible and not p.stopped,
-                  {"facecolors": "none", "edgecolors": colour}),
-                 ("stopped", lambda p: p.stopped, {"color": colour, "marker": "x"}))  # fmt: skip
-        for name, pick, style in kinds:
-            chosen = [p for p in pts if pick(p)]
-            if chosen:
-                ax.scatter([p.peak_ratio for p in chosen], [p.error_mean_rad for p in chosen],
-                           s=18, label=f"{label} ({name})", **style)  # fmt: skip
-        ran = [p for p in pts if not p.stopped]
-        front = pareto_front([(p.peak_ratio, p.error_mean_rad) for p in ran])
-        if len(front) > 1:
-            ax.plot([ran[i].peak_ratio for i in front], [ran[i].error_mean_rad for i in front],
-                    color=colour, lw=1.0)  # fmt: skip
-    ax.axvline(1.0, color="tab:red", ls="--", lw=1.0, label="$a_{max}$")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("peak executed |a| / a_max")
-    ax.set_ylabel("mean tracking error [rad]")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title("Tuning trials: error against peak acceleration")
-    fig.tight_layout()
-    return fig
-
-
-def tuning_output(result: ProtocolResult) -> ExperimentOutput:
-    """The protocol as an experiment of the report: its table and the Pareto figure."""
-    out = ExperimentOutput("Tuning")
-    out.tables["tuning"] = protocol_table(result)
-    out.figures["tuning_pareto"] = pareto_figure(result.points)
-    total = sum(result.compute_s.values())
-    out.summary["tuning_compute_s"] = total
-    out.notes.append(
-        f"Every variant tuned with TPE, {result.studies[0][1].spec.trials if result.studies else 0}"
-        f" trials per study, the same seeds and scenarios; {len(result.studies)} studies took "
-        f"{total:.0f} s of trial wall time. The gains used are the tuned ones (the study of "
-        "the median best per variant)."
-    )
-    return out
+    """:func:`~dualarm.experiments.tuning_record.record_table` of the protocol's record."""
+    return record_table(protocol_record(result))
