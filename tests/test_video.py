@@ -203,3 +203,41 @@ def test_cli_render_failing_mid_way_exits_2_and_leaves_nothing(tmp_path, stoppin
     assert text.startswith(f"error: cannot write the output file '{out}': the encoder (ffmpeg) "
                            "stopped taking frames at frame 3 of 5")  # fmt: skip
     assert "Traceback" not in result.output and list(tmp_path.iterdir()) == []
+
+
+class _TruncatingEncoder:
+    """The real encoder, whose file loses its second half when it closes (after all frames)."""
+
+    def __init__(self, writer, path):
+        self.writer, self.path = writer, path
+
+    def send(self, frame):
+        return self.writer.send(frame)
+
+    def close(self):
+        self.writer.close()
+        if self.path.exists() and self.path.stat().st_size > 0:
+            data = self.path.read_bytes()
+            self.path.write_bytes(data[: len(data) // 2])
+
+
+def test_an_encoder_failing_after_the_last_frame_is_an_output_error(short_scenario, tmp_path,
+                                                                    monkeypatch):  # fmt: skip
+    from dualarm.report import video
+
+    real = video._video_writer
+    made = []
+
+    def writer(path, width, height, fps):
+        made.append(_TruncatingEncoder(real(path, width, height, fps), path))
+        return made[-1]
+
+    monkeypatch.setattr("dualarm.report.video._video_writer", writer)
+    out = tmp_path / "clip.mp4"
+    out.write_bytes(b"old video")
+    with pytest.raises(OutputError, match=re.escape(f"cannot write the output file '{out}': the "
+                                                    "encoder (ffmpeg) took all 5 frames but"
+                                                    )):  # fmt: skip
+        render_video(short_scenario, "pid", out, fps=10, width=32, height=32, duration_s=0.5)
+    assert out.read_bytes() == b"old video" and sorted(tmp_path.iterdir()) == [out]
+    assert not made[0].path.exists()  # the broken file is removed

@@ -251,6 +251,7 @@ def _film(
 
             run(episode, [FrameHook(fps, n_frames, on_frame), *hooks], seed=seed)
             writer.close()
+            _check_encoded(tmp, out, n_frames)
             os.replace(tmp, out)
             ok = True
         except OSError as exc:
@@ -263,6 +264,32 @@ def _film(
                 tmp.unlink(missing_ok=True)
     return VideoInfo(path=out, n_frames=n_frames, width=settings.width,
                      height=settings.height, fps=fps)  # fmt: skip
+
+
+def _check_encoded(tmp: Path, out: Path, n_frames: int) -> None:
+    """Raise OutputError unless the encoded file ``tmp`` holds all ``n_frames`` frames.
+
+    imageio-ffmpeg does not look at ffmpeg's exit status when the writer closes, so an encoder
+    that fails after the last frame (a full disk while writing the MP4 index, a killed
+    process) would leave a broken file behind silently; ffmpeg counts the frames of the file
+    instead (a stream copy, no decoding).
+    """
+    import imageio_ffmpeg  # noqa: PLC0415 - the optional video extra
+
+    try:
+        found = int(imageio_ffmpeg.count_frames_and_secs(str(tmp))[0])
+    except (RuntimeError, OSError) as exc:
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise OutputError(
+            f"cannot write the output file {str(out)!r}: the encoder (ffmpeg) took all "
+            f"{n_frames} frames but its file cannot be read back ({first}); no partial video "
+            "is left"
+        ) from None
+    if found != n_frames:
+        raise OutputError(
+            f"cannot write the output file {str(out)!r}: the encoder (ffmpeg) took {n_frames} "
+            f"frames but its file holds {found}; no partial video is left"
+        )
 
 
 def _encoder_failed(out: Path, k: int, n_frames: int, exc: OSError) -> OutputError:
