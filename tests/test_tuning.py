@@ -141,6 +141,21 @@ def test_search_space_less_fixed_and_unknown_parameters(tmp_path):
         cheap_spec(tmp_path, "pid", params=("zeta",), overrides={"controllers.pid.zeta": 1.0})
 
 
+def test_super_twisting_gains_are_searched_only_on_request(tmp_path):
+    # not in the default space (a stored composite or smc study keeps its settings) ...
+    assert "st_k1" not in search_space(cheap_spec(tmp_path, "composite"))
+    # ... but a study may name them, with their declared ranges, k2 free of k1
+    spec = cheap_spec(tmp_path, "composite", params=("st_k1", "st_k2"),
+                      overrides={"controllers.composite.switching": "super_twisting"})  # fmt: skip
+    space = search_space(spec)
+    assert space == {
+        "st_k1": SearchRange(0.5, 100.0, True),
+        "st_k2": SearchRange(0.05, 2000.0, True),
+    }
+    with pytest.raises(ConfigError, match=r"searchable: lam, k, boundary_layer, st_k1, st_k2"):
+        cheap_spec(tmp_path, "smc", params=("gamma",))
+
+
 # ------------------------------------------------------------------ computed torque, integral
 
 

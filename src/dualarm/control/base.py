@@ -276,10 +276,13 @@ class ControllerParams:
 
     ``SEARCH_SPACE`` declares, per tunable parameter, the range a tuner searches
     (:class:`SearchRange`); ``dualarm tune`` reads it, so a controller's tunable parameters
-    and their ranges live with the controller, not in the tuner.
+    and their ranges live with the controller, not in the tuner. ``SEARCH_ON_REQUEST``
+    declares ranges of parameters searched only when a study names them (``--params``): ones
+    that act only in some configuration (super-twisting's gains, with that switching law).
     """
 
     SEARCH_SPACE: ClassVar[Mapping[str, SearchRange]] = {}
+    SEARCH_ON_REQUEST: ClassVar[Mapping[str, SearchRange]] = {}
 
     @classmethod
     def field_names(cls) -> tuple[str, ...]:
@@ -321,15 +324,18 @@ class ControllerParams:
         return params
 
     @classmethod
-    def search_space(cls) -> dict[str, SearchRange]:
+    def search_space(cls, on_request: bool = False) -> dict[str, SearchRange]:
         """The declared search space, checked: known fields, ``low < high``, log needs low > 0.
+
+        ``on_request`` adds the ``SEARCH_ON_REQUEST`` ranges (what a study may name).
 
         Raises:
             ConfigError: a declared name is not a field, or a range is malformed.
         """
         valid = cls.field_names()
         out = {}
-        for name, spec in cls.SEARCH_SPACE.items():
+        declared = {**cls.SEARCH_SPACE, **(cls.SEARCH_ON_REQUEST if on_request else {})}
+        for name, spec in declared.items():
             rng = SearchRange(*spec)
             if name not in valid:
                 raise ConfigError(

@@ -170,13 +170,20 @@ class SlidingModeParams(ControllerParams):
 
     Search space (``dualarm tune``): ``lam``, ``k`` and ``boundary_layer``. ``k`` reaches
     300 rad/s^2, above the uncertainty bound of the SDA10's wrists holding the box (about
-    100 rad/s^2), so the tuner can meet the reaching condition K > |uncertainty|.
+    100 rad/s^2), so the tuner can meet the reaching condition K > |uncertainty|. On
+    request (``--params st_k1,st_k2``, with ``switching = "super_twisting"``): ``st_k1``
+    0.5-100 and ``st_k2`` 0.05-2000, log scales, independent of each other (the default
+    mapping from k and Phi has ``k2 = k1^2``).
     """
 
     SEARCH_SPACE: ClassVar[dict[str, SearchRange]] = {
         "lam": SearchRange(5.0, 60.0, log=True),
         "k": SearchRange(1.0, 300.0, log=True),
         "boundary_layer": SearchRange(0.01, 1.0, log=True),
+    }
+    SEARCH_ON_REQUEST: ClassVar[dict[str, SearchRange]] = {
+        "st_k1": SearchRange(0.5, 100.0, log=True),
+        "st_k2": SearchRange(0.05, 2000.0, log=True),
     }
 
     lam: float | ArrayLike = 20.0

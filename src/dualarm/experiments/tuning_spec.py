@@ -161,10 +161,11 @@ def search_space(spec: TuneSpec) -> dict[str, SearchRange]:
         ConfigError: a parameter in ``spec.params`` has no search space (the message lists
             the controller's searchable parameters), or is also fixed by an override.
     """
-    declared = CONTROLLERS[spec.controller].Params.search_space()
+    params = CONTROLLERS[spec.controller].Params
     fixed = spec.fixed()
     if spec.params is None:
-        return {k: v for k, v in declared.items() if k not in fixed}
+        return {k: v for k, v in params.search_space().items() if k not in fixed}
+    declared = params.search_space(on_request=True)
     out = {}
     for name in spec.params:
         if name not in declared:
