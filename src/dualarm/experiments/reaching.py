@@ -51,15 +51,20 @@ REACHING_GAINS: dict[str, dict[str, dict[str, Any]]] = {
     },
     "composite": {
         "sign": {"switching": "sign", "k": 0.5},
-        "sat": {"switching": "sat", "k": 4.0, "boundary_layer": 0.05},
-        "tanh": {"switching": "tanh", "k": 4.0, "boundary_layer": 0.05},
-        "super_twisting": {"switching": "super_twisting", "st_k1": 4.4721, "st_k2": 1.25},
+        "sat": {"switching": "sat", "k": 4.1427, "boundary_layer": 0.04632},
+        "tanh": {"switching": "tanh", "k": 4.1427, "boundary_layer": 0.04632},
+        "super_twisting": {"switching": "super_twisting", "st_k1": 7.2902, "st_k2": 0.42814},
     },
 }
 """Controller -> law -> the law's switching parameters, on top of the gains file. Chosen per
 controller and law on paper-fast-nominal and paper-fast-vibration, seeds 0 and 1, from twelve
 settings per law (two rounds of six), by the fewest executed violations, then the smallest
-max error (docs/tuning.md, "Reaching laws"); the composite's sat is the shipped setting."""
+max error (docs/tuning.md, "Reaching laws"). The composite's laws had 24 ``dualarm tune``
+trials each besides (TPE, sampler seed 0, the law's own switching gains searched: k for sign,
+k and Phi for sat and tanh, st_k1 and st_k2 for super-twisting): per law the better of the
+grid's choice and the study's trial with the fewest violations among those that ran to the
+end (then the smaller mean error). The studies' trials chose sat, tanh and super-twisting;
+sign's stayed the grid's (k = 0.5, below the declared k range of 1-300 rad/s^2)."""
 
 REACHING_METRICS = (
     "chattering_index",
