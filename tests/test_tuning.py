@@ -573,6 +573,13 @@ def test_record_table_counts_by_hand_and_never_calls_an_infeasible_trial_best(tm
     closest = (b["fewest_violations"], b["its_error_mean_rad"], b["its_peak_ratio"])
     assert closest == (3.0, 5e-4, 1.1)
     assert a["compute_s"] == 8.0 and b["compute_s"] == 8.0
+    # the untuned start: trial 0 of the variant's first study
+    assert (a["start_violations"], a["start_error_mean_rad"], a["start_stopped"]) == (
+        0.0,
+        2e-4,
+        False,
+    )
+    assert (b["start_violations"], b["start_error_mean_rad"]) == (3.0, 5e-4)
     section = tuning_output(read_record(path), "a test")
     assert "none feasible" not in section.notes[0] and "for: B." in section.notes[1]
     assert "commit c0ffee" in section.notes[0]

@@ -153,7 +153,9 @@ def record_table(record: pd.DataFrame) -> pd.DataFrame:
     stopped), ``feasible``; the best feasible error per study as its median, min and max
     [rad]; among the trials that ran to the end, the ``fewest_violations`` and that trial's
     ``its_error_mean_rad`` and ``its_peak_ratio`` (how near the constraint the variant came:
-    it is not a best, which is feasible by definition); ``compute_s`` (trial wall time) and
+    it is not a best, which is feasible by definition); the untuned start beside it, trial 0
+    of the first study (the protocol enqueues the shipped gains first): ``start_violations``,
+    ``start_error_mean_rad``, ``start_stopped``; ``compute_s`` (trial wall time) and
     ``shipped_study``, the study whose best is the median ("none feasible" without one).
     """
     rows = []
@@ -164,6 +166,7 @@ def record_table(record: pd.DataFrame) -> pd.DataFrame:
         bests = feasible.groupby("study")["error_mean_rad"].min().to_dict()
         best = np.array(sorted(bests.values()), dtype=float)
         closest = ran.sort_values(["violations", "error_mean_rad"]).head(1)
+        start = complete[complete["number"] == 0].head(1)  # the shipped gains, trial 0
         rows.append({
             "variant": label,
             "studies": trials["study"].nunique(),
@@ -178,6 +181,10 @@ def record_table(record: pd.DataFrame) -> pd.DataFrame:
             "its_error_mean_rad": (float(closest["error_mean_rad"].iloc[0])
                                    if len(closest) else np.nan),
             "its_peak_ratio": float(closest["peak_ratio"].iloc[0]) if len(closest) else np.nan,
+            "start_violations": float(start["violations"].iloc[0]) if len(start) else np.nan,
+            "start_error_mean_rad": (float(start["error_mean_rad"].iloc[0])
+                                     if len(start) else np.nan),
+            "start_stopped": bool(start["stopped"].iloc[0]) if len(start) else False,
             "compute_s": float(np.nansum(trials["trial_s"].to_numpy(dtype=float))),
             "shipped_study": _median_best(bests) or "none feasible",
         })  # fmt: skip
