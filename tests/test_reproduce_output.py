@@ -26,6 +26,8 @@ from dualarm.experiments.tracking import (
     over_a_max,
     table2_times_s,
 )
+from dualarm.experiments.tuning_protocol import PROTOCOL_VARIANTS
+from dualarm.experiments.tuning_record import RECORD_COLUMNS, tuning_output
 from dualarm.report.outputs import write_reproduction
 from dualarm.sim import SimResult
 from grasp_fakes import outcomes_and_welds
@@ -91,10 +93,27 @@ def reproduction():
         e4,
         ablation(runs),
         experiment_e5(stress),
+        tuning_output(_protocol_record(), "a test"),
     ]
     scores = scorecard(measured_values(runs, e4.summary, grasp.summary))
     config = {"quick": True, "seed": 0, "scenarios": list(SCENARIOS)}
     return Reproduction(experiments, runs, outcomes, config, 12.3, {}, stress, scores)
+
+
+def _protocol_record():
+    """Every protocol variant (the long labels), 3 studies of 3 trials, none feasible."""
+    rows = []
+    for k, variant in enumerate(PROTOCOL_VARIANTS):
+        for study in range(3):
+            for n in range(3):
+                stopped = k >= 4 or (k == 3 and n != 1)  # the last three: none ran to the end
+                rows.append({"variant": variant, "study": f"s{k}-{study}", "study_seed": study,
+                             "number": n, "state": "COMPLETE",
+                             "error_mean_rad": 1.2345e-4 * (n + 1),
+                             "peak_ratio": 1.1 + n, "violations": 5.0 + 100 * k + n,
+                             "feasible": False, "stopped": stopped, "trial_s": 12.5,
+                             "commit": "c0ffee"})  # fmt: skip
+    return pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
 
 
 def _terminal(rep, width=80):
@@ -113,7 +132,11 @@ def test_the_terminal_summary_fits_80_columns_and_shows_no_rounded_zeros(reprodu
     assert not ZEROS.search(text), ZEROS.search(text)
     # the scorecard first, then the experiments, then where the full tables are
     assert lines[0].strip().startswith("Scorecard:")
-    assert text.index("Scorecard") < text.index("E1:") < text.index("E5: stress suite")
+    assert (text.index("Scorecard") < text.index("E1:") < text.index("E5: stress suite")
+            < text.index("Tuning: 63 trials, 0 feasible"))  # fmt: skip
+    # a variant none of whose trials ran to the end, and whose start a safety stop ended
+    assert re.search(r"\n PID\s+0\s+-\s+-\s+stopped", text)
+    assert re.search(r"composite, rigid-body model\s+9\s+5\s+0.000123\s+5", text)
     assert (
         text.index("E3:")
         < text.index("Grasp: E1-E3 with the friction grasp, hold")

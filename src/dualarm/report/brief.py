@@ -15,6 +15,9 @@ an experiment's own tables and summary, generic over the variants and controller
   left/right mismatch;
 - E5 (and E5 with the friction grasp): per variant, the cells run, over a_max and completed,
   and the worst peak ratio;
+- the tuning protocol: the trials and the feasible ones in its title; per variant, its trials
+  run to the end, the fewest samples over a_max a trial reached with that trial's mean error,
+  and the untuned start's;
 - any other experiment: its first table, cut to :data:`MAX_COLUMNS` columns.
 """
 
@@ -193,6 +196,35 @@ def _e4_friction(exp: ExperimentOutput) -> list[BriefTable]:
     return [BriefTable(f"{exp.name}, trials: {n}", pd.DataFrame(rows).iloc[:, :MAX_COLUMNS])]
 
 
+_TUNING_COLUMNS = {
+    "ran_to_end": "to end",
+    "fewest_violations": "min n>a_max",
+    "its_error_mean_rad": "its e [rad]",
+    "start_violations": "start n",
+}
+"""The protocol's per-variant figures in the summary, and their (short) headers ("start n":
+the untuned start's samples over a_max, or "stopped" when a safety condition stopped it)."""
+
+
+def _tuning(exp: ExperimentOutput) -> list[BriefTable]:
+    frame = _table(exp, "tuning")
+    if frame is None or "variant" not in frame.columns:
+        return _first(exp)
+    small = _columns(frame, ("variant", *_TUNING_COLUMNS)).rename(columns=_TUNING_COLUMNS)
+    counts = {c: "Int64" for c in ("min n>a_max", "start n") if c in small.columns}
+    small = small.astype(counts)
+    if "start n" in small.columns and "start_stopped" in frame.columns:
+        # a start a safety condition stopped counted only until the stop: say so instead
+        small["start n"] = [
+            "stopped" if stop else n
+            for n, stop in zip(small["start n"], frame["start_stopped"], strict=True)
+        ]
+    trials = int(frame["trials"].sum()) if "trials" in frame.columns else 0
+    feasible = int(frame["feasible"].sum()) if "feasible" in frame.columns else 0
+    title = f"{exp.name}: {trials} trials, {feasible} feasible"
+    return [BriefTable(title, small)]
+
+
 _BRIEF: dict[str, Callable[[ExperimentOutput], list[BriefTable]]] = {
     "E1": _e1,
     "E2": _tracking("E2 tracking error"),
@@ -203,6 +235,7 @@ _BRIEF: dict[str, Callable[[ExperimentOutput], list[BriefTable]]] = {
     "Ablation": _ablation,
     "E5": _e5,
     "E5 friction": _e5,
+    "Tuning": _tuning,
 }
 
 
