@@ -112,7 +112,7 @@ def _protocol_record():
                              "error_mean_rad": 1.2345e-4 * (n + 1),
                              "peak_ratio": 1.1 + n, "violations": 5.0 + 100 * k + n,
                              "feasible": False, "stopped": stopped, "trial_s": 12.5,
-                             "commit": "c0ffee"})  # fmt: skip
+                             "commit": "c0ffee", "params": "{}"})  # fmt: skip
     return pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
 
 

@@ -1,6 +1,7 @@
 """dualarm tune: search spaces, constraints, resume after SIGKILL, failures, gains files."""
 
 import dataclasses
+import json
 import math
 import os
 import shutil
@@ -501,6 +502,7 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
             row.number]  # fmt: skip
         assert row.error_mean_rad == trial.value
         assert row.violations == trial.user_attrs["constraints"][0]
+        assert json.loads(row.params) == trial.params
     assert [s.spec.study for _, s in out.studies] == [study_name("computed torque", k)
                                                       for k in range(3)]  # fmt: skip
     assert (
@@ -534,7 +536,7 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
 
 def _record(rows):
     base = {"study_seed": 0, "state": "COMPLETE", "stopped": False, "trial_s": 2.0,
-            "commit": "c0ffee"}  # fmt: skip
+            "commit": "c0ffee", "params": "{}"}  # fmt: skip
     return pd.DataFrame([{**base, **r} for r in rows], columns=list(RECORD_COLUMNS))
 
 
@@ -689,3 +691,37 @@ def test_reproduce_shows_the_shipped_record_or_the_retune_it_just_ran(tmp_path):
     fresh = ProtocolResult([], record=record, record_file=tmp_path / "x-protocol.csv")
     section = tuning_section_of(fresh, shipped)  # a --retune run wins over the shipped record
     assert section is not None and "run with --retune, record x-protocol.csv" in section.notes[0]
+
+
+def test_the_shipped_protocol_record_is_complete_and_reruns_exactly():
+    from dualarm.experiments.tuning_protocol import (
+        PROTOCOL_STUDY_SEEDS,
+        PROTOCOL_TRIALS,
+        PROTOCOL_VARIANTS,
+        protocol_specs,
+    )
+    from dualarm.experiments.tuning_record import default_record_file
+
+    record = read_record(default_record_file("sda10"))
+    # every variant x study seed, each with exactly the protocol's budget of finished trials
+    counts = record.groupby(["variant", "study_seed"]).size()
+    assert len(counts) == len(PROTOCOL_VARIANTS) * len(PROTOCOL_STUDY_SEEDS)
+    assert (counts == PROTOCOL_TRIALS).all()
+    specs = {(label, s.sampler_seed): s for label, s in protocol_specs("sqlite:///unused.db")}
+    assert set(zip(record["variant"], record["study"], strict=True)) == {
+        (label, s.study) for (label, _), s in specs.items()}  # fmt: skip
+    # trial numbers are unique per study (an interrupted trial, queued again under a new
+    # number, is not in the record: a study may skip a number)
+    assert not record.duplicated(["study", "number"]).any()
+    # trial 0 of every study is the shipped gains, the same in each study of a variant
+    starts = record[record["number"] == 0].groupby("variant")["params"].nunique()
+    assert (starts == 1).all()
+    # two stored trials rerun at this commit give the stored measures exactly (each stops at
+    # the lift within its first run: cheap)
+    for variant, seed, number in (("PID", 0, 3), ("computed torque", 1, 10)):
+        row = record[(record["variant"] == variant) & (record["study_seed"] == seed)
+                     & (record["number"] == number)].iloc[0]  # fmt: skip
+        ev = evaluate(specs[(variant, seed)], json.loads(row["params"]))
+        assert ev.error_mean_rad == row["error_mean_rad"]
+        assert ev.constraints["accel_violations"] == row["violations"]
+        assert ev.peak_ratio == row["peak_ratio"]

@@ -14,6 +14,7 @@ same section.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -50,12 +51,14 @@ RECORD_SUFFIX = "-protocol.csv"
 
 RECORD_COLUMNS = (
     "variant", "study", "study_seed", "number", "state", "error_mean_rad", "peak_ratio",
-    "violations", "feasible", "stopped", "trial_s", "commit",
+    "violations", "feasible", "stopped", "trial_s", "commit", "params",
 )  # fmt: skip
 """One row per finished trial: ``state`` COMPLETE or FAIL (a failed trial has no measures);
 ``violations`` its executed joint-samples over a_max summed over its runs; ``stopped`` a run
 of it ended on a safety condition; ``trial_s`` its wall time [s]; ``commit`` the project's
-commit that ran the protocol."""
+commit that ran the protocol; ``params`` the trial's searched parameters as JSON (with the
+study's fixed ones, :func:`~dualarm.experiments.tuning_protocol.protocol_specs`, they rerun
+it)."""
 
 
 class TrialPoint(NamedTuple):
@@ -106,6 +109,7 @@ def _trial_row(label: str, spec: TuneSpec, trial: Any, commit: str) -> dict[str,
         "stopped": measured and any(r["safety_stop"] is not None for r in attrs["runs"]),
         "trial_s": seconds,
         "commit": commit,
+        "params": json.dumps(dict(sorted(trial.params.items()))),
     }
 
 
