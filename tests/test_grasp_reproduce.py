@@ -41,6 +41,7 @@ from dualarm.experiments.handling import (
     placement_correct,
 )
 from dualarm.experiments.paper import NOMINAL, OURS, SCENARIOS, TARGETS, VIBRATION
+from dualarm.experiments.reproduce import Reproduction
 from dualarm.experiments.scorecard import measured_values, scorecard
 from dualarm.experiments.stress import (
     BASELINE,
@@ -222,6 +223,12 @@ def test_e4_friction_reports_slips_and_drops():
     assert c["slip_max_mm"] == 25.0 and c["success_pct"] == pytest.approx(100 / 3)
     assert any("at most 1 mm" in n for n in out.notes)
     assert any("dropped x1" in n for n in out.notes)
+    # the terminal's summary counts the trials as whole numbers
+    from dualarm.report.brief import brief_tables
+
+    rep = Reproduction([out], {}, [], {})
+    (brief,) = brief_tables(rep)
+    assert brief.title.endswith("trials: composite 3"), brief.title
 
 
 def test_friction_trials_add_only_the_grasp_to_the_weld_ones():
