@@ -13,7 +13,7 @@ from dualarm.report.outputs import FIGURES, TABLES
 
 runner = CliRunner()
 # every figure the report shows: report.outputs.FIGURES and E4's error histogram
-SHOWN = (*FIGURES, "e4_final_errors")
+SHOWN = (*FIGURES, "e4_final_errors", "tuning_pareto")  # the protocol's, from the shipped record
 
 
 def _reproduce(out):
@@ -66,6 +66,9 @@ def test_quick_reproduce_writes_everything(quick_run):
     motion = pd.read_csv(out / "tables" / "grasp_motion.csv")
     assert motion["tracking_error_mean_rad_over_weld"].notna().all()
     assert not (results["experiment"] == "E4 friction").any()  # the full run only
+    # the tuning protocol's section, from the shipped record
+    tuning = pd.read_csv(out / "tables" / "tuning.csv")
+    assert tuning["trials"].sum() == 1008 and "Tuning: 1008 trials, 0 feasible" in output
     stress = pd.read_csv(out / "tables" / "e5_stress.csv")
     assert len(stress) == 36  # quick grid: 6 cells x 6 variants
     assert stress["cell"].iloc[0] == "no disturbance"

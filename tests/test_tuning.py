@@ -530,7 +530,10 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
     assert drawn == 2 and ax.get_xlabel().startswith("peak executed |a| / a_max")
     # the report's section, from the record alone: the table, the figure and the compute
     section = tuning_output(shipped_record, "a test")
-    assert section.tables["tuning"].equals(table) and "tuning_pareto" in section.figures
+    parts = section.tables
+    joined = parts["tuning"].merge(parts["tuning_nearest"], on="variant")
+    assert joined.equals(table[list(joined.columns)]) and set(joined.columns) == set(table.columns)
+    assert "tuning_pareto" in section.figures
     assert section.summary["tuning_compute_s"] == row["compute_s"]
 
 

@@ -259,14 +259,28 @@ def pareto_figure(points: Mapping[str, Sequence[TrialPoint]]) -> Figure:
     return fig
 
 
+_FEASIBILITY_COLUMNS = ("studies", "trials", "failed", "ran_to_end", "feasible",
+                        "best_error_median_rad", "best_error_min_rad", "best_error_max_rad",
+                        "shipped_study")  # fmt: skip
+_NEAREST_COLUMNS = ("fewest_violations", "its_error_mean_rad", "its_peak_ratio",
+                    "start_violations", "start_error_mean_rad", "start_stopped",
+                    "compute_s")  # fmt: skip
+
+
 def tuning_output(record: pd.DataFrame, source: str) -> ExperimentOutput:
-    """The protocol as an experiment of the report: its table, the Pareto figure, the compute.
+    """The protocol as an experiment of the report: its tables, the Pareto figure, the compute.
+
+    The tables are :func:`record_table` in two parts, both by variant: "tuning" (trials,
+    feasibility, the best errors, the shipped study) and "tuning_nearest" (the nearest to
+    feasible, the untuned start, the compute).
 
     ``source`` says where the record comes from (the shipped file, or the run just made).
     """
     out = ExperimentOutput("Tuning")
     table = record_table(record)
-    out.tables["tuning"] = table
+    # two tables of :func:`record_table`'s columns, so each fits the report's page
+    out.tables["tuning"] = table[["variant", *_FEASIBILITY_COLUMNS]]
+    out.tables["tuning_nearest"] = table[["variant", *_NEAREST_COLUMNS]]
     out.figures["tuning_pareto"] = pareto_figure(record_points(record))
     total = float(table["compute_s"].sum()) if len(table) else 0.0
     out.summary["tuning_compute_s"] = total

@@ -207,9 +207,12 @@ the untuned start's samples over a_max, or "stopped" when a safety condition sto
 
 
 def _tuning(exp: ExperimentOutput) -> list[BriefTable]:
-    frame = _table(exp, "tuning")
-    if frame is None or "variant" not in frame.columns:
+    parts = [f for name, f in exp.tables.items() if name.startswith("tuning")]
+    if not parts or any("variant" not in f.columns for f in parts):
         return _first(exp)
+    frame = parts[0]
+    for part in parts[1:]:  # the record's table, split in parts for the page: joined again
+        frame = frame.merge(part, on="variant", how="left")
     small = _columns(frame, ("variant", *_TUNING_COLUMNS)).rename(columns=_TUNING_COLUMNS)
     counts = {c: "Int64" for c in ("min n>a_max", "start n") if c in small.columns}
     small = small.astype(counts)
