@@ -219,6 +219,7 @@ def test_e4_friction_reports_slips_and_drops():
     out = experiment_e4_friction([placed(0.5), placed(2.0), stopped])
     c = out.summary["composite"]
     assert (c["n"], c["placed"], c["correct"]) == (3, 2, 1)
+    assert all(type(c[k]) is int for k in ("n", "placed", "correct", "correct_strict"))
     assert (c["dropped"], c["placed_but_slipped"]) == (1, 1)
     assert c["slip_max_mm"] == 25.0 and c["success_pct"] == pytest.approx(100 / 3)
     assert any("at most 1 mm" in n for n in out.notes)

@@ -505,11 +505,17 @@ def experiment_e4(
         "The final box error percentiles and histogram are over the placed trials only (a "
         "stopped or failed run has no final placement).",
     ]
-    stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
-    if len(stops):
-        out.notes.append("Safety stops and failures: " + ", ".join(
-            f"{reason} x{count}" for reason, count in stops.value_counts().items()))  # fmt: skip
+    out.notes += _stop_notes(outcomes)
     return out
+
+
+def _stop_notes(outcomes: Sequence[TrialOutcome]) -> list[str]:
+    """The note counting the trials' safety stops and failures by reason (none: no note)."""
+    stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
+    if not len(stops):
+        return []
+    return ["Safety stops and failures: " + ", ".join(
+        f"{reason} x{count}" for reason, count in stops.value_counts().items())]  # fmt: skip
 
 
 def _slip_table(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
@@ -549,7 +555,7 @@ def experiment_e4_friction(
     out.tables["E4 friction slip"] = slip
     out.summary = {
         c: {**{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
-            **{k: float(v) for k, v in row.items() if k != "controller"}}
+            **{k: float(v) for k, v in row.items() if k not in ("controller", "n")}}
         for c in counts.index
         for row in [slip.set_index("controller").loc[c].to_dict()]
     }  # fmt: skip
@@ -564,8 +570,5 @@ def experiment_e4_friction(
         "A trial whose auto set-point is above the grip limit (a heavy or far off-centre box) "
         "cannot be built: it is recorded as failed (ConfigError), not placed.",
     ]
-    stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
-    if len(stops):
-        out.notes.append("Safety stops and failures: " + ", ".join(
-            f"{reason} x{count}" for reason, count in stops.value_counts().items()))  # fmt: skip
+    out.notes += _stop_notes(outcomes)
     return out

@@ -192,7 +192,7 @@ def _e4_friction(exp: ExperimentOutput) -> list[BriefTable]:
             ("slip p95 [mm]", "slip_p95_mm"))  # fmt: skip
     rows = [{"measure": label, **{c: exp.summary[c].get(key) for c in controllers}}
             for label, key in keys]  # fmt: skip
-    n = ", ".join(f"{c} {int(exp.summary[c]['n'])}" for c in controllers)  # a count
+    n = ", ".join(f"{c} {exp.summary[c]['n']}" for c in controllers)
     return [BriefTable(f"{exp.name}, trials: {n}", pd.DataFrame(rows).iloc[:, :MAX_COLUMNS])]
 
 
