@@ -119,12 +119,6 @@ class ProtocolResult:
     record_file: Path | None = None
 
 
-def _median_study(results: Sequence[StudyResult]) -> StudyResult | None:
-    """The study whose best feasible value is the median (lower median for an even count)."""
-    ok = sorted((r for r in results if r.best_value is not None), key=lambda r: r.best_value or 0)
-    return ok[(len(ok) - 1) // 2] if ok else None
-
-
 def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
     storage: str = DEFAULT_STORAGE,
     study_seeds: Sequence[int] = PROTOCOL_STUDY_SEEDS,
@@ -160,15 +154,19 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
     for label, spec in specs:
         stage = None if progress is None else (lambda d, n, s=spec.study: progress(s, d, n))
         out.studies.append((label, run_study(spec, stage)))
+    out.record = protocol_record(out, project_commit())
+    # the shipped study of each variant by the record's own rule (its table's shipped_study)
+    table = record_table(out.record)
+    shipped = dict(zip(table["variant"], table["shipped_study"], strict=True)) if len(table) else {}
+    by_study = {r.spec.study: r for _, r in out.studies}
     for label in variants:
-        chosen = _median_study([r for lab, r in out.studies if lab == label])
+        chosen = by_study.get(shipped.get(label, ""))
         out.shipped[label] = None if chosen is None else chosen.spec.study
         if chosen is not None:
             path = write_best_gains(chosen, gains_out,
                                     None if label in _DEFAULT_TABLE else label)  # fmt: skip
             if path is not None and path not in out.written:
                 out.written.append(path)
-    out.record = protocol_record(out, project_commit())
     if specs:
         out.record_file = write_record(out.record, _record_path(specs[0][1], gains_out, record_out))
     return out

@@ -101,7 +101,7 @@ def _trial_row(label: str, spec: TuneSpec, trial: Any, commit: str) -> dict[str,
         "study": spec.study,
         "study_seed": int(spec.sampler_seed),
         "number": int(trial.number),
-        "state": state if measured or state == "FAIL" else "FAIL",
+        "state": "COMPLETE" if measured else "FAIL",  # a complete trial without measures failed
         "error_mean_rad": float(attrs["error_mean_rad"]) if measured else math.nan,
         "peak_ratio": float(attrs["peak_ratio"]) if measured else math.nan,
         "violations": float(constraints[0]) if measured and constraints else math.nan,
@@ -145,7 +145,11 @@ def record_points(record: pd.DataFrame) -> dict[str, list[TrialPoint]]:
 
 
 def _median_best(bests: Mapping[str, float]) -> str | None:
-    """The study whose best feasible value is the median (lower median for an even count)."""
+    """The study whose best feasible value is the median (lower median for an even count).
+
+    The protocol ships this study's gains (:func:`~dualarm.experiments.tuning_protocol.run_protocol`
+    reads it from :func:`record_table`).
+    """
     ranked = sorted(bests, key=lambda s: bests[s])
     return ranked[(len(ranked) - 1) // 2] if ranked else None
 
