@@ -536,3 +536,17 @@ def test_ctrl_c_exits_130(monkeypatch):
     monkeypatch.setattr("dualarm.cli.models.load_robot", interrupted)
     result = runner.invoke(app, ["models", "sda10"])
     assert result.exit_code == 130 and result.output == "interrupted\n"
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
+def test_an_atomic_write_gets_the_mode_a_plain_open_gives(tmp_path, mask):
+    # mkstemp's private 0600 must not outlive the rename: a result file is as readable as
+    # any file the user's umask lets open() make
+    old = os.umask(mask)
+    try:
+        atomic_write_bytes(tmp_path / "atomic.json", b"{}")
+        (tmp_path / "plain.json").write_bytes(b"{}")
+    finally:
+        os.umask(old)
+    mode = (tmp_path / "atomic.json").stat().st_mode & 0o777
+    assert mode == (tmp_path / "plain.json").stat().st_mode & 0o777 == 0o666 & ~mask

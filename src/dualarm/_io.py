@@ -93,6 +93,24 @@ def output_dir(path: str | os.PathLike[str], what: str = "folder") -> Path:
     return folder
 
 
+def _new_file_mode() -> int:
+    """The mode ``open()`` gives a new file: ``0o666`` less the process's umask.
+
+    Read from ``/proc/self/status`` (Linux), which leaves the umask alone; elsewhere set and
+    restored at once with :func:`os.umask`.
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write(target: Path, write: Callable[[BinaryIO], object]) -> None:
     """Call ``write(binary file)`` on a temp file beside ``target``, then replace ``target``.
 
@@ -107,6 +125,7 @@ def atomic_write(target: Path, write: Callable[[BinaryIO], object]) -> None:
     except OSError as exc:
         raise output_error(target, exc) from None
     try:
+        os.fchmod(fd, _new_file_mode())  # mkstemp's 0600 would outlive the rename
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
