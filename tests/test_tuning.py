@@ -356,7 +356,9 @@ def test_resume_after_sigkill_gives_the_exact_trial_count(tmp_path):
                 continue
             trials = study.get_trials(deepcopy=False)
             done = [t for t in trials if t.state == states.COMPLETE]
-            if len(done) >= 3 and any(t.state == states.RUNNING for t in trials):
+            # killed while a trial runs with its parameters drawn (not in the instant between
+            # the trial's creation and its draw: that one has nothing to retry as it was)
+            if len(done) >= 3 and any(t.state == states.RUNNING and t.params for t in trials):
                 break
     finally:
         os.kill(proc.pid, signal.SIGKILL)
