@@ -24,7 +24,9 @@ from dualarm.tasks.grasp_setpoint import (
     auto_squeeze_n,
     load_share,
     needed_friction_n,
+    patch_radius_m,
     plan_accel_mps2,
+    twist_lever_m,
 )
 from dualarm.tasks.handling_metrics import compute_all, internal_force_series_n
 
@@ -53,6 +55,44 @@ def test_the_load_share_is_the_lever_rule():
     share = load_share(grasp, BOX)  # centre of mass 0.12 m from the left pad, 0.28 from the right
     assert share["left"] == pytest.approx(0.28 / 0.4)
     assert share["right"] == pytest.approx(0.12 / 0.4)
+
+
+def test_the_twist_about_the_grasp_axis_counts_against_the_same_friction():
+    # 12 kg, mu 0.8, the left pad's share 0.7, a = 1 m/s^2, levers 0.05 m (weight) and
+    # 0.06 m (any load), corners 0.0566 m out: by hand, F = 0.7 * 12 * 10.81 = 90.80 N,
+    # M = 0.7 * 12 * (9.81 * 0.05 + 1 * 0.06) = 4.624 N m, sqrt(F^2 + (M / r)^2) / mu
+    r = patch_radius_m((0.08, 0.08))
+    assert r == pytest.approx(0.04 * np.sqrt(2))
+    shear, twist = 0.7 * 12 * (G + 1.0), 0.7 * 12 * (G * 0.05 + 1.0 * 0.06)
+    expected = np.hypot(shear, twist / r) / 0.8
+    got = needed_friction_n(BOX, 0.8, 0.7, 1.0, levers_m=(0.05, 0.06), patch_radius_m=r)
+    assert got == pytest.approx(expected)
+    assert got == pytest.approx(np.hypot(90.80, 81.74) / 0.8, rel=1e-3)
+    # no lever, or an infinitely wide patch: the shear alone
+    assert needed_friction_n(BOX, 0.8, 0.7, 1.0, levers_m=(0.05, 0.06)) == pytest.approx(
+        shear / 0.8
+    )
+    assert needed_friction_n(BOX, 0.8, 0.7, 1.0, patch_radius_m=r) == pytest.approx(shear / 0.8)
+
+
+def test_the_twist_levers_are_the_weight_s_and_any_load_s():
+    grasp = {s: np.eye(4) for s in ("left", "right")}
+    grasp["left"][:3, 3] = (0.0, 0.2, 0.0)
+    grasp["right"][:3, 3] = (0.0, -0.2, 0.0)
+    box = BoxSpec((0.3, 0.4, 0.25), 12.0, (0.05, 0.08, -0.03))
+    level = np.eye(4)[None]
+    weight, across = twist_lever_m(grasp, box, level)
+    assert weight == pytest.approx(0.05)  # the weight twists by the offset across, not below
+    assert across == pytest.approx(np.hypot(0.05, 0.03))
+    rolled = np.eye(4)
+    rolled[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # turned 90 deg about the box's x
+    turned = twist_lever_m(grasp, box, np.stack([np.eye(4), rolled]))
+    # rolled about x, the weight pulls along the box's -y (the grasp axis): no twist; the
+    # level waypoint still has its 0.05 m
+    assert turned == pytest.approx((0.05, across))
+    pitched = np.eye(4)
+    pitched[:3, :3] = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]  # 90 deg about the grasp axis
+    assert twist_lever_m(grasp, box, pitched[None])[0] == pytest.approx(0.03)
 
 
 @pytest.fixture(scope="module")
@@ -133,11 +173,14 @@ class Hang:
     squeeze_n: float
 
 
-def hang(squeeze_n):
-    scn = load_scenario("paper-nominal").with_overrides({
+def hang(squeeze_n, com_offset_m=None):
+    overrides = {
         "task.grasp.mode": "friction", "task.table": False, "task.grasp.squeeze_n": squeeze_n,
         "task.dwell_s": [HOLD_S + 1.0, 1.5, 1.5, 2.0],
-    })  # fmt: skip
+    }  # fmt: skip
+    if com_offset_m is not None:
+        overrides["task.box_com_offset_m"] = list(com_offset_m)
+    scn = load_scenario("paper-nominal").with_overrides(overrides)
     task = build_handling_task(scn)
     setup = prepare_run(scn, "pid", task=task)
     ctrl = Hold(task.robot, setup.plant, task.q0, squeeze_n)
@@ -163,6 +206,25 @@ def test_with_the_set_point_squeeze_the_box_hangs_still():
     # and carry its weight: the pads' vertical forces sum to m g
     lift = held.res.channels["wrench_left"][:, 2] + held.res.channels["wrench_right"][:, 2]
     np.testing.assert_allclose(lift, 12.0 * G, rtol=0.01)
+    assert held.res.info["safety_stop"] is None
+
+
+def test_a_centre_of_mass_across_the_grasp_axis_needs_the_twist_counted():
+    # 12 cm across the axis (along the box's x; the grasp axis is its y): the weight twists
+    # the box about the axis by 14.1 N m. 1.25 x the shear alone (what "auto" asked before it
+    # counted the twist, enough for the box centred: 84 N holds it there) lets it turn in the
+    # pads; the set-point that counts the twist holds it still.
+    com = (0.12, 0.0, 0.0)
+    box = BoxSpec(BOX.size_m, 12.0, com)
+    r = patch_radius_m((0.08, 0.08))
+    shear_only = needed_friction_n(box, 0.8, 0.5, 0.0)
+    with_twist = needed_friction_n(box, 0.8, 0.5, 0.0, levers_m=(0.12, 0.12), patch_radius_m=r)
+    assert with_twist == pytest.approx(np.hypot(1.0, 0.12 / r) * shear_only)
+    turned = hang(1.25 * shear_only, com)
+    assert turned.metrics["slip_max_mm"] > 10 * STILL_SLIP_MM
+    held = hang(with_twist, com)  # 172 N, within the 200 N grip limit
+    assert held.metrics["slip_max_mm"] < STILL_SLIP_MM
+    assert held.metrics["box_dropped"] == 0.0
     assert held.res.info["safety_stop"] is None
 
 

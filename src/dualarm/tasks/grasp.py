@@ -61,7 +61,13 @@ from dualarm._schema import NonNegativeReal, PositiveReal, Section, format_value
 from dualarm.errors import ConfigError
 from dualarm.robot.model import RobotModel
 from dualarm.tasks.box import BOX_GEOM, SIDES, BoxSpec, add_box, quat_from_matrix
-from dualarm.tasks.grasp_setpoint import auto_squeeze_n, load_share, plan_accel_mps2
+from dualarm.tasks.grasp_setpoint import (
+    auto_squeeze_n,
+    load_share,
+    patch_radius_m,
+    plan_accel_mps2,
+    twist_lever_m,
+)
 
 __all__ = [
     "AUTO",
@@ -427,7 +433,8 @@ def friction_grasp(  # noqa: PLR0913 - what the grasp is made from
     if section.squeeze_n == AUTO:
         squeeze = auto_squeeze_n(
             heavy, section.friction, max(share.values()), accel, limits.disturbance_mps2,
-            section.squeeze_margin,
+            section.squeeze_margin, twist_lever_m(grasp, box, box_waypoints),
+            patch_radius_m(section.pad_size_m),
         )  # fmt: skip
         if squeeze > limits.grip_force_limit_n:
             raise ConfigError(
