@@ -130,8 +130,9 @@ class GraspSection(Section):
             (contact pads; the box is held by friction and can slip or fall).
         friction: the pads' sliding friction coefficient mu [-] > 0 (friction mode).
         squeeze_n: the squeeze set-point [N] >= 0, or "auto": the smallest squeeze that holds
-            the box under the planned accelerations and the scenario's disturbances (friction
-            cone, :func:`auto_squeeze_n`) times ``squeeze_margin``.
+            the box under the planned accelerations and the scenario's disturbances, against
+            the shear and the twist about the grasp axis (the pads' friction,
+            :func:`auto_squeeze_n`), times ``squeeze_margin``.
         squeeze_margin: the safety factor of "auto" [-] >= 1.
         pad_size_m: the pad's edge lengths in the face plane [m] > 0 (along the face's two
             box axes, in x, y, z order).
