@@ -20,6 +20,7 @@ from dualarm.sim import Episode, IdealSensor, run
 from dualarm.tasks import build_handling_task, load_scenario
 from dualarm.tasks.box import BoxSpec
 from dualarm.tasks.grasp import NOSLIP_ITERATIONS, pad_geom, pad_pair
+from dualarm.tasks.grasp_hold import quat_rows_to_matrices
 from dualarm.tasks.grasp_setpoint import (
     auto_squeeze_n,
     load_share,
@@ -295,9 +296,28 @@ def test_a_squeeze_above_the_grip_limit_for_too_long_is_a_safety_event():
     assert event["reason"] == "grip_force"
     assert event["value"] > scn.safety.grip_force_limit_n
     # a violation counts once it has lasted longer than task.grasp.violation_stop_s
-    force = np.linalg.norm(res.channels["wrench_left"][:, :3], axis=1)
-    first = float(res.t[np.flatnonzero(force > scn.safety.grip_force_limit_n)[0]])
+    squeeze = pad_squeeze_n(res, "left")
+    first = float(res.t[np.flatnonzero(squeeze > scn.safety.grip_force_limit_n)[0]])
     assert event["t"] > first + scn.task.grasp.violation_stop_s
+
+
+def pad_squeeze_n(res, side):
+    """A pad's push on the box along its face's inward normal [N] (the box's +-y face)."""
+    normal_box = np.array([0.0, 1.0 if side == "left" else -1.0, 0.0])
+    rot = quat_rows_to_matrices(res.channels["box_pose"][:, 3:])
+    normal_w = rot @ normal_box
+    return -np.einsum("ti,ti->t", res.channels[f"wrench_{side}"][:, :3], normal_w)
+
+
+def test_the_grip_limit_is_on_the_squeeze_not_on_the_shear_friction_carries():
+    # 195 N of squeeze, under the 200 N limit; with the weight's shear on top (the left pad
+    # carries 0.59 of it) the pad's whole force is 206 N, above it. No grip-force event.
+    held = hang(195.0)
+    limit = 200.0
+    total = np.linalg.norm(held.res.channels["wrench_left"][:, :3], axis=1)
+    assert (total > limit).all()
+    assert (pad_squeeze_n(held.res, "left") < limit).all()
+    assert held.res.info["safety_stop"] is None
 
 
 def test_a_pad_outside_its_friction_cone_for_too_long_is_a_safety_event():

@@ -225,7 +225,9 @@ class FrictionHold:
         box_rot = data.xmat[self._box_id].reshape(3, 3)
         normals_w = self._normals @ box_rot.T
         margin = friction_margin(wrench[:, :3], normals_w, self.grasp.friction)
-        force = np.linalg.norm(wrench[:, :3], axis=1)
+        # the grip force is each pad's squeeze, its push along the face normal (the shear it
+        # carries is friction's): what the set-point and its grip-limit check are
+        force = np.maximum(-np.einsum("ki,ki->k", wrench[:, :3], normals_w), 0.0)
         if self._stop is None:
             self._check(poses, count, margin, force, t_s)
         return {
@@ -271,8 +273,8 @@ class FrictionHold:
         """The first grasp event, else None.
 
         "dropped": a pad slid more than :data:`DROP_SLIP_M` over the box, or had no contact
-        with it for longer than ``violation_stop_s``; "grip_force": a pad force above the grip
-        limit, "friction_cone": a pad's friction margin below ``1 + CONE_TOL``, each for
-        longer than ``violation_stop_s``.
+        with it for longer than ``violation_stop_s``; "grip_force": a pad's squeeze (its force
+        along the face normal) above the grip limit, "friction_cone": a pad's friction margin
+        below ``1 + CONE_TOL``, each for longer than ``violation_stop_s``.
         """
         return self._stop
