@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import dualarm as da
+from dualarm.control.base import Controller, ControllerParams
 from dualarm.control.grasp_matrix import (
     grasp_matrix,
     internal_squeeze_wrench,
@@ -19,7 +20,11 @@ from dualarm.control.grasp_matrix import (
     split_wrenches,
     squeeze_n,
 )
-from dualarm.control.internal_force import InternalForceLayer, resolve_internal_force
+from dualarm.control.internal_force import (
+    InternalForceLayer,
+    InternalForceParams,
+    resolve_internal_force,
+)
 from dualarm.dynamics import Dynamics
 from dualarm.run import prepare_run
 from dualarm.sim import Episode, Hook
@@ -292,3 +297,57 @@ def test_the_measured_squeeze_against_mujocos_contact_forces(sensing):
     metrics = compute_all(res)
     assert metrics["box_dropped"] == 0.0
     assert metrics["internal_force_error_rms_n"] < 0.1 * setpoint
+
+
+class ZeroTorque(Controller):
+    """Fixture: an inner controller that adds nothing, so the layer's torque is ``J^T w_cmd``."""
+
+    name = "zero"
+
+    def _compute(self, q, v, q_d, v_d, a_d):
+        return self._limited(np.zeros(self.nv))
+
+
+class FixedWrenches:
+    """Fixture: a wrench source that always reads the same two tool wrenches (2, 6)."""
+
+    def __init__(self, wrench):
+        self.wrench = np.asarray(wrench, dtype=float)
+
+    def reset(self):
+        pass
+
+    def measure(self, q, v, tau, kinematics):
+        return self.wrench.copy()
+
+
+def test_the_twist_about_the_grasp_axis_is_integrated_with_its_own_gain():
+    # measured: the set-point squeeze, less an internal error of 1 N m of twist about the grasp
+    # axis (moments +u, -u) and 1 N m of tilt across it (+w, -w). With kp = 0, one step puts
+    # into the command w_set + dt (ki e_tilt + ki_twist e_twist): the twist at 100 /s, the rest
+    # at 20 /s. The command is read back from the torque J^T w_cmd.
+    scn = load_scenario("paper-fast-nominal", overrides={"task.grasp.mode": "friction"})
+    task = build_handling_task(scn)
+    built = prepare_run(scn, "pid", task=task).controller
+    dyn, frames = built.dynamics, built.frames
+    q = np.asarray(task.q0, dtype=float)
+    poses = dyn.tool_poses(q)
+    p_l, p_r = poses["left"][:3, 3], poses["right"][:3, 3]
+    u = (p_l - p_r) / np.linalg.norm(p_l - p_r)
+    w = np.cross(u, [0.0, 0.0, 1.0])
+    w /= np.linalg.norm(w)
+    e_twist = np.r_[0, 0, 0, u, 0, 0, 0, -u]
+    e_tilt = np.r_[0, 0, 0, w, 0, 0, 0, -w]
+    w_set = internal_squeeze_wrench(frames.squeeze_n, p_l, p_r)
+    measured = (w_set - e_twist - e_tilt).reshape(2, 6)
+    inner = ZeroTorque(built.robot, built.control_dt_s, None, ControllerParams())
+    params = InternalForceParams(kp=0.0, ki_per_s=20.0, ki_twist_per_s=100.0)
+    layer = InternalForceLayer(inner, frames, FixedWrenches(measured), dyn, params)
+    zeros = np.zeros_like(q)
+    tau = layer.compute(0.0, q, zeros, q, zeros, zeros)
+    jac = np.vstack([dyn.frame_jacobian(q, "left"), dyn.frame_jacobian(q, "right")])
+    w_cmd = np.linalg.lstsq(jac.T, tau, rcond=None)[0]
+    dt = built.control_dt_s
+    np.testing.assert_allclose(w_cmd, w_set + dt * (20.0 * e_tilt + 100.0 * e_twist), atol=1e-9)
+    with pytest.raises(da.ConfigError, match="ki_twist_per_s must be >= 0"):
+        InternalForceParams(ki_twist_per_s=-1.0)

@@ -8,7 +8,7 @@ and regulates the internal wrench to the pure squeeze of the set-point::
 
     w_set = s* (-u, 0, +u, 0)                     the set-point's internal wrench
     e     = w_set - w_int                         internal (G e = 0)
-    w_cmd = w_set + K_p e + K_i int(e) dt         internal
+    w_cmd = w_set + K_p e + int(K_i e + (K_t - K_i) e_t) dt    internal
     tau   = inner(t, q, v, q_d + dq, v_d, a_d) + J^T w_cmd
     dq    = J^+ [-u ds / k_L, 0, +u ds / k_R, 0],  ds = squeeze(w_cmd) - s*
 
@@ -21,6 +21,11 @@ squeeze (the reference already holds the tools ``s* / k_i`` inside the faces, fo
 set-point itself). Every internal component other than the squeeze (the shear and the twists
 between the tools) is regulated to zero: the net wrench is then carried by the shares of the
 centre of mass, the paper's "cooperative equalisation" in force terms.
+
+``e_t`` is the error's twist about the grasp axis (each tool's moment along ``u``), integrated
+with its own, faster gain ``K_t``: the pads hold a twist only by the friction at their
+corners, the friction that also carries the load, so a twist the two arms' position loops
+build against each other must be taken out before it uses that friction up.
 """
 
 from __future__ import annotations
@@ -190,6 +195,7 @@ class InternalForceParams(ControllerParams):
     Attributes:
         kp: proportional gain on the internal-wrench error [-] >= 0.
         ki_per_s: integral gain [1/s] >= 0.
+        ki_twist_per_s: integral gain of the twist about the grasp axis [1/s] >= 0.
         integral_limit_n: bound on the integral's norm [N] > 0 (anti-windup).
         full_internal: regulate the whole internal wrench (the squeeze to the set-point, the
             shear and twists to zero: the load shared by the centre of mass); False: the
@@ -199,11 +205,12 @@ class InternalForceParams(ControllerParams):
 
     kp: float = 0.3
     ki_per_s: float = 20.0
+    ki_twist_per_s: float = 100.0
     integral_limit_n: float = 1000.0
     full_internal: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("kp", "ki_per_s"):
+        for name in ("kp", "ki_per_s", "ki_twist_per_s"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ConfigError(f"internal_force {name} must be >= 0, got {value!r}")
@@ -297,6 +304,11 @@ class InternalForceLayer(Controller):
         else:
             error = internal_squeeze_wrench(frames.squeeze_n - self.squeeze_meas_n, p_l, p_r)
         self._integral += gains.ki_per_s * self.control_dt_s * error
+        u = (p_l - p_r) / np.linalg.norm(p_l - p_r)
+        twist = np.zeros(12)
+        twist[3:6] = (error[3:6] @ u) * u
+        twist[9:12] = (error[9:12] @ u) * u
+        self._integral += (gains.ki_twist_per_s - gains.ki_per_s) * self.control_dt_s * twist
         norm = float(np.linalg.norm(self._integral))
         if norm > gains.integral_limit_n:
             self._integral *= gains.integral_limit_n / norm
@@ -304,7 +316,6 @@ class InternalForceLayer(Controller):
         s_cmd = squeeze_n(w_cmd, p_l, p_r)
         self.squeeze_cmd_n = s_cmd
         jac = kinematics.jacobian
-        u = (p_l - p_r) / np.linalg.norm(p_l - p_r)
         ds = s_cmd - frames.squeeze_n
         dx = np.zeros(12)
         dx[0:3] = -u * ds / frames.stiffness_n_per_m[0]
