@@ -55,7 +55,7 @@ def twist_lever_m(
 
     - the weight's lever: the largest ``|((c - p) x e_g) . u|`` over the box path's
       waypoints, ``e_g`` gravity's direction in the box frame there (0 for a centre of mass
-      straight below or above the axis of a level box); with no waypoints, the distance below;
+      straight below or above the axis of a level box); with no waypoints, the second lever;
     - the lever of a load in any direction: the centre of mass's distance from the axis.
     """
     p_l, p_r = grasp["left"][:3, 3], grasp["right"][:3, 3]
