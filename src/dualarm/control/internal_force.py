@@ -66,6 +66,8 @@ LAYER_PARAMS = ("internal_force",)
 """Controller parameters every controller accepts, read by the run (not the controller):
 ``internal_force`` = "auto" (on with a friction grasp), true or false."""
 SIDES = ("left", "right")
+_MOMENTS = (slice(3, 6), slice(9, 12))
+"""The moment rows of the stacked tool wrenches (left, right)."""
 
 
 def resolve_internal_force(value: Any, friction_grasp: bool) -> bool:
@@ -305,10 +307,9 @@ class InternalForceLayer(Controller):
             error = internal_squeeze_wrench(frames.squeeze_n - self.squeeze_meas_n, p_l, p_r)
         self._integral += gains.ki_per_s * self.control_dt_s * error
         u = (p_l - p_r) / np.linalg.norm(p_l - p_r)
-        twist = np.zeros(12)
-        twist[3:6] = (error[3:6] @ u) * u
-        twist[9:12] = (error[9:12] @ u) * u
-        self._integral += (gains.ki_twist_per_s - gains.ki_per_s) * self.control_dt_s * twist
+        extra = (gains.ki_twist_per_s - gains.ki_per_s) * self.control_dt_s
+        for moment in _MOMENTS:  # the twist about the grasp axis: each tool's moment along u
+            self._integral[moment] += extra * ((error[moment] @ u) * u)
         norm = float(np.linalg.norm(self._integral))
         if norm > gains.integral_limit_n:
             self._integral *= gains.integral_limit_n / norm
