@@ -28,6 +28,7 @@ __all__ = [
     "PadContacts",
     "friction_margin",
     "pad_face_corners",
+    "pad_squeeze_n",
     "quat_rows_to_matrices",
     "slip_m",
 ]
@@ -88,6 +89,18 @@ CONE_TOL = 0.01
 """A pad whose friction margin is below 1 + this is at (sliding) or outside its cone."""
 
 
+def pad_squeeze_n(
+    force_n: NDArray[np.float64], normal_world: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Each pad's push into its face, ``N = -f . n`` [N], per row (negative: pulling away).
+
+    Args:
+        force_n: forces the pads exert on the box [N], shape (..., 3), world frame.
+        normal_world: the faces' outward normals, shape (..., 3), unit, world frame.
+    """
+    return np.asarray(-np.einsum("...i,...i->...", force_n, normal_world), dtype=float)
+
+
 def friction_margin(
     force_n: NDArray[np.float64], normal_world: NDArray[np.float64], friction: float
 ) -> NDArray[np.float64]:
@@ -101,7 +114,7 @@ def friction_margin(
     The pad pushes into its face: ``N = -f . n``, ``T = f + N n``. Without a normal force
     (N <= 0: the pad is off the box) no friction is available and the margin is 0.
     """
-    normal = -np.einsum("...i,...i->...", force_n, normal_world)
+    normal = pad_squeeze_n(force_n, normal_world)
     tangent = force_n + normal[..., None] * normal_world
     t_norm = np.linalg.norm(tangent, axis=-1)
     avail = friction * np.maximum(normal, 0.0)
@@ -227,7 +240,7 @@ class FrictionHold:
         margin = friction_margin(wrench[:, :3], normals_w, self.grasp.friction)
         # the grip force is each pad's squeeze, its push along the face normal (the shear it
         # carries is friction's): what the set-point and its grip-limit check are
-        force = np.maximum(-np.einsum("ki,ki->k", wrench[:, :3], normals_w), 0.0)
+        force = np.maximum(pad_squeeze_n(wrench[:, :3], normals_w), 0.0)
         if self._stop is None:
             self._check(poses, count, margin, force, t_s)
         return {
