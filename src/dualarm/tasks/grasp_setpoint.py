@@ -46,7 +46,7 @@ def load_share(grasp: Mapping[str, NDArray[np.float64]], box: BoxSpec) -> dict[s
 def twist_lever_m(
     grasp: Mapping[str, NDArray[np.float64]],
     box: BoxSpec,
-    box_waypoints: NDArray[np.float64] | None = None,
+    box_waypoints: NDArray[np.float64],
 ) -> tuple[float, float]:
     """The levers of the box's load about the grasp axis (through both grasp points) [m].
 
@@ -54,16 +54,14 @@ def twist_lever_m(
     the box about the axis ``u`` by ``W ((c - p) x e) . u``. Returns:
 
     - the weight's lever: the largest ``|((c - p) x e_g) . u|`` over the box path's
-      waypoints, ``e_g`` gravity's direction in the box frame there (0 for a centre of mass
-      straight below or above the axis of a level box); with no waypoints, the second lever;
+      waypoints (world poses), ``e_g`` gravity's direction in the box frame there (0 for a
+      centre of mass straight below or above the axis of a level box);
     - the lever of a load in any direction: the centre of mass's distance from the axis.
     """
     p_l, p_r = grasp["left"][:3, 3], grasp["right"][:3, 3]
     axis = (p_l - p_r) / np.linalg.norm(p_l - p_r)
     d = np.asarray(box.com_offset_m, dtype=float) - p_r
     across = float(np.linalg.norm(d - (d @ axis) * axis))
-    if box_waypoints is None:
-        return across, across
     down = np.array([0.0, 0.0, -1.0])
     weight = max(abs(float(np.cross(d, pose[:3, :3].T @ down) @ axis)) for pose in box_waypoints)
     return weight, across
