@@ -125,6 +125,29 @@ def test_auto_is_the_cone_at_the_planned_and_disturbing_accelerations(fast_vibra
         assert task.friction.offset_m[side] == pytest.approx(task.friction.squeeze_n / k)
 
 
+def test_auto_counts_the_twist_of_a_centre_of_mass_off_the_grasp_axis(fast_vibration):
+    # the shipped box's centre of mass is on the grasp axis (no lever); 6 cm forward and 3 cm
+    # below it the weight twists the level box by its 6 cm, a load in any direction by 6.7 cm
+    # (6 kg: the 12 kg box would need more than the 200 N grip limit)
+    com = (0.06, 0.08, -0.03)
+    off_axis = {"task.box_com_offset_m": com, "task.box_mass_kg": 6.0}
+    task = build_handling_task(fast_vibration.with_overrides(off_axis))
+    box = BoxSpec(BOX.size_m, 6.0, com)
+    grasp = task.friction.grasp
+    levers = twist_lever_m(grasp, box, task.box_waypoints)
+    assert levers == pytest.approx((0.06, np.hypot(0.06, 0.03)))
+    share, accel = max(task.friction.share.values()), task.friction.plan_accel_mps2
+    r = patch_radius_m((0.08, 0.08))
+    expected = auto_squeeze_n(box, 0.8, share, accel, 0.5, 1.25, levers, r)
+    assert task.friction.squeeze_n == pytest.approx(expected)
+    # against the shear alone: the factor sqrt(1 + (M / (F r))^2), M / F the load's lever
+    shear_only = auto_squeeze_n(box, 0.8, share, accel, 0.5, 1.25)
+    a = accel + 0.5
+    lever = (G * 0.06 + a * np.hypot(0.06, 0.03)) / (G + a)
+    assert task.friction.squeeze_n / shear_only == pytest.approx(np.hypot(1.0, lever / r))
+    assert task.friction.squeeze_n / shear_only > 1.4
+
+
 def test_the_pads_are_explicit_contact_pairs(fast_vibration):
     task = build_handling_task(fast_vibration)
     model = prepare_run(fast_vibration, "pid", task=task).plant.model
