@@ -19,7 +19,14 @@ from dualarm.run import prepare_run
 from dualarm.sim import Episode, IdealSensor, run
 from dualarm.tasks import build_handling_task, load_scenario
 from dualarm.tasks.box import BoxSpec
-from dualarm.tasks.grasp import NOSLIP_ITERATIONS, pad_geom, pad_pair
+from dualarm.tasks.grasp import (
+    NOSLIP_ITERATIONS,
+    PAD_SOLIMP,
+    contact_force_n,
+    pad_geom,
+    pad_pair,
+    squeeze_contact,
+)
 from dualarm.tasks.grasp_hold import quat_rows_to_matrices
 from dualarm.tasks.grasp_setpoint import (
     auto_squeeze_n,
@@ -119,10 +126,39 @@ def test_auto_is_the_cone_at_the_planned_and_disturbing_accelerations(fast_vibra
     expected = 1.25 * 0.7 * 12.0 * (G + accel + 0.5) / 0.8  # vibration 0.5 m/s^2
     assert task.friction.squeeze_n == pytest.approx(expected)
     assert task.friction.squeeze_n <= fast_vibration.safety.grip_force_limit_n
-    # the reference holds each tool frame squeeze / stiffness inside its face
+
+
+def test_the_reference_pose_squeezes_the_box_with_the_set_point(fast_vibration):
+    # the plant at the pick pose (the squeezed grasp's IK), the box at its planned pose: each
+    # pad's static contact force (MuJoCo's own aref / R) is the set-point
+    task = build_handling_task(fast_vibration)
+    plant = prepare_run(fast_vibration, "pid", task=task).plant
+    plant.reset(task.q0)
+    task.initialize(plant, np.random.default_rng(0))
+    forces = contact_force_n(plant.model, plant.data)
     for side in ("left", "right"):
-        k = task.friction.stiffness_n_per_m[side]
-        assert task.friction.offset_m[side] == pytest.approx(task.friction.squeeze_n / k)
+        assert forces[side][0] == pytest.approx(task.friction.squeeze_n, rel=0.01)
+        # about 1 mm deep, at the edge of the impedance's width (where the law turns linear)
+        assert forces[side][1] == pytest.approx(task.friction.offset_m[side], rel=0.05)
+
+
+def test_the_contact_law_is_linear_beyond_the_impedance_width_and_softer_within(fast_vibration):
+    task = build_handling_task(fast_vibration)
+    f = task.friction
+    args = (task.robot, task.box, f.grasp, f.normal_box, f.section, 0.0005)
+    width_m = PAD_SOLIMP[2]
+    deep, k_deep = squeeze_contact(*args, squeeze_n=400.0)  # ~2.6 mm
+    deeper, _ = squeeze_contact(*args, squeeze_n=800.0)
+    shallow, k_shallow = squeeze_contact(*args, squeeze_n=20.0)
+    for side in ("left", "right"):
+        assert deep[side] > width_m
+        # beyond the width: f = k d_max^2 r / ((1 - d_max) A), through the origin
+        assert deeper[side] == pytest.approx(2.0 * deep[side], rel=1e-5)
+        assert k_deep[side] == pytest.approx(400.0 / deep[side], rel=1e-4)
+        # within it the impedance is lower: deeper than the linear law, and softer
+        assert shallow[side] < width_m
+        assert shallow[side] > 1.2 * 20.0 / k_deep[side]
+        assert k_shallow[side] < 0.9 * k_deep[side]
 
 
 def test_auto_counts_the_twist_of_a_centre_of_mass_off_the_grasp_axis(fast_vibration):

@@ -10,9 +10,9 @@ on its own body, fixed to the tool body at the tool frame (no joint, no mass: th
 site sits on it), its inner face at the tool frame's origin, parallel to the box face. The
 reference holds each tool frame ``offset_m`` inside the face (:func:`squeezed_grasp`), so
 the position-controlled pads press into the box: the squeeze of the grasp comes from that
-penetration of the soft contact, ``f = k offset`` with ``k`` the contact's stiffness
-(:func:`contact_stiffness`, MuJoCo's own). Without internal-force regulation this is the
-whole squeeze (a fixed inward offset chosen from the set-point and the stiffness); the
+penetration of the soft contact, the depth at which MuJoCo's static contact law gives the
+set-point (:func:`squeeze_contact`, solved in a probe model). Without internal-force
+regulation this is the whole squeeze (a fixed inward offset chosen from the set-point); the
 regulation layer (:mod:`dualarm.control.internal_force`) corrects it from the measured
 wrenches.
 
@@ -26,10 +26,10 @@ Contact model, chosen and why:
   per-point torsional friction (condim 4/6) would add a made-up torsion coefficient, and
   rolling friction has no meaning for two flat faces.
 - ``solref = (PAD_TIMECONST_S, 1)`` with ``solimp = PAD_SOLIMP`` (impedance 0.9 -> 0.95 over
-  the first millimetre): the normal direction is a compliant pad, about 1e5 N/m against the
-  12 kg box (:func:`contact_stiffness` reads the exact figure), so the set-point's squeeze is
-  about 1.5 mm of compression, well above the millimetre-fraction errors of joint position
-  control.
+  the first millimetre): the normal direction is a compliant pad, 1.5e5 N/m beyond that
+  millimetre against the 12 kg box (softer within it: :func:`squeeze_contact` solves the law),
+  so the set-point's squeeze is about 1 mm of compression, well above the millimetre-fraction
+  errors of joint position control.
 - ``solreffriction = (PAD_FRICTION_TIMECONST_S, 1)``: the friction rows get their own, short
   time constant (2 physics steps). MuJoCo drives a contact's slip velocity to zero with the
   reference ``-b v``, ``b = 2 / (d_max timeconst)``; with the normal's 0.05 s the box crept
@@ -81,10 +81,10 @@ __all__ = [
     "GraspLimits",
     "GraspSection",
     "add_pads",
-    "contact_stiffness",
+    "contact_force_n",
     "face_normal",
     "friction_grasp",
-    "measure_stiffness",
+    "squeeze_contact",
     "pad_body",
     "pad_geom",
     "pad_pair",
@@ -231,8 +231,10 @@ class FrictionGrasp:
         normal_box: side -> outward face normal in the box frame, (3,).
         pad_half_m: side -> the pad geom's half sizes along the box axes [m], (3,).
         offset_m: side -> how far the reference holds that tool frame inside its face [m]:
-            ``squeeze_n / stiffness``.
-        stiffness_n_per_m: side -> the pad contact's static stiffness [N/m].
+            the depth at which the contact's static force is ``squeeze_n``
+            (:func:`squeeze_contact`).
+        stiffness_n_per_m: side -> the pad contact's stiffness at that depth, ``df/dr``
+            [N/m].
         share: side -> the fraction of the box's net wrench that pad carries (lever rule on
             the centre of mass), summing to 1.
         grasp: side -> the unsqueezed grasp pose (tool frame in the box frame, on the face).
@@ -320,17 +322,17 @@ def add_pads(  # noqa: PLR0913 - the pads, where they sit, and their contact
         )  # fmt: skip
 
 
-def contact_stiffness(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, float]:
-    """Each pad contact's static stiffness [N/m], from MuJoCo's own constraint parameters.
+def contact_force_n(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, tuple[float, float]]:
+    """Each pad's static normal force [N] on the box and its depth [m], from MuJoCo's own law.
 
     At rest a soft contact's normal force is ``f = aref / R`` per contact point, with
-    ``aref = k d r`` (``k = 1 / (d_max timeconst dampratio)^2``, ``r`` the penetration) and
-    ``R = (1 - d) / d * A`` (``A`` MuJoCo's approximate inverse inertia of the two bodies,
-    from ``body_invweight0``). ``data`` must hold the pads pressed into the box beyond the
-    impedance's width (``mj_forward`` done): the stiffness is then ``sum(f) / r`` over the
-    pad's contact points, linear in r. A pad that does not touch the box is left out.
+    ``aref = k d(r) r`` (``k = 1 / (d_max timeconst dampratio)^2``, ``r`` the penetration and
+    ``d(r)`` the impedance, which rises from ``solimp[0]`` to ``solimp[1]`` over the first
+    ``solimp[2]`` of depth) and ``R = (1 - d) / d * A`` (``A`` MuJoCo's approximate inverse
+    inertia of the two bodies, from ``body_invweight0``): ``data`` must hold the contacts
+    (``mj_forward`` done). The force is the sum over the pad's contact points, the depth the
+    deepest point's. A pad that does not touch the box is left out.
     """
-    out = {}
     pair_geoms = {model.geom(pad_geom(s)).id: s for s in SIDES}
     box = model.geom(BOX_GEOM).id
     sums = {s: 0.0 for s in SIDES}
@@ -343,54 +345,99 @@ def contact_stiffness(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, f
         row = int(c.efc_address)
         sums[side] += float(data.efc_aref[row] / data.efc_R[row])
         depth[side] = max(depth[side], -float(c.dist))
-    for side in SIDES:
-        if depth[side] > 0:
-            out[side] = sums[side] / depth[side]
-    return out
+    return {s: (sums[s], depth[s]) for s in SIDES if depth[s] > 0}
 
 
-def measure_stiffness(
+class _PadProbe:
+    """A model of the robot at its zero pose, the box and the pads: the box pressed into a pad.
+
+    For the contact's static law (:func:`contact_force_n`) at any depth.
+    """
+
+    def __init__(  # noqa: PLR0913 - what the probe world is made from
+        self,
+        robot: RobotModel,
+        box: BoxSpec,
+        grasp: Mapping[str, NDArray[np.float64]],
+        normal_box: Mapping[str, NDArray[np.float64]],
+        section: GraspSection,
+        physics_dt_s: float,
+    ) -> None:
+        spec = robot.build_mjspec()
+        spec.option.timestep = float(physics_dt_s)
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        add_box(spec, box, np.eye(4))
+        add_pads(spec, robot, grasp, normal_box, section)
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self._qadr = self.model.joint("box_free").qposadr[0]
+        self._tool = {s: self.model.body(robot.tool_frames[s]).id for s in SIDES}
+        self.grasp, self.normal_box = grasp, normal_box
+
+    def force_n(self, side: str, depth_m: float) -> float:
+        """The pad's normal force [N], the box pressed ``depth_m`` into it (the other clear)."""
+        model, data = self.model, self.data
+        mujoco.mj_resetData(model, data)
+        mujoco.mj_kinematics(model, data)
+        pressed = squeezed_grasp(self.grasp[side], self.normal_box[side], depth_m)
+        tool = self._tool[side]
+        tool_pose = np.eye(4)
+        tool_pose[:3, :3] = data.xmat[tool].reshape(3, 3)
+        tool_pose[:3, 3] = data.xpos[tool]
+        pose = tool_pose @ np.linalg.inv(pressed)
+        q = self._qadr
+        data.qpos[q : q + 3] = pose[:3, 3]
+        data.qpos[q + 3 : q + 7] = quat_from_matrix(pose[:3, :3])
+        mujoco.mj_forward(model, data)
+        read = contact_force_n(model, data)
+        if side not in read:
+            raise RuntimeError(f"the {side} pad does not touch the probe box at {depth_m:g} m")
+        return read[side][0]
+
+    def depth_for_m(self, side: str, force_n: float) -> float:
+        """The depth [m] where the pad's static force is ``force_n`` [N] > 0 (bisection)."""
+        lo, hi = 0.0, _PROBE_DEPTH_M
+        while self.force_n(side, hi) < force_n:
+            lo, hi = hi, 2.0 * hi
+        while hi - lo > _DEPTH_TOL_M:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self.force_n(side, mid) < force_n else (lo, mid)
+        return 0.5 * (lo + hi)
+
+    def stiffness_n_per_m(self, side: str, depth_m: float) -> float:
+        """The contact's slope ``df/dr`` [N/m] at ``depth_m`` (a central difference)."""
+        h = min(_STIFFNESS_STEP_M, 0.5 * depth_m)
+        return (self.force_n(side, depth_m + h) - self.force_n(side, depth_m - h)) / (2.0 * h)
+
+
+def squeeze_contact(  # noqa: PLR0913 - what the probe world is made from
     robot: RobotModel,
     box: BoxSpec,
     grasp: Mapping[str, NDArray[np.float64]],
     normal_box: Mapping[str, NDArray[np.float64]],
     section: GraspSection,
     physics_dt_s: float,
-) -> dict[str, float]:
-    """Each pad's contact stiffness [N/m] in a model of the robot, the box and the pads.
+    squeeze_n: float,
+) -> tuple[dict[str, float], dict[str, float]]:
+    """Per pad, the depth [m] that squeezes with ``squeeze_n`` [N], and the slope there [N/m].
 
-    The box is put on each tool in turn, pressed ``_PROBE_DEPTH_M`` into that pad, and
-    :func:`contact_stiffness` reads MuJoCo's constraint parameters there.
+    The depth solves MuJoCo's static contact law (:func:`contact_force_n`) in a model of the
+    robot, the box and the pads, the box pressed into each pad in turn: within the impedance's
+    width the law is not linear in the depth, so no single stiffness gives the depth. The
+    stiffness is the law's slope at that depth (what a change of the squeeze costs in depth).
+    A set-point of 0 gives depth 0 and the slope at the surface's first step.
     """
-    spec = robot.build_mjspec()
-    spec.option.timestep = float(physics_dt_s)
-    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    add_box(spec, box, np.eye(4))
-    add_pads(spec, robot, grasp, normal_box, section)
-    model = spec.compile()
-    data = mujoco.MjData(model)
-    qadr = model.joint("box_free").qposadr[0]
-    out = {}
+    probe = _PadProbe(robot, box, grasp, normal_box, section, physics_dt_s)
+    depth, stiffness = {}, {}
     for side in SIDES:
-        mujoco.mj_resetData(model, data)
-        mujoco.mj_kinematics(model, data)
-        pressed = squeezed_grasp(grasp[side], normal_box[side], _PROBE_DEPTH_M)
-        tool = model.body(robot.tool_frames[side]).id
-        tool_pose = np.eye(4)
-        tool_pose[:3, :3] = data.xmat[tool].reshape(3, 3)
-        tool_pose[:3, 3] = data.xpos[tool]
-        pose = tool_pose @ np.linalg.inv(pressed)
-        data.qpos[qadr : qadr + 3] = pose[:3, 3]
-        data.qpos[qadr + 3 : qadr + 7] = quat_from_matrix(pose[:3, :3])
-        mujoco.mj_forward(model, data)
-        read = contact_stiffness(model, data)
-        if side not in read:
-            raise RuntimeError(f"the {side} pad does not touch the probe box")
-        out[side] = read[side]
-    return out
+        depth[side] = probe.depth_for_m(side, squeeze_n) if squeeze_n > 0 else 0.0
+        stiffness[side] = probe.stiffness_n_per_m(side, max(depth[side], _STIFFNESS_STEP_M))
+    return depth, stiffness
 
 
-_PROBE_DEPTH_M = 0.0005
+_PROBE_DEPTH_M = 0.0005  # where the depth search starts
+_DEPTH_TOL_M = 1e-9
+_STIFFNESS_STEP_M = 1e-6
 
 
 @dataclass(frozen=True)
@@ -447,14 +494,16 @@ def friction_grasp(  # noqa: PLR0913 - what the grasp is made from
             )
     else:
         squeeze = float(section.squeeze_n)
-    stiffness = measure_stiffness(robot, box, grasp, normal, section, limits.physics_dt_s)
+    offset, stiffness = squeeze_contact(
+        robot, box, grasp, normal, section, limits.physics_dt_s, squeeze
+    )
     half = {s: _pad_half_sizes(normal[s], section) for s in SIDES}
     return FrictionGrasp(
         friction=float(section.friction),
         squeeze_n=float(squeeze),
         normal_box=normal,
         pad_half_m=half,
-        offset_m={s: squeeze / stiffness[s] for s in SIDES},
+        offset_m=offset,
         stiffness_n_per_m=stiffness,
         share=share,
         grasp={s: np.array(grasp[s], dtype=float) for s in SIDES},
