@@ -13,14 +13,14 @@ and regulates the internal wrench to the pure squeeze of the set-point::
     dq    = J^+ [-u ds / k_L, 0, +u ds / k_R, 0],  ds = squeeze(w_cmd) - s*
 
 with ``J`` the two tool Jacobians stacked (12 x nv, world-aligned at the tool frames) and
-``k_i`` the contacts' stiffness. ``J^T w_cmd`` is a joint torque in the null space of the
-object's motion: a rigid closed chain turns an internal wrench into contact forces, not
-motion. Its squeeze part does compress the soft contacts a little, so the reference the
-inner controller tracks moves with it (``dq``): the inner controller does not fight the
-squeeze (the reference already holds the tools ``s* / k_i`` inside the faces, for the
-set-point itself). Every internal component other than the squeeze (the shear and the twists
-between the tools) is regulated to zero: the net wrench is then carried by the shares of the
-centre of mass, the paper's "cooperative equalisation" in force terms.
+``k_i`` the contacts' stiffness (their static law's slope at the set-point). ``J^T w_cmd`` is
+a joint torque in the null space of the object's motion: a rigid closed chain turns an
+internal wrench into contact forces, not motion. Its squeeze part does compress the soft
+contacts a little, so the reference the inner controller tracks moves with it (``dq``): the
+inner controller does not fight the squeeze (the reference already holds the tools inside the
+faces by the depth that gives the set-point itself). Every internal component other than the
+squeeze (the shear and the twists between the tools) is regulated to zero: the net wrench is
+then carried by the shares of the centre of mass, the paper's "cooperative equalisation" in force terms.
 
 ``e_t`` is the error's twist about the grasp axis (each tool's moment along ``u``), integrated
 with its own, faster gain ``K_t``: the pads hold a twist only by the friction at their
@@ -100,7 +100,8 @@ class GraspFrames:
         com_object_m: the object's centre of mass in its frame [m], (3,).
         share_left: the left tool's share of the net wrench, in [0, 1].
         squeeze_n: the squeeze set-point s* [N] >= 0.
-        stiffness_n_per_m: the left and right contacts' stiffness [N/m] > 0.
+        stiffness_n_per_m: the left and right contacts' stiffness at the set-point's depth,
+            ``df/dr`` [N/m] > 0.
     """
 
     grasp_left: NDArray[np.float64]
