@@ -20,7 +20,8 @@ contacts a little, so the reference the inner controller tracks moves with it (`
 inner controller does not fight the squeeze (the reference already holds the tools inside the
 faces by the depth that gives the set-point itself). Every internal component other than the
 squeeze (the shear and the twists between the tools) is regulated to zero: the net wrench is
-then carried by the shares of the centre of mass, the paper's "cooperative equalisation" in force terms.
+then carried by the shares of the centre of mass, the paper's "cooperative equalisation" in
+force terms.
 
 ``e_t`` is the error's twist about the grasp axis (each tool's moment along ``u``), integrated
 with its own, faster gain ``K_t``: the pads hold a twist only by the friction at their
