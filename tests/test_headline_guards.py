@@ -59,3 +59,21 @@ def test_pid_breaks_the_limit_on_the_binding_reference():
     m = da.simulate("paper-fast-nominal", "pid", seed=0).metrics
     assert m["accel_limit_violations"] > 100
     assert m["accel_peak_ratio"] > 2.0
+
+
+def test_the_friction_grasp_targets_hold():
+    """The grasp targets: the regulated composite, friction grasp, paper-fast-vibration."""
+    scenario = da.load_scenario("paper-fast-vibration")
+    friction = scenario.with_overrides({"task.grasp.mode": "friction"})
+    m = da.simulate(friction, "composite", seed=0).metrics
+    weld = da.simulate(scenario, "composite", seed=0).metrics
+    assert m["box_dropped"] == 0.0
+    assert m["slip_max_mm"] <= 1.0
+    setpoint = m["squeeze_setpoint_n"]
+    assert m["internal_force_error_rms_n"] <= 0.10 * setpoint
+    assert m["internal_force_max_n"] <= 1.5 * setpoint
+    assert m["accel_limit_violations"] == 0
+    # the experiment comes near the limit: the executed acceleration peaks near a_max
+    assert m["accel_peak_ratio"] > 0.9
+    for key in ("tracking_error_mean_rad", "tracking_error_rms_rad", "tracking_error_max_rad"):
+        assert m[key] <= 2.0 * weld[key], key
