@@ -265,9 +265,9 @@ def truth_squeeze(res, k, share_left):
 
 
 FT_RMS_BOUND_N = 1.0  # the F/T path (noise 0.2 N, 100 Hz filter, one period old): 0.65 N
-FT_MAX_BOUND_N = 4.0  # measured 2.4 N
-SENSORLESS_RMS_BOUND = 0.05  # x the set-point, sensorless (model and friction errors): 2.6 %
-SENSORLESS_MAX_BOUND = 0.10  # x the set-point: measured 8.2 %
+FT_MAX_BOUND_N = 4.0  # measured 2.5 N
+SENSORLESS_RMS_BOUND = 0.05  # x the set-point, sensorless (model and friction errors): 2.5 %
+SENSORLESS_MAX_BOUND = 0.10  # x the set-point: measured 8.4 %
 
 
 @pytest.mark.slow
