@@ -184,7 +184,7 @@ def test_every_e4_segment_is_planned_at_min_and_binds():
     assert E4_TIMING["task.segment_duration_s"] == "min"
     base = load_scenario(E4_SCENARIO)
     params = make_trials(30, seed=0)
-    for trial, _ in e4_trials(params, controllers=("composite",), base=base):
+    for trial, _, _ in e4_trials(params, controllers=("composite",), base=base):
         assert trial.overrides["task.segment_duration_s"] == "min"
         assert trial.scenario == E4_SCENARIO and trial.stop_on_safety
     scale = base.planner.accel_scale

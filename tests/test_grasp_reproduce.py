@@ -31,6 +31,7 @@ from dualarm.experiments.grasp_section import (
     squeeze_figure,
 )
 from dualarm.experiments.handling import (
+    E4_FRICTION_CONTROLLERS,
     SLIP_TOLERANCE_MM,
     STRICT_TOLERANCE,
     TrialOutcome,
@@ -237,7 +238,7 @@ def test_friction_trials_add_only_the_grasp_to_the_weld_ones():
     params = make_trials(2, seed=0)
     weld = e4_trials(params, 0, ("composite",), base)
     friction = e4_trials(params, 0, ("composite",), base, grasp="friction")
-    for (w, _), (f, _) in zip(weld, friction):
+    for (w, _, _), (f, _, _) in zip(weld, friction):
         assert f.overrides == {**w.overrides, "task.grasp.mode": "friction"}
         assert f.trial_id != w.trial_id and f.stop_on_safety
     cells = e5_cells(4.0, quick=True)
@@ -245,6 +246,28 @@ def test_friction_trials_add_only_the_grasp_to_the_weld_ones():
     assert [k for k, _ in e5][: len(cells)] == [(OURS, c) for c in cells]
     assert all(t.overrides["task.grasp.mode"] == "friction" for _, t in e5)
     assert {t.controller for _, t in e5} == {"composite", "pid"}
+
+
+def test_e4_and_e5_with_the_friction_grasp_run_the_composite_without_the_layer_too():
+    base = load_scenario("paper-fast-nominal")
+    params = make_trials(2, seed=0)
+    e4 = e4_trials(params, 0, E4_FRICTION_CONTROLLERS, base, grasp="friction")
+    assert [label for _, _, label in e4[:3]] == ["composite", UNREGULATED, "pid"]
+    (ours, _, _), (unregulated, _, _), (pid, _, _) = e4[:3]
+    assert unregulated.controller == "composite" and unregulated.seed == ours.seed
+    assert unregulated.overrides == {**ours.overrides,
+                                     "controllers.composite.internal_force": False}  # fmt: skip
+    assert pid.controller == "pid" and "controllers.pid.internal_force" not in pid.overrides
+    assert len({t.trial_id for t, _, _ in e4}) == len(e4) == 6
+    with pytest.raises(ConfigError, match="friction-grasp variant"):
+        e4_trials(params, 0, E4_FRICTION_CONTROLLERS, base)  # the weld has no layer to drop
+    cells = e5_cells(4.0, quick=True)
+    e5 = dict(e5_trials(cells, E5_FRICTION_VARIANTS, 0, base, grasp="friction"))
+    for cell in cells:
+        off = e5[(UNREGULATED, cell)]
+        assert off.controller == "composite"
+        assert off.overrides["controllers.composite.internal_force"] is False
+        assert "controllers.composite.internal_force" not in e5[(OURS, cell)].overrides
 
 
 def test_grasp_trials_set_the_grasp_and_the_layer_on_the_variant():

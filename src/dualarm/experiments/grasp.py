@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 from dualarm.errors import DualArmError
 from dualarm.experiments.ablation import ABLATION, RIGID_VARIANT, variant_params
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
-from dualarm.experiments.paper import GRASP_REGULATED, SCENARIOS
+from dualarm.experiments.paper import GRASP_REGULATED, GRASP_UNREGULATED, SCENARIOS
 from dualarm.experiments.store import TrialStore
 from dualarm.run import simulate
 from dualarm.sim.result import SimResult
@@ -123,7 +123,7 @@ class GraspArm(NamedTuple):
 
 REGULATED = GRASP_REGULATED
 """The composite (ours, the rigid-body model) with internal-force regulation."""
-UNREGULATED = "composite, no regulation"
+UNREGULATED = GRASP_UNREGULATED
 """The same composite without the layer: the squeeze is the reference's inward offset alone."""
 PID_ARM = "PID, regulation"
 """PID with the same internal-force layer (the default, "auto", of a friction grasp): the

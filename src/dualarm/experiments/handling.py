@@ -43,12 +43,15 @@ from matplotlib.ticker import NullFormatter
 
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
-from dualarm.experiments.paper import PAPER, ExperimentOutput
+from dualarm.experiments.paper import GRASP_UNREGULATED, PAPER, ExperimentOutput
 from dualarm.experiments.store import TrialStore
 from dualarm.tasks.scenario import Scenario, SuccessSection, load_scenario
 
 __all__ = [
     "E4_CONTROLLERS",
+    "E4_FRICTION_CONTROLLERS",
+    "E4_UNREGULATED",
+    "E4_VARIANTS",
     "E4_GRASPS",
     "E4_SCENARIO",
     "E4_TIMING",
@@ -73,6 +76,18 @@ E4_SCENARIO = "paper-fast-nominal"
 E4_CONTROLLERS = ("composite", "pid")
 """The controllers of Table 3, in its order."""
 
+E4_UNREGULATED = GRASP_UNREGULATED
+"""E4's friction-grasp variant of the composite without the internal-force layer."""
+
+E4_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    E4_UNREGULATED: ("composite", {"controllers.composite.internal_force": False}),
+}
+"""E4's labels that are not a controller's name: label -> (controller, its overrides)."""
+
+E4_FRICTION_CONTROLLERS = ("composite", E4_UNREGULATED, "pid")
+"""E4 with the friction grasp: the composite with and without the internal-force layer, PID
+(with the layer, its default with a friction grasp)."""
+
 STRICT_TOLERANCE = SuccessSection(position_tol_m=0.001, orientation_tol_deg=0.2)
 """A strict success tolerance: 1 mm and 0.2 deg (the paper's sense is 5 mm and 1 deg)."""
 
@@ -89,7 +104,7 @@ class TrialOutcome:
     """One randomised handling trial with one controller.
 
     Attributes:
-        trial: trial index; controller: name.
+        trial: trial index; controller: its name, or its label of :data:`E4_VARIANTS`.
         placed: ran to the end without a safety stop.
         correct: placed, final box error within the scenario's ``[success]`` tolerances.
         position_error_m: final box position error [m] (NaN: the run failed).
@@ -336,20 +351,29 @@ def e4_trials(
     controllers: Sequence[str] = E4_CONTROLLERS,
     base: Scenario | None = None,
     grasp: str = "weld",
-) -> list[tuple[Trial, dict[str, Any]]]:
+) -> list[tuple[Trial, dict[str, Any], str]]:
     """The engine trials of E4: for each trial's parameters, one per controller.
 
     Trial ``k`` runs with seed ``seed + k`` and stops at the first safety-stop condition.
     ``grasp="friction"`` adds ``task.grasp.mode = "friction"`` (the weld trials' ids are
-    what they were).
+    what they were). A controller is a registered name or a label of :data:`E4_VARIANTS`
+    (a controller with overrides of its own; friction grasp only).
 
     Returns:
-        (trial, its parameters) pairs, trial by trial, controllers in the given order.
+        (trial, its parameters, its label) triples, trial by trial, controllers in the given
+        order.
 
     Raises:
-        ConfigError: a trial's overrides give an invalid scenario.
+        ConfigError: a trial's overrides give an invalid scenario, or a variant label with
+            the weld.
     """
     _check_grasp(grasp)
+    for label in controllers:
+        if label in E4_VARIANTS and grasp != "friction":
+            raise ConfigError(
+                f"E4 controller {label!r} is a friction-grasp variant; with grasp = "
+                f"{grasp!r} use one of {', '.join(E4_CONTROLLERS)}"
+            )
     base = base or load_scenario(E4_SCENARIO)
     out = []
     for p in params:
@@ -358,24 +382,34 @@ def e4_trials(
             overrides["task.grasp.mode"] = "friction"
         scn = base.with_overrides(overrides)
         run_seed = int(seed) + int(p["trial"])
-        for controller in controllers:
-            trial = Trial.for_scenario(controller, run_seed, scn, overrides, E4_SCENARIO,
+        for label in controllers:
+            controller, extra = E4_VARIANTS.get(label, (label, {}))
+            mine, my_scn = overrides, scn
+            if extra:
+                mine = {**overrides, **extra}
+                my_scn = base.with_overrides(mine)
+            trial = Trial.for_scenario(controller, run_seed, my_scn, mine, E4_SCENARIO,
                                        stop_on_safety=True)  # fmt: skip
-            out.append((trial, p))
+            out.append((trial, p, label))
     return out
 
 
-def _outcome(
-    store: TrialStore, trial: Trial, params: dict[str, Any], tol: SuccessSection, grasp: str
+def _outcome(  # noqa: PLR0913 - the trial and how to read it
+    store: TrialStore,
+    trial: Trial,
+    params: dict[str, Any],
+    label: str,
+    tol: SuccessSection,
+    grasp: str,
 ) -> TrialOutcome:
-    """The outcome of a finished E4 trial, from its record and metrics."""
+    """The outcome of a finished E4 trial (``label``: its controller's), from its record."""
     rec = store.record(trial.trial_id)
     if rec is None:
         raise ConfigError(f"E4 trial {trial.trial_id} did not finish")
     k = int(params["trial"])
     nan = math.nan  # the one NaN object (float() of it is itself): outcomes compare equal
     if rec.status == "error":  # a build or run failure (e.g. an unreachable place pose)
-        return TrialOutcome(k, trial.controller, False, False, nan, nan, str(rec.error_type),
+        return TrialOutcome(k, label, False, False, nan, nan, str(rec.error_type),
                             params, grasp)  # fmt: skip
     metrics = store.metrics(trial.trial_id)
     placed = rec.safety_stop is None and bool(rec.completed)
@@ -385,7 +419,7 @@ def _outcome(
     slip = float(metrics.get("slip_max_mm", nan))
     dropped = bool(metrics.get("box_dropped", 0.0))
     correct = placement_correct(placed, dp, dr_deg, tol, grasp, slip, dropped)
-    return TrialOutcome(k, trial.controller, placed, correct, dp, dr_deg,
+    return TrialOutcome(k, label, placed, correct, dp, dr_deg,
                         rec.safety_stop or "", params, grasp, slip, dropped)  # fmt: skip
 
 
@@ -411,7 +445,8 @@ def run_e4(
         seed: seeds the trial generator; trial ``k`` runs with seed ``seed + k``.
         backend: where the trials run (default: a local pool).
         progress: called as ``progress(done, total)``.
-        controllers: the controllers (default: :data:`E4_CONTROLLERS`).
+        controllers: the controllers (default: :data:`E4_CONTROLLERS`), or labels of
+            :data:`E4_VARIANTS` with the friction grasp (:data:`E4_FRICTION_CONTROLLERS`).
         grasp: "weld" or "friction" (:data:`E4_GRASPS`; with friction a correct placement
             also needs the box held, :func:`placement_correct`).
 
@@ -419,11 +454,12 @@ def run_e4(
         The outcomes, trial by trial and controllers in order, and what the engine ran.
     """
     base = load_scenario(E4_SCENARIO)
-    pairs = e4_trials(make_trials(n_trials, seed), seed, controllers, base=base, grasp=grasp)
+    triples = e4_trials(make_trials(n_trials, seed), seed, controllers, base=base, grasp=grasp)
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
-    ran = run_trials(store, [t for t, _ in pairs], {E4_SCENARIO: base}, backend, options,
+    ran = run_trials(store, [t for t, _, _ in triples], {E4_SCENARIO: base}, backend, options,
                      progress)  # fmt: skip
-    outcomes = [_outcome(store, trial, params, base.success, grasp) for trial, params in pairs]
+    outcomes = [_outcome(store, trial, params, label, base.success, grasp)
+                for trial, params, label in triples]  # fmt: skip
     return outcomes, ran
 
 

@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 
 __all__ = [
     "GRASP_REGULATED",
+    "GRASP_UNREGULATED",
     "OURS",
     "PAPER",
     "SCENARIOS",
@@ -73,6 +74,10 @@ scorecard judges it; the paper's method as written runs beside it, see
 GRASP_REGULATED = "composite, regulation"
 """The label of the grasp section's headline arm: :data:`OURS` with the friction grasp and
 internal-force regulation (:mod:`dualarm.experiments.grasp`)."""
+
+GRASP_UNREGULATED = "composite, no regulation"
+"""The label of :data:`OURS` with the friction grasp and without the internal-force layer
+(the grasp section, E4 and E5 with the friction grasp)."""
 
 Op = Literal["<=", ">=", "=="]
 

@@ -33,6 +33,7 @@ from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_sto
 from dualarm.experiments.grasp import GraspRuns, run_grasp
 from dualarm.experiments.grasp_section import experiment_grasp
 from dualarm.experiments.handling import (
+    E4_FRICTION_CONTROLLERS,
     E4_SCENARIO,
     E4_TIMING,
     TrialOutcome,
@@ -236,7 +237,8 @@ def run_paper_experiments(
         reaching = None
         if not quick:  # the quick run's time budget has no room for these
             friction_e4, ran[STAGES[4]] = run_e4(store, n_trials, seed, backend,
-                                                 stage(STAGES[4]), grasp="friction")  # fmt: skip
+                                                 stage(STAGES[4]), E4_FRICTION_CONTROLLERS,
+                                                 grasp="friction")  # fmt: skip
             friction_e5, ran[STAGES[5]] = run_e5(store, False, seed, backend, stage(STAGES[5]),
                                                  E5_FRICTION_VARIANTS,
                                                  grasp="friction")  # fmt: skip

@@ -48,7 +48,7 @@ from dualarm.experiments.ablation import (
     Variant,
 )
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
-from dualarm.experiments.paper import ExperimentOutput
+from dualarm.experiments.paper import GRASP_UNREGULATED, ExperimentOutput
 from dualarm.experiments.store import TrialStore
 from dualarm.planning.task_path import BoxPathTrajectory
 from dualarm.tasks.registry import build_task
@@ -93,9 +93,16 @@ three composites and the four baselines of the ablation, with the same labels.""
 E5_QUICK_VARIANTS: dict[str, Variant] = {k: v for k, v in E5_VARIANTS.items() if k != FIXED_VARIANT}
 """The variants of the quick grid: all but the fixed fuzzy model (a fuzzy run costs ~10x)."""
 
-E5_FRICTION_VARIANTS: dict[str, Variant] = {k: E5_VARIANTS[k] for k in (RIGID_VARIANT, "PID")}
-"""The variants of the friction-grasp grid (full run only): ours and PID, each with the
-internal-force layer; a friction run costs 3-5 weld runs."""
+E5_FRICTION_VARIANTS: dict[str, Variant] = {
+    RIGID_VARIANT: E5_VARIANTS[RIGID_VARIANT],
+    GRASP_UNREGULATED: E5_VARIANTS[RIGID_VARIANT]._replace(
+        params={**E5_VARIANTS[RIGID_VARIANT].params, "internal_force": False}
+    ),
+    "PID": E5_VARIANTS["PID"],
+}
+"""The variants of the friction-grasp grid (full run only): ours with and without the
+internal-force layer, and PID with it (its default with a friction grasp); a friction run
+costs 3-5 weld runs."""
 
 GRASPS = ("weld", "friction")
 
