@@ -23,10 +23,11 @@ tolerance far above them says little about them.
 
 The trials also run with the friction grasp (``grasp="friction"``: ``task.grasp.mode =
 "friction"``, the auto set-point, each controller with the internal-force layer on, its
-default there). Then a correct placement also needs the box held: no drop and a slip of at most
-:data:`SLIP_TOLERANCE_MM` (1 mm) over the pads (``slip_max_mm``); a trial placed within the
-error tolerance with 2 mm of slip is placed but not correct (:func:`placement_correct`).
-:func:`experiment_e4_friction` reports those trials.
+default there, and the composite without it: :data:`E4_FRICTION_CONTROLLERS`). Then a correct
+placement also needs the box held: no drop and a slip of at most :data:`SLIP_TOLERANCE_MM` (1
+mm) over the pads (``slip_max_mm``); a trial placed within the error tolerance with 2 mm of
+slip is placed but not correct (:func:`placement_correct`). :func:`experiment_e4_friction`
+reports those trials.
 """
 
 from __future__ import annotations
@@ -599,7 +600,8 @@ def experiment_e4_friction(
     out.notes += [
         "The E4 trials (the same boxes, place poses and seeds) with the friction grasp: "
         "task.grasp.mode = friction, the auto set-point from the friction cone, each "
-        "controller with the internal-force layer (its default with a friction grasp).",
+        "controller with the internal-force layer (its default with a friction grasp), and "
+        f"'{E4_UNREGULATED}': the composite without it.",
         f"A correct placement also needs the box held: no drop and a slip over the pads of at "
         f"most {SLIP_TOLERANCE_MM:g} mm (slip_max_mm); a trial placed within the error "
         "tolerance with more slip is placed but not correct.",

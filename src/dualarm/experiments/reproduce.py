@@ -9,9 +9,9 @@ same folder runs only what is not finished yet, like a sweep. The scorecard
 the results. The grasp section (:mod:`dualarm.experiments.grasp`) runs E1-E3's binding
 scenarios with the friction grasp, with their time series: ``paper-fast-vibration`` at seed
 ``seed`` in the quick run, both scenarios at ``seed`` and ``seed + 1`` in the full run. The
-full run (not ``quick``) also runs E4 and E5 with the friction grasp (E5 for ours and PID
-only) and compares the reaching laws (:mod:`dualarm.experiments.reaching`), metrics only,
-seeds ``seed`` and ``seed + 1``.
+full run (not ``quick``) also runs E4 and E5 with the friction grasp (for ours with and
+without the internal-force layer and PID) and compares the reaching laws
+(:mod:`dualarm.experiments.reaching`), metrics only, seeds ``seed`` and ``seed + 1``.
 """
 
 from __future__ import annotations

@@ -19,10 +19,10 @@ whole run, and a run is *completed* when it met no safety-stop condition and did
 (``SimulationDiverged``, ...) is the cell's outcome, recorded, not a crash.
 
 With ``grasp="friction"`` (the full reproduction, :data:`E5_FRICTION_VARIANTS`) every cell
-also has ``task.grasp.mode = "friction"`` (the auto set-point, the internal-force layer on):
-the table then also gives each cell's slip and drop. A cell whose auto set-point is above the
-grip limit (the payload step and the shock size it for their peaks) cannot be built: it is
-recorded as failed (``ConfigError``).
+also has ``task.grasp.mode = "friction"`` (the auto set-point, the internal-force layer on,
+but for the composite's variant without it): the table then also gives each cell's slip and
+drop. A cell whose auto set-point is above the grip limit (the payload step and the shock size
+it for their peaks) cannot be built: it is recorded as failed (``ConfigError``).
 """
 
 from __future__ import annotations
