@@ -22,10 +22,10 @@ from dualarm.tasks.box import BoxSpec
 from dualarm.tasks.grasp import (
     NOSLIP_ITERATIONS,
     PAD_SOLIMP,
+    PadProbe,
     contact_force_n,
     pad_geom,
     pad_pair,
-    squeeze_contact,
 )
 from dualarm.tasks.grasp_hold import quat_rows_to_matrices
 from dualarm.tasks.grasp_setpoint import (
@@ -145,11 +145,11 @@ def test_the_reference_pose_squeezes_the_box_with_the_set_point(fast_vibration):
 def test_the_contact_law_is_linear_beyond_the_impedance_width_and_softer_within(fast_vibration):
     task = build_handling_task(fast_vibration)
     f = task.friction
-    args = (task.robot, task.box, f.grasp, f.normal_box, f.section, 0.0005)
+    probe = PadProbe(task.robot, task.box, f.grasp, f.normal_box, f.section, 0.0005)
     width_m = PAD_SOLIMP[2]
-    deep, k_deep = squeeze_contact(*args, squeeze_n=400.0)  # ~2.6 mm
-    deeper, _ = squeeze_contact(*args, squeeze_n=800.0)
-    shallow, k_shallow = squeeze_contact(*args, squeeze_n=20.0)
+    deep, k_deep = probe.squeeze(400.0)  # ~2.6 mm
+    deeper, _ = probe.squeeze(800.0)
+    shallow, k_shallow = probe.squeeze(20.0)
     for side in ("left", "right"):
         assert deep[side] > width_m
         # beyond the width: f = k d_max^2 r / ((1 - d_max) A), through the origin

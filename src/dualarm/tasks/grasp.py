@@ -11,7 +11,7 @@ site sits on it), its inner face at the tool frame's origin, parallel to the box
 reference holds each tool frame ``offset_m`` inside the face (:func:`squeezed_grasp`), so
 the position-controlled pads press into the box: the squeeze of the grasp comes from that
 penetration of the soft contact, the depth at which MuJoCo's static contact law gives the
-set-point (:func:`squeeze_contact`, solved in a probe model). Without internal-force
+set-point (:meth:`PadProbe.squeeze`, solved in a probe model). Without internal-force
 regulation this is the whole squeeze (a fixed inward offset chosen from the set-point); the
 regulation layer (:mod:`dualarm.control.internal_force`) corrects it from the measured
 wrenches.
@@ -27,7 +27,7 @@ Contact model, chosen and why:
   rolling friction has no meaning for two flat faces.
 - ``solref = (PAD_TIMECONST_S, 1)`` with ``solimp = PAD_SOLIMP`` (impedance 0.9 -> 0.95 over
   the first millimetre): the normal direction is a compliant pad, 1.5e5 N/m beyond that
-  millimetre against the 12 kg box (softer within it: :func:`squeeze_contact` solves the law),
+  millimetre against the 12 kg box (softer within it: :meth:`PadProbe.squeeze` solves the law),
   so the set-point's squeeze is about 1 mm of compression, well above the millimetre-fraction
   errors of joint position control.
 - ``solreffriction = (PAD_FRICTION_TIMECONST_S, 1)``: the friction rows get their own, short
@@ -84,7 +84,7 @@ __all__ = [
     "contact_force_n",
     "face_normal",
     "friction_grasp",
-    "squeeze_contact",
+    "PadProbe",
     "pad_body",
     "pad_geom",
     "pad_pair",
@@ -232,7 +232,7 @@ class FrictionGrasp:
         pad_half_m: side -> the pad geom's half sizes along the box axes [m], (3,).
         offset_m: side -> how far the reference holds that tool frame inside its face [m]:
             the depth at which the contact's static force is ``squeeze_n``
-            (:func:`squeeze_contact`).
+            (:meth:`PadProbe.squeeze`).
         stiffness_n_per_m: side -> the pad contact's stiffness at that depth, ``df/dr``
             [N/m].
         share: side -> the fraction of the box's net wrench that pad carries (lever rule on
@@ -348,10 +348,11 @@ def contact_force_n(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, tup
     return {s: (sums[s], depth[s]) for s in SIDES if depth[s] > 0}
 
 
-class _PadProbe:
+class PadProbe:
     """A model of the robot at its zero pose, the box and the pads: the box pressed into a pad.
 
-    For the contact's static law (:func:`contact_force_n`) at any depth.
+    Reads the contact's static law (:func:`contact_force_n`) at any depth, and solves it for
+    the depth of a squeeze (:meth:`squeeze`).
     """
 
     def __init__(  # noqa: PLR0913 - what the probe world is made from
@@ -371,20 +372,22 @@ class _PadProbe:
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self._qadr = self.model.joint("box_free").qposadr[0]
-        self._tool = {s: self.model.body(robot.tool_frames[s]).id for s in SIDES}
+        mujoco.mj_kinematics(self.model, self.data)
+        self._tool_pose = {}  # each tool frame's world pose at the zero pose
+        for side in SIDES:
+            tool = self.model.body(robot.tool_frames[side]).id
+            pose = np.eye(4)
+            pose[:3, :3] = self.data.xmat[tool].reshape(3, 3)
+            pose[:3, 3] = self.data.xpos[tool]
+            self._tool_pose[side] = pose
         self.grasp, self.normal_box = grasp, normal_box
 
     def force_n(self, side: str, depth_m: float) -> float:
         """The pad's normal force [N], the box pressed ``depth_m`` into it (the other clear)."""
         model, data = self.model, self.data
         mujoco.mj_resetData(model, data)
-        mujoco.mj_kinematics(model, data)
         pressed = squeezed_grasp(self.grasp[side], self.normal_box[side], depth_m)
-        tool = self._tool[side]
-        tool_pose = np.eye(4)
-        tool_pose[:3, :3] = data.xmat[tool].reshape(3, 3)
-        tool_pose[:3, 3] = data.xpos[tool]
-        pose = tool_pose @ np.linalg.inv(pressed)
+        pose = self._tool_pose[side] @ np.linalg.inv(pressed)
         q = self._qadr
         data.qpos[q : q + 3] = pose[:3, 3]
         data.qpos[q + 3 : q + 7] = quat_from_matrix(pose[:3, :3])
@@ -409,30 +412,19 @@ class _PadProbe:
         h = min(_STIFFNESS_STEP_M, 0.5 * depth_m)
         return (self.force_n(side, depth_m + h) - self.force_n(side, depth_m - h)) / (2.0 * h)
 
+    def squeeze(self, squeeze_n: float) -> tuple[dict[str, float], dict[str, float]]:
+        """Per pad, the depth [m] that squeezes with ``squeeze_n`` [N], and the slope there [N/m].
 
-def squeeze_contact(  # noqa: PLR0913 - what the probe world is made from
-    robot: RobotModel,
-    box: BoxSpec,
-    grasp: Mapping[str, NDArray[np.float64]],
-    normal_box: Mapping[str, NDArray[np.float64]],
-    section: GraspSection,
-    physics_dt_s: float,
-    squeeze_n: float,
-) -> tuple[dict[str, float], dict[str, float]]:
-    """Per pad, the depth [m] that squeezes with ``squeeze_n`` [N], and the slope there [N/m].
-
-    The depth solves MuJoCo's static contact law (:func:`contact_force_n`) in a model of the
-    robot, the box and the pads, the box pressed into each pad in turn: within the impedance's
-    width the law is not linear in the depth, so no single stiffness gives the depth. The
-    stiffness is the law's slope at that depth (what a change of the squeeze costs in depth).
-    A set-point of 0 gives depth 0 and the slope at the surface's first step.
-    """
-    probe = _PadProbe(robot, box, grasp, normal_box, section, physics_dt_s)
-    depth, stiffness = {}, {}
-    for side in SIDES:
-        depth[side] = probe.depth_for_m(side, squeeze_n) if squeeze_n > 0 else 0.0
-        stiffness[side] = probe.stiffness_n_per_m(side, max(depth[side], _STIFFNESS_STEP_M))
-    return depth, stiffness
+        Within the impedance's width the law is not linear in the depth, so no single
+        stiffness gives the depth: it is solved for. The stiffness is the law's slope at that
+        depth (what a change of the squeeze costs in depth). A set-point of 0 gives depth 0
+        and the slope at the surface's first step.
+        """
+        depth, stiffness = {}, {}
+        for side in SIDES:
+            depth[side] = self.depth_for_m(side, squeeze_n) if squeeze_n > 0 else 0.0
+            stiffness[side] = self.stiffness_n_per_m(side, max(depth[side], _STIFFNESS_STEP_M))
+        return depth, stiffness
 
 
 _PROBE_DEPTH_M = 0.0005  # where the depth search starts
@@ -494,9 +486,8 @@ def friction_grasp(  # noqa: PLR0913 - what the grasp is made from
             )
     else:
         squeeze = float(section.squeeze_n)
-    offset, stiffness = squeeze_contact(
-        robot, box, grasp, normal, section, limits.physics_dt_s, squeeze
-    )
+    probe = PadProbe(robot, box, grasp, normal, section, limits.physics_dt_s)
+    offset, stiffness = probe.squeeze(squeeze)
     half = {s: _pad_half_sizes(normal[s], section) for s in SIDES}
     return FrictionGrasp(
         friction=float(section.friction),
