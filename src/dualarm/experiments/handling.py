@@ -51,7 +51,6 @@ from dualarm.tasks.scenario import Scenario, SuccessSection, load_scenario
 __all__ = [
     "E4_CONTROLLERS",
     "E4_FRICTION_CONTROLLERS",
-    "E4_UNREGULATED",
     "E4_VARIANTS",
     "E4_GRASPS",
     "E4_SCENARIO",
@@ -77,15 +76,12 @@ E4_SCENARIO = "paper-fast-nominal"
 E4_CONTROLLERS = ("composite", "pid")
 """The controllers of Table 3, in its order."""
 
-E4_UNREGULATED = GRASP_UNREGULATED
-"""E4's friction-grasp variant of the composite without the internal-force layer."""
-
 E4_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
-    E4_UNREGULATED: ("composite", {"controllers.composite.internal_force": False}),
+    GRASP_UNREGULATED: ("composite", {"controllers.composite.internal_force": False}),
 }
 """E4's labels that are not a controller's name: label -> (controller, its overrides)."""
 
-E4_FRICTION_CONTROLLERS = ("composite", E4_UNREGULATED, "pid")
+E4_FRICTION_CONTROLLERS = ("composite", GRASP_UNREGULATED, "pid")
 """E4 with the friction grasp: the composite with and without the internal-force layer, PID
 (with the layer, its default with a friction grasp)."""
 
@@ -601,7 +597,7 @@ def experiment_e4_friction(
         "The E4 trials (the same boxes, place poses and seeds) with the friction grasp: "
         "task.grasp.mode = friction, the auto set-point from the friction cone, each "
         "controller with the internal-force layer (its default with a friction grasp), and "
-        f"'{E4_UNREGULATED}': the composite without it.",
+        f"'{GRASP_UNREGULATED}': the composite without it.",
         f"A correct placement also needs the box held: no drop and a slip over the pads of at "
         f"most {SLIP_TOLERANCE_MM:g} mm (slip_max_mm); a trial placed within the error "
         "tolerance with more slip is placed but not correct.",
