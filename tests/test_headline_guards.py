@@ -77,3 +77,20 @@ def test_the_friction_grasp_targets_hold():
     assert m["accel_peak_ratio"] > 0.9
     for key in ("tracking_error_mean_rad", "tracking_error_rms_rad", "tracking_error_max_rad"):
         assert m[key] <= 2.0 * weld[key], key
+
+
+def test_the_lift_samples_are_set_by_the_encoder_noise():
+    """docs/results.md, "What it would take": exact encoders and a 300 rad/s arm observer.
+
+    The same gains meet the binding targets (no violation, mismatch <= 0.05) once the
+    encoders are exact, and break the limit at the shipped noise with that observer: the
+    remaining misses are the sensing's, not the governor's.
+    """
+    fast = {"observer_bandwidth": {"carrier": 10.0, "torso": 10.0, "left": 300.0, "right": 300.0}}
+    exact = da.load_scenario("paper-fast-vibration", overrides={"sensing.encoder_noise_rad": 0.0})
+    m = da.simulate(exact, "composite", seed=0, controller_params=fast).metrics
+    assert m["accel_limit_violations"] == 0
+    assert m["lr_accel_mismatch_rms"] <= 0.05
+    assert m["tracking_error_max_rad"] <= 0.01
+    noisy = da.simulate("paper-fast-vibration", "composite", seed=0, controller_params=fast)
+    assert noisy.metrics["accel_limit_violations"] > 20
