@@ -234,6 +234,25 @@ class Dynamics:
             pin.computeFrameJacobian(self.model, self.data, self._check(q, "q"), fid, _WORLD)
         )
 
+    def tool_frames(
+        self, q: ArrayLike
+    ) -> tuple[dict[str, NDArray[np.float64]], dict[str, NDArray[np.float64]]]:
+        """Both tools' poses (4x4) and Jacobians (6 x nv, as :meth:`frame_jacobian`), one pass.
+
+        Returns ``({"left": pose, "right": pose}, {"left": jacobian, "right": jacobian})``:
+        one kinematics pass for both (a 1 kHz loop's cost), the same values as
+        :meth:`tool_poses` and :meth:`frame_jacobian`.
+        """
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, self._check(q, "q"))
+        pin.updateFramePlacements(model, data)
+        poses = {s: np.array(data.oMf[f].homogeneous) for s, f in self._tool_ids.items()}
+        jacobians = {
+            s: np.array(pin.getFrameJacobian(model, data, f, _WORLD))
+            for s, f in self._tool_ids.items()
+        }
+        return poses, jacobians
+
     def tool_poses(self, q: ArrayLike) -> dict[str, NDArray[np.float64]]:
         """Both tool poses, {"left": 4x4, "right": 4x4}."""
         pin.framesForwardKinematics(self.model, self.data, self._check(q, "q"))

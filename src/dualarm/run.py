@@ -26,6 +26,7 @@ from dualarm.control.internal_force import (
     resolve_internal_force,
 )
 from dualarm.control.registry import fit_fuzzy_model, make_controller
+from dualarm.control.rigid_grasp import RigidGraspLayer
 from dualarm.control.wrench_observer import MomentumObserver
 from dualarm.dynamics import Dynamics, DynamicsModel
 from dualarm.errors import ConfigError
@@ -181,6 +182,9 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     plant = build_plant(scn, task)
     if regulate and friction is not None:
         ctrl = _with_internal_force(ctrl, task, friction, plant, timing, int(seed))
+    closed_from_s: float | None = getattr(task, "velocity_projection_from_s", None)
+    if closed_from_s is not None:
+        ctrl = RigidGraspLayer(ctrl, Dynamics(task.robot), closed_from_s)
     episode = Episode(
         plant,
         ctrl,

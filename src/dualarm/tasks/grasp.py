@@ -55,7 +55,7 @@ from typing import Annotated, Any, Literal
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import Field, field_validator
+from pydantic import Field, StrictBool, field_validator, model_validator
 
 from dualarm._schema import NonNegativeReal, PositiveReal, Section, format_value, is_number
 from dualarm.errors import ConfigError
@@ -144,6 +144,9 @@ class GraspSection(Section):
         ft_filter_hz: cutoff of the F/T sensors' first-order low-pass [Hz] > 0.
         violation_stop_s: a grip force above ``[safety] grip_force_limit_n``, or a pad outside
             its friction cone, for longer than this is a safety event [s] > 0.
+        velocity_projection: weld grasp only: once the grippers hold the box, every
+            controller gets the measured joint velocity projected onto the rigid grasp's
+            constraint (:mod:`dualarm.control.rigid_grasp`; docs/grasp.md).
     """
 
     mode: Literal["weld", "friction"] = "weld"
@@ -157,6 +160,16 @@ class GraspSection(Section):
     ft_noise_nm: NonNegativeReal = 0.02
     ft_filter_hz: PositiveReal = 100.0
     violation_stop_s: PositiveReal = 0.05
+    velocity_projection: StrictBool = False
+
+    @model_validator(mode="after")
+    def _projection_needs_the_weld(self) -> GraspSection:
+        if self.velocity_projection and self.mode != "weld":
+            raise ValueError(
+                "task.grasp.velocity_projection = true needs mode = 'weld' (the tools move as "
+                f"one rigid body only when welded to the box); got mode = {self.mode!r}"
+            )
+        return self
 
     @field_validator("friction", mode="before")
     @classmethod

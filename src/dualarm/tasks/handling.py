@@ -46,6 +46,7 @@ safety rules say so) if a gripper's force exceeds the grip limit.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
@@ -229,6 +230,9 @@ class HandlingTask:
         friction: the friction grasp (``[task.grasp] mode = "friction"``,
             :mod:`dualarm.tasks.grasp`); None: the welds. With it, ``grasp`` is the squeezed
             grasp the reference holds (each tool frame its offset inside its face).
+        velocity_projection: with the welds, feed the controller the measured velocity
+            projected onto the rigid grasp's constraint once the box is held
+            (``[task.grasp] velocity_projection``, :attr:`velocity_projection_from_s`).
 
     Attributes:
         channels: :data:`BOX_CHANNELS`, plus ``table_force`` (:data:`TABLE_FORCE_COLUMNS`)
@@ -249,9 +253,16 @@ class HandlingTask:
         grip_force_limit_n: float,
         table: TableSpec | None = None,
         friction: FrictionGrasp | None = None,
+        velocity_projection: bool = False,
     ) -> None:
+        if velocity_projection and friction is not None:
+            raise ConfigError(
+                "velocity_projection needs the weld grasp: with the friction grasp the tools "
+                "do not move as one rigid body"
+            )
         self.table = table
         self.friction = friction
+        self.velocity_projection = bool(velocity_projection)
         channels = dict(BOX_CHANNELS)
         if table is not None:
             channels["table_force"] = TABLE_FORCE_COLUMNS
@@ -343,7 +354,19 @@ class HandlingTask:
             grip_force_limit_n=scenario.safety.grip_force_limit_n,
             table=table,
             friction=friction,
+            velocity_projection=section.grasp.velocity_projection,
         )
+
+    @property
+    def velocity_projection_from_s(self) -> float | None:
+        """When the rigid grasp's velocity projection starts [s]; None when it is off.
+
+        With a table the grippers close on the box at t = 0 (after the first recorded step's
+        channels are read); without one the box is held from the start (``-inf``).
+        """
+        if not self.velocity_projection:
+            return None
+        return 0.0 if self.table is not None else -math.inf
 
     @property
     def reference(self) -> BoxPathTrajectory:
