@@ -29,6 +29,7 @@ __all__ = [
     "GROUP_NAMES",
     "ControlInfo",
     "Controller",
+    "ControllerLayer",
     "ControllerParams",
     "DynamicsModel",
     "SearchRange",
@@ -532,3 +533,41 @@ class Controller(ABC):
             "dt_s": self.control_dt_s,
             "params": self.params.to_dict(),
         }
+
+
+class ControllerLayer(Controller):
+    """A controller around another one (``inner``), which it calls with the step's time.
+
+    :meth:`_compute` gets no time, so :meth:`compute` keeps it in :attr:`t_s` before the base
+    class checks the inputs; a layer passes it on as ``inner.compute(self.t_s, ...)``.
+    :meth:`reset` resets ``inner`` too (a subclass's ``_reset`` calls ``super()._reset()``).
+
+    Args:
+        inner: the controller the layer wraps (its robot, period and model are the layer's).
+        params: the layer's parameters.
+
+    Attributes:
+        inner: the wrapped controller.
+        t_s: the time of the last :meth:`compute` call [s] (0 after construction).
+    """
+
+    def __init__(self, inner: Controller, params: ControllerParams) -> None:
+        super().__init__(inner.robot, inner.control_dt_s, inner.model, params)
+        self.inner = inner
+        self.t_s = 0.0
+
+    def _reset(self) -> None:
+        self.inner.reset()
+
+    def compute(
+        self,
+        t: float,
+        q: ArrayLike,
+        v: ArrayLike,
+        q_d: ArrayLike,
+        v_d: ArrayLike,
+        a_d: ArrayLike,
+    ) -> NDArray[np.float64]:
+        """Joint torques [N m] (see :meth:`Controller.compute`); ``t`` is kept in ``t_s``."""
+        self.t_s = float(t)
+        return super().compute(t, q, v, q_d, v_d, a_d)

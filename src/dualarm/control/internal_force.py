@@ -38,7 +38,7 @@ from typing import Any, ClassVar, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from dualarm.control.base import ControlInfo, Controller, ControllerParams
+from dualarm.control.base import ControlInfo, Controller, ControllerLayer, ControllerParams
 from dualarm.control.grasp_matrix import (
     grasp_matrix,
     internal_squeeze_wrench,
@@ -224,7 +224,7 @@ class InternalForceParams(ControllerParams):
             )
 
 
-class InternalForceLayer(Controller):
+class InternalForceLayer(ControllerLayer):
     """Any controller, plus the internal-force regulation (see the module docstring).
 
     Args:
@@ -251,8 +251,7 @@ class InternalForceLayer(Controller):
         params: InternalForceParams | None = None,
     ) -> None:
         params = params or InternalForceParams()
-        super().__init__(inner.robot, inner.control_dt_s, inner.model, params)
-        self.inner = inner
+        super().__init__(inner, params)
         self.frames = frames
         self.source = source
         self.dynamics = dynamics
@@ -262,26 +261,12 @@ class InternalForceLayer(Controller):
         self._reset()
 
     def _reset(self) -> None:
-        self.inner.reset()
+        super()._reset()
         self.source.reset()
         self._integral = np.zeros(12)
-        self._t = 0.0
         self._tau_prev = np.zeros(self.nv)
         self.squeeze_meas_n = float("nan")
         self.squeeze_cmd_n = float("nan")
-
-    def compute(
-        self,
-        t: float,
-        q: Any,
-        v: Any,
-        q_d: Any,
-        v_d: Any,
-        a_d: Any,
-    ) -> NDArray[np.float64]:
-        """The inner controller's torques plus the internal-force torques [N m] (see above)."""
-        self._t = float(t)
-        return super().compute(t, q, v, q_d, v_d, a_d)
 
     def _compute(
         self,
@@ -324,7 +309,7 @@ class InternalForceLayer(Controller):
         dx[0:3] = -u * ds / frames.stiffness_n_per_m[0]
         dx[6:9] = u * ds / frames.stiffness_n_per_m[1]
         dq = np.linalg.lstsq(jac, dx, rcond=None)[0]
-        tau_inner = self.inner.compute(self._t, q, v, q_d + dq, v_d, a_d)
+        tau_inner = self.inner.compute(self.t_s, q, v, q_d + dq, v_d, a_d)
         inner_info = self.inner.info
         tau, info = self._limited(
             tau_inner + jac.T @ w_cmd, s=inner_info.s, accel_limited=inner_info.accel_limited

@@ -45,7 +45,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import ControlInfo, Controller, ControllerParams, torque_function
+from dualarm.control.base import (
+    ControlInfo,
+    Controller,
+    ControllerLayer,
+    ControllerParams,
+    torque_function,
+)
 from dualarm.control.composite import Composite
 from dualarm.control.computed_torque import ComputedTorque
 from dualarm.control.sliding_mode import SlidingMode
@@ -76,7 +82,7 @@ class ResidualParams(ControllerParams):
             )
 
 
-class ResidualAcceleration(Controller):
+class ResidualAcceleration(ControllerLayer):
     """``inner``'s torque plus the torque of a bounded residual acceleration (module docstring).
 
     Args:
@@ -106,8 +112,7 @@ class ResidualAcceleration(Controller):
                 f"through its model ({', '.join(RESIDUAL_CONTROLLERS)}); got "
                 f"{inner.name or type(inner).__name__!r}, which commands a torque only"
             )
-        super().__init__(inner.robot, inner.control_dt_s, inner.model, ResidualParams(scale))
-        self.inner = inner
+        super().__init__(inner, ResidualParams(scale))
         model = inner.model
         self._torque = torque_function(model)
         aba = getattr(model, "aba", None)
@@ -123,7 +128,6 @@ class ResidualAcceleration(Controller):
         self.commanded_acceleration = np.zeros(nv)
         self.residual_acceleration = np.zeros(nv)
         self.inner_torque = np.zeros(nv)
-        self._t = 0.0
 
     # ------------------------------------------------------------------ the action
     def set_action(self, action: ArrayLike) -> None:
@@ -143,7 +147,7 @@ class ResidualAcceleration(Controller):
         self._active = bool(np.count_nonzero(u))
 
     def _reset(self) -> None:
-        self.inner.reset()
+        super()._reset()
         self.action = np.zeros(self.nv)
         self._active = False
         self.residual_acceleration = self._zeros
@@ -164,6 +168,7 @@ class ResidualAcceleration(Controller):
         they are.
         """
         inner = self.inner
+        self.t_s = float(t)
         tau = inner.compute(t, q, v, q_d, v_d, a_d)
         self.inner_torque = tau
         if not self._active:
@@ -183,7 +188,7 @@ class ResidualAcceleration(Controller):
         a_d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], ControlInfo]:
         # the base class's path (compute() is overridden so as not to check the inputs twice)
-        tau = self.inner.compute(0.0, q, v, q_d, v_d, a_d)
+        tau = self.inner.compute(self.t_s, q, v, q_d, v_d, a_d)
         if not self._active:
             return tau, self.inner.info
         return self._add_residual(tau, q, v, q_d, v_d, a_d)

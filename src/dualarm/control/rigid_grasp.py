@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dualarm.control.base import ControlInfo, Controller, ControllerParams
+from dualarm.control.base import ControlInfo, Controller, ControllerLayer, ControllerParams
 from dualarm.dynamics import Dynamics
 from dualarm.errors import ConfigError
 
@@ -74,7 +74,7 @@ def project_velocity(a: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[
     return out
 
 
-class RigidGraspLayer(Controller):
+class RigidGraspLayer(ControllerLayer):
     """Any controller, fed the measured velocity projected onto the rigid grasp's constraint.
 
     From ``closed_from_s`` on (the time the grippers hold the box), each step's measured
@@ -97,29 +97,14 @@ class RigidGraspLayer(Controller):
     def __init__(self, inner: Controller, dynamics: Dynamics, closed_from_s: float) -> None:
         if np.isnan(closed_from_s):
             raise ConfigError("closed_from_s must be a time [s] or -inf, got nan")
-        super().__init__(inner.robot, inner.control_dt_s, inner.model, inner.params)
-        self.inner = inner
+        super().__init__(inner, inner.params)
         self.dynamics = dynamics
         self.closed_from_s = float(closed_from_s)
         self.projected = False
-        self._t = 0.0
 
     def _reset(self) -> None:
-        self.inner.reset()
+        super()._reset()
         self.projected = False
-
-    def compute(
-        self,
-        t: float,
-        q: Any,
-        v: Any,
-        q_d: Any,
-        v_d: Any,
-        a_d: Any,
-    ) -> NDArray[np.float64]:
-        """The inner controller's torques [N m] for the (projected) measured state."""
-        self._t = float(t)
-        return super().compute(t, q, v, q_d, v_d, a_d)
 
     def _compute(
         self,
@@ -129,10 +114,10 @@ class RigidGraspLayer(Controller):
         v_d: NDArray[np.float64],
         a_d: NDArray[np.float64],
     ) -> tuple[NDArray[np.float64], ControlInfo]:
-        self.projected = self._t >= self.closed_from_s
+        self.projected = self.t_s >= self.closed_from_s
         if self.projected:
             v = project_velocity(relative_twist_jacobian(self.dynamics, q), v)
-        tau = self.inner.compute(self._t, q, v, q_d, v_d, a_d)
+        tau = self.inner.compute(self.t_s, q, v, q_d, v_d, a_d)
         return tau, self.inner.info
 
     def describe(self) -> dict[str, Any]:
