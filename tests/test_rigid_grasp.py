@@ -65,11 +65,7 @@ def test_the_projection_is_the_nearest_velocity_on_the_constraint(dynamics, pick
     # rank nv - 6: white noise keeps (nv - 6) / nv of its variance
     projector = np.column_stack([project_velocity(a, e) for e in np.eye(pick_pose.size)])
     assert np.trace(projector) == pytest.approx(pick_pose.size - 6, abs=1e-9)
-    noise = rng.normal(size=(20000, pick_pose.size))
-    kept = np.mean([np.sum(project_velocity(a, n) ** 2) for n in noise]) / np.mean(
-        np.sum(noise**2, axis=1)
-    )
-    assert kept == pytest.approx((pick_pose.size - 6) / pick_pose.size, rel=0.02)
+    np.testing.assert_allclose(projector, projector.T, atol=1e-12)  # an orthogonal projector
 
 
 def test_a_projected_velocity_moves_the_tools_as_one_body(dynamics, pick_pose, rng):
@@ -79,7 +75,7 @@ def test_a_projected_velocity_moves_the_tools_as_one_body(dynamics, pick_pose, r
     start = _relative_pose(dynamics, pick_pose)
     moved = np.linalg.norm(_relative_pose(dynamics, pick_pose + h * v) - start)
     kept = np.linalg.norm(_relative_pose(dynamics, pick_pose + h * v_c) - start)
-    assert moved > 10 * h * 0.01  # the raw velocity changes the relative pose to first order
+    assert moved > 0.1 * h  # the raw velocity changes the relative pose to first order
     assert kept < 10 * h**2  # the projected one only to second order
 
 
@@ -144,26 +140,26 @@ def test_the_task_says_when_the_grasp_closes():
     assert held.velocity_projection_from_s == -np.inf
 
 
-def _residual_rms(dynamics, res, v):
-    """RMS of |A(q) v| over the held part of a run (every 25th period)."""
+def _held_rms(res, twist):
+    """RMS of ``|twist(q, v)|`` over the held part of a run (every 25th period)."""
     rows = np.flatnonzero(res.t >= 0.01)[::25]  # the grippers close at t = 0
-    return np.sqrt(np.mean([np.sum((relative_twist_jacobian(dynamics, res.q[k]) @ v[k]) ** 2)
-                            for k in rows]))  # fmt: skip
+    return np.sqrt(np.mean([np.sum(twist(res.q[k], k) ** 2) for k in rows]))
 
 
 @pytest.mark.slow
 def test_in_the_plant_the_welded_arms_keep_the_constraint_and_the_projection_helps(dynamics):
+    def relative(v):
+        return lambda q, k: relative_twist_jacobian(dynamics, q) @ v[k]
+
     exact = da.load_scenario("paper-fast-nominal", overrides={"sensing.encoder_noise_rad": 0.0})
     clean = da.simulate(exact, "composite", seed=0)
-    rows = np.flatnonzero(clean.t >= 0.01)[::25]
-    tool_rms = np.sqrt(np.mean([np.sum((dynamics.frame_jacobian(clean.q[k]) @ clean.v[k]) ** 2)
-                                for k in rows]))  # fmt: skip
+    tool_rms = _held_rms(clean, lambda q, k: dynamics.frame_jacobian(q) @ clean.v[k])
     # MuJoCo's welds (2 ms time constant) hold the tools together: the relative twist is a
     # small fraction of the tools' own
-    assert _residual_rms(dynamics, clean, clean.v) < 0.02 * tool_rms
+    assert _held_rms(clean, relative(clean.v)) < 0.02 * tool_rms
     # the encoder noise puts the measured velocity well off the constraint
     off = da.simulate("paper-fast-nominal", "composite", seed=0)
-    assert _residual_rms(dynamics, off, off.v_meas) > 3 * _residual_rms(dynamics, off, off.v)
+    assert _held_rms(off, relative(off.v_meas)) > 3 * _held_rms(off, relative(off.v))
     on = da.simulate(
         da.load_scenario("paper-fast-nominal", overrides={"task.grasp.velocity_projection": True}),
         "composite",
