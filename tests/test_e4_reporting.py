@@ -22,6 +22,7 @@ from dualarm.experiments.handling import (
     trial_overrides,
 )
 from dualarm.tasks import SuccessSection, build_task, load_scenario
+from reference_peaks import at_limit, segment_peaks
 
 PAPER_SENSE = SuccessSection(position_tol_m=0.005, orientation_tol_deg=1.0)
 NAN = float("nan")
@@ -194,11 +195,9 @@ def test_every_e4_segment_is_planned_at_min_and_binds():
         task = build_task(scn)
         ref, a_max = task.reference, np.asarray(task.robot.limits.a_max)
         for seg in ref.segments:
-            tau = np.append(np.linspace(0.0, 1.0, 20001), 0.5 * (1.0 - 1e-12))  # left of the switch
-            s = ref.sample(seg.t_start + seg.duration * tau)
-            peak = (np.abs(s.a).max(axis=0) / (scale * a_max)).max()
+            accel, _ = segment_peaks(ref, seg, scale * a_max, task.robot.limits.v_max)
             # the limiting joint on its limit (the carry of trial 20 sits 2.2e-5 over it)
-            assert peak == pytest.approx(1.0, abs=1e-4)
+            assert at_limit(accel.max())
 
 
 def test_one_e4_trial_end_to_end(tmp_path):

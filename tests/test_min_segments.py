@@ -5,22 +5,7 @@ import pytest
 
 import dualarm as da
 from dualarm.tasks import build_task, load_scenario
-
-FINE = 20001  # samples per segment for the measured peak
-
-
-def _segment_peaks(traj, seg, limits, accel_scale):
-    """Peak |a| / (accel_scale a_max) and |v| / v_max over a segment, per joint.
-
-    Sampled finely, plus the left-hand limit at the switch of u'' (t = T/2), where the
-    acceleration jumps.
-    """
-    tau = seg.duration * np.linspace(0.0, 1.0, FINE)
-    left_of_switch = 0.5 * seg.duration * (1.0 - 1e-12)
-    s = traj.sample(seg.t_start + np.append(tau, left_of_switch))
-    accel = np.abs(s.a).max(axis=0) / (accel_scale * np.asarray(limits.a_max))
-    vel = np.abs(s.v).max(axis=0) / np.asarray(limits.v_max)
-    return accel, vel
+from reference_peaks import FINE, at_limit, segment_peaks
 
 
 @pytest.mark.parametrize("accel_scale", [0.8, 1.0])
@@ -34,11 +19,11 @@ def test_min_segments_bring_the_limiting_joint_to_the_limit(accel_scale):
     task = build_task(scn)
     lim = task.robot.limits
     for seg in task.reference.segments:
-        accel, vel = _segment_peaks(task.reference, seg, lim, accel_scale)
-        # the limiting joint sits exactly on its limit, every joint within
-        assert max(accel.max(), vel.max()) == pytest.approx(1.0, abs=1e-6)
-        # on this task the acceleration binds, as the paper's limit is about
-        assert accel.max() == pytest.approx(1.0, abs=1e-6) and vel.max() < 1.0
+        a_lim = accel_scale * np.asarray(lim.a_max)
+        accel, vel = segment_peaks(task.reference, seg, a_lim, lim.v_max)
+        # the limiting joint sits on its limit, every joint within; on this task the
+        # acceleration binds, as the paper's limit is about
+        assert at_limit(accel.max()) and vel.max() < 1.0
 
 
 def test_a_shorter_duration_is_infeasible_and_a_given_one_is_kept():

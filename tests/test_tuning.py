@@ -721,12 +721,16 @@ def test_the_shipped_protocol_record_is_complete_and_reruns_exactly():
     # trial 0 of every study is the shipped gains, the same in each study of a variant
     starts = record[record["number"] == 0].groupby("variant")["params"].nunique()
     assert (starts == 1).all()
-    # two stored trials rerun at this commit give the stored measures exactly (each stops at
-    # the lift within its first run: cheap)
+    # two stored trials rerun at this commit give the stored measures (each stops at the lift
+    # within its first run: cheap). The count is exact; the two floats agree to 1e-8 relative:
+    # the record was written on a machine with another OpenBLAS kernel, and a kernel's last
+    # digits reach these measures at 4e-11 relative (measured: Haswell against the native
+    # AVX-512 kernel), where any change of the controller, the plant or the scenario moves them
+    # by more than 1e-6
     for variant, seed, number in (("PID", 0, 3), ("computed torque", 1, 10)):
         row = record[(record["variant"] == variant) & (record["study_seed"] == seed)
                      & (record["number"] == number)].iloc[0]  # fmt: skip
         ev = evaluate(specs[(variant, seed)], json.loads(row["params"]))
-        assert ev.error_mean_rad == row["error_mean_rad"]
+        assert ev.error_mean_rad == pytest.approx(row["error_mean_rad"], rel=1e-8)
         assert ev.constraints["accel_violations"] == row["violations"]
-        assert ev.peak_ratio == row["peak_ratio"]
+        assert ev.peak_ratio == pytest.approx(row["peak_ratio"], rel=1e-8)
