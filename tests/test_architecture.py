@@ -103,6 +103,28 @@ def test_metrics_reads_only_the_result_type():
     assert targets <= {"dualarm.sim.result", "dualarm.errors"}, targets
 
 
+def _first_cycle(graph):
+    """A cycle of the directed graph ``{node: successors}`` as a path, or None."""
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == "open":
+                return stack[stack.index(nxt) :] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        stack.pop()
+        state[node] = "done"
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
 def test_no_import_cycles_between_packages():
     graph = defaultdict(set)
     for module, imports in IMPORTS.items():
@@ -110,24 +132,48 @@ def test_no_import_cycles_between_packages():
         for target, _, _ in imports:
             if target.startswith("dualarm.") and _layer(target) not in ("", src):
                 graph[src].add(_layer(target))
-    # depth-first search for a cycle, reporting its path
-    state, stack = {}, []
+    cycle = _first_cycle(graph)
+    assert cycle is None, "package import cycle: " + " -> ".join(cycle)
 
-    def visit(node):
-        state[node] = "open"
-        stack.append(node)
-        for nxt in sorted(graph[node]):
-            if state.get(nxt) == "open":
-                cycle = stack[stack.index(nxt) :] + [nxt]
-                raise AssertionError("package import cycle: " + " -> ".join(cycle))
-            if nxt not in state:
-                visit(nxt)
-        stack.pop()
-        state[node] = "done"
 
-    for node in sorted(graph):
-        if node not in state:
-            visit(node)
+def _resolve(target):
+    """The module an import names: ``from pkg import sub`` is ``pkg.sub`` where that is one."""
+    while target and target not in MODULES:
+        target = target.rsplit(".", 1)[0] if "." in target else ""
+    return target
+
+
+def _file_graph():
+    """Module -> the modules it imports, every import counted (TYPE_CHECKING ones too)."""
+    graph = {}
+    for module, tree in MODULES.items():
+        found = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                found.update(_resolve(a.name) for a in node.names)
+            elif isinstance(node, ast.ImportFrom):
+                base = next(t for t, _, _ in _imports(ast.Module([node], []), module))
+                found.update(_resolve(f"{base}.{a.name}") for a in node.names)
+        graph[module] = {m for m in found if m and m != module}
+    return graph
+
+
+def test_no_import_cycles_between_files():
+    cycle = _first_cycle(_file_graph())
+    assert cycle is None, "file import cycle: " + " -> ".join(cycle)
+
+
+def test_the_file_cycle_check_finds_a_cycle():
+    # the check above must be able to fail: an import back under TYPE_CHECKING is a cycle too
+    a = ast.parse("from dualarm.sim import loop")
+    b = ast.parse("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import dualarm.x")
+    saved = dict(MODULES)
+    try:
+        MODULES.update({"dualarm.x": a, "dualarm.sim.loop": b})
+        assert _first_cycle(_file_graph()) == ["dualarm.sim.loop", "dualarm.x", "dualarm.sim.loop"]
+    finally:
+        MODULES.clear()
+        MODULES.update(saved)
 
 
 def test_every_public_name_is_importable():

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,10 +15,31 @@ from numpy.typing import NDArray
 from dualarm.dynamics import DynamicsModel
 from dualarm.errors import ConfigError, ModelError
 
-if TYPE_CHECKING:
-    from dualarm.fuzzy.dynamics import FuzzyDynamics
+__all__ = [
+    "FitReport",
+    "FittedModel",
+    "check_model",
+    "fit_report",
+    "model_gravity",
+    "model_mass",
+]
 
-__all__ = ["FitReport", "check_model", "fit_report", "model_gravity", "model_mass"]
+
+class FittedModel(Protocol):
+    """What the report reads of a fitted model (:class:`~dualarm.fuzzy.FuzzyDynamics`)."""
+
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+
+    @property
+    def n_parameters(self) -> int:
+        """Number of adjustable parameters."""
+
+    def evaluate(
+        self, q: NDArray[np.float64], v: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(M_hat, C_hat, g_hat)`` at one state."""
 
 
 @dataclass(frozen=True)
@@ -89,7 +110,7 @@ def model_gravity(model: DynamicsModel, q: NDArray[np.float64], n: int) -> NDArr
 
 
 def fit_report(
-    fuzzy: FuzzyDynamics,
+    fuzzy: FittedModel,
     model: DynamicsModel,
     rng: np.random.Generator,
     q_lo: NDArray[np.float64],

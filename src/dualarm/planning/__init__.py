@@ -1,6 +1,6 @@
 """Planning: three-phase closed forms, multi-joint synchronisation, waypoint paths."""
 
-from dualarm.planning.base import Trajectory, TrajectoryBase, TrajectorySample
+from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.planning.path import PathTrajectory, plan_path
 from dualarm.planning.profile import ThreePhaseProfile
 from dualarm.planning.sync import MODES, plan_synchronized
@@ -12,6 +12,7 @@ from dualarm.planning.three_phase import (
     solve_fixed_accel,
     solve_min_accel,
 )
+from dualarm.planning.trajectory import Trajectory
 
 __all__ = [
     "MODES",

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
-from dualarm.planning.base import Trajectory, TrajectoryBase, TrajectorySample
+from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.planning.checks import (
     check_accel_scale,
     check_mode,
@@ -29,6 +29,7 @@ from dualarm.planning.checks import (
 )
 from dualarm.planning.profile import FIELDS, ThreePhaseProfile
 from dualarm.planning.sync import plan_synchronized
+from dualarm.planning.trajectory import Trajectory
 from dualarm.robot.limits import JointLimits
 
 __all__ = ["PathTrajectory", "plan_path"]
@@ -42,7 +43,7 @@ class PathTrajectory(TrajectoryBase):
 
     Segment ``i`` starts at ``segment_start_times[i]`` and lasts ``segments[i].duration``;
     between segments the joints hold the waypoint for its dwell. Sampling follows
-    :class:`~dualarm.planning.base.Trajectory`: before the start (the first dwell) and after
+    :class:`~dualarm.planning.trajectory.Trajectory`: before the start (the first dwell) and after
     the end the waypoint is held.
 
     Attributes:

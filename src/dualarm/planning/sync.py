@@ -22,7 +22,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dualarm.errors import ConfigError, InfeasibleTrajectory
-from dualarm.planning.base import Trajectory
 from dualarm.planning.checks import MODES, check_accel_scale, check_mode, first_true, seconds
 from dualarm.planning.closed_form import (
     CHECK_RTOL,
@@ -33,6 +32,7 @@ from dualarm.planning.closed_form import (
 )
 from dualarm.planning.profile import ThreePhaseProfile
 from dualarm.planning.three_phase import DurationBounds, explain_infeasible
+from dualarm.planning.trajectory import Trajectory
 from dualarm.robot.limits import JointLimits
 
 __all__ = ["MODES", "plan_synchronized"]
@@ -186,7 +186,7 @@ def plan_synchronized(
         v_goal: goal velocity [rad/s or m/s], shape (nv,), default zeros; ``|v| <= v_max``.
 
     Returns:
-        The :class:`~dualarm.planning.base.Trajectory`.
+        The :class:`~dualarm.planning.trajectory.Trajectory`.
 
     Raises:
         ConfigError: malformed arguments (shape, NaN, mode, accel_scale, duration).

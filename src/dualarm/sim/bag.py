@@ -34,18 +34,16 @@ from __future__ import annotations
 import weakref
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from dualarm._ros import McapBag, RosMessages, ns_from_s
 from dualarm.errors import ConfigError
+from dualarm.sim.episode import Episode
 from dualarm.sim.hooks import RUN, Hook, Step
 from dualarm.sim.result import POSE_COLUMNS, POSITION_COLUMNS, WRENCH_COLUMNS
-
-if TYPE_CHECKING:
-    from dualarm.sim.loop import Episode
 
 __all__ = ["BAG_TOPICS", "BagHook", "channel_msgtype"]
 

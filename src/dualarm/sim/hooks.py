@@ -2,48 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, NamedTuple
+from collections.abc import Callable
 
-import numpy as np
-from numpy.typing import NDArray
-
-from dualarm.sim.stop import Stop
-
-if TYPE_CHECKING:
-    from dualarm.sim.loop import Episode
+from dualarm.sim.episode import Episode
+from dualarm.sim.step import RUN, SETTLE, Step
 
 __all__ = ["RUN", "SETTLE", "Hook", "ProgressHook", "Step"]
-
-SETTLE = "settle"
-"""``Step.phase`` before t = 0: simulated, not recorded."""
-RUN = "run"
-"""``Step.phase`` of the recorded steps."""
-
-
-class Step(NamedTuple):
-    """One control step, as the hooks see it.
-
-    Attributes:
-        k: index of the step in the record (negative during the settle phase).
-        t_s: time of the step [s] (the reference's time; negative while settling).
-        phase: "settle" (not recorded) or "run".
-        q_meas, v_meas: what the controller saw [rad, rad/s].
-        tau: the commanded torques [N m].
-        compute_s: wall time of the controller call [s].
-        channels: the task's channels after the step (empty while settling).
-        stop: the stop condition this step raised, or None.
-    """
-
-    k: int
-    t_s: float
-    phase: str
-    q_meas: NDArray[np.float64]
-    v_meas: NDArray[np.float64]
-    tau: NDArray[np.float64]
-    compute_s: float
-    channels: Mapping[str, NDArray[np.float64]]
-    stop: Stop | None
 
 
 class Hook:

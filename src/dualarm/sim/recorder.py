@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from dualarm.sim.hooks import RUN, Hook, Step
+from dualarm.sim.episode import Episode
+from dualarm.sim.hooks import Hook
 from dualarm.sim.result import SimResult
-
-if TYPE_CHECKING:
-    from dualarm.sim.loop import Episode
+from dualarm.sim.step import RUN, Step
 
 __all__ = ["Recorder"]
 
