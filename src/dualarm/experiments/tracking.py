@@ -7,9 +7,11 @@ of the three composites (``variants``: label -> result, the headline "ours" firs
 
 - E1, Fig. 4: nominal handling; acceleration of the lower joints (U axis) of both arms under
   PID ("before") and the composite method ("after"), with the +-a_max lines and a marker at
-  every sample over a_max (their count in the legend).
+  every sample over a_max (their count in the legend); the judged run (the headline) on top,
+  and a zoom on the densest excursions.
 - E2, Fig. 5: desired and actual trajectories of the upper (L) and lower (U) joints of both
-  arms; mean and max tracking error (paper: 0.062 and 0.08 rad).
+  arms, each with its tracking error |q - q_ref| (log scale) below it; mean and max tracking
+  error (paper: 0.062 and 0.08 rad).
 - E3, Fig. 6 and Table 2: the same under 0.5 m/s^2, 5 Hz base vibration; the four joints'
   tracking errors at the paper's t = 2, 4, ..., 18 s of its 20 s task, scaled to the run's
   duration (:func:`table2_times_s`) (paper: mean 0.078, max 0.13 rad).
@@ -22,6 +24,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from dualarm._format import num
@@ -38,10 +42,19 @@ def _joint(res: SimResult, side: str, which: str) -> int:
     return res.joint_names.index(f"arm_{side}_{which}")
 
 
-_COLOURS = ("0.55", "tab:blue", "tab:green", "tab:purple", "tab:brown", "tab:olive")
-_MARKERS = (("x", "tab:red"), ("o", "tab:orange"), ("^", "magenta"), ("s", "black"),
-            ("v", "tab:cyan"), ("D", "darkred"))  # fmt: skip
-"""Each run's line colour and excursion marker (shape, colour), in the order of the runs."""
+_JUDGED = ("tab:blue", "o", "tab:red")
+"""The judged run's line colour and excursion marker (shape, colour): drawn last, on top."""
+_OTHERS = (
+    ("0.45", "x", "black"),
+    ("tab:orange", "^", "saddlebrown"),
+    ("tab:green", "s", "darkgreen"),
+    ("tab:purple", "v", "indigo"),
+    ("tab:brown", "D", "black"),
+    ("tab:olive", "P", "darkolivegreen"),
+)
+"""The other runs' line colour and excursion marker (shape, colour), in the order of the runs."""
+_ZOOM_S = 0.2
+"""The time window of the acceleration figures' zoom [s]."""
 
 
 def over_a_max(res: SimResult, joint: int) -> np.ndarray:
@@ -59,38 +72,163 @@ def _scenarios(runs: Mapping[str, SimResult]) -> str:
     return ", ".join(names)
 
 
-def _accel_figure(runs: Mapping[str, SimResult], title: str) -> Figure:
+def _zoom_window(runs: Mapping[str, SimResult], side: str) -> tuple[float, float]:
+    """The ``_ZOOM_S`` window [s] holding the most samples over a_max of the lower joint.
+
+    Without any: the window around the run's closest approach to a_max (largest |a|/a_max).
+    """
+    joints = {label: _joint(res, side, LOWER) for label, res in runs.items()}
+    times = np.concatenate([res.t[over_a_max(res, joints[k])] for k, res in runs.items()])
+    if times.size == 0:
+        ratio = {k: np.abs(res.a[:, joints[k]]) / res.a_max[joints[k]] for k, res in runs.items()}
+        closest = max(ratio, key=lambda k: float(ratio[k].max()))
+        times = runs[closest].t[[int(np.argmax(ratio[closest]))]]
+    times = np.sort(times)
+    counts = np.searchsorted(times, times + _ZOOM_S, side="right") - np.arange(times.size)
+    k = int(np.argmax(counts))
+    inside = times[k : k + int(counts[k])]
+    first = next(iter(runs.values()))
+    t_lo, t_hi = float(first.t[0]), float(first.t[-1])
+    start = 0.5 * float(inside[0] + inside[-1]) - 0.5 * _ZOOM_S
+    start = min(max(start, t_lo), max(t_hi - _ZOOM_S, t_lo))
+    return start, min(start + _ZOOM_S, t_hi)
+
+
+def _zoom_ylim(
+    runs: Mapping[str, SimResult], side: str, window: tuple[float, float]
+) -> tuple[float, float]:
+    """The zoom's y range: every run's lower-joint acceleration in ``window``.
+
+    Widened to the a_max line the accelerations there come within half of a_max of.
+    """
+    lo, hi = np.inf, -np.inf
+    a_max = np.inf
+    for res in runs.values():
+        j = _joint(res, side, LOWER)
+        inside = (res.t >= window[0]) & (res.t <= window[1])
+        if inside.any():
+            lo, hi = min(lo, float(res.a[inside, j].min())), max(hi, float(res.a[inside, j].max()))
+        a_max = min(a_max, float(res.a_max[j]))
+    if not np.isfinite(lo):
+        return -1.1 * a_max, 1.1 * a_max
+    if hi > 0.5 * a_max:
+        hi = max(hi, a_max)
+    if lo < -0.5 * a_max:
+        lo = min(lo, -a_max)
+    pad = 0.08 * max(hi - lo, 1e-9)
+    return lo - pad, hi + pad
+
+
+def _draw_accel(
+    ax: Axes, res: SimResult, j: int, style: tuple[str, str, str], judged: bool, label: str | None
+) -> list[Artist]:
+    """One run's acceleration of joint ``j`` and a marker at each sample over a_max.
+
+    The judged run's line and markers go on top (zorder 3 and 6), the others' line thin and
+    faded below (zorder 2) and their markers on top of every line (zorder 5). ``label``: the
+    legend labels (the run's, and ``"<label>: N samples over a_max"`` on its markers), None
+    to leave both out of the legend (the zoom). Returns the line and the markers.
+    """
+    colour, marker, marker_colour = style
+    (line,) = ax.plot(
+        res.t,
+        res.a[:, j],
+        color=colour,
+        lw=1.1 if judged else 0.7,
+        alpha=1.0 if judged else 0.55,
+        zorder=3 if judged else 2,
+        label=label if label is not None else "_run",
+    )
+    over = over_a_max(res, j)
+    n = int(over.sum())
+    (markers,) = ax.plot(
+        res.t[over],
+        res.a[over, j],
+        ls="none",
+        marker=marker,
+        ms=10 if judged else 6,
+        mew=1.8 if judged else 1.3,
+        mfc="none",
+        color=marker_colour,
+        zorder=6 if judged else 5,
+        label=f"{label}: {n} samples over a_max" if label is not None else "_over",
+    )
+    return [line, markers]
+
+
+def _a_max_lines(ax: Axes, a_max: float) -> Artist:
+    """Dashed lines at +-a_max, below every run; returns the upper one."""
+    lines = [ax.axhline(sign * a_max, color="tab:red", ls="--", lw=1.0, zorder=1,
+                        label="$\\pm a_{max}$") for sign in (1, -1)]  # fmt: skip
+    return lines[0]
+
+
+def _accel_figure(runs: Mapping[str, SimResult], title: str, judged: str | None = None) -> Figure:
     """The lower joints' executed acceleration of every run, +-a_max, every excursion marked.
 
+    One row per arm: the whole run on the left, on the right a zoom on the ``_ZOOM_S`` window
+    with the most samples over a_max (shaded on the left). The judged run is drawn last, on
+    top, in a strong colour; the others thin and faded below it, each excursion marker on
+    top of every line. Each row's legend (below it) gives every run's count of samples over
+    a_max on that joint.
+
     Args:
-        runs: legend label -> run (drawn in order: the first grey, the next in colour).
+        runs: legend label -> run.
         title: the figure's title (the runs' scenario is added).
+        judged: the label of the run the scorecard judges (default: the first run).
     """
-    fig = Figure(figsize=(13, 6.5))
-    axes = fig.subplots(2, 1, sharex=True)
-    first = next(iter(runs.values()))
-    for ax, side, letter in zip(axes, ("left", "right"), ("a", "b")):
-        for k, (label, res) in enumerate(runs.items()):
+    if judged is None:
+        judged = next(iter(runs))
+    if judged not in runs:
+        raise ConfigError(f"judged run {judged!r} is not one of {', '.join(runs)}")
+    others = [label for label in runs if label != judged]
+    styles = {label: _OTHERS[k % len(_OTHERS)] for k, label in enumerate(others)}
+    styles[judged] = _JUDGED
+    fig = Figure(figsize=(11.5, 10.5), layout="constrained")
+    axes = fig.subplots(2, 2, width_ratios=(2.4, 1.0))
+    first = runs[judged]
+    for row, (side, letter) in enumerate((("left", "a"), ("right", "b"))):
+        full, zoom = axes[row]
+        window = _zoom_window(runs, side)
+        span = full.axvspan(
+            *window, color="0.88", zorder=0, label=f"zoomed on the right ({_ZOOM_S:g} s)"
+        )
+        drawn: dict[str, list[Artist]] = {}
+        for label in [*others, judged]:  # the judged run last: on top
+            res = runs[label]
             j = _joint(res, side, LOWER)
-            colour = _COLOURS[k % len(_COLOURS)]
-            marker, marker_colour = _MARKERS[k % len(_MARKERS)]
-            ax.plot(res.t, res.a[:, j], color=colour, lw=0.8 if k == 0 else 0.9, label=label)
-            over = over_a_max(res, j)
-            ax.plot(res.t[over], res.a[over, j], ls="none", marker=marker, ms=6, mew=1.2,
-                    mfc="none", color=marker_colour, zorder=5,
-                    label=f"{label}: {int(over.sum())} samples over a_max")  # fmt: skip
+            drawn[label] = _draw_accel(full, res, j, styles[label], label == judged, label)
+            _draw_accel(zoom, res, j, styles[label], label == judged, None)
         a_max = first.a_max[_joint(first, side, LOWER)]
-        for sign in (1, -1):
-            ax.axhline(sign * a_max, color="tab:red", ls="--", lw=1.0,
-                       label="$\\pm a_{max}$" if sign == 1 else None)  # fmt: skip
-        ax.set_ylabel("joint acceleration [rad/s$^2$]")
-        ax.set_title(f"({letter}) lower joint (U axis) of the {side} arm", fontsize=10)
-        ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
-    axes[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{title}\n{_scenarios(runs)}: executed acceleration, every physics substep; "
-                 "markers: samples over a_max", fontsize=11)  # fmt: skip
-    fig.tight_layout()
+        limit = _a_max_lines(full, a_max)
+        _a_max_lines(zoom, a_max)
+        for ax in (full, zoom):
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("time [s]")
+        zoom.set_xlim(*window)
+        zoom.set_ylim(*_zoom_ylim(runs, side, window))
+        full.set_ylabel("joint acceleration [rad/s$^2$]")
+        full.set_title(f"({letter}) lower joint (U axis) of the {side} arm", fontsize=11)
+        zoom.set_title(f"({letter}) zoom: {window[0]:.2f} to {window[1]:.2f} s", fontsize=11)
+        # the legend: the judged run first, then the others, then the limits and the zoom
+        # one entry per run, its line and its marker: "<label>: N samples over a_max"
+        handles: list[Any] = [tuple(drawn[k]) for k in (judged, *others)] + [limit, span]
+        labels = [str(drawn[k][1].get_label()) for k in (judged, *others)]
+        full.legend(
+            handles,
+            [*labels, str(limit.get_label()), str(span.get_label())],
+            loc="upper left",
+            bbox_to_anchor=(0.0, -0.13),
+            ncol=1,
+            fontsize=9,
+            frameon=False,
+        )
+    fig.suptitle(
+        f"{title}\n{_scenarios(runs)}: executed acceleration, every physics substep; "
+        f"markers: samples over a_max\non top: {judged} (the faded runs lie under it where "
+        "they coincide)",
+        fontsize=11,
+    )
     return fig
 
 
@@ -139,7 +277,9 @@ def experiment_e1(pid: SimResult, variants: Mapping[str, SimResult]) -> Experime
     label, ours = _ours(variants)
     out = ExperimentOutput("E1: lower-joint accelerations, nominal (Fig. 4)")
     out.figures["fig4_accel_nominal"] = _accel_figure(
-        _before_after(pid, variants), "Fig. 4: lower-joint acceleration, nominal handling"
+        _before_after(pid, variants),
+        "Fig. 4: lower-joint acceleration, nominal handling",
+        judged=f"after: {label}",
     )
     table = _accel_table({"PID": pid, **variants})
     out.tables["E1 lower-joint accelerations (nominal)"] = table
@@ -201,28 +341,124 @@ def _table2(ours: SimResult) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _trajectory_figure(variants: Mapping[str, SimResult], title: str) -> Figure:
-    fig = Figure(figsize=(11, 7))
-    axes = fig.subplots(2, 2, sharex=True)
-    panels = [("left", UPPER, "a"), ("left", LOWER, "b"), ("right", UPPER, "c"),
-              ("right", LOWER, "d")]  # fmt: skip
-    _, ours = _ours(variants)
-    for ax, (side, which, letter) in zip(axes.ravel(), panels):
-        j = _joint(ours, side, which)
-        ax.plot(ours.t, ours.q_ref[:, j], "k--", lw=1.2, label="desired")
-        for k, (label, res) in enumerate(variants.items()):
-            ax.plot(res.t, res.q[:, j], lw=1.0 if k == 0 else 0.7, label=f"actual: {label}",
-                    color=("tab:blue", "tab:orange", "tab:green", "tab:red")[k % 4])  # fmt: skip
-        name = "upper (L axis)" if which == UPPER else "lower (U axis)"
-        ax.set_title(f"({letter}) {name} joint of the {side} arm", fontsize=10)
-        ax.set_ylabel("joint angle [rad]")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+def _trajectory_figure(
+    variants: Mapping[str, SimResult], title: str, paper_max_rad: float | None = None
+) -> Figure:
+    """Desired and actual trajectories of the four joints, and each joint's tracking error.
+
+    For each joint, the angle panel (every variant's actual angle, thick, below the desired
+    one, black and dashed, on top) and below it the error panel: ``|q - q_ref|`` of every
+    variant on a log scale. The headline variant (the first) is drawn in a strong colour
+    above the others; one legend below the panels.
+
+    Args:
+        variants: label -> run, the headline first.
+        title: the figure's title (the headline's scenario is added).
+        paper_max_rad: the paper's max tracking error [rad], drawn in the error panels
+            (None: not drawn).
+    """
+    fig = Figure(figsize=(12, 11), layout="constrained")
+    axes = fig.subplots(4, 2, sharex=True, height_ratios=(2.0, 1.3, 2.0, 1.3))
+    label, ours = _ours(variants)
+    others = [k for k in variants if k != label]
+    colours = {
+        k: ("tab:orange", "tab:green", "tab:purple", "tab:brown")[n % 4]
+        for n, k in enumerate(others)
+    }
+    colours[label] = "tab:blue"
+    for row, side in enumerate(("left", "right")):
+        for col, (which, name) in enumerate(((UPPER, "upper (L axis)"), (LOWER, "lower (U axis)"))):
+            ax, err_ax = axes[2 * row, col], axes[2 * row + 1, col]
+            letter = "abcd"[2 * row + col]
+            for k in [*others, label]:  # the headline last: on top of the others
+                res = variants[k]
+                j = _joint(res, side, which)
+                top = k == label
+                ax.plot(
+                    res.t,
+                    res.q[:, j],
+                    color=colours[k],
+                    lw=3.2 if top else 2.0,
+                    alpha=0.9 if top else 0.6,
+                    zorder=3 if top else 2,
+                    label=f"actual: {k}",
+                )
+                err_ax.plot(
+                    res.t,
+                    np.abs(res.q[:, j] - res.q_ref[:, j]),
+                    color=colours[k],
+                    lw=1.0 if top else 0.7,
+                    alpha=1.0 if top else 0.6,
+                    zorder=3 if top else 2,
+                    label=f"|q - q_ref|: {k}",
+                )
+            j = _joint(ours, side, which)
+            ax.plot(
+                ours.t,
+                ours.q_ref[:, j],
+                color="black",
+                ls="--",
+                lw=1.3,
+                zorder=4,
+                label="desired (q_ref)",
+            )
+            if paper_max_rad is not None:
+                err_ax.axhline(
+                    paper_max_rad,
+                    color="tab:red",
+                    ls=":",
+                    lw=1.2,
+                    zorder=1,
+                    label=f"paper's max error ({num(paper_max_rad)} rad)",
+                )
+            err_ax.set_yscale("log")
+            err_ax.set_ylim(*_error_ylim(variants, side, which, paper_max_rad))
+            ax.set_title(f"({letter}) {name} joint of the {side} arm", fontsize=11)
+            ax.set_ylabel("joint angle [rad]")
+            err_ax.set_ylabel("|q - q_ref| [rad]")
+            for a in (ax, err_ax):
+                a.grid(alpha=0.3, which="major")
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(f"{title}\n{ours.scenario.get('name', '?')}")
-    fig.tight_layout()
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    err_handles, err_labels = axes[1, 0].get_legend_handles_labels()
+    order = [
+        labels.index("desired (q_ref)"),
+        labels.index(f"actual: {label}"),
+        *(labels.index(f"actual: {k}") for k in others),
+    ]
+    handles = [handles[k] for k in order] + err_handles[len(variants) :]
+    labels = [labels[k] for k in order] + err_labels[len(variants) :]
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize=9, frameon=False)
+    fig.suptitle(
+        f"{title}\n{ours.scenario.get('name', '?')}: angles (desired dashed, on top) "
+        f"and tracking error |q - q_ref| (log scale); on top: {label}",
+        fontsize=11,
+    )
     return fig
+
+
+def _error_ylim(
+    variants: Mapping[str, SimResult], side: str, which: str, paper_max_rad: float | None
+) -> tuple[float, float]:
+    """The error panel's y range [rad].
+
+    From the decade of the errors' 5th percentile (their dips to zero at the crossings go
+    below it) to 2.5 times the largest error or the paper's max, whichever is larger.
+    """
+    errors = np.concatenate(
+        [
+            np.abs(res.q[:, j] - res.q_ref[:, j])
+            for res in variants.values()
+            for j in [_joint(res, side, which)]
+        ]
+    )
+    positive = errors[errors > 0]
+    if positive.size == 0:
+        return 1e-6, 1.0
+    top = max(float(positive.max()), paper_max_rad or 0.0)
+    low = float(np.percentile(positive, 5))
+    return 10.0 ** np.floor(np.log10(low)), 2.5 * top
 
 
 _TRACKING = ("tracking_error_mean_rad", "tracking_error_max_rad")
@@ -268,7 +504,9 @@ def experiment_e2(variants: Mapping[str, SimResult]) -> ExperimentOutput:
     label, ours = _ours(variants)
     out = ExperimentOutput("E2: trajectories and tracking error, nominal (Fig. 5)")
     out.figures["fig5_trajectories"] = _trajectory_figure(
-        variants, "Fig. 5: desired and actual trajectories, nominal handling (the composites)"
+        variants,
+        "Fig. 5: desired and actual trajectories, nominal handling (the composites)",
+        paper_max_rad=float(PAPER["e2_max_rad"]),
     )
     out.tables["E2 tracking error (nominal)"] = _tracking_table(variants, "e2")
     out.summary = {**{k: ours.metrics[k] for k in _TRACKING}, "composite": label,
@@ -291,6 +529,7 @@ def experiment_e3(pid: SimResult, variants: Mapping[str, SimResult]) -> Experime
     out.figures["fig6_accel_vibration"] = _accel_figure(
         _before_after(pid, variants),
         "Fig. 6: lower-joint acceleration under 0.5 m/s$^2$, 5 Hz base vibration",
+        judged=f"after: {label}",
     )
     out.tables["table2_vibration_errors"] = _table2(ours)
     out.notes.append(
