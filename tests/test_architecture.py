@@ -78,13 +78,33 @@ def test_no_function_level_imports_except_optional_dependencies():
 @pytest.mark.parametrize(
     ("layer", "forbidden"),
     [
-        ("sim", ("tasks", "metrics", "experiments", "run", "report", "cli", "bench")),
-        ("control", ("sim", "tasks", "run", "experiments", "report", "cli", "bench")),
+        ("sim", ("tasks", "scenario", "metrics", "experiments", "run", "report", "cli", "bench")),
+        ("control", ("sim", "tasks", "scenario", "run", "experiments", "report", "cli", "bench")),
         ("planning", ("control", "sim", "tasks", "run", "experiments", "report", "cli")),
         ("metrics", ("tasks", "run", "experiments", "report", "cli", "control", "planning")),
         ("robot", ("dynamics", "control", "sim", "tasks", "planning", "run", "experiments")),
         ("fuzzy", ("control", "sim", "tasks", "run", "experiments")),
-        ("tasks", ("run", "experiments", "report", "cli", "bench")),
+        ("tasks", ("run", "scenario", "experiments", "report", "cli", "bench")),
+        # configuration is the file machinery: each layer owns and validates its own section
+        (
+            "config",
+            (
+                "tasks",
+                "control",
+                "sim",
+                "scenario",
+                "run",
+                "experiments",
+                "report",
+                "cli",
+                "bench",
+                "envs",
+                "dynamics",
+                "planning",
+                "fuzzy",
+                "metrics",
+            ),
+        ),
     ],
 )
 def test_layers_import_downward_only(layer, forbidden):

@@ -6,6 +6,7 @@ import pytest
 import dualarm as da
 from dualarm.planning.ik import pose_error
 from dualarm.run import prepare_run
+from dualarm.scenario import read_gains
 from dualarm.tasks import build_task
 from dualarm.tasks.auto_handling import (
     AutoHandlingSection,
@@ -13,7 +14,6 @@ from dualarm.tasks.auto_handling import (
     comfortable_pose,
     plan_auto_handling,
 )
-from dualarm.tasks.scenario.gains import read_gains
 from test_robot_tree import joint, link, robot, write
 
 G = 9.81
@@ -133,12 +133,14 @@ def test_scenario_runs_on_a_urdf_path_and_warns_of_default_gains(plans):
     scn = da.load_scenario("auto-handling", overrides={"robot.name": path})
     task = build_task(scn)
     assert isinstance(task, AutoHandlingTask)
-    assert task.robot.name == "talos_reduced"
+    # the path of a shipped description loads as that robot: the built-in talos, its sidecar
+    assert task.robot.name == "talos"
+    np.testing.assert_array_equal(task.robot.limits.a_max, rob.limits.a_max)
     assert task.robot.groups["torso"] and len(task.robot.groups["left"]) == 7
     assert task.gains_path is None
     assert task.controller_gains("pid", None) == {}
     assert task.info()["warnings"] == [
-        "no tuned pid gains for robot 'talos_reduced' (no gains file): the controller's "
+        "no tuned pid gains for robot 'talos' (no gains file): the controller's "
         "default rule, scaled by the robot's inertia, is used"
     ]
     assert task.info()["kind"] == "auto_handling"

@@ -19,6 +19,7 @@ from typer.testing import CliRunner
 
 import dualarm as da
 from dualarm.cli import app
+from dualarm.config import parse_override
 from dualarm.errors import (
     ConfigError,
     DualArmError,
@@ -30,7 +31,6 @@ from dualarm.errors import (
 )
 from dualarm.experiments import Sweep, run_sweep
 from dualarm.experiments.engine import Backend
-from dualarm.tasks import parse_override
 from short_trial import SHORT
 
 runner = CliRunner()

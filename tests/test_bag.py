@@ -10,9 +10,10 @@ from rosbags.typesys import Stores, get_typestore
 import dualarm as da
 from dualarm._ros import McapBag, RosMessages
 from dualarm.errors import HookError
+from dualarm.scenario import load_scenario
 from dualarm.sim.bag import BAG_TOPICS, BagHook
 from dualarm.sim.loop import Hook
-from dualarm.tasks import build_task, load_scenario
+from dualarm.tasks import build_task
 
 SHORT = {
     "task.waypoints": [[0.85, 0.0, 0.80, 0, 0, 0], [0.85, 0.0, 0.90, 0, 0, 0]],

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
+from dualarm.config import SuccessSection
 from dualarm.experiments.engine import Backend, open_store
 from dualarm.experiments.handling import (
     E4_SCENARIO,
@@ -21,7 +22,8 @@ from dualarm.experiments.handling import (
     run_e4,
     trial_overrides,
 )
-from dualarm.tasks import SuccessSection, build_task, load_scenario
+from dualarm.scenario import load_scenario
+from dualarm.tasks import build_task
 from reference_peaks import at_limit, segment_peaks
 
 PAPER_SENSE = SuccessSection(position_tol_m=0.005, orientation_tol_deg=1.0)

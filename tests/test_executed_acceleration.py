@@ -11,8 +11,8 @@ import pytest
 import dualarm as da
 from dualarm.metrics import accel_limit_violations, accel_peak_ratio, compute_all
 from dualarm.run import prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim.loop import Episode, run
-from dualarm.tasks.scenario import load_scenario
 
 DURATION_S = 0.6
 

@@ -16,8 +16,9 @@ import pytest
 import dualarm as da
 from dualarm.control.base import Controller, ControllerParams
 from dualarm.run import prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim import Episode, IdealSensor, run
-from dualarm.tasks import build_handling_task, load_scenario
+from dualarm.tasks import build_handling_task
 from dualarm.tasks.box import BoxSpec
 from dualarm.tasks.grasp import (
     NOSLIP_ITERATIONS,

@@ -53,7 +53,7 @@ from dualarm.experiments.stress import (
     experiment_e5,
 )
 from dualarm.run import prepare_run
-from dualarm.tasks.scenario import load_scenario
+from dualarm.scenario import load_scenario
 from grasp_fakes import SETPOINT_N, STEPS, friction_run, outcomes_and_welds
 
 
@@ -229,8 +229,11 @@ def test_e4_friction_reports_slips_and_drops():
     from dualarm.report.brief import brief_tables
 
     rep = Reproduction([out], {}, [], {})
-    (brief,) = brief_tables(rep)
-    assert brief.title.endswith("trials: composite 3"), brief.title
+    rates, counts = brief_tables(rep)
+    assert rates.title.endswith("trials: composite 3"), rates.title
+    # the drops and slips are counts: an integer column, not rows of a float one ("1.00")
+    assert str(counts.frame["composite"].dtype) == "Int64"
+    assert counts.frame.set_index("measure")["composite"].tolist() == [1, 1]
 
 
 def test_friction_trials_add_only_the_grasp_to_the_weld_ones():

@@ -27,9 +27,10 @@ from dualarm.control.internal_force import (
 )
 from dualarm.dynamics import Dynamics
 from dualarm.run import prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim import Episode, Hook
 from dualarm.sim import run as run_episode
-from dualarm.tasks import build_handling_task, load_scenario
+from dualarm.tasks import build_handling_task
 from dualarm.tasks.grasp import pad_geom
 from dualarm.tasks.handling_metrics import compute_all
 

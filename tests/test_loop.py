@@ -8,9 +8,11 @@ import pytest
 
 import dualarm as da
 from dualarm.errors import ConfigError, HookError
+from dualarm.metrics import compute_all
 from dualarm.run import prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim import Hook, Stop, run
-from dualarm.tasks import TASKS, FreeTrackingTask, HandlingTask, Task, build_task, load_scenario
+from dualarm.tasks import TASKS, FreeTrackingTask, HandlingTask, Task, build_task
 
 SIM_DIR = Path(da.__file__).parent / "sim"
 SHORT = {"task.segment_duration_s": [2.0], "timing.settle_s": 0.2}
@@ -118,6 +120,25 @@ def test_hooks_see_every_step_in_order(short_handling):
     assert counter.ks == list(range(-settle, res.n_steps))
     assert counter.phases == ["settle"] * settle + ["run"] * res.n_steps
     assert res.n_steps == setup.episode.n_steps and res.info["completed"]
+
+
+def test_run_returns_the_record_and_simulate_adds_the_metrics(short_handling):
+    """``run`` is the loop alone: its result's metrics are {}, as its docstring says; the joint
+    metrics and the task's own, added to it, are what ``dualarm.simulate`` returns."""
+    scn, task = short_handling
+    setup = prepare_run(scn, "pid", task=task, seed=1)
+    res = run(setup.episode, seed=setup.seed, scenario=setup.scenario.to_dict())
+    assert res.metrics == {}
+    assert "metrics" in run.__doc__ and "{}" in run.__doc__ and "dualarm.simulate" in run.__doc__
+    filled = res.with_metrics({**compute_all(res), **task.metrics(res)})
+    simulated = da.simulate(scn, "pid", task=task, seed=1)
+    assert set(filled.metrics) == set(simulated.metrics)
+    assert "accel_limit_violations" in filled.metrics and "internal_force_max_n" in filled.metrics
+    for name, value in simulated.metrics.items():
+        if name.startswith("control_compute_us"):
+            continue  # wall time
+        assert filled.metrics[name] == pytest.approx(value, nan_ok=True), name
+    np.testing.assert_array_equal(res.q, simulated.q)  # the same run
 
 
 class Boom(Hook):

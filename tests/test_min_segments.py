@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import dualarm as da
-from dualarm.tasks import build_task, load_scenario
+from dualarm.scenario import load_scenario
+from dualarm.tasks import build_task
 from reference_peaks import FINE, at_limit, segment_peaks
 
 

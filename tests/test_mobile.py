@@ -11,7 +11,8 @@ import pytest
 
 import dualarm as da
 from dualarm.planning.ik import DualArmIK, pose_error, pose_from_xyzrpy
-from dualarm.tasks import build_handling_task, load_scenario
+from dualarm.scenario import load_scenario
+from dualarm.tasks import build_handling_task
 
 SCENARIO = "sda10-mobile"
 CARRY_TOL_M = 1e-3  # the box's distance from its world-frame line over the carry

@@ -15,11 +15,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import dualarm as da
+from dualarm.config import parse_override
+from dualarm.config.paths import valid_children
 from dualarm.errors import ConfigError
-from dualarm.tasks import parse_override
+from dualarm.scenario import Scenario
 from dualarm.tasks.registry import TASKS
-from dualarm.tasks.scenario import Scenario
-from dualarm.tasks.scenario.paths import valid_children
 
 BASE = "paper-nominal"
 SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None,

@@ -19,6 +19,6 @@ def test_every_non_python_file_of_the_package_is_package_data():
     files = [p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*")
              if p.is_file() and p.suffix not in (".py", ".pyc")
              and "__pycache__" not in p.parts]  # fmt: skip
-    assert "robot/descriptions/sda10-protocol.csv" in files
+    assert "data/gains/sda10-protocol.csv" in files
     missing = [f for f in files if not any(fnmatch.fnmatch(f, pat) for pat in patterns)]
     assert missing == []

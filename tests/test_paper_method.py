@@ -22,8 +22,8 @@ from dualarm.experiments.store import TrialRecord
 from dualarm.fuzzy import FuzzyDynamics
 from dualarm.metrics import compute_all
 from dualarm.run import prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim.loop import run
-from dualarm.tasks.scenario import load_scenario
 
 DT = 1e-3
 SCENARIO = "paper-fast-nominal"

@@ -20,7 +20,8 @@ from dualarm.control.rigid_grasp import (
 )
 from dualarm.dynamics import Dynamics
 from dualarm.errors import ConfigError
-from dualarm.tasks import build_handling_task, load_scenario
+from dualarm.scenario import load_scenario
+from dualarm.tasks import build_handling_task
 
 
 @pytest.fixture(scope="module")

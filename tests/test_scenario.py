@@ -9,26 +9,27 @@ import numpy as np
 import pytest
 
 import dualarm as da
+from dualarm.config import (
+    SCENARIO_DIR,
+    PlannerSection,
+    RobotSection,
+    SuccessSection,
+    list_scenarios,
+    parse_override,
+)
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.planning.ik import DualArmIK, pose_error, pose_from_xyzrpy
-from dualarm.tasks import (
-    SCENARIO_DIR,
+from dualarm.scenario import Scenario, load_scenario
+from dualarm.sim.config import (
     DisturbanceSection,
-    HandlingSection,
     MismatchSection,
-    PlannerSection,
-    RobotSection,
     SafetySection,
-    Scenario,
     SensingSection,
-    SuccessSection,
     TimingSection,
     VibrationSection,
-    list_scenarios,
-    load_scenario,
-    parse_override,
 )
+from dualarm.tasks import HandlingSection
 from dualarm.tasks import __all__ as tasks_all
 
 SHIPPED = (
@@ -383,7 +384,7 @@ def test_override_is_validated_like_the_file():
     ("key", "level", "valid"),
     [
         ("task.box_colour", "[task]", "kind, segment_duration_s, dwell_s, start_pose, box_size_m"),
-        ("colour", "the top level", "name, description, robot, task, disturbance"),
+        ("colour", "the top level", "name, description, robot, planner, success, task"),
         ("disturbance.vibrations.amplitude_mps2", "[disturbance]", "vibration"),
         ("disturbance.vibration.phase", "[disturbance.vibration]", "amplitude_mps2"),
         ("controllers.lqr.q", "[controllers]", ", ".join(CONTROLLERS)),
@@ -469,7 +470,7 @@ def test_unknown_section_lists_the_valid_sections(tmp_path):
     with pytest.raises(
         ConfigError,
         match=r"noise: unknown field; valid fields of the top level: "
-        r"name, description, robot, task",
+        r"name, description, robot, planner, success, task",
     ):
         load_scenario(path)
 

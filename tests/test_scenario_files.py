@@ -6,14 +6,14 @@ from pathlib import Path
 import pytest
 
 import dualarm as da
+from dualarm.config import GAINS_DIR, SCENARIO_DIR, list_gains, list_scenarios
+from dualarm.config.tables import read_toml
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
-from dualarm.tasks import SCENARIO_DIR, Scenario, list_scenarios, load_scenario
-from dualarm.tasks.scenario import GAINS_DIR, list_gains
-from dualarm.tasks.scenario.tables import read_toml
+from dualarm.scenario import Scenario, load_scenario
 
 # The [controllers.*] tables of paper-nominal.toml and paper-vibration.toml at the commit before
-# the gains moved to robot/descriptions/sda10-gains.toml (baxter-handling.toml had none), with
+# the gains moved to data/gains/sda10-gains.toml (baxter-handling.toml had none), with
 # the model adaptation's gains of the paper's variant, ...
 SDA10_GAINS = {
     "composite": {

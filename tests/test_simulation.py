@@ -8,6 +8,7 @@ from dualarm.control import make_controller
 from dualarm.planning.base import TrajectoryBase, TrajectorySample
 from dualarm.planning.ik import DualArmIK, pose_error
 from dualarm.run import build_plant, prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim import (
     Disturbance,
     Episode,
@@ -25,13 +26,7 @@ from dualarm.sim import (
     n_substeps,
     run,
 )
-from dualarm.tasks import (
-    BoxSpec,
-    HandlingTask,
-    build_handling_task,
-    controller_model,
-    load_scenario,
-)
+from dualarm.tasks import BoxSpec, HandlingTask, build_handling_task, controller_model
 from dualarm.tasks.box import add_welded_box
 from dualarm.tasks.handling_metrics import internal_force_series_n
 

@@ -18,6 +18,7 @@ from typer.testing import CliRunner
 import dualarm.experiments as experiments
 from dualarm.cli import app
 from dualarm.cli.sweep import sweep_main
+from dualarm.config import SCENARIO_DIR
 from dualarm.errors import ConfigError
 from dualarm.experiments import (
     Sweep,
@@ -27,9 +28,8 @@ from dualarm.experiments import (
     run_sweep,
 )
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, open_store, run_trials
+from dualarm.scenario import load_scenario
 from dualarm.sim.result import TIMESERIES_FILE, SimResult
-from dualarm.tasks import SCENARIO_DIR
-from dualarm.tasks.scenario import load_scenario
 from short_trial import PICK, SHORT
 
 FAR = [PICK, [3.0, 0.0, 0.9, 0.0, 0.0, 0.0]]  # 2 m beyond the arms' reach

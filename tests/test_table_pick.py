@@ -12,8 +12,9 @@ import pytest
 
 import dualarm as da
 from dualarm.run import build_plant, prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim import Episode, Hook, run
-from dualarm.tasks import build_handling_task, load_scenario
+from dualarm.tasks import build_handling_task
 from dualarm.tasks.box import BOX_BODY, BOX_GEOM
 from dualarm.tasks.table import TABLE_GEOM, TABLE_PAIR, TABLE_TOP_FRACTION
 

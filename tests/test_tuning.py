@@ -21,6 +21,7 @@ from typer.testing import CliRunner
 import dualarm as da
 import dualarm.experiments.tuning_spec as tuning_spec
 from dualarm.cli.app import app
+from dualarm.config.gains import GAINS_DIR
 from dualarm.control import CONTROLLERS
 from dualarm.control.base import ControllerParams, SearchRange
 from dualarm.errors import ConfigError, SimulationDiverged
@@ -53,8 +54,7 @@ from dualarm.experiments.tuning_record import (
     write_record,
 )
 from dualarm.experiments.tuning_spec import evaluation_of, planned_samples
-from dualarm.tasks.scenario import load_scenario
-from dualarm.tasks.scenario.gains import GAINS_DIR, read_tuned
+from dualarm.scenario import load_scenario, read_tuned
 
 runner = CliRunner()
 SRC = Path(da.__file__).resolve().parents[1]

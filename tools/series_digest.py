@@ -10,8 +10,9 @@ Run it before and after a change that must not change behaviour, and compare the
 Each entry is one shipped scenario, one registered controller and one seed: the sha256 over
 the bytes of the recorded true state and torques (``res.q``, ``res.v``, ``res.a``,
 ``res.tau``, in that order, float64, C order) and the run's metrics (written with ``repr``, so
-any change of a digit shows). A run that raises is recorded with its error, which is compared
-too. The files are output: keep them out of the repository.
+any change of a digit shows), but the controller's wall-clock compute time. A run that raises
+is recorded with its error, which is compared too. The files are output: keep them out of the
+repository.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import dualarm as da
 from dualarm.control.registry import CONTROLLERS
 
 SEEDS = (0, 1)
+WALL_CLOCK = ("control_compute_us_p50", "control_compute_us_p99")  # differ on every run
 EXTRA = {
     # the parts of run.py that no shipped scenario switches on
     "friction": ("paper-fast-vibration", {"task.grasp.mode": "friction"}, None, {}),
@@ -65,7 +67,7 @@ def _digest(case: tuple) -> tuple[str, dict]:
     h = hashlib.sha256()
     for arr in (res.q, res.v, res.a, res.tau):
         h.update(np.ascontiguousarray(arr, dtype=np.float64).tobytes())
-    metrics = {k: repr(v) for k, v in sorted(res.metrics.items())}
+    metrics = {k: repr(v) for k, v in sorted(res.metrics.items()) if k not in WALL_CLOCK}
     h_m = hashlib.sha256(json.dumps(metrics).encode()).hexdigest()
     return key, {"series": h.hexdigest(), "metrics": h_m, "n_steps": int(res.n_steps)}
 

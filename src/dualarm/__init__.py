@@ -3,6 +3,7 @@
 model -> plan -> control -> simulate -> measure -> report
 """
 
+from dualarm.config import list_scenarios
 from dualarm.control import CONTROLLERS, Controller, make_controller
 from dualarm.dynamics import Dynamics
 from dualarm.errors import (
@@ -28,9 +29,9 @@ from dualarm.planning.export import ExportOptions, ExportReport, export_trajecto
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot import BUILTIN_ROBOTS, JointLimits, RobotModel, load_robot
 from dualarm.run import simulate
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim import SimResult
 from dualarm.sim.bag import BagHook
-from dualarm.tasks import Scenario, list_scenarios, load_scenario
 
 __version__ = "0.1.0"
 

@@ -31,6 +31,7 @@ from dualarm.control.wrench_observer import MomentumObserver
 from dualarm.dynamics import Dynamics, DynamicsModel
 from dualarm.errors import ConfigError
 from dualarm.metrics import compute_all
+from dualarm.scenario import Scenario, load_scenario, read_gains
 from dualarm.sim.disturbance import Disturbance
 from dualarm.sim.loop import Episode, Hook, run
 from dualarm.sim.plant import Plant
@@ -41,8 +42,6 @@ from dualarm.sim.timing import Timing
 from dualarm.tasks.base import Task
 from dualarm.tasks.grasp import FrictionGrasp, pad_sensor
 from dualarm.tasks.registry import build_task
-from dualarm.tasks.scenario import Scenario, load_scenario
-from dualarm.tasks.scenario.gains import read_gains
 
 __all__ = ["MODELS", "RunSetup", "build_plant", "prepare_run", "simulate"]
 

@@ -31,8 +31,8 @@ import numpy as np
 from dualarm.bench.timing import check_count
 from dualarm.errors import ConfigError
 from dualarm.run import prepare_run
+from dualarm.scenario import load_scenario
 from dualarm.sim.loop import Episode, Hook, Step, run
-from dualarm.tasks.scenario import load_scenario
 
 try:  # the gym extra
     from dualarm.envs import HANDLING_ID

@@ -26,11 +26,11 @@ from dualarm.bench.controllers import ADAPTED, CONTROLLER_CASES
 from dualarm.bench.timing import check_count, stats_us, timed_cpu_us
 from dualarm.errors import ConfigError
 from dualarm.run import simulate
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.disturbance import Vibration
 from dualarm.sim.loop import Episode, Hook, Step
 from dualarm.tasks.handling import HandlingSection
 from dualarm.tasks.registry import build_task
-from dualarm.tasks.scenario import Scenario, load_scenario
 
 __all__ = [
     "OVERHEAD_CASES",

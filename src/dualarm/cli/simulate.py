@@ -11,11 +11,12 @@ from rich.markup import escape
 
 from dualarm._io import atomic_write_bytes, output_dir, staged_dir
 from dualarm.cli._output import console, fail, fraction_bar, num, print_rows
+from dualarm.config import parse_override
 from dualarm.errors import DualArmError
 from dualarm.run import simulate as run_simulation
+from dualarm.scenario import load_scenario
 from dualarm.sim.bag import BagHook
 from dualarm.sim.loop import ProgressHook
-from dualarm.tasks import load_scenario, parse_override
 
 __all__ = ["simulate"]
 
@@ -55,7 +56,8 @@ def simulate(
     except DualArmError as exc:
         fail(str(exc))
         return
-    rows = [[key, num(float(value))] for key, value in res.metrics.items()]
+    # a count (accel_limit_violations, ...) is held as a float; num writes it as an integer
+    rows = [[key, num(float(value), key)] for key, value in res.metrics.items()]
     print_rows(terminal, f"{scn.name}, {controller}, seed {seed}", ("metric", "value"), rows)
     for warning in res.info.get("task", {}).get("warnings", []):
         terminal.print(f"[yellow]warning:[/yellow] {escape(warning)}")

@@ -1,6 +1,6 @@
 """Gains files: the tuned controller gains of one robot, shared by its scenarios.
 
-A gains file (``robot/descriptions/<robot>-gains.toml`` for the shipped ones) says which
+A gains file (``data/gains/<robot>-gains.toml`` for the shipped ones) says which
 robot its gains are for and holds one ``[controllers.NAME]`` table per tuned controller::
 
     robot = "sda10"             # a built-in robot, or a description file relative to this one
@@ -23,34 +23,34 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, TypeVar
 
 from pydantic import Field, StrictStr, ValidationError
 
 from dualarm._schema import Section, format_value
+from dualarm.config.messages import format_errors
+from dualarm.config.paths import ConfigRoot
+from dualarm.config.sections import RobotSection, is_robot_file
+from dualarm.config.tables import DATA_DIR, deep_merge, names_a_file, read_toml
 from dualarm.errors import ConfigError
-from dualarm.robot.loader import DESCRIPTIONS
-from dualarm.tasks.scenario.controllers import ControllerTables
-from dualarm.tasks.scenario.messages import format_errors
-from dualarm.tasks.scenario.sections import RobotSection, is_robot_file
-from dualarm.tasks.scenario.tables import deep_merge, names_a_file, read_toml
 
 __all__ = [
     "GAINS_DIR",
     "GAINS_SUFFIX",
     "TUNED_SUFFIX",
-    "GainsFile",
-    "TunedFile",
+    "GainsFileBase",
+    "TunedFileBase",
     "gains_path",
     "list_gains",
     "merge_gains",
-    "read_tuned",
+    "read_gains_file",
+    "read_tuned_file",
     "tuned_path",
     "tuned_variant_params",
 ]
 
-GAINS_DIR = DESCRIPTIONS
-"""The folder of the gains files shipped with the package (``dualarm/robot/descriptions``)."""
+GAINS_DIR = DATA_DIR / "gains"
+"""The folder of the gains files shipped with the package (``dualarm/data/gains``)."""
 
 GAINS_SUFFIX = "-gains.toml"
 """How a shipped gains file's name ends: ``<robot>-gains.toml``."""
@@ -61,8 +61,11 @@ TUNED_SUFFIX = "-tuned.toml"
 ProvenanceValue = bool | int | float | str | list[str] | list[int] | list[float]
 
 
-class GainsFile(Section):
-    """A validated gains file.
+class GainsFileBase(ConfigRoot):
+    """A gains file: its robot and its controller tables.
+
+    Its ``controllers`` are checked against the controllers by the subclass that knows them
+    (:class:`dualarm.scenario.GainsFile`); here they are any table of tables.
 
     Attributes:
         robot: the robot the gains are tuned for: a built-in robot name, or a path to its
@@ -73,7 +76,7 @@ class GainsFile(Section):
 
     robot: Annotated[StrictStr, Field(min_length=1)]
     description: StrictStr = ""
-    controllers: ControllerTables = {}
+    controllers: dict[str, dict[str, Any]] = {}
 
 
 class TunedVariant(Section):
@@ -90,8 +93,11 @@ class TunedVariant(Section):
     params: dict[str, bool | int | float | str | list[bool | int | float | str]] = {}
 
 
-class TunedFile(Section):
-    """A validated tuned file (written by ``dualarm tune``; see the module docstring).
+class TunedFileBase(ConfigRoot):
+    """A tuned file (written by ``dualarm tune``; see the module docstring).
+
+    As :class:`GainsFileBase`, its ``controllers`` are checked by the subclass that knows the
+    controllers (:class:`dualarm.scenario.TunedFile`).
 
     Attributes:
         robot: the robot, as its gains file says.
@@ -102,7 +108,7 @@ class TunedFile(Section):
     """
 
     robot: Annotated[StrictStr, Field(min_length=1)]
-    controllers: ControllerTables = {}
+    controllers: dict[str, dict[str, Any]] = {}
     provenance: dict[str, dict[str, ProvenanceValue]] = {}
     variants: dict[str, TunedVariant] = {}
 
@@ -114,17 +120,21 @@ def tuned_path(gains_file: Path) -> Path:
     return gains_file.with_name(stem + TUNED_SUFFIX)
 
 
-def read_tuned(path: Path) -> TunedFile:
-    """The validated tuned file at ``path``.
+GainsT = TypeVar("GainsT", bound=GainsFileBase)
+TunedT = TypeVar("TunedT", bound=TunedFileBase)
+
+
+def read_tuned_file(path: Path, model: type[TunedT]) -> TunedT:
+    """The tuned file at ``path``, validated as ``model``.
 
     Raises:
         ConfigError: malformed TOML, an unknown field, controller or parameter, a bad value.
     """
     raw = read_toml(path, what="tuned gains")
     try:
-        return TunedFile.model_validate(raw)
+        return model.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(format_errors(exc, path.name, TunedFile, what="tuned file")) from None
+        raise ConfigError(format_errors(exc, path.name, model, what="tuned file")) from None
 
 
 def tuned_variant_params(robot: str, label: str) -> dict[str, Any]:
@@ -132,7 +142,7 @@ def tuned_variant_params(robot: str, label: str) -> dict[str, Any]:
     path = GAINS_DIR / f"{robot}{TUNED_SUFFIX}"
     if not path.is_file():
         return {}
-    variant = read_tuned(path).variants.get(label)
+    variant = read_tuned_file(path, TunedFileBase).variants.get(label)
     return {} if variant is None else dict(variant.params)
 
 
@@ -172,8 +182,8 @@ def gains_path(ref: Any, folder: Path, label: str) -> Path:
     return GAINS_DIR / f"{ref}{GAINS_SUFFIX}"
 
 
-def read_gains(path: Path) -> GainsFile:
-    """The validated gains file at ``path``.
+def read_gains_file(path: Path, model: type[GainsT]) -> GainsT:
+    """The gains file at ``path``, validated as ``model``.
 
     Raises:
         ConfigError: malformed TOML, an unknown field, controller or parameter (file, dotted
@@ -181,9 +191,9 @@ def read_gains(path: Path) -> GainsFile:
     """
     raw = read_toml(path, what="gains")
     try:
-        return GainsFile.model_validate(raw)
+        return model.model_validate(raw)
     except ValidationError as exc:
-        raise ConfigError(format_errors(exc, path.name, GainsFile, what="gains file")) from None
+        raise ConfigError(format_errors(exc, path.name, model, what="gains file")) from None
 
 
 def _same_robot(scenario_robot: str, gains_robot: str, gains_file: Path) -> bool:
@@ -195,12 +205,18 @@ def _same_robot(scenario_robot: str, gains_robot: str, gains_file: Path) -> bool
     return Path(scenario_robot).expanduser().resolve() == mine
 
 
-def merge_gains(raw: Mapping[str, Any], label: str) -> dict[str, Any]:
+def merge_gains(
+    raw: Mapping[str, Any],
+    label: str,
+    gains_model: type[GainsFileBase] = GainsFileBase,
+    tuned_model: type[TunedFileBase] = TunedFileBase,
+) -> dict[str, Any]:
     """A resolved scenario table: the gains file ``raw["gains"]`` names merged in.
 
     The gains file's ``[controllers.NAME]`` tables go under the scenario's own, key by key;
     ``gains`` itself is dropped. ``raw`` (not modified) holds the gains file's absolute path,
-    as :func:`gains_path` gives it.
+    as :func:`gains_path` gives it. The gains file and its tuned file are validated as
+    ``gains_model`` and ``tuned_model``.
 
     Raises:
         ConfigError: the gains file is invalid, or is for another robot than the scenario's
@@ -210,7 +226,7 @@ def merge_gains(raw: Mapping[str, Any], label: str) -> dict[str, Any]:
     if "gains" not in out:
         return out
     path = Path(out.pop("gains"))
-    gains = read_gains(path)
+    gains = read_gains_file(path, gains_model)
     robot = out.get("robot", {})
     name = robot.get("name", RobotSection().name) if isinstance(robot, Mapping) else None
     if isinstance(name, str) and not _same_robot(name, gains.robot, path):
@@ -222,7 +238,7 @@ def merge_gains(raw: Mapping[str, Any], label: str) -> dict[str, Any]:
     tables: Mapping[str, Any] = gains.controllers
     tuned_file = tuned_path(path)
     if tuned_file.is_file():
-        tuned = read_tuned(tuned_file)
+        tuned = read_tuned_file(tuned_file, tuned_model)
         if tuned.robot != gains.robot:
             raise ConfigError(
                 f"{label}: the tuned file {tuned_file.name} is for robot {tuned.robot!r}, but "

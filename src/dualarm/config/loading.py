@@ -1,28 +1,31 @@
-"""Scenario files: shipped names, ``extends`` chains, and :func:`load_scenario`.
+"""Scenario files: shipped names, ``extends`` chains, and :func:`load_scenario_file`.
 
 A file is read as a raw table; the paths it names (``robot.name``, ``gains``, ``extends``) are
 resolved against its folder; the parent it ``extends`` is merged under it (recursively); the
 gains file is merged under its ``[controllers]``; then overrides and validation
-(:meth:`Scenario.from_dict`).
+(:meth:`ScenarioModel.from_dict` of the model asked for: :func:`dualarm.load_scenario` asks for
+the composed :class:`dualarm.scenario.Scenario`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from dualarm._schema import format_value
+from dualarm.config.gains import gains_path, merge_gains
+from dualarm.config.model import ScenarioModel
+from dualarm.config.sections import is_robot_file
+from dualarm.config.tables import DATA_DIR, deep_merge, names_a_file, read_toml
 from dualarm.errors import ConfigError
-from dualarm.tasks.scenario.gains import gains_path, merge_gains
-from dualarm.tasks.scenario.model import Scenario
-from dualarm.tasks.scenario.sections import is_robot_file
-from dualarm.tasks.scenario.tables import deep_merge, names_a_file, read_toml
 
-__all__ = ["SCENARIO_DIR", "list_scenarios", "load_scenario"]
+__all__ = ["SCENARIO_DIR", "list_scenarios", "load_scenario_file"]
 
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
-"""The folder of the scenarios shipped with the package (``dualarm/scenarios/*.toml``)."""
+SCENARIO_DIR = DATA_DIR / "scenarios"
+"""The folder of the scenarios shipped with the package (``dualarm/data/scenarios/*.toml``)."""
+
+ScenarioT = TypeVar("ScenarioT", bound=ScenarioModel)
 
 
 def list_scenarios() -> tuple[str, ...]:
@@ -95,10 +98,13 @@ def _extended(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
     return deep_merge(_extended(parent, (*chain, here)), raw)
 
 
-def load_scenario(name_or_path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
-    """Load a shipped scenario by name (see :func:`list_scenarios`) or a TOML file.
+def load_scenario_file(
+    model: type[ScenarioT], name_or_path: str | Path, overrides: Mapping[str, Any] | None = None
+) -> ScenarioT:
+    """Load a shipped scenario by name (see :func:`list_scenarios`) or a TOML file as ``model``.
 
     Args:
+        model: the scenario model to validate it as (its sections, its gains files).
         name_or_path: "paper-nominal", "paper-vibration", "baxter-handling", ..., or a path to
             a ``.toml`` file.
         overrides: dotted keys to values, e.g. ``{"task.box_mass_kg": 5.0,
@@ -117,5 +123,5 @@ def load_scenario(name_or_path: str | Path, overrides: Mapping[str, Any] | None 
             values).
     """
     path = _scenario_path(name_or_path)
-    raw = merge_gains(_extended(path, ()), path.name)
-    return Scenario.from_dict(raw, source=path, overrides=overrides)
+    raw = merge_gains(_extended(path, ()), path.name, model.gains_model, model.tuned_model)
+    return model.from_dict(raw, source=path, overrides=overrides)

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 from pydantic_core import ErrorDetails
 
 from dualarm._schema import format_value
-from dualarm.tasks.scenario.paths import dotted, section_at, without_task_tag
+from dualarm.config.paths import ConfigRoot, dotted, section_at, without_task_tag
 
 __all__ = ["format_errors"]
 
@@ -23,9 +23,9 @@ def _related(key: str, where: str) -> bool:
     )
 
 
-def _message(err: ErrorDetails, root: type[BaseModel]) -> tuple[str, str]:
+def _message(err: ErrorDetails, root: type[ConfigRoot]) -> tuple[str, str]:
     """The dotted location of one pydantic error and its message."""
-    loc, kind = without_task_tag(tuple(err["loc"]))
+    loc, kind = without_task_tag(root, tuple(err["loc"]))
     where = dotted(loc)
     err_type = err["type"]
     if err_type == "extra_forbidden":
@@ -52,7 +52,7 @@ def _message(err: ErrorDetails, root: type[BaseModel]) -> tuple[str, str]:
 def format_errors(
     exc: ValidationError,
     label: str,
-    root: type[BaseModel],
+    root: type[ConfigRoot],
     applied: tuple[str, ...] = (),
     what: str = "scenario",
 ) -> str:

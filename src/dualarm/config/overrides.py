@@ -10,13 +10,10 @@ import sys
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
-from pydantic import BaseModel
-
 from dualarm._schema import format_value
+from dualarm.config.paths import ConfigRoot, task_kind, valid_children
+from dualarm.config.tables import deep_copy
 from dualarm.errors import ConfigError
-from dualarm.tasks.registry import TASKS
-from dualarm.tasks.scenario.paths import task_kind, valid_children
-from dualarm.tasks.scenario.tables import deep_copy
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -62,14 +59,15 @@ def parse_override(text: str) -> Override:
 
 
 def _check_part(
-    root: type[BaseModel], raw: Mapping[str, Any], key: str, depth: int, label: str
+    root: type[ConfigRoot], raw: Mapping[str, Any], key: str, depth: int, label: str
 ) -> None:
     """Raise unless part ``depth`` of the dotted ``key`` is a valid key at its level."""
     parts = tuple(key.split("."))
     part, parent = parts[depth], ".".join(parts[:depth])
-    if parts[0] == "task" and task_kind(raw) not in TASKS:
+    kind = task_kind(root, raw)
+    if parts[0] == "task" and kind not in root.task_sections():
         return  # an unknown task kind has no schema to check against: validation reports it
-    valid = valid_children(root, parts[:depth], task_kind(raw))
+    valid = valid_children(root, parts[:depth], kind)
     if valid is None:
         raise ConfigError(
             f"{label}: override {key!r}: {parent} is a value, not a table; set {parent!r} itself"
@@ -82,7 +80,7 @@ def _check_part(
         )
 
 
-def _set(root: type[BaseModel], raw: dict[str, Any], key: str, value: Any, label: str) -> None:
+def _set(root: type[ConfigRoot], raw: dict[str, Any], key: str, value: Any, label: str) -> None:
     """Set one dotted key in ``raw`` (in place), creating the tables on its way."""
     if not isinstance(key, str) or not key:
         raise ConfigError(f"override key must be a non-empty dotted string, got {key!r}")
@@ -102,7 +100,7 @@ def _set(root: type[BaseModel], raw: dict[str, Any], key: str, value: Any, label
 
 
 def apply_overrides(
-    root: type[BaseModel], raw: dict[str, Any], overrides: Mapping[str, Any], label: str
+    root: type[ConfigRoot], raw: dict[str, Any], overrides: Mapping[str, Any], label: str
 ) -> tuple[str, ...]:
     """Set each dotted key of ``overrides`` in ``raw`` (in place), checked against ``root``.
 

@@ -1,22 +1,20 @@
 """The scenario's own sections: ``[robot]``, ``[planner]`` and ``[success]``.
 
-The simulation's sections live in :mod:`dualarm.sim.config`, the ``[task]`` tables with their
-tasks (:mod:`dualarm.tasks.registry`).
+The other sections are owned by the layers they configure: the simulation's in
+:mod:`dualarm.sim.config`, each task's ``[task]`` table with its task, the controllers' tables
+in :mod:`dualarm.control.tables`; :mod:`dualarm.scenario` composes them.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, StrictStr, field_validator
 
 from dualarm._schema import PositiveReal, Section
-from dualarm.robot import load_robot
-from dualarm.robot.loader import BUILTIN_ROBOTS, DESCRIPTION_SUFFIXES
-
-if TYPE_CHECKING:
-    from dualarm.robot.model import RobotModel
+from dualarm.robot.loader import BUILTIN_ROBOTS, DESCRIPTION_SUFFIXES, load_robot
+from dualarm.robot.model import RobotModel
 
 __all__ = ["PlannerSection", "RobotSection", "SuccessSection", "is_robot_file"]
 

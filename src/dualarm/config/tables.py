@@ -14,7 +14,11 @@ if sys.version_info >= (3, 11):
 else:  # Python 3.10
     import tomli as tomllib
 
-__all__ = ["deep_copy", "deep_merge", "names_a_file", "read_toml"]
+__all__ = ["DATA_DIR", "deep_copy", "deep_merge", "names_a_file", "read_toml"]
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "data"
+"""The package's shipped configuration: ``scenarios/*.toml`` and ``gains/`` (each robot's
+gains file, its tuned file and the record of the protocol that tuned it)."""
 
 
 def read_toml(path: Path, what: str = "scenario") -> dict[str, Any]:

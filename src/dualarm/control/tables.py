@@ -1,7 +1,8 @@
 """Controller parameter tables, ``[controllers.NAME]``: known controllers, known parameters.
 
-The same check serves a scenario's own tables and a robot's gains file
-(:mod:`dualarm.tasks.scenario.gains`).
+The controllers own this part of a scenario: the same check serves a scenario's own tables
+and a robot's gains file (:mod:`dualarm.config.gains`), composed into the scenario by
+:mod:`dualarm.scenario`.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from dualarm.control.internal_force import LAYER_PARAMS
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 
-__all__ = ["ControllerTables", "ParamValue", "check_controller_tables"]
+__all__ = ["ControllerTables", "ParamValue", "check_controller_tables", "controller_keys"]
 
 ParamValue = bool | int | float | str | list[bool | int | float | str] | dict[str, float]
 """One controller parameter: a TOML scalar, a list of them, or a per-group table of numbers
@@ -116,3 +117,8 @@ ControllerTables = Annotated[
     dict[str, dict[str, ParamValue]], BeforeValidator(check_controller_tables)
 ]
 """A validated ``[controllers]`` table (see :func:`check_controller_tables`)."""
+
+
+def controller_keys() -> dict[str, tuple[str, ...]]:
+    """The valid keys of each ``[controllers.NAME]`` table: its ``Params`` and the layers'."""
+    return {name: (*cls.Params.field_names(), *LAYER_PARAMS) for name, cls in CONTROLLERS.items()}

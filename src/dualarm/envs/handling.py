@@ -49,10 +49,10 @@ from dualarm.envs.observation import (
 from dualarm.envs.reward import RewardTerms, RewardWeights
 from dualarm.errors import ConfigError
 from dualarm.run import prepare_run
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.hooks import Step
 from dualarm.sim.loop import Episode
 from dualarm.tasks.handling import HandlingTask
-from dualarm.tasks.scenario import Scenario, load_scenario
 
 __all__ = ["ACTIONS", "HandlingEnv"]
 

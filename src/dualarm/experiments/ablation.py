@@ -16,11 +16,11 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from dualarm.config.gains import tuned_variant_params
 from dualarm.experiments.engine import Trial
 from dualarm.experiments.paper import OURS, SCENARIOS, ExperimentOutput
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.result import SimResult
-from dualarm.tasks.scenario import Scenario, load_scenario
-from dualarm.tasks.scenario.gains import tuned_variant_params
 
 __all__ = [
     "ABLATION",

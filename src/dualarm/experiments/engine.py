@@ -40,8 +40,8 @@ from typing import Any
 from dualarm.errors import ConfigError, WorkerLost
 from dualarm.experiments.store import TrialRecord, TrialStore
 from dualarm.run import MODELS, simulate
+from dualarm.scenario import Scenario
 from dualarm.sim.result import TIMESERIES_FILE
-from dualarm.tasks.scenario import Scenario
 
 __all__ = [
     "BACKENDS",

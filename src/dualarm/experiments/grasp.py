@@ -28,9 +28,9 @@ from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, r
 from dualarm.experiments.paper import GRASP_REGULATED, GRASP_UNREGULATED, SCENARIOS
 from dualarm.experiments.store import TrialStore
 from dualarm.run import simulate
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.result import SimResult
 from dualarm.tasks.handling_metrics import internal_force_series_n, slip_series_mm
-from dualarm.tasks.scenario import Scenario, load_scenario
 
 __all__ = [
     "GRASP_ARMS",

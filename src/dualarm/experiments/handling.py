@@ -42,11 +42,12 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
+from dualarm.config import SuccessSection
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import GRASP_UNREGULATED, PAPER, ExperimentOutput
 from dualarm.experiments.store import TrialStore
-from dualarm.tasks.scenario import Scenario, SuccessSection, load_scenario
+from dualarm.scenario import Scenario, load_scenario
 
 __all__ = [
     "E4_CONTROLLERS",

@@ -24,7 +24,7 @@ from dualarm.errors import DualArmError
 from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
 from dualarm.experiments.store import TrialStore
-from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.scenario import Scenario, load_scenario
 
 __all__ = [
     "REACHING_CONTROLLERS",

@@ -56,8 +56,8 @@ from dualarm.experiments.tracking import experiment_e1, experiment_e2, experimen
 from dualarm.experiments.tuned_gains import gains_output
 from dualarm.experiments.tuning_protocol import ProtocolResult
 from dualarm.experiments.tuning_record import default_record_file, read_record, tuning_output
+from dualarm.scenario import load_scenario
 from dualarm.sim.result import SimResult
-from dualarm.tasks.scenario import load_scenario
 
 __all__ = ["STAGES", "Reproduction", "run_paper_experiments", "tuning_section_of"]
 

@@ -41,11 +41,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from dualarm.config import list_scenarios
+from dualarm.config.tables import names_a_file
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.experiments.engine import Trial, canonical, load_plugins
-from dualarm.tasks.scenario import Scenario, list_scenarios, load_scenario
-from dualarm.tasks.scenario.tables import names_a_file
+from dualarm.scenario import Scenario, load_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib

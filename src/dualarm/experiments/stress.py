@@ -39,6 +39,7 @@ from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
 from dualarm._format import num
+from dualarm.config.gains import tuned_variant_params
 from dualarm.errors import ConfigError, DualArmError
 from dualarm.experiments.ablation import (
     ABLATION,
@@ -51,9 +52,8 @@ from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, r
 from dualarm.experiments.paper import GRASP_UNREGULATED, ExperimentOutput
 from dualarm.experiments.store import TrialStore
 from dualarm.planning.task_path import BoxPathTrajectory
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.tasks.registry import build_task
-from dualarm.tasks.scenario import Scenario, load_scenario
-from dualarm.tasks.scenario.gains import tuned_variant_params
 
 __all__ = [
     "BASELINE",

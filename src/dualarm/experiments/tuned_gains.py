@@ -2,7 +2,7 @@
 
 The hand-written gains file (``<robot>-gains.toml``, commented) is never rewritten: the best
 feasible gains go into the tuned file beside it (``<robot>-tuned.toml``,
-:func:`dualarm.tasks.scenario.gains.tuned_path`), which the gains loader merges over the
+:func:`dualarm.config.gains.tuned_path`), which the gains loader merges over the
 gains file key by key, so every scenario naming the robot's gains, and ``dualarm reproduce``,
 uses them. A controller's own study writes ``[controllers.NAME]``; a study of a variant (the
 composite on the fuzzy model, ...) writes ``[variants."LABEL"]``. Each table gets a
@@ -25,12 +25,12 @@ from typing import Any
 import pandas as pd
 
 from dualarm._io import atomic_write_bytes
+from dualarm.config.gains import GAINS_DIR, TUNED_SUFFIX
 from dualarm.errors import ConfigError
 from dualarm.experiments.paper import ExperimentOutput
 from dualarm.experiments.tuning import StudyResult, TuneSpec
 from dualarm.robot.loader import BUILTIN_ROBOTS
-from dualarm.tasks.scenario import load_scenario
-from dualarm.tasks.scenario.gains import GAINS_DIR, TUNED_SUFFIX, read_tuned
+from dualarm.scenario import load_scenario, read_tuned
 
 __all__ = [
     "default_tuned_file",

@@ -82,7 +82,7 @@ from dualarm.experiments.tuning_study import (
     study_result,
     worker_id,
 )
-from dualarm.tasks.scenario import Scenario, load_scenario
+from dualarm.scenario import Scenario, load_scenario
 
 __all__ = [
     "CONSTRAINTS",

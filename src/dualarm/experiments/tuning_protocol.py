@@ -23,6 +23,7 @@ from typing import Any
 
 import pandas as pd
 
+from dualarm.config.gains import TUNED_SUFFIX
 from dualarm.experiments.ablation import ABLATION, FIXED_VARIANT, PAPER_VARIANT, RIGID_VARIANT
 from dualarm.experiments.paper import SCENARIOS
 from dualarm.experiments.tuned_gains import default_tuned_file, project_commit, write_best_gains
@@ -34,7 +35,6 @@ from dualarm.experiments.tuning_record import (
     study_record,
     write_record,
 )
-from dualarm.tasks.scenario.gains import TUNED_SUFFIX
 
 __all__ = [
     "PROTOCOL_SEEDS",

@@ -25,11 +25,11 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm._io import atomic_write_bytes
+from dualarm.config.gains import GAINS_DIR
 from dualarm.errors import ConfigError
 from dualarm.experiments.paper import ExperimentOutput
 from dualarm.experiments.tuning import TuneSpec, open_study, pareto_front
 from dualarm.experiments.tuning_study import INTERRUPTED
-from dualarm.tasks.scenario.gains import GAINS_DIR
 
 __all__ = [
     "RECORD_COLUMNS",

@@ -20,8 +20,8 @@ from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
 from dualarm.experiments.engine import Backend
 from dualarm.run import MODELS, simulate
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.tasks.registry import build_task
-from dualarm.tasks.scenario import Scenario, load_scenario
 
 __all__ = [
     "CONSTRAINTS",

@@ -30,8 +30,8 @@ from dualarm.errors import ConfigError, OutputError
 from dualarm.report.overlay import ReferenceOverlay, task_camera
 from dualarm.report.rendering import check_size, render_frame, renderer, set_shadows
 from dualarm.run import prepare_run
+from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.loop import Episode, Hook, ProgressHook, Step, run
-from dualarm.tasks.scenario import Scenario, load_scenario
 
 __all__ = ["FrameHook", "VideoInfo", "render_frame", "render_video", "task_camera"]
 

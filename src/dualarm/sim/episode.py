@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
@@ -28,6 +28,7 @@ from dualarm.sim.timing import Timing
 __all__ = ["Episode", "LoopTask"]
 
 
+@runtime_checkable
 class LoopTask(Protocol):
     """What the loop needs of a task (the full protocol is :class:`dualarm.tasks.Task`).
 

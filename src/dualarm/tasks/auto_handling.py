@@ -33,7 +33,7 @@ Everything the hand-written handling scenarios state is derived from the robot
    says so.
 5. Timing. Every segment at the shortest duration the planner allows at ``accel_scale``
    ("min"), but never shorter than ``min_segment_s``; or the durations given.
-6. Gains. The robot's gains file (``descriptions/<name>-gains.toml``, or ``<stem>-gains.toml``
+6. Gains. The robot's gains file (``data/gains/<name>-gains.toml``, or ``<stem>-gains.toml``
    beside a description file) for each controller it tunes; otherwise the controller's own
    default rule, scaled by the robot's inertia (PID: ``kp = M_ii omega_n^2``,
    ``kd = 2 zeta omega_n M_ii`` at the ready pose; the model-based laws act through M(q)), with
@@ -46,7 +46,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -54,20 +54,17 @@ from numpy.typing import NDArray
 from pydantic import StrictBool
 
 from dualarm._schema import NonNegativeReal, PositiveReal
+from dualarm.config.gains import GAINS_DIR, GAINS_SUFFIX, GainsFileBase
 from dualarm.dynamics import Dynamics
 from dualarm.errors import ConfigError, UnreachablePose
 from dualarm.planning.ik import DualArmIK
 from dualarm.planning.task_path import BoxPathSegment, BoxPathTrajectory, plan_box_path
-from dualarm.robot.loader import BUILTIN_ROBOTS, DESCRIPTIONS
+from dualarm.robot.loader import BUILTIN_ROBOTS
 from dualarm.robot.model import RobotModel
-from dualarm.tasks.base import MotionSection
+from dualarm.tasks.base import MotionSection, TaskScenario
 from dualarm.tasks.box import BoxSpec
 from dualarm.tasks.handling import HandlingTask
 from dualarm.tasks.table import check_clear_of_table, table_under_box
-
-if TYPE_CHECKING:
-    from dualarm.tasks.scenario import Scenario
-    from dualarm.tasks.scenario.gains import GainsFile
 
 __all__ = [
     "AutoHandlingPlan",
@@ -443,9 +440,9 @@ class _PathSearch:
 
 def _gains_file(robot: RobotModel) -> Path | None:
     if robot.name in BUILTIN_ROBOTS:
-        path = DESCRIPTIONS / f"{robot.name}-gains.toml"
+        path = GAINS_DIR / f"{robot.name}{GAINS_SUFFIX}"
     else:
-        path = robot.description_path.with_name(f"{robot.description_path.stem}-gains.toml")
+        path = robot.description_path.with_name(f"{robot.description_path.stem}{GAINS_SUFFIX}")
     return path if path.is_file() else None
 
 
@@ -473,7 +470,9 @@ class AutoHandlingTask(HandlingTask):
         self.warnings: list[str] = []
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, robot: RobotModel | None = None) -> AutoHandlingTask:
+    def from_scenario(
+        cls, scenario: TaskScenario, robot: RobotModel | None = None
+    ) -> AutoHandlingTask:
         """Derive the task for the scenario's robot (:func:`plan_auto_handling`)."""
         robot = robot or scenario.load_robot()
         section = scenario.task
@@ -488,12 +487,12 @@ class AutoHandlingTask(HandlingTask):
     def gains_path(self) -> Path | None:
         """The robot's gains file, or None when it has none.
 
-        ``descriptions/<name>-gains.toml`` for a built-in robot, ``<stem>-gains.toml`` beside a
+        ``data/gains/<name>-gains.toml`` for a built-in robot, ``<stem>-gains.toml`` beside a
         description file.
         """
         return _gains_file(self.robot)
 
-    def controller_gains(self, controller: str, gains: GainsFile | None) -> dict[str, Any]:
+    def controller_gains(self, controller: str, gains: GainsFileBase | None) -> dict[str, Any]:
         """The robot's gains for ``controller``, or {} (the default rule) with a warning.
 
         ``gains`` is the gains file read from :attr:`gains_path` (None without one).

@@ -20,14 +20,15 @@ import numpy as np
 from pydantic import StrictStr, field_validator, model_validator
 
 from dualarm._schema import NonNegativeReal, PositiveReal, Real, Section, format_value, is_number
+from dualarm.config.sections import PlannerSection
 from dualarm.errors import ConfigError
+from dualarm.sim.config import DisturbanceSection, SafetySection, TimingSection
 from dualarm.sim.loop import LoopTask, Stop
 
 if TYPE_CHECKING:
     from dualarm.dynamics import Dynamics
     from dualarm.robot.model import RobotModel
     from dualarm.sim.result import SimResult
-    from dualarm.tasks.scenario import Scenario
 
 __all__ = [
     "MIN_DURATION",
@@ -35,6 +36,7 @@ __all__ = [
     "MotionSection",
     "Stop",
     "Task",
+    "TaskScenario",
     "TaskSection",
     "joint_configuration",
     "named_or_joints",
@@ -213,6 +215,43 @@ def joint_configuration(value: str | tuple[float, ...], robot: RobotModel, field
 
 
 @runtime_checkable
+class TaskScenario(Protocol):
+    """What a task reads of a scenario (:class:`dualarm.scenario.Scenario` is one).
+
+    A task owns its ``[task]`` table and reads the planner, safety, timing and disturbance
+    sections it plans around; it sees no controller table.
+    """
+
+    @property
+    def task(self) -> TaskSection:
+        """The ``[task]`` table (the task's own ``Section``)."""
+        ...
+
+    @property
+    def planner(self) -> PlannerSection:
+        """``[planner]``: the mode and the fraction of a_max the reference may use."""
+        ...
+
+    @property
+    def safety(self) -> SafetySection:
+        """``[safety]``: the stops (the grip force limit, ...)."""
+        ...
+
+    @property
+    def timing(self) -> TimingSection:
+        """``[timing]``: physics and control periods, the settle."""
+        ...
+
+    @property
+    def disturbance(self) -> DisturbanceSection:
+        """``[disturbance]``: what shakes the base or changes the payload."""
+        ...
+
+    def load_robot(self) -> RobotModel:
+        """The robot of ``[robot]``."""
+        ...
+
+
 class Task(LoopTask, Protocol):
     """What a task provides: the loop's part (:class:`dualarm.sim.loop.LoopTask`) plus these.
 
@@ -230,7 +269,7 @@ class Task(LoopTask, Protocol):
     robot: RobotModel
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, robot: RobotModel | None = None) -> Task:
+    def from_scenario(cls, scenario: TaskScenario, robot: RobotModel | None = None) -> Task:
         """Build the task a scenario describes (planning included)."""
         ...
 

@@ -13,7 +13,7 @@ registry line in :mod:`dualarm.tasks.registry` makes it a scenario ``kind``.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import mujoco
 import numpy as np
@@ -26,10 +26,13 @@ from dualarm.planning.path import PathTrajectory, plan_path
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import Plant
 from dualarm.sim.result import POSITION_COLUMNS, SimResult
-from dualarm.tasks.base import JointValues, MotionSection, joint_configuration, named_or_joints
-
-if TYPE_CHECKING:
-    from dualarm.tasks.scenario import Scenario
+from dualarm.tasks.base import (
+    JointValues,
+    MotionSection,
+    TaskScenario,
+    joint_configuration,
+    named_or_joints,
+)
 
 __all__ = ["FreeTrackingSection", "FreeTrackingTask"]
 
@@ -77,7 +80,9 @@ class FreeTrackingTask:
         self._tool_ids: dict[str, int] = {}
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, robot: RobotModel | None = None) -> FreeTrackingTask:
+    def from_scenario(
+        cls, scenario: TaskScenario, robot: RobotModel | None = None
+    ) -> FreeTrackingTask:
         """Plan the scenario's joint waypoints with its planner settings.
 
         Raises:

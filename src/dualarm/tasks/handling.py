@@ -49,7 +49,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import mujoco
 import numpy as np
@@ -71,7 +71,13 @@ from dualarm.sim.result import (
 )
 from dualarm.sim.stop import Stop
 from dualarm.tasks import handling_metrics
-from dualarm.tasks.base import JointValues, MotionSection, joint_configuration, named_or_joints
+from dualarm.tasks.base import (
+    JointValues,
+    MotionSection,
+    TaskScenario,
+    joint_configuration,
+    named_or_joints,
+)
 from dualarm.tasks.box import (
     BoxSpec,
     WeldedBox,
@@ -96,9 +102,6 @@ from dualarm.tasks.table import (
     check_clear_of_table,
     table_under_box,
 )
-
-if TYPE_CHECKING:
-    from dualarm.tasks.scenario import Scenario
 
 __all__ = [
     "BOX_CHANNELS",
@@ -285,7 +288,7 @@ class HandlingTask:
 
     # ----------------------------------------------------------------- what it is
     @classmethod
-    def from_scenario(cls, scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
+    def from_scenario(cls, scenario: TaskScenario, robot: RobotModel | None = None) -> HandlingTask:
         """IK on the scenario's box waypoints, then the synchronised joint plan.
 
         Raises:
@@ -518,12 +521,12 @@ class HandlingTask:
         return handling_metrics.compute_all(result)
 
 
-def build_handling_task(scenario: Scenario, robot: RobotModel | None = None) -> HandlingTask:
+def build_handling_task(scenario: TaskScenario, robot: RobotModel | None = None) -> HandlingTask:
     """The handling task of a scenario (:meth:`HandlingTask.from_scenario`)."""
     return HandlingTask.from_scenario(scenario, robot)
 
 
-def _grasp_limits(scenario: Scenario) -> GraspLimits:
+def _grasp_limits(scenario: TaskScenario) -> GraspLimits:
     """What the scenario allows and asks of a friction grasp."""
     dist = scenario.disturbance
     step = dist.payload_step

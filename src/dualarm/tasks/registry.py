@@ -16,8 +16,7 @@ from dualarm.tasks.handling import HandlingTask
 
 if TYPE_CHECKING:
     from dualarm.robot.model import RobotModel
-    from dualarm.tasks.base import Task
-    from dualarm.tasks.scenario import Scenario
+    from dualarm.tasks.base import Task, TaskScenario
 
 __all__ = ["DEFAULT_TASK", "TASKS", "build_task", "task_class"]
 
@@ -41,7 +40,7 @@ def task_class(kind: str) -> Any:
     return TASKS[kind]
 
 
-def build_task(scenario: Scenario, robot: RobotModel | None = None) -> Task:
+def build_task(scenario: TaskScenario, robot: RobotModel | None = None) -> Task:
     """The task a scenario describes, planned (IK and trajectory included)."""
     task: Task = task_class(scenario.task.kind).from_scenario(scenario, robot)
     return task
