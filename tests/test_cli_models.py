@@ -124,3 +124,28 @@ def test_models_check_arguments():
     assert result.exit_code == 2 and "apply only to 'models check FILE'" in result.output
     result = runner.invoke(app, ["models", "sda10", "--tools", "a", "b"], env=wide)
     assert result.exit_code == 2 and "--tools applies only" in result.output
+
+
+def test_models_check_of_the_shipped_sda10_file_reads_its_limits(tmp_path):
+    from dualarm.robot.loader import DESCRIPTIONS
+
+    shipped = DESCRIPTIONS / "sda10.urdf"
+    result = runner.invoke(app, ["models", "check", str(shipped), "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.output)
+    a_max = [j["limits"]["a_max"] for j in report["joints"]]
+    assert (min(a_max), max(a_max)) == (1.5, 8.0)  # sda10.toml's, as `models check sda10`
+    assert {j["sources"]["a_max"] for j in report["joints"]} == {"sidecar"}
+    assert "the shipped sda10 description: its limits from sda10.toml" in report["decisions"][0]
+    assert not any("estimated" in w for w in report["warnings"])
+    by_name = json.loads(runner.invoke(app, ["models", "check", "sda10", "--json"]).output)
+    assert report["joints"] == by_name["joints"] and report["groups"] == by_name["groups"]
+    text = runner.invoke(app, ["models", "check", str(shipped)], env={"COLUMNS": "200"}).output
+    assert "the shipped sda10 description: its limits from sda10.toml" in text
+    # a copy elsewhere, without a sidecar, is a user's file: estimated, with the warning
+    copy = tmp_path / "sda10.urdf"
+    copy.write_text(shipped.read_text())
+    result = runner.invoke(app, ["models", "check", str(copy)], env={"COLUMNS": "200"})
+    assert result.exit_code == 0, result.output
+    assert "a_max estimated for 15 joint(s)" in result.output
+    assert "is the shipped" not in result.output

@@ -1,9 +1,11 @@
 import json
+import re
 
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from dualarm._format import num
 from dualarm.cli import app
 
 runner = CliRunner()
@@ -39,6 +41,11 @@ def test_simulate_writes_results(tmp_path):
     assert "tracking_error_mean_rad" in result.output
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["accel_limit_violations"] >= 0
+    # the counts print as integers ("70", not "70.0"), every other metric to 3 digits
+    rows = dict(re.findall(r"^ (\w+)\s+(\S+) *$", result.output, flags=re.MULTILINE))
+    for name in ("accel_limit_violations", "accel_limit_violations_left"):
+        assert rows[name] == str(int(metrics[name])), (name, rows[name])
+    assert rows["accel_peak_ratio"] == num(metrics["accel_peak_ratio"])
     scenario = json.loads((out / "scenario.json").read_text())
     assert scenario["task"]["segment_duration_s"] == [2.0, 3.0, 2.0]
     frame = pd.read_parquet(out / "timeseries.parquet")

@@ -219,7 +219,7 @@ def test_fig4_marks_every_excursion_and_counts_it_in_the_legend():
     pid = synthetic_run("pid", NOMINAL, 0, PID_SPIKES)
     ours = synthetic_run("composite", NOMINAL, 1, ((1, 300, -4.01),))
     fig = _accel_figure({"before: PID": pid, "after: composite (ours)": ours}, "Fig. 4")
-    axes = fig.axes
+    axes = fig.axes[0::2]  # each arm's whole run (the zoom beside it)
     for ax, joint in zip(axes, ("arm_left_joint_4_u", "arm_right_joint_4_u")):
         legend = _legend(ax)
         for label, res in (("before: PID", pid), ("after: composite (ours)", ours)):
@@ -243,14 +243,125 @@ def test_fig4_draws_any_number_of_labelled_runs():
     runs = {f"run {k}": synthetic_run("pid", NOMINAL, k, PID_SPIKES[: k + 1]) for k in range(4)}
     fig = _accel_figure(runs, "Fig. 4")
     legend = _legend(fig.axes[0])
-    assert [label for label in legend if label in runs] == list(runs)
-    assert sum("samples over a_max" in text for text in legend) == 4
+    counted = [text.rsplit(": ", 1)[0] for text in legend if text.endswith("samples over a_max")]
+    assert counted == list(runs)  # one entry per run (its line and its markers), in order
 
 
-def test_the_html_tables_let_long_column_names_wrap():
+def test_the_html_tables_name_their_columns_for_people():
     from dualarm.report.html import _table
 
-    frame = pd.DataFrame({"paper_left_upper_rad": [0.11], "variant": ["composite"]})
+    frame = pd.DataFrame(
+        {
+            "paper_left_upper_rad": [0.11],
+            "variant": ["composite"],
+            "tracking_error_max_rad_over_weld": [1.5],
+            "accel_limit_violations": [8.0],
+            "accel_peak_ratio": [8.0],
+        }
+    )
     html = _table(frame)
-    assert "paper_<wbr>left_<wbr>upper_<wbr>rad" in html
+    heads = re.findall(r"<th(?: [^>]*)?>(.*?)</th>", html)
+    assert heads == [
+        "paper left upper [rad]",
+        "variant",
+        "max error / weld&#x27;s",
+        "samples |a| &gt; a_max",
+        "peak |a| / a_max",
+    ]
     assert '<td class="text">composite</td>' in html and "<td>0.110</td>" in html
+    # a count held as a float is an integer; a ratio that happens to be whole is not
+    assert "<td>8</td>" in html and "<td>8.00</td>" in html
+
+
+SNAKE = re.compile(r"[A-Za-z0-9]+(?:_[A-Za-z0-9]+)+")
+SYMBOLS = {"a_max", "v_max", "tau_max", "q_min", "q_max"}
+"""Symbols a header may write with their underscore ("samples |a| > a_max")."""
+
+
+def test_no_report_header_is_a_snake_case_name(reproduction, tmp_path):
+    paths = write_reproduction(reproduction, tmp_path)
+    html = paths["report.html"].read_text()
+    heads = re.findall(r"<th(?: [^>]*)?>(.*?)</th>", html)
+    assert len(heads) > 50
+    metrics = {name for run in reproduction.runs.values() for name in run.metrics}
+    tables = [f for e in reproduction.experiments for f in e.tables.values()]
+    columns = {str(c) for f in tables for c in f.columns}
+    names = {n for n in metrics | columns if "_" in n and n not in SYMBOLS}
+    assert "tracking_error_max_rad_over_weld" in names
+    for head in heads:
+        snake = set(SNAKE.findall(head)) - SYMBOLS
+        assert not snake, f"header {head!r} holds {snake}"
+        assert not [n for n in names if n in head], head
+    assert "max error / weld&#x27;s" in heads and "slip max [mm]" in heads
+    # the CSV files keep the machine names, which scripts parse
+    motion = pd.read_csv(tmp_path / "tables" / "grasp_motion.csv")
+    assert "tracking_error_max_rad_over_weld" in motion.columns
+
+
+def test_counts_are_integers_in_the_report_and_the_terminal(reproduction, tmp_path):
+    paths = write_reproduction(reproduction, tmp_path)
+    html = paths["report.html"].read_text()
+    # tuning_nearest holds its counts as floats (NaN where no trial ran to the end)
+    table = html[html.index("<h3>tuning_nearest</h3>") :].split("</table>", 1)[0]
+    rows = [re.findall(r"<td[^>]*>([^<]*)</td>", row) for row in table.split("<tr>")[2:]]
+    fewest = [r[1] for r in rows]
+    assert fewest[:4] == ["5", "105", "205", "306"] and set(fewest[4:]) == {"-"}, fewest
+    # the terminal: every cell under a count's header is an integer (or "-", "stopped")
+    cells = _cells_under(_terminal(reproduction, width=200), COUNT_HEADERS)
+    assert len(cells) > 30
+    assert all(re.fullmatch(r"\d+|-|stopped", c) for c in cells), cells
+
+
+COUNT_HEADERS = (
+    "n > a_max",
+    "dropped",
+    "cells",
+    "cells > a_max",
+    "done",
+    "min n>a_max",
+    "to end",
+    "start n",
+)
+
+
+def _cells_under(text, names):
+    """The terminal's cells in the columns headed by one of ``names``."""
+    cells, lines = [], text.splitlines()
+    for k, line in enumerate(lines):
+        if not re.match(r"^\s*─", line):
+            continue
+        header = lines[k - 1]
+        for match in re.finditer(r"\S+(?: \S+)*", header):  # headers are 2+ spaces apart
+            if match.group() not in names:
+                continue
+            for row in lines[k + 1 :]:
+                if not row.strip():
+                    break
+                # numbers are right-aligned to the header's end, text left-aligned at its start
+                cell = row[: match.end()].split("  ")[-1].strip() or row[match.start() :].split()[0]
+                cells.append(cell)
+    return cells
+
+
+@pytest.mark.parametrize(
+    ("column", "long", "short"),
+    [
+        ("tracking_error_max_rad_over_weld", "max error / weld's", "e max/weld"),
+        ("accel_limit_violations", "samples |a| > a_max", "n > a_max"),
+        ("accel_limit_violations_torso", "samples |a| > a_max (torso)", "n > a_max (torso)"),
+        ("slip_max_mm", "slip max [mm]", "slip [mm]"),
+        ("paper_left_upper_rad", "paper left upper [rad]", "paper L up [rad]"),
+        ("a_max_rad_s2", "a_max [rad/s^2]", "a_max [rad/s^2]"),
+        ("position_error_p95_mm", "position error p95 [mm]", "position error p95 [mm]"),
+        ("composite_pct", "composite [%]", "composite [%]"),
+        ("setpoint_n", "squeeze set-point [N]", "set [N]"),
+        ("composite, rigid-body model", "composite, rigid-body model", None),  # a label
+        ("e max [rad]", "e max [rad]", None),  # a header already
+    ],
+)
+def test_column_headers_are_names_for_people_with_units(column, long, short):
+    from dualarm.report.brief import column_header
+
+    assert column_header(column) == long
+    assert column_header(column, short=True) == (long if short is None else short)
+    assert column_header(column_header(column)) == column_header(column)  # applied twice: same

@@ -286,3 +286,58 @@ def test_limits_errors(changes, message):
     with pytest.raises(da.LimitsError, match=message):
         _limits(**changes)
     assert issubclass(da.LimitsError, ValueError)
+
+
+# ------------------------------------------------------------- a path to a shipped description
+SHIPPED_SDA10 = generate_sda10.HERE / "sda10.urdf"
+
+
+def _same_setup(a, b):
+    assert a.name == b.name and a.joint_names == b.joint_names
+    for key in ("q_min", "q_max", "v_max", "a_max", "tau_max"):
+        np.testing.assert_array_equal(getattr(a.limits, key), getattr(b.limits, key), key)
+    np.testing.assert_array_equal(a.armature, b.armature)
+    assert dict(a.groups) == dict(b.groups) and dict(a.tool_frames) == dict(b.tool_frames)
+    assert set(a.poses) == set(b.poses)
+    for pose in a.poses:
+        np.testing.assert_array_equal(a.poses[pose], b.poses[pose])
+    assert dict(a.limit_sources) == dict(b.limit_sources) and a.payload_kg == b.payload_kg
+    assert a.warnings == b.warnings and a.description == b.description
+
+
+@pytest.mark.parametrize("relative", [False, True])
+def test_a_path_to_the_shipped_sda10_is_the_built_in(sda10, relative, monkeypatch):
+    path = SHIPPED_SDA10
+    if relative:  # as a new user types it, from the folder above
+        monkeypatch.chdir(SHIPPED_SDA10.parent.parent)
+        path = "descriptions/sda10.urdf"
+    robot = da.load_robot(path)
+    _same_setup(robot, sda10)
+    assert set(robot.limit_sources["a_max"]) == {"sidecar"}  # nothing estimated
+    assert robot.limits.a_max.min() == 1.5 and robot.limits.a_max.max() == 8.0
+    assert not any("estimated" in w for w in robot.warnings)
+    assert robot.decisions[0].startswith(str(path))
+    assert "the shipped sda10 description: its limits from sda10.toml" in robot.describe()
+    assert da.robot.loader.shipped_builtin(path) == "sda10"
+    # arguments still win over the sidecar, as with the built-in name
+    tools = ("arm_left_link_7_t", "arm_right_link_7_t")
+    assert dict(da.load_robot(path, tools=tools).tool_frames) == dict(zip(("left", "right"), tools))
+
+
+def test_a_copy_of_the_shipped_sda10_is_a_users_file(tmp_path, sda10):
+    copy = tmp_path / "sda10.urdf"
+    copy.write_text(SHIPPED_SDA10.read_text())
+    assert da.robot.loader.shipped_builtin(copy) is None
+    robot = da.load_robot(copy)
+    assert set(robot.limit_sources["a_max"]) == {"estimate"}
+    estimated = [w for w in robot.warnings if "a_max estimated for 15 joint(s)" in w]
+    assert estimated and "give a_max in sda10.limits.toml" in estimated[0]
+    assert not any("shipped" in d for d in robot.decisions)
+    assert robot.limits.a_max.max() > 100  # the estimate, not the sidecar's 1.5 .. 8
+    # with its own sidecar beside it, the sidecar's limits
+    (tmp_path / "sda10.limits.toml").write_text(
+        "[joints]\n" + "".join(f"{n} = {{ a_max = 2.5 }}\n" for n in robot.joint_names)
+    )
+    robot = da.load_robot(copy)
+    assert set(robot.limit_sources["a_max"]) == {"sidecar"}
+    np.testing.assert_array_equal(robot.limits.a_max, np.full(robot.nv, 2.5))

@@ -183,13 +183,15 @@ def print_frame(
     Args:
         out: the console.
         title: the table's title.
-        frame: the data; text columns are left-aligned.
+        frame: the data; text columns are left-aligned. A column named as a count
+            (:func:`dualarm._format.is_count`) shows whole numbers as integers.
         header: maps a column name to its header.
         keys: leading columns repeated in every part when the table is split.
     """
     headers = [header(str(c)) for c in frame.columns]
     left = [not pd.api.types.is_numeric_dtype(frame[c]) for c in frame.columns]
-    rows = [[num(x) for x in row] for row in frame.itertuples(index=False)]
+    names = [str(c) for c in frame.columns]
+    rows = [[num(x, c) for x, c in zip(row, names)] for row in frame.itertuples(index=False)]
     print_rows(out, title, headers, rows, left, keys)
 
 

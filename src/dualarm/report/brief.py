@@ -19,23 +19,32 @@ an experiment's own tables and summary, generic over the variants and controller
   run to the end, the fewest samples over a_max a trial reached with that trial's mean error,
   and the untuned start's;
 - any other experiment: its first table, cut to :data:`MAX_COLUMNS` columns.
+
+Column headers: :func:`column_header` names a table's (machine) column for people, with its
+unit: the one mapping (:data:`HEADERS`) of the compact summary (its short form, for 80
+columns) and of the HTML report's tables (the long form). The CSV files keep the machine names.
+Every small table's counts are integer columns (:func:`dualarm._format.is_count`).
 """
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import pandas as pd
 
+from dualarm._format import is_count
 from dualarm.experiments.paper import PAPER, ExperimentOutput
 from dualarm.experiments.reproduce import Reproduction
 from dualarm.experiments.scorecard import scorecard_table
 
 __all__ = [
+    "HEADERS",
     "MAX_COLUMNS",
     "BriefTable",
     "brief_tables",
+    "column_header",
     "experiment_key",
     "scorecard_brief",
     "scorecard_title",
@@ -50,11 +59,141 @@ class BriefTable(NamedTuple):
 
     Attributes:
         title: the table's title.
-        frame: its cells (numbers as numbers; the printer formats them).
+        frame: its cells (numbers as numbers; the printer formats them), under headers for
+            people (:func:`column_header`, short).
     """
 
     title: str
     frame: pd.DataFrame
+
+
+HEADERS: dict[str, tuple[str, str]] = {
+    "tracking_error_mean_rad": ("mean error [rad]", "e mean [rad]"),
+    "tracking_error_max_rad": ("max error [rad]", "e max [rad]"),
+    "tracking_error_rms_rad": ("RMS error [rad]", "e RMS [rad]"),
+    "tracking_error_mean_rad_over_weld": ("mean error / weld's", "e mean/weld"),
+    "tracking_error_max_rad_over_weld": ("max error / weld's", "e max/weld"),
+    "tracking_error_rms_rad_over_weld": ("RMS error / weld's", "e RMS/weld"),
+    "accel_limit_violations": ("samples |a| > a_max", "n > a_max"),
+    "accel_peak_ratio": ("peak |a| / a_max", "peak/a_max"),
+    "lr_accel_mismatch_rms": ("L/R accel mismatch", "L/R accel"),
+    "lr_sync_error_rms_rad": ("L/R sync error RMS [rad]", "L/R sync [rad]"),
+    "torque_rms_nm": ("torque RMS [N m]", "tau RMS [N m]"),
+    "torque_saturation_fraction": ("torque saturated (fraction)", "tau sat"),
+    "chattering_index": ("chattering index", "chatter"),
+    "control_compute_us_p50": ("compute time p50 [us]", "compute p50 [us]"),
+    "control_compute_us_p99": ("compute time p99 [us]", "compute p99 [us]"),
+    "internal_force_rms_n": ("squeeze RMS [N]", "sq RMS [N]"),
+    "internal_force_max_n": ("squeeze max [N]", "squeeze [N]"),
+    "internal_force_error_rms_n": ("squeeze error RMS [N]", "sq err [N]"),
+    "squeeze_setpoint_n": ("squeeze set-point [N]", "set [N]"),
+    "setpoint_n": ("squeeze set-point [N]", "set [N]"),
+    "squeeze_error_rms_over_setpoint": ("squeeze RMS error / set-point", "sq RMS/set"),
+    "squeeze_peak_over_setpoint": ("squeeze peak / set-point", "sq peak/set"),
+    "slip_max_mm": ("slip max [mm]", "slip [mm]"),
+    "box_dropped": ("box dropped", "dropped"),
+    "friction_margin_min": ("friction margin min", "margin"),
+    "slip_in_excess_pct": ("slip in excess of a_max [%]", "slip in excess [%]"),
+    "time_in_excess_pct": ("time in excess of a_max [%]", "time in excess [%]"),
+    "object_position_error_final_m": ("box position error [m]", "box err [m]"),
+    "object_orientation_error_final_deg": ("box orientation error [deg]", "box err [deg]"),
+    "tool_position_error_max_m": ("tool position error max [m]", "tool err [m]"),
+    "final_joint_error_max_rad": ("final joint error max [rad]", "final e [rad]"),
+    "a_max_rad_s2": ("a_max [rad/s^2]", "a_max [rad/s^2]"),
+    "peak_abs_accel_rad_s2": ("peak |a| [rad/s^2]", "peak |a| [rad/s^2]"),
+    "peak_ratio": ("peak |a| / a_max", "peak |a|/a_max"),
+    "samples_over_a_max": ("samples |a| > a_max", "n > a_max"),
+    "cells_over_a_max": ("cells |a| > a_max", "cells > a_max"),
+    "worst_peak_ratio": ("worst peak |a| / a_max", "worst |a|/a_max"),
+    "completed": ("completed", "done"),
+    "slip_over_1mm": ("slip > 1 mm", "slip>1mm"),
+    "placed_but_slipped": ("placed, slip > 1 mm", "placed, slip>1mm"),
+    "correct_strict": ("correct (strict)", "correct strict"),
+    "n_placed": ("placed trials", "n placed"),
+    "ran_to_end": ("ran to the end", "to end"),
+    "fewest_violations": ("fewest samples |a| > a_max", "min n>a_max"),
+    "its_error_mean_rad": ("its mean error [rad]", "its e [rad]"),
+    "its_peak_ratio": ("its peak |a| / a_max", "its |a|/a_max"),
+    "start_violations": ("start: samples |a| > a_max", "start n"),
+    "start_error_mean_rad": ("start: mean error [rad]", "start e [rad]"),
+    "start_stopped": ("start stopped", "start stopped"),
+}
+"""Column (metric) name -> (header in the report, short header in the 80-column summary).
+
+Units in brackets, as docs/metrics.md gives them; a column not named here gets its header by
+:func:`column_header`'s rule."""
+
+_SYMBOLS = re.compile(r"(?<![a-z])(tau_max|a_max|v_max|q_min|q_max)(?![a-z])")
+"""Symbols written with their underscore in a header (every other underscore is a space)."""
+
+_UNIT_SUFFIXES = {
+    "_rad_s2": "rad/s^2",
+    "_rad_s": "rad/s",
+    "_mps2": "m/s^2",
+    "_pct": "%",
+    "_rad": "rad",
+    "_deg": "deg",
+    "_mm": "mm",
+    "_nm": "N m",
+    "_us": "us",
+    "_kg": "kg",
+    "_m": "m",
+    "_s": "s",
+    "_n": "N",
+}
+"""A column name's unit suffix -> the unit its header shows in brackets (the first that fits)."""
+
+_GROUPS = ("left", "right", "torso", "carrier")
+_SHORT_WORDS = {"left_": "L_", "right_": "R_", "upper": "up", "lower": "low"}
+
+
+def column_header(column: object, short: bool = False) -> str:
+    """A table column's header for people: its name in words, with its unit.
+
+    The names of :data:`HEADERS` get theirs (``short``: the 80-column summary's); a metric of
+    one group (``accel_limit_violations_torso``) the metric's, with the group; any other name
+    its words, a unit suffix as the unit ("paper_left_upper_rad" -> "paper left upper [rad]",
+    short "paper L up [rad]"). A name without an underscore (a header already, a controller's
+    label) is kept as it is.
+
+    Args:
+        column: the column's name.
+        short: the short form, for the terminal's 80 columns.
+    """
+    name = str(column)
+    known = HEADERS.get(name)
+    if known is not None:
+        return known[1] if short else known[0]
+    for group in _GROUPS:
+        metric = name.removesuffix(f"_{group}")
+        if metric != name and metric in HEADERS:
+            return f"{column_header(metric, short)} ({group})"
+    if "_" not in name:
+        return name
+    unit = ""
+    for suffix, text in _UNIT_SUFFIXES.items():
+        if name.endswith(suffix) and len(name) > len(suffix):
+            name, unit = name[: -len(suffix)], f" [{text}]"
+            break
+    if short:
+        for word, abbreviation in _SHORT_WORDS.items():
+            name = name.replace(word, abbreviation)
+    # the split keeps the symbols (odd places), their underscores too
+    parts = _SYMBOLS.split(name)
+    words = [part if k % 2 else part.replace("_", " ") for k, part in enumerate(parts)]
+    return "".join(words) + unit
+
+
+def _named(frame: pd.DataFrame) -> pd.DataFrame:
+    """``frame`` for the summary: counts as integer columns, headers by :func:`column_header`."""
+    counts = {
+        column: "Int64"
+        for column in frame.columns
+        if is_count(str(column))
+        and pd.api.types.is_float_dtype(frame[column])
+        and bool((frame[column].dropna() % 1 == 0).all())
+    }
+    return frame.astype(counts).rename(columns=lambda c: column_header(c, short=True))
 
 
 def experiment_key(exp: ExperimentOutput) -> str:
@@ -94,12 +233,6 @@ def _e1(exp: ExperimentOutput) -> list[BriefTable]:
     return [BriefTable(exp.name, _columns(frame, cols))]
 
 
-_TRACKING_NAMES = {
-    "tracking_error_mean_rad": "e mean [rad]",
-    "tracking_error_max_rad": "e max [rad]",
-}
-
-
 def _tracking(prefix: str) -> Callable[[ExperimentOutput], list[BriefTable]]:
     def brief(exp: ExperimentOutput) -> list[BriefTable]:
         frame = _table(exp, prefix)
@@ -107,7 +240,7 @@ def _tracking(prefix: str) -> Callable[[ExperimentOutput], list[BriefTable]]:
             return _first(exp)
         # one row per source (paper, target, each run), the measures as columns: the run
         # labels are long, so they go down the side, not across
-        side = frame.set_index("measure").T.rename(columns=_TRACKING_NAMES)
+        side = frame.set_index("measure").T
         side = side.rename_axis("run").reset_index()
         return [BriefTable(exp.name, side.iloc[:, :MAX_COLUMNS])]
 
@@ -136,10 +269,14 @@ def _e4(exp: ExperimentOutput) -> list[BriefTable]:
     return [BriefTable(f"{exp.name}, trials: {n}", pd.DataFrame(rows))]
 
 
-_ABLATION_COLUMNS = {"tracking_error_max_rad": "e max [rad]",
-                     "accel_limit_violations": "n > a_max", "accel_peak_ratio": "peak/a_max",
-                     "lr_accel_mismatch_rms": "L/R accel"}  # fmt: skip
-"""The ablation's metrics in the summary, and their (short) headers."""
+_ABLATION_COLUMNS = (
+    "variant",
+    "tracking_error_max_rad",
+    "accel_limit_violations",
+    "accel_peak_ratio",
+    "lr_accel_mismatch_rms",
+)
+"""The ablation's metrics in the summary (their short headers: :data:`HEADERS`)."""
 
 
 def _ablation(exp: ExperimentOutput) -> list[BriefTable]:
@@ -148,10 +285,7 @@ def _ablation(exp: ExperimentOutput) -> list[BriefTable]:
         return _first(exp)
     out = []
     for scenario, part in frame.groupby("scenario", sort=False):
-        small = _columns(part, ("variant", *_ABLATION_COLUMNS)).rename(columns=_ABLATION_COLUMNS)
-        if "n > a_max" in small.columns:  # a count, shown as one
-            small = small.astype({"n > a_max": "Int64"})
-        out.append(BriefTable(f"{exp.name}, {scenario}", small))
+        out.append(BriefTable(f"{exp.name}, {scenario}", _columns(part, _ABLATION_COLUMNS)))
     return out
 
 
@@ -183,26 +317,42 @@ def _grasp(exp: ExperimentOutput) -> list[BriefTable]:
     return out
 
 
+_E4_FRICTION_RATES = (
+    ("completion [%]", "completion_pct"),
+    ("success [%]", "success_pct"),
+    ("slip p95 [mm]", "slip_p95_mm"),
+)
+_E4_FRICTION_COUNTS = (("dropped", "dropped"), ("placed, slip > 1 mm", "placed_but_slipped"))
+"""E4 with the friction grasp: its rates and its counts (a table each: the counts as integers)."""
+
+
 def _e4_friction(exp: ExperimentOutput) -> list[BriefTable]:
     controllers = [c for c, v in exp.summary.items() if isinstance(v, Mapping) and "n" in v]
     if not controllers:
         return _first(exp)
-    keys = (("completion [%]", "completion_pct"), ("success [%]", "success_pct"),
-            ("dropped", "dropped"), ("placed, slip > 1 mm", "placed_but_slipped"),
-            ("slip p95 [mm]", "slip_p95_mm"))  # fmt: skip
-    rows = [{"measure": label, **{c: exp.summary[c].get(key) for c in controllers}}
-            for label, key in keys]  # fmt: skip
+    shown = controllers[: MAX_COLUMNS - 1]
+
+    def rows(keys: tuple[tuple[str, str], ...], dtype: str) -> pd.DataFrame:
+        cells = [{"measure": m, **{c: exp.summary[c].get(k) for c in shown}} for m, k in keys]
+        return pd.DataFrame(cells).astype({c: dtype for c in shown})
+
     n = ", ".join(f"{c} {exp.summary[c]['n']}" for c in controllers)
-    return [BriefTable(f"{exp.name}, trials: {n}", pd.DataFrame(rows).iloc[:, :MAX_COLUMNS])]
+    return [
+        BriefTable(f"{exp.name}, trials: {n}", rows(_E4_FRICTION_RATES, "float64")),
+        BriefTable(
+            f"{experiment_key(exp)}: trials dropped or slipped", rows(_E4_FRICTION_COUNTS, "Int64")
+        ),
+    ]
 
 
-_TUNING_COLUMNS = {
-    "ran_to_end": "to end",
-    "fewest_violations": "min n>a_max",
-    "its_error_mean_rad": "its e [rad]",
-    "start_violations": "start n",
-}
-"""The protocol's per-variant figures in the summary, and their (short) headers ("start n":
+_TUNING_COLUMNS = (
+    "variant",
+    "ran_to_end",
+    "fewest_violations",
+    "its_error_mean_rad",
+    "start_violations",
+)
+"""The protocol's per-variant figures in the summary (short headers: :data:`HEADERS`; "start n":
 the untuned start's samples over a_max, or "stopped" when a safety condition stopped it)."""
 
 
@@ -213,14 +363,14 @@ def _tuning(exp: ExperimentOutput) -> list[BriefTable]:
     frame = parts[0]
     for part in parts[1:]:  # the record's table, split in parts for the page: joined again
         frame = frame.merge(part, on="variant", how="left")
-    small = _columns(frame, ("variant", *_TUNING_COLUMNS)).rename(columns=_TUNING_COLUMNS)
-    counts = {c: "Int64" for c in ("min n>a_max", "start n") if c in small.columns}
+    small = _columns(frame, _TUNING_COLUMNS)
+    counts = {c: "Int64" for c in ("fewest_violations", "start_violations") if c in small.columns}
     small = small.astype(counts)
-    if "start n" in small.columns and "start_stopped" in frame.columns:
+    if "start_violations" in small.columns and "start_stopped" in frame.columns:
         # a start a safety condition stopped counted only until the stop: say so instead
-        small["start n"] = [
+        small["start_violations"] = [
             "stopped" if stop else n
-            for n, stop in zip(small["start n"], frame["start_stopped"], strict=True)
+            for n, stop in zip(small["start_violations"], frame["start_stopped"], strict=True)
         ]
     trials = int(frame["trials"].sum()) if "trials" in frame.columns else 0
     feasible = int(frame["feasible"].sum()) if "feasible" in frame.columns else 0
@@ -248,8 +398,12 @@ def scorecard_brief(rep: Reproduction) -> BriefTable:
 
 
 def brief_tables(rep: Reproduction) -> list[BriefTable]:
-    """The small table(s) of each experiment, in order (the scorecard: :func:`scorecard_brief`)."""
+    """The small table(s) of each experiment, in order (the scorecard: :func:`scorecard_brief`).
+
+    Their headers are the short ones of :func:`column_header`; their counts integer columns.
+    """
     out: list[BriefTable] = []
     for exp in rep.experiments:
-        out.extend(_BRIEF.get(experiment_key(exp), _first)(exp))
+        for table in _BRIEF.get(experiment_key(exp), _first)(exp):
+            out.append(BriefTable(table.title, _named(table.frame)))
     return out

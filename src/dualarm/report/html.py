@@ -2,8 +2,11 @@
 
 Figures are embedded as PNG data; every table, the parameters, the software versions and the
 run time are included, so the single file can be mailed or archived. Numbers are written to 3
-significant digits (:func:`dualarm._format.num`); long column names wrap at their underscores,
-so that the tables fit a page of about 1000 px without scrolling sideways.
+significant digits (:func:`dualarm._format.num`), a column of counts (its name:
+:func:`dualarm._format.is_count`) as integers. The tables' headers are names for people with
+their units ("max error / weld's", "slip max [mm]"), from the one mapping the compact summary
+uses too (:func:`dualarm.report.brief.column_header`); the CSV files under ``tables/`` keep
+the machine names (``tracking_error_max_rad_over_weld``), which is what scripts parse.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm._format import num
+from dualarm.report.brief import column_header
 
 __all__ = ["figure_png", "render_report", "software_versions"]
 
@@ -61,12 +65,13 @@ _STATUS_CLASS = {"met": "met", "missed": "missed", "not run": "not-run"}
 
 
 def _header(column: object) -> str:
-    """A column name as header HTML: escaped, free to wrap after each underscore."""
-    return html.escape(str(column)).replace("_", "_<wbr>")
+    """A column name as header HTML: its name for people, with its unit, escaped."""
+    return html.escape(column_header(column))
 
 
-def _cell(value: object, text_column: bool) -> str:
-    text = html.escape(num(value))
+def _cell(value: object, text_column: bool, column: object = None) -> str:
+    """One cell: ``value`` through :func:`num` (a count column's whole values as integers)."""
+    text = html.escape(num(value, None if column is None else str(column)))
     classes = [c for c in ("text" if text_column else "", _STATUS_CLASS.get(text, "")) if c]
     attr = f' class="{" ".join(classes)}"' if classes else ""
     return f"<td{attr}>{text}</td>"
@@ -93,12 +98,18 @@ def _is_text(column: pd.Series) -> bool:
 
 
 def _table(frame: pd.DataFrame) -> str:
-    """The frame as an HTML table: numbers to 3 significant digits, text columns left-aligned."""
+    """The frame as an HTML table: numbers to 3 significant digits, text columns left-aligned.
+
+    The headers are :func:`_header`'s (names for people); the frame itself is not changed.
+    """
     text = [_is_text(frame[c]) for c in frame.columns]
     head = "".join(("<th class=\"text\">" if t else "<th>") + f"{_header(c)}</th>"
                    for c, t in zip(frame.columns, text))  # fmt: skip
-    body = "".join("<tr>" + "".join(_cell(v, t) for v, t in zip(row, text)) + "</tr>"
-                   for row in frame.itertuples(index=False))  # fmt: skip
+    cells = list(zip(text, frame.columns))
+    body = "".join(
+        "<tr>" + "".join(_cell(v, t, c) for v, (t, c) in zip(row, cells)) + "</tr>"
+        for row in frame.itertuples(index=False)
+    )
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 

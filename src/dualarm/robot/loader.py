@@ -4,11 +4,13 @@ The two arms, the torso and the tool frames are found from the kinematic tree
 (:mod:`dualarm.robot.tree`) unless ``groups`` are given; every other joint is locked at q = 0.
 A description may carry a sidecar TOML (``NAME.toml`` for the built-ins, ``FILE.limits.toml``
 beside any other file) with what URDF cannot hold: acceleration limits, armature, groups, tool
-frames and poses. Its ``[joints]`` table takes, per joint, any of ``q_min q_max v_max a_max
-tau_max armature``. ``tau_max`` and ``v_max`` come from the URDF's effort and velocity; where no
-acceleration limit is given, it is estimated from ``tau_max`` and the mass matrix at the
-reference pose (:mod:`dualarm.robot.accel_estimate`), and a warning says so. Where each limit
-came from is kept in ``RobotModel.limit_sources``.
+frames and poses. A path to a shipped description (the same resolved file as a built-in's, e.g.
+``robot/descriptions/sda10.urdf``) loads as that built-in: its ``NAME.toml`` with everything it
+holds, and a decision that says so. The sidecar's ``[joints]`` table takes, per joint, any of
+``q_min q_max v_max a_max tau_max armature``. ``tau_max`` and ``v_max`` come from the URDF's
+effort and velocity; where no acceleration limit is given, it is estimated from ``tau_max`` and
+the mass matrix at the reference pose (:mod:`dualarm.robot.accel_estimate`), and a warning says
+so. Where each limit came from is kept in ``RobotModel.limit_sources``.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from __future__ import annotations
 import importlib.metadata
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,7 +37,14 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-__all__ = ["BUILTIN_ROBOTS", "ReadDescription", "assemble", "load_robot", "read_description"]
+__all__ = [
+    "BUILTIN_ROBOTS",
+    "ReadDescription",
+    "assemble",
+    "load_robot",
+    "read_description",
+    "shipped_builtin",
+]
 
 DESCRIPTIONS = Path(__file__).resolve().parent / "descriptions"
 BUILTIN_ROBOTS = ("sda10", "baxter", "talos", "tiago_pro")
@@ -56,7 +65,8 @@ def load_robot(
     """Load a built-in robot (:data:`BUILTIN_ROBOTS`) or a URDF / MJCF file.
 
     Args:
-        name_or_path: a built-in name, or a path to a ``.urdf`` or MJCF ``.xml`` file.
+        name_or_path: a built-in name, or a path to a ``.urdf`` or MJCF ``.xml`` file. A path
+            to a shipped description (:func:`shipped_builtin`) loads as its built-in name.
         groups: {"left": [...], "right": [...], "torso": [...]} joint names. When not given
             (here or in the sidecar), they are found from the kinematic tree: each arm is the
             chain from the branch body to its tool frame, the torso the joints from the root to
@@ -113,11 +123,12 @@ def read_description(
     sidecar: dict[str, Any] = {}
     sidecar_path: Path | None = None
     text = str(name_or_path)
-    if text in BUILTIN_ROBOTS:
-        sidecar_path = DESCRIPTIONS / f"{text}.toml"
+    shipped = text if text in BUILTIN_ROBOTS else shipped_builtin(name_or_path)
+    if shipped is not None:
+        sidecar_path = DESCRIPTIONS / f"{shipped}.toml"
         sidecar = _read_toml(sidecar_path)
         path = _builtin_description(str(sidecar["urdf"]))
-        name = text
+        name = shipped
     else:
         path = Path(name_or_path)
         if path.suffix.lower() not in DESCRIPTION_SUFFIXES:
@@ -146,7 +157,40 @@ def read_description(
         raw_body = raw
     mjcf = "<mujoco" in raw_body.split(">", 1)[0]
     parse = _parse_mjcf if mjcf else _parse_urdf
-    return ReadDescription(parse(name, path, raw, request), sidecar, sidecar_path)
+    parsed = parse(name, path, raw, request)
+    if shipped is not None and text != shipped:
+        note = (
+            f"{text} is the shipped {shipped} description: its limits from {shipped}.toml "
+            f"(its groups, tools and poses too), as load_robot({shipped!r})"
+        )
+        parsed = replace(parsed, decisions=(note, *parsed.decisions))
+    return ReadDescription(parsed, sidecar, sidecar_path)
+
+
+def shipped_builtin(path: str | os.PathLike[str]) -> str | None:
+    """The built-in robot whose description ``path`` is (the same resolved file), or None.
+
+    A copy of a shipped description elsewhere is not one: it is a user's file, read with its
+    own sidecar (``FILE.limits.toml``) if it has one.
+    """
+    candidate = Path(path)
+    if candidate.suffix.lower() not in DESCRIPTION_SUFFIXES or not candidate.is_file():
+        return None
+    resolved = candidate.resolve()
+    for name in BUILTIN_ROBOTS:
+        try:
+            ref = str(_read_toml(DESCRIPTIONS / f"{name}.toml")["urdf"])
+        except (ModelError, OSError, KeyError):
+            continue
+        if Path(ref.split(":", 1)[-1]).name != resolved.name:
+            continue  # not this robot's file (and no package lookup for it)
+        try:
+            description = _builtin_description(ref)
+        except ModelError:
+            continue  # example-robot-data not installed: no file of it can be given
+        if description.resolve() == resolved:
+            return name
+    return None
 
 
 @dataclass(frozen=True)

@@ -62,11 +62,21 @@ def run(
 ) -> SimResult:
     """Reset the episode with ``seed``, step it to its end, and return its record.
 
+    The record only: **the result's ``metrics`` is empty** (``{}``). ``sim/`` computes no
+    metric (the layer rules, docs/architecture.md); :func:`dualarm.simulate` runs the loop and
+    adds them, or add them to this result yourself with the joint metrics and the task's own::
+
+        res = run(setup.episode)
+        res = res.with_metrics({**dualarm.metrics.compute_all(res), **setup.task.metrics(res)})
+
     Args:
         episode: the episode.
         hooks: watchers, called in order after the built-in recorder on every step.
         seed: the run's seed (plant mass factors, sensor noise, task randomness).
         scenario: the resolved scenario (JSON data), stored in the result.
+
+    Returns:
+        The :class:`SimResult` of the run, its ``metrics`` ``{}`` (see above).
 
     Raises:
         HookError: a hook raised (the run stops there; the original error is its cause).
