@@ -80,7 +80,7 @@ def test_the_friction_grasp_targets_hold():
 
 
 def test_the_lift_samples_are_set_by_the_encoder_noise():
-    """docs/results.md, "What it would take": exact encoders and a 300 rad/s arm observer.
+    """docs/investigations/2026-12-16-what-it-would-take.md: exact encoders, a 300 rad/s observer.
 
     The same gains meet the binding targets (no violation, mismatch <= 0.05) once the
     encoders are exact, and break the limit at the shipped noise with that observer: the
