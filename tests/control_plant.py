@@ -65,9 +65,17 @@ class _Watch(Hook):
 
 
 def closed_loop(  # noqa: PLR0913 - a test helper's options
-    controller, robot, reference, duration_s, q0=None, *, n_sub=2, payload_kg=0.0,
-    disturbance=None, record=None,
-):  # fmt: skip
+    controller,
+    robot,
+    reference,
+    duration_s,
+    q0=None,
+    *,
+    n_sub=2,
+    payload_kg=0.0,
+    disturbance=None,
+    record=None,
+):
     """Run ``controller`` on the MuJoCo plant tracking ``reference(t) -> (q, v, a)``.
 
     Returns ``(t, q, q_ref, tau)``: q is the true state the controller saw at each t (at the

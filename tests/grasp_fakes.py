@@ -23,8 +23,16 @@ GRASP_INFO = {
 }
 
 
-def friction_run(scenario, seed=0, slip_steps=(), excess=(), n_left=150.0, n_right=150.0,
-                 error=1e-4, controller="composite"):  # fmt: skip
+def friction_run(
+    scenario,
+    seed=0,
+    slip_steps=(),
+    excess=(),
+    n_left=150.0,
+    n_right=150.0,
+    error=1e-4,
+    controller="composite",
+):
     """A 2 s friction-grasp run with known channels.
 
     The pads sit on the box's +y / -y faces, the box and pads unrotated; each pad presses with
@@ -50,28 +58,56 @@ def friction_run(scenario, seed=0, slip_steps=(), excess=(), n_left=150.0, n_rig
     pose = ("x", "y", "z", "qw", "qx", "qy", "qz")
     channels = {
         "box_pose": np.column_stack([np.zeros((STEPS, 3)), ident]),
-        "pad_pose_left": pad_left, "pad_pose_right": pad_right,
-        "wrench_left": wrench_left, "wrench_right": wrench_right,
+        "pad_pose_left": pad_left,
+        "pad_pose_right": pad_right,
+        "wrench_left": wrench_left,
+        "wrench_right": wrench_right,
         "tool_pos_left": np.tile([0.0, 0.2, 0.0], (STEPS, 1)),
         "tool_pos_right": np.tile([0.0, -0.2, 0.0], (STEPS, 1)),
         "pad_contacts": np.full((STEPS, 2), 4.0),
-    }  # fmt: skip
+    }
     wrench = ("fx", "fy", "fz", "mx", "my", "mz")
-    columns = {"box_pose": pose, "pad_pose_left": pose, "pad_pose_right": pose,
-               "wrench_left": wrench, "wrench_right": wrench, "tool_pos_left": ("x", "y", "z"),
-               "tool_pos_right": ("x", "y", "z"), "pad_contacts": ("left", "right")}  # fmt: skip
+    columns = {
+        "box_pose": pose,
+        "pad_pose_left": pose,
+        "pad_pose_right": pose,
+        "wrench_left": wrench,
+        "wrench_right": wrench,
+        "tool_pos_left": ("x", "y", "z"),
+        "tool_pos_right": ("x", "y", "z"),
+        "pad_contacts": ("left", "right"),
+    }
     res = SimResult(
-        t=t, q=q, v=zeros, a=a, tau=zeros,
-        tau_saturated=np.zeros(q.shape, dtype=bool), accel_limited=np.zeros(q.shape, dtype=bool),
-        q_ref=q_ref, v_ref=zeros, a_ref=zeros, q_meas=q, v_meas=zeros,
-        channels=channels, channel_columns=columns, compute_time_s=np.full(STEPS, 2e-5),
-        joint_names=NAMES, groups={"left": (0, 1), "right": (2, 3)}, pairs=((0, 2), (1, 3)),
-        mirror=np.array([1.0, -1.0]), a_max=A_MAX, v_max=np.full(4, 2.0),
-        tau_max=np.full(4, 100.0), controller=controller, seed=seed, control_dt_s=DT_S,
+        t=t,
+        q=q,
+        v=zeros,
+        a=a,
+        tau=zeros,
+        tau_saturated=np.zeros(q.shape, dtype=bool),
+        accel_limited=np.zeros(q.shape, dtype=bool),
+        q_ref=q_ref,
+        v_ref=zeros,
+        a_ref=zeros,
+        q_meas=q,
+        v_meas=zeros,
+        channels=channels,
+        channel_columns=columns,
+        compute_time_s=np.full(STEPS, 2e-5),
+        joint_names=NAMES,
+        groups={"left": (0, 1), "right": (2, 3)},
+        pairs=((0, 2), (1, 3)),
+        mirror=np.array([1.0, -1.0]),
+        a_max=A_MAX,
+        v_max=np.full(4, 2.0),
+        tau_max=np.full(4, 100.0),
+        controller=controller,
+        seed=seed,
+        control_dt_s=DT_S,
         scenario={"name": scenario, "safety": {"grip_force_limit_n": 200.0}},
-        info={"task": {"kind": "handling", "box_target": [0, 0, 0, 1, 0, 0, 0],
-                       "grasp": GRASP_INFO}},
-    )  # fmt: skip
+        info={
+            "task": {"kind": "handling", "box_target": [0, 0, 0, 1, 0, 0, 0], "grasp": GRASP_INFO}
+        },
+    )
     return res.with_metrics({**m.compute_all(res), **handling_metrics.compute_all(res)})
 
 
@@ -81,8 +117,9 @@ def outcomes_and_welds(slip_steps=(50,), excess=(), seed=0):
     for arm in GRASP_ARMS:
         for scenario in SCENARIOS:
             pid = arm == PID_ARM
-            res = friction_run(scenario, seed, slip_steps, excess if pid else (),
-                               error=4e-4 if pid else 1.5e-4)  # fmt: skip
+            res = friction_run(
+                scenario, seed, slip_steps, excess if pid else (), error=4e-4 if pid else 1.5e-4
+            )
             outcomes.append(GraspOutcome((arm, scenario, seed), res))
             variant = GRASP_ARMS[arm].variant
             weld[(variant, scenario, seed)] = friction_run(scenario, seed, error=1e-4)

@@ -27,10 +27,12 @@ curvature may lift the peak by at most this (2.2e-5 is the largest seen, E4's tr
 def segment_peaks(traj, seg, a_lim, v_lim):
     """Peak |a| / a_lim and |v| / v_lim over one moving segment, per joint."""
     big_t = seg.duration
-    local = np.concatenate([
-        big_t * np.linspace(0.0, 1.0, FINE)[:-1],
-        [0.5 * big_t - SIDE_S, 0.5 * big_t + SIDE_S, big_t - SIDE_S],
-    ])  # fmt: skip
+    local = np.concatenate(
+        [
+            big_t * np.linspace(0.0, 1.0, FINE)[:-1],
+            [0.5 * big_t - SIDE_S, 0.5 * big_t + SIDE_S, big_t - SIDE_S],
+        ]
+    )
     s = traj.sample(seg.t_start + local)
     accel = np.abs(s.a).max(axis=0) / np.asarray(a_lim)
     vel = np.abs(s.v).max(axis=0) / np.asarray(v_lim)

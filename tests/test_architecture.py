@@ -12,8 +12,20 @@ PACKAGE = Path(dualarm.__file__).parent
 
 # Optional dependencies may be imported where they are used (with an install hint).
 # fcntl is POSIX-only (the sweep store's lock).
-OPTIONAL = ("dask", "distributed", "imageio", "imageio_ffmpeg", "selenium", "optuna", "gymnasium",
-            "rosbags", "yaml", "ruckig", "mujoco.egl", "fcntl")  # fmt: skip
+OPTIONAL = (
+    "dask",
+    "distributed",
+    "imageio",
+    "imageio_ffmpeg",
+    "selenium",
+    "optuna",
+    "gymnasium",
+    "rosbags",
+    "yaml",
+    "ruckig",
+    "mujoco.egl",
+    "fcntl",
+)
 
 
 def _modules():

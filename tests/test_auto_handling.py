@@ -109,19 +109,23 @@ def short_arms_urdf():
     parts = [link("base", 10.0)]
     for side, y in (("left", 1.0), ("right", -1.0)):
         parts += [
-            link(f"{side}_l1", 0.5, "0.05 0 0"), link(f"{side}_l2", 0.5, "0.05 0 0"),
+            link(f"{side}_l1", 0.5, "0.05 0 0"),
+            link(f"{side}_l2", 0.5, "0.05 0 0"),
             link(f"{side}_hand", 0.1),
             joint(f"{side}_j1", "base", f"{side}_l1", f"0 {y} 1", "0 0 1"),
             joint(f"{side}_j2", f"{side}_l1", f"{side}_l2", "0.05 0 0", "0 1 0"),
             joint(f"{side}_j3", f"{side}_l2", f"{side}_hand", "0.05 0 0", "1 0 0"),
-        ]  # fmt: skip
+        ]
     return robot("short_arms", parts)
 
 
 def test_arms_too_short_for_any_box(tmp_path):
     rob = da.load_robot(write(tmp_path, "short_arms", short_arms_urdf()))
-    with pytest.raises(da.UnreachablePose, match=r"arms of robot 'short_arms' are too short for "
-                       r"any box: they reach 0.1 m from shoulders 2 m apart"):  # fmt: skip
+    with pytest.raises(
+        da.UnreachablePose,
+        match=r"arms of robot 'short_arms' are too short for "
+        r"any box: they reach 0.1 m from shoulders 2 m apart",
+    ):
         comfortable_pose(rob)
     with pytest.raises(da.UnreachablePose, match="too short for any box"):
         plan_auto_handling(rob, AutoHandlingSection())
@@ -158,8 +162,9 @@ def test_gains_come_from_the_robots_gains_file(plans):
     assert task.controller_gains("slotine_li", gains_file) == {}
     assert "no tuned slotine_li gains for robot 'sda10' (sda10-gains.toml)" in task.warnings[0]
     # run.py merges them under the scenario's own keys and the call's
-    setup = prepare_run(da.load_scenario("auto-handling"), "composite", task=task,
-                        controller_params={"k": 5.0})  # fmt: skip
+    setup = prepare_run(
+        da.load_scenario("auto-handling"), "composite", task=task, controller_params={"k": 5.0}
+    )
     assert setup.controller.params.lam == 20.0 and setup.controller.params.k == 5.0
     other = read_gains(task.gains_path.with_name("baxter-gains.toml"))
     with pytest.raises(da.ConfigError, match="is for robot 'baxter', not 'sda10'"):

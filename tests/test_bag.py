@@ -98,30 +98,47 @@ def test_bag_joint_values_equal_the_result(run_and_bag):
             np.testing.assert_array_equal(np.array([getattr(m, field) for _, m in items]), want)
     ref = [m for _, m in messages["/dualarm/reference"]]
     assert all(m.joint_names == names and len(m.points) == 1 for m in ref)
-    for field, want in (("positions", res.q_ref), ("velocities", res.v_ref),
-                        ("accelerations", res.a_ref)):  # fmt: skip
+    for field, want in (
+        ("positions", res.q_ref),
+        ("velocities", res.v_ref),
+        ("accelerations", res.a_ref),
+    ):
         np.testing.assert_array_equal(np.array([getattr(m.points[0], field) for m in ref]), want)
 
 
 def test_bag_channel_values_equal_the_result(run_and_bag):
     res, _, messages = run_and_bag
     pose = [m for _, m in messages["/dualarm/box_pose"]]
-    got = np.array([[p.pose.position.x, p.pose.position.y, p.pose.position.z,
-                     p.pose.orientation.w, p.pose.orientation.x, p.pose.orientation.y,
-                     p.pose.orientation.z] for p in pose])  # fmt: skip
+    got = np.array(
+        [
+            [
+                p.pose.position.x,
+                p.pose.position.y,
+                p.pose.position.z,
+                p.pose.orientation.w,
+                p.pose.orientation.x,
+                p.pose.orientation.y,
+                p.pose.orientation.z,
+            ]
+            for p in pose
+        ]
+    )
     np.testing.assert_array_equal(got, res.channels["box_pose"])
     assert {p.header.frame_id for p in pose} == {"world"}
     for side in ("left", "right"):
         w = [m.wrench for _, m in messages[f"/dualarm/wrench_{side}"]]
-        got = np.array([[x.force.x, x.force.y, x.force.z, x.torque.x, x.torque.y, x.torque.z]
-                        for x in w])  # fmt: skip
+        got = np.array(
+            [[x.force.x, x.force.y, x.force.z, x.torque.x, x.torque.y, x.torque.z] for x in w]
+        )
         np.testing.assert_array_equal(got, res.channels[f"wrench_{side}"])
         pts = [m.point for _, m in messages[f"/dualarm/tool_pos_{side}"]]
-        np.testing.assert_array_equal(np.array([[p.x, p.y, p.z] for p in pts]),
-                                      res.channels[f"tool_pos_{side}"])  # fmt: skip
+        np.testing.assert_array_equal(
+            np.array([[p.x, p.y, p.z] for p in pts]), res.channels[f"tool_pos_{side}"]
+        )
     force = [m.vector for _, m in messages["/dualarm/table_force"]]
-    np.testing.assert_array_equal(np.array([[f.x, f.y, f.z] for f in force]),
-                                  res.channels["table_force"])  # fmt: skip
+    np.testing.assert_array_equal(
+        np.array([[f.x, f.y, f.z] for f in force]), res.channels["table_force"]
+    )
     # the lift is in the bag: the grippers take the box's weight off the table
     assert abs(res.channels["table_force"][-1, 2]) < 1e-6 < res.channels["table_force"][0, 2]
 
@@ -166,15 +183,22 @@ def test_simulate_cli_writes_the_bag(tmp_path):
 def test_bag_of_a_free_tracking_run(tmp_path):
     # a waypoint path's reference (PathTrajectory) samples as non-contiguous views
     scn = load_scenario("sda10-free-tracking").with_overrides(
-        {"task.waypoints": ["ready", "home"], "task.segment_duration_s": [1.5],
-         "task.dwell_s": 0.0, "timing.settle_s": 0.1}
-    )  # fmt: skip
+        {
+            "task.waypoints": ["ready", "home"],
+            "task.segment_duration_s": [1.5],
+            "task.dwell_s": 0.0,
+            "timing.settle_s": 0.1,
+        }
+    )
     res = da.simulate(scn, "pid", hooks=[BagHook(tmp_path / "ft.mcap")])
     store = get_typestore(Stores.ROS2_HUMBLE)
     with Reader(tmp_path / "ft.mcap") as reader:
         counts = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
-        ref = [store.deserialize_cdr(raw, c.msgtype) for c, _, raw in reader.messages()
-               if c.topic == "/dualarm/reference"]  # fmt: skip
+        ref = [
+            store.deserialize_cdr(raw, c.msgtype)
+            for c, _, raw in reader.messages()
+            if c.topic == "/dualarm/reference"
+        ]
     n = len(res.t)
     assert counts["/dualarm/tool_pos_left"] == ("geometry_msgs/msg/PointStamped", n)
     assert set(counts) == {f"/dualarm/{k}" for k in (*BAG_TOPICS, *res.channels)}
@@ -185,8 +209,10 @@ def test_a_message_on_an_undeclared_topic_is_a_config_error(tmp_path):
     bag = McapBag(tmp_path / "b.mcap", RosMessages()).open()
     bag.add_topic("/a", "sensor_msgs/msg/JointState")
     msg = bag.messages.joint_state(0, ["j"], [0.0], [0.0])
-    with pytest.raises(da.ConfigError, match=r"topic '/nope' is not in the bag; declared: /a "
-                                             r"\(add_topic first\)"):  # fmt: skip
+    with pytest.raises(
+        da.ConfigError,
+        match=r"topic '/nope' is not in the bag; declared: /a \(add_topic first\)",
+    ):
         bag.write("/nope", 0, msg)
     bag.abort()
     assert list(tmp_path.iterdir()) == []

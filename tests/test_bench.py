@@ -14,8 +14,7 @@ from dualarm.bench import suite
 from dualarm.bench.simulation import StepProbe
 from dualarm.cli.bench import bench_main
 
-SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "env", "ratios",
-            "targets")  # fmt: skip
+SECTIONS = ("machine", "controllers", "planner", "simulation", "sweep", "env", "ratios", "targets")
 
 
 @pytest.fixture(scope="module")
@@ -73,10 +72,21 @@ def test_simulation_has_rtf_and_the_mj_step_ratio(results):
     assert len(sim["rows"]) == 2
     assert [row["case"] for row in sim["rows"]] == ["pid (nominal)", "composite (nominal)"]
     for row in sim["rows"]:
-        for key in ("rtf", "rtf_end_to_end", "step_us", "step_mean_us", "step_p99_us",
-                    "ratio_to_physics_and_control", "ratio_to_mj_step", "cpu_step_us",
-                    "cpu_ratio_to_physics_and_control", "run_s", "controller_median_us",
-                    "mj_step_adjacent_median_us", "wall_s"):  # fmt: skip
+        for key in (
+            "rtf",
+            "rtf_end_to_end",
+            "step_us",
+            "step_mean_us",
+            "step_p99_us",
+            "ratio_to_physics_and_control",
+            "ratio_to_mj_step",
+            "cpu_step_us",
+            "cpu_ratio_to_physics_and_control",
+            "run_s",
+            "controller_median_us",
+            "mj_step_adjacent_median_us",
+            "wall_s",
+        ):
             assert _positive(row[key]), key
         assert row["completed"]
         # a control step holds two physics steps and the controller call

@@ -75,8 +75,9 @@ def test_models_check_no_two_arms_exits_nonzero_naming_what_it_saw(tmp_path):
     assert "no two arms found" in result.output and "j_arm1_1" in result.output
     data = json.loads(runner.invoke(app, ["models", "check", str(path), "--json"]).output)
     assert data["ok"] is False and "joints seen: j_torso, j_arm1_1" in data["error"]
-    given = runner.invoke(app, ["models", "check", str(path), "--tools", "arm2_end",
-                                "arm1_end", "--json"])  # fmt: skip
+    given = runner.invoke(
+        app, ["models", "check", str(path), "--tools", "arm2_end", "arm1_end", "--json"]
+    )
     assert given.exit_code == 0, given.output
     assert json.loads(given.output)["groups"]["left"] == ["j_arm2_1", "j_arm2_2", "j_arm2_3"]
 
@@ -102,13 +103,13 @@ def test_models_check_zero_effort(tmp_path):
     data = json.loads(result.output)
     assert data["ok"] is False and "tau_max must be > 0" in data["error"]
     assert any("zero effort" in w for w in data["warnings"])
-    assert data["groups"]["left"] == ["left_shoulder_joint", "left_elbow_joint",
-                                      "left_wrist_joint"]  # fmt: skip
+    assert data["groups"]["left"] == ["left_shoulder_joint", "left_elbow_joint", "left_wrist_joint"]
 
 
 def test_models_check_missing_file_raises_the_library_error(tmp_path):
-    result = runner.invoke(app, ["models", "check", str(tmp_path / "nope.urdf")],
-                           env={"COLUMNS": "300"})  # fmt: skip
+    result = runner.invoke(
+        app, ["models", "check", str(tmp_path / "nope.urdf")], env={"COLUMNS": "300"}
+    )
     assert result.exit_code == 2  # the root group turns the ModelError into a message
     assert not isinstance(result.exception, Exception)
     assert "error: robot description file not found" in result.output

@@ -13,8 +13,9 @@ runner = CliRunner()
 
 def test_plan_prints_phases_and_plots(tmp_path):
     png = tmp_path / "plan.png"
-    result = runner.invoke(app, ["plan", "--to", "ready", "--plot", str(png)],
-                           env={"COLUMNS": "200"})  # fmt: skip
+    result = runner.invoke(
+        app, ["plan", "--to", "ready", "--plot", str(png)], env={"COLUMNS": "200"}
+    )
     assert result.exit_code == 0, result.output
     assert "tm = " in result.output and "arm_left_joint_2_l" in result.output
     # the limiting joint uses 0.8 of its acceleration limit
@@ -30,13 +31,9 @@ def test_plan_bad_target():
 
 def test_simulate_writes_results(tmp_path):
     out = tmp_path / "run"
-    result = runner.invoke(
-        app,
-        ["simulate", "paper-nominal", "--controller", "pid", "--seed", "3",
-         "--set", "task.segment_duration_s=[2.0, 3.0, 2.0]", "--set", "task.dwell_s=0.2",
-         "--out", str(out)],
-        env={"COLUMNS": "200"},
-    )  # fmt: skip
+    timing = ["--set", "task.segment_duration_s=[2.0, 3.0, 2.0]", "--set", "task.dwell_s=0.2"]
+    argv = ["simulate", "paper-nominal", "--controller", "pid", "--seed", "3", *timing]
+    result = runner.invoke(app, [*argv, "--out", str(out)], env={"COLUMNS": "200"})
     assert result.exit_code == 0, result.output
     assert "tracking_error_mean_rad" in result.output
     metrics = json.loads((out / "metrics.json").read_text())

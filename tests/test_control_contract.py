@@ -35,9 +35,15 @@ def random_inputs(robot, n, seed, error=0.05, accel=1.0):
     out = []
     for _ in range(n):
         q = rng.uniform(lim.q_min, lim.q_max)
-        out.append((q, rng.uniform(-1, 1, robot.nv) * lim.v_max,
-                    q + rng.normal(0, error, robot.nv), rng.normal(0, 0.2, robot.nv),
-                    rng.normal(0, accel, robot.nv) * lim.a_max))  # fmt: skip
+        out.append(
+            (
+                q,
+                rng.uniform(-1, 1, robot.nv) * lim.v_max,
+                q + rng.normal(0, error, robot.nv),
+                rng.normal(0, 0.2, robot.nv),
+                rng.normal(0, accel, robot.nv) * lim.a_max,
+            )
+        )
     return out
 
 
@@ -81,8 +87,11 @@ def test_info_is_a_frozen_per_step_record(name, sda10):
     inputs = random_inputs(sda10, 3, seed=2, error=0.5, accel=5.0)
     ctrl.compute(0.0, *inputs[0])
     first = ctrl.info
-    kept = (first.saturated.copy(), first.accel_limited.copy(),
-            None if first.s is None else first.s.copy())  # fmt: skip
+    kept = (
+        first.saturated.copy(),
+        first.accel_limited.copy(),
+        None if first.s is None else first.s.copy(),
+    )
     assert first.saturated.dtype == bool and first.saturated.shape == (nv,)
     assert first.accel_limited.dtype == bool and first.accel_limited.shape == (nv,)
     assert ctrl.saturated is first.saturated  # the read-only alias the simulation loop uses

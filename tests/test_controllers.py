@@ -41,9 +41,15 @@ def test_controller_contract(name, robot_name, request):
     inputs = []
     for _ in range(30):
         q = rng.uniform(lim.q_min, lim.q_max)
-        inputs.append((q, rng.uniform(-1, 1, robot.nv) * lim.v_max,
-                       q + rng.normal(0, 0.05, robot.nv), rng.normal(0, 0.2, robot.nv),
-                       rng.normal(0, 1.0, robot.nv)))  # fmt: skip
+        inputs.append(
+            (
+                q,
+                rng.uniform(-1, 1, robot.nv) * lim.v_max,
+                q + rng.normal(0, 0.05, robot.nv),
+                rng.normal(0, 0.2, robot.nv),
+                rng.normal(0, 1.0, robot.nv),
+            )
+        )
     ctrl = make_controller(name, robot, DT)
     first = [ctrl.compute(0.001 * k, *x) for k, x in enumerate(inputs)]
     for tau in first:
@@ -112,9 +118,17 @@ def test_lyapunov_function_does_not_increase(sda10, sda10_dyn):
     delta = rng.uniform(-1.0, 1.0, sda10.nv)
     q_ref = sda10.pose("ready")
     gamma, boundary_layer = 50.0, 0.05
-    ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, governor="off", gamma=gamma,
-                           boundary_layer=boundary_layer, rho=100.0,
-                           freeze_when_limited=False)  # fmt: skip
+    ctrl = make_controller(
+        "composite",
+        sda10,
+        DT,
+        model=sda10_dyn,
+        governor="off",
+        gamma=gamma,
+        boundary_layer=boundary_layer,
+        rho=100.0,
+        freeze_when_limited=False,
+    )
     values, outside, s_max = [], [], []
 
     def record(step, episode):
@@ -126,9 +140,16 @@ def test_lyapunov_function_does_not_increase(sda10, sda10_dyn):
         outside.append(np.abs(s).max() > boundary_layer)
         s_max.append(np.abs(s).max())
 
-    closed_loop(ctrl, sda10, constant_reference(q_ref), 1.0, q0=q_ref + 0.01, n_sub=20,
-                disturbance=lambda t, q, v: sda10_dyn.mass_matrix(q) @ delta,
-                record=record)  # fmt: skip
+    closed_loop(
+        ctrl,
+        sda10,
+        constant_reference(q_ref),
+        1.0,
+        q0=q_ref + 0.01,
+        n_sub=20,
+        disturbance=lambda t, q, v: sda10_dyn.mass_matrix(q) @ delta,
+        record=record,
+    )
     v = np.array(values)
     dv = np.diff(v)
     assert np.any(outside), "the run must start outside the boundary layer"
@@ -157,8 +178,9 @@ def test_adaptation_beats_plain_sliding_mode(sda10, sda10_dyn):
     errors = {}
     for name, extra in (("smc", {}), ("composite", {"gamma": 1000.0})):
         ctrl = make_controller(name, sda10, DT, model=model, **gains, **extra)
-        t, q, qd, _ = closed_loop(ctrl, sda10, ref, 8.0, payload_kg=2.0,
-                                  disturbance=lambda t, q, v: d_const)  # fmt: skip
+        t, q, qd, _ = closed_loop(
+            ctrl, sda10, ref, 8.0, payload_kg=2.0, disturbance=lambda t, q, v: d_const
+        )
         late = t > 4.0
         errors[name] = np.abs(q - qd)[late].mean()
     ratio = errors["smc"] / errors["composite"]
@@ -177,9 +199,15 @@ def test_parameters_stay_bounded_under_persistent_vibration(sda10, sda10_dyn):
     def record(step, episode):
         norms.append(np.linalg.norm(episode.controller.theta, axis=1).max())
 
-    _, q, qd, _ = closed_loop(ctrl, sda10, sine_reference(q0, 0.1, 0.5), 60.0, q0=q0,
-                              disturbance=lambda t, q, v: amp * np.sin(2 * np.pi * 5.0 * t),
-                              record=record)  # fmt: skip
+    _, q, qd, _ = closed_loop(
+        ctrl,
+        sda10,
+        sine_reference(q0, 0.1, 0.5),
+        60.0,
+        q0=q0,
+        disturbance=lambda t, q, v: amp * np.sin(2 * np.pi * 5.0 * t),
+        record=record,
+    )
     norms = np.array(norms)
     assert np.all(np.isfinite(norms))
     assert norms.max() <= rho * (1 + 1e-12)
@@ -203,8 +231,9 @@ def test_governor_limits_the_acceleration_asked_of_the_joints(sda10, sda10_dyn, 
     # a clipped torque changes every joint's acceleration through M^-1, so the model
     # acceleration is checked on unsaturated steps (the governor's own output always)
     for mode in ("clip", "scale"):
-        ctrl = make_controller("composite", sda10, DT, model=sda10_dyn, governor=mode,
-                               compensation=False)  # fmt: skip
+        ctrl = make_controller(
+            "composite", sda10, DT, model=sda10_dyn, governor=mode, compensation=False
+        )
         tau = ctrl.compute(0.0, q, v, q_d, v_d, a_d)
         if not ctrl.saturated.any():
             a_model = sda10_dyn.forward_dynamics(q, v, tau)

@@ -57,8 +57,9 @@ def half_sine(t, peak, t0, duration):
 
 
 def test_shock_is_the_half_sine_closed_form():
-    shock = Shock.from_section(ShockSection(peak_mps2=5.0, duration_s=0.05, at_s=1.2,
-                                            direction=(0.0, 3.0, 4.0)))  # fmt: skip
+    shock = Shock.from_section(
+        ShockSection(peak_mps2=5.0, duration_s=0.05, at_s=1.2, direction=(0.0, 3.0, 4.0))
+    )
     d = np.array([0.0, 0.6, 0.8])
     ts = np.array([0.0, 1.19999, 1.2, 1.2125, 1.225, 1.2375, 1.25, 1.25001, 3.0])
     got = np.array([shock.base_acceleration(t) for t in ts])
@@ -164,14 +165,25 @@ def test_after_the_step_the_model_is_the_one_compiled_with_the_new_mass(task):
     stepped = held_plant(task, only(payload=payload))
     stepped.step(np.zeros(task.robot.nv), 1)
     heavy_box = BoxSpec(task.box.size_m, 1.5 * task.box.mass_kg, task.box.com_offset_m)
-    heavy = HandlingTask(task.robot, heavy_box, task.grasp, task.box_waypoints, task.trajectory,
-                         task.grip_force_limit_n)  # fmt: skip
+    heavy = HandlingTask(
+        task.robot,
+        heavy_box,
+        task.grasp,
+        task.box_waypoints,
+        task.trajectory,
+        task.grip_force_limit_n,
+    )
     compiled = held_plant(heavy, None)
     a, b = stepped.model, compiled.model
-    for field in ("body_mass", "body_inertia", "body_subtreemass", "body_invweight0",
-                  "dof_invweight0", "dof_M0"):  # fmt: skip
-        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=1e-9,
-                                   err_msg=field)  # fmt: skip
+    for field in (
+        "body_mass",
+        "body_inertia",
+        "body_subtreemass",
+        "body_invweight0",
+        "dof_invweight0",
+        "dof_M0",
+    ):
+        np.testing.assert_allclose(getattr(a, field), getattr(b, field), rtol=1e-9, err_msg=field)
     # (stat.meaninertia, the solver's tolerance scale, is the compiler's statistic: mj_setConst
     # leaves it, as it does after the mismatch's mass factors at every reset)
     # the state was not touched by mj_setConst (it runs on a scratch data)
@@ -206,11 +218,9 @@ def test_a_payload_step_on_a_missing_or_massless_body_is_a_config_error(task, sd
 
 def test_payload_step_checks_its_table():
     with pytest.raises(ConfigError, match=r"mass_factor.*greater than 0"):
-        da.load_scenario("paper-nominal",
-                         overrides={"disturbance.payload_step.mass_factor": 0.0})  # fmt: skip
+        da.load_scenario("paper-nominal", overrides={"disturbance.payload_step.mass_factor": 0.0})
     with pytest.raises(ConfigError, match=r"disturbance.shock.direction.*nonzero length"):
-        da.load_scenario("paper-nominal",
-                         overrides={"disturbance.shock.direction": [0, 0, 0]})  # fmt: skip
+        da.load_scenario("paper-nominal", overrides={"disturbance.shock.direction": [0, 0, 0]})
     valid = r"valid keys of \[disturbance\]: vibration, shock, payload_step"
     with pytest.raises(ConfigError, match=valid):
         da.load_scenario("paper-nominal", overrides={"disturbance.kick.peak_mps2": 1.0})
@@ -232,12 +242,22 @@ class Clock(Hook):
 
 def test_the_plant_clock_is_the_record_time(task):
     """Episode.reset starts the plant at -settle_s: a step at at_s = 0 comes after the settle."""
-    overrides = {"timing.settle_s": 0.1, "disturbance.payload_step.mass_factor": 1.5,
-                 "disturbance.payload_step.at_s": 0.0}  # fmt: skip
+    overrides = {
+        "timing.settle_s": 0.1,
+        "disturbance.payload_step.mass_factor": 1.5,
+        "disturbance.payload_step.at_s": 0.0,
+    }
     scn = da.load_scenario("paper-nominal", overrides=overrides)
     setup = prepare_run(scn, "pid", task=task)
-    short = Episode(setup.plant, setup.controller, task, setup.sensor,
-                    setup.episode.timing, setup.safety, duration_s=0.05)  # fmt: skip
+    short = Episode(
+        setup.plant,
+        setup.controller,
+        task,
+        setup.sensor,
+        setup.episode.timing,
+        setup.safety,
+        duration_s=0.05,
+    )
     clock = Clock()
     run(short, [clock])
     ks = [k for k, *_ in clock.rows]
@@ -249,12 +269,24 @@ def test_the_plant_clock_is_the_record_time(task):
 
 def test_a_mid_run_payload_step_happens_at_its_record_time(task):
     """The box gets heavier at at_s after the settle: the welds' load steps up then."""
-    scn = da.load_scenario("paper-nominal", overrides={
-        "timing.settle_s": 0.5, "disturbance.payload_step.mass_factor": 1.5,
-        "disturbance.payload_step.at_s": 0.3})  # fmt: skip
+    scn = da.load_scenario(
+        "paper-nominal",
+        overrides={
+            "timing.settle_s": 0.5,
+            "disturbance.payload_step.mass_factor": 1.5,
+            "disturbance.payload_step.at_s": 0.3,
+        },
+    )
     setup = prepare_run(scn, "pid", task=task)
-    short = Episode(setup.plant, setup.controller, task, setup.sensor,
-                    setup.episode.timing, setup.safety, duration_s=1.0)  # fmt: skip
+    short = Episode(
+        setup.plant,
+        setup.controller,
+        task,
+        setup.sensor,
+        setup.episode.timing,
+        setup.safety,
+        duration_s=1.0,
+    )
     res = run(short)
     fz = res.channels["wrench_left"][:, 2] + res.channels["wrench_right"][:, 2]
     t = res.t

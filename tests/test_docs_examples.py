@@ -38,8 +38,9 @@ def test_the_documented_task_and_controller_run_in_the_loop(scenario):
     params = ctrl_file["PDGravityParams"](kp=2000.0, kd=200.0)
     ctrl = ctrl_file["PDGravity"](robot, 1e-3, da.Dynamics(robot), params)
     timing = Timing.from_section(scenario.timing)
-    sensor = Sensor.from_section(scenario.sensing, robot.nv, timing.control_dt_s,
-                                 np.random.default_rng(0))  # fmt: skip
+    sensor = Sensor.from_section(
+        scenario.sensing, robot.nv, timing.control_dt_s, np.random.default_rng(0)
+    )
     episode = Episode(build_plant(scenario, task), ctrl, task, sensor, timing)
     res = run(episode)
     assert res.n_steps == 1000 and res.controller == "pd_gravity"

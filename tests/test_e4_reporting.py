@@ -33,8 +33,9 @@ NAN = float("nan")
 def outcome(trial, controller, placed, position_error_m, orientation_error_deg, stop=""):
     """A hand-made outcome, ``correct`` judged at 5 mm / 1 deg as :func:`run_e4` judges it."""
     correct = bool(placed and position_error_m <= 0.005 and orientation_error_deg <= 1.0)
-    return TrialOutcome(trial, controller, placed, correct, position_error_m,
-                        orientation_error_deg, stop, {})  # fmt: skip
+    return TrialOutcome(
+        trial, controller, placed, correct, position_error_m, orientation_error_deg, stop, {}
+    )
 
 
 # 10 trials: 8 placed, 6 of them within 5 mm / 1 deg, 3 of those within 1 mm / 0.2 deg
@@ -69,8 +70,14 @@ def test_rates_per_controller_in_order_and_nothing_placed_is_zero():
     table = count_outcomes(outcomes)
     assert list(table["controller"]) == ["pid", "composite"]
     pid = table.set_index("controller").loc["pid"]
-    for column in ("completion_pct", "success_pct", "success_strict_pct", "precision_pct",
-                   "recall_pct", "f1_pct"):  # fmt: skip
+    for column in (
+        "completion_pct",
+        "success_pct",
+        "success_strict_pct",
+        "precision_pct",
+        "recall_pct",
+        "f1_pct",
+    ):
         assert pid[column] == 0.0, column
 
 
@@ -141,9 +148,17 @@ def test_experiment_e4_reports_rates_errors_and_a_histogram():
     assert comp["completion_pct"] == pytest.approx(80.0)
     assert comp["success_pct"] == pytest.approx(60.0)
     assert comp["success_strict_pct"] == pytest.approx(30.0)
-    for key in ("precision_pct", "recall_pct", "f1_pct", "position_error_p50_mm",
-                "position_error_p95_mm", "position_error_max_mm", "orientation_error_p50_deg",
-                "orientation_error_p95_deg", "orientation_error_max_deg"):  # fmt: skip
+    for key in (
+        "precision_pct",
+        "recall_pct",
+        "f1_pct",
+        "position_error_p50_mm",
+        "position_error_p95_mm",
+        "position_error_max_mm",
+        "orientation_error_p50_deg",
+        "orientation_error_p95_deg",
+        "orientation_error_max_deg",
+    ):
         assert key in comp, key
     assert out.summary["pid"]["placed"] == 3 and out.summary["pid"]["correct"] == 2
     assert out.summary["tolerances"]["success_strict"] == {
@@ -163,8 +178,14 @@ def test_experiment_e4_reports_rates_errors_and_a_histogram():
     assert errors.loc["pid", "position_error_max_mm"] == pytest.approx(6.0)
     # one note per rate's meaning, and the stops
     notes = " ".join(out.notes)
-    for word in ("Completion = placed / N", "Success = correct / N", "correct / placed",
-                 "Recall = correct / N", "acceleration x1", "UnreachablePose x1"):  # fmt: skip
+    for word in (
+        "Completion = placed / N",
+        "Success = correct / N",
+        "correct / placed",
+        "Recall = correct / N",
+        "acceleration x1",
+        "UnreachablePose x1",
+    ):
         assert word in notes, word
     fig = out.figures["e4_final_errors"]
     assert isinstance(fig, Figure)
@@ -175,8 +196,10 @@ def test_experiment_e4_reports_rates_errors_and_a_histogram():
 
 
 def test_experiment_e4_with_nothing_placed():
-    outcomes = [outcome(0, "composite", False, 0.1, 2.0, "acceleration"),
-                outcome(0, "pid", False, NAN, NAN, "SimulationDiverged")]  # fmt: skip
+    outcomes = [
+        outcome(0, "composite", False, 0.1, 2.0, "acceleration"),
+        outcome(0, "pid", False, NAN, NAN, "SimulationDiverged"),
+    ]
     out = experiment_e4(outcomes)
     assert out.summary["composite"]["completion_pct"] == 0.0
     assert math.isnan(out.summary["pid"]["position_error_p50_mm"])
@@ -204,10 +227,12 @@ def test_every_e4_segment_is_planned_at_min_and_binds():
 
 def test_one_e4_trial_end_to_end(tmp_path):
     with open_store(tmp_path) as (store, _):
-        outcomes, ran = run_e4(store, 1, seed=0, backend=Backend("local", workers=1),
-                               controllers=("composite",))  # fmt: skip
-        again, rerun = run_e4(store, 1, seed=0, backend=Backend("local", workers=1),
-                              controllers=("composite",))  # fmt: skip
+        outcomes, ran = run_e4(
+            store, 1, seed=0, backend=Backend("local", workers=1), controllers=("composite",)
+        )
+        again, rerun = run_e4(
+            store, 1, seed=0, backend=Backend("local", workers=1), controllers=("composite",)
+        )
     assert (ran.n_run, rerun.n_run, rerun.n_skipped) == (1, 0, 1)
     (o,) = outcomes
     assert again == outcomes

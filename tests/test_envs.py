@@ -235,10 +235,15 @@ def test_scheduled_gains_equal_a_composite_built_with_them(switching):
     rng = np.random.default_rng(0)
     q0 = np.array(robot.poses["ready"])
     inputs = [
-        (q0 + 0.02 * rng.standard_normal(q0.size), 0.3 * rng.standard_normal(q0.size),
-         q0, np.zeros_like(q0), rng.standard_normal(q0.size))
+        (
+            q0 + 0.02 * rng.standard_normal(q0.size),
+            0.3 * rng.standard_normal(q0.size),
+            q0,
+            np.zeros_like(q0),
+            rng.standard_normal(q0.size),
+        )
         for _ in range(200)
-    ]  # fmt: skip
+    ]
 
     def run(ctrl):
         return np.array([ctrl.compute(0.001 * k, *x) for k, x in enumerate(inputs)]).tobytes()
@@ -285,8 +290,11 @@ def test_a_safety_stop_terminates_and_the_end_truncates():
     # the agent steps the stop cut off are charged w_stop = 1 each, on top of the step's terms
     k = round(info["t_s"] / 0.001)  # control steps taken
     assert info["steps_cut_off"] == -(-(300 - k) // 10) >= 30 - n_steps
-    terms = (info["tracking_error_mean_rad"] / 0.01 + 10.0 * info["accel_excess"]
-             + 0.1 * info["squeeze_abs_mean_n"] / 100.0)  # fmt: skip
+    terms = (
+        info["tracking_error_mean_rad"] / 0.01
+        + 10.0 * info["accel_excess"]
+        + 0.1 * info["squeeze_abs_mean_n"] / 100.0
+    )
     assert reward == pytest.approx(-terms - info["steps_cut_off"], rel=1e-12)
     with pytest.raises(ConfigError, match="reset"):
         env.step(zero)
@@ -303,8 +311,9 @@ def test_the_reward_is_minus_its_weighted_terms():
     env = make(reward_weights=weights)
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(env.action_space.shape))
-    expected = -(2.0 * info["tracking_error_mean_rad"] / 0.01
-                 + 0.5 * info["squeeze_abs_mean_n"] / 50.0)  # fmt: skip
+    expected = -(
+        2.0 * info["tracking_error_mean_rad"] / 0.01 + 0.5 * info["squeeze_abs_mean_n"] / 50.0
+    )
     assert reward == pytest.approx(expected, rel=1e-12)
     assert info["tracking_error_mean_rad"] > 0 and info["squeeze_abs_mean_n"] > 0
     env.close()
@@ -324,7 +333,7 @@ def test_the_reward_is_minus_its_weighted_terms():
         ({"reward_weights": {"speed": 1.0}}, "unknown reward weight.*'speed'.*valid: tracking"),
         ({"reward_weights": {"tracking": -1.0}}, "tracking must be >= 0"),
         ({"render_mode": "human"}, "render_mode must be None"),
-        ({"scenario": "sda10-free-tracking", "overrides": None}, "needs a handling scenario"),
+        ({"scenario": "sda10-free-tracking", "overrides": None}, "needs a task that carries an"),
         ({"controller": "mpc"}, "unknown controller 'mpc'"),
     ],
 )

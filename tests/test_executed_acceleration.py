@@ -33,8 +33,9 @@ def _run(scenario, disturbance=None, **overrides):
     setup = prepare_run(scenario.with_overrides(overrides) if overrides else scenario, "pid")
     setup.plant.joint_disturbance = disturbance
     full = setup.episode
-    episode = Episode(setup.plant, setup.controller, setup.task, full.sensor, full.timing,
-                      duration_s=DURATION_S)  # fmt: skip
+    episode = Episode(
+        setup.plant, setup.controller, setup.task, full.sensor, full.timing, duration_s=DURATION_S
+    )
     return run(episode, seed=0), episode
 
 

@@ -114,8 +114,12 @@ def _assert_points_equal(names, times_ns, q, v, points):
 def test_yaml_goal_is_a_follow_joint_trajectory_goal_equal_to_the_resampled_points(
     tmp_path, store, sda10, handling_reference
 ):
-    rep = da.export_trajectory(handling_reference, tmp_path / "plan.yaml",
-                               goal_tolerance_rad=0.02, goal_time_tolerance_s=1.25)  # fmt: skip
+    rep = da.export_trajectory(
+        handling_reference,
+        tmp_path / "plan.yaml",
+        goal_tolerance_rad=0.02,
+        goal_time_tolerance_s=1.25,
+    )
     data = yaml.safe_load((tmp_path / "plan.yaml").read_text())
     goal = _build(store, GOAL, data)
     # a complete message: it serialises and reads back
@@ -161,8 +165,11 @@ def test_csv_has_one_row_per_point(tmp_path, sda10):
     with open(tmp_path / "plan.csv", newline="") as fh:
         rows = list(csv.reader(fh))
     names = sda10.joint_names
-    assert rows[0] == ["time_from_start_s", *(f"q__{n}" for n in names),
-                       *(f"v__{n}" for n in names)]  # fmt: skip
+    assert rows[0] == [
+        "time_from_start_s",
+        *(f"q__{n}" for n in names),
+        *(f"v__{n}" for n in names),
+    ]
     values = np.array(rows[1:], dtype=float)
     assert values.shape == (len(rep.points), 1 + 2 * len(names))
     np.testing.assert_array_equal(np.rint(values[:, 0] * 1e9).astype(np.int64), rep.points.t_ns)
@@ -191,16 +198,18 @@ def test_plans_near_a_max_export_with_points_at_the_switches(sda10, tmp_path, mo
     # a cubic across an acceleration jump from +0.99 a_max to -0.99 a_max overshoots a_max;
     # with a point at every switch time each cubic fits one constant-acceleration piece
     lim = sda10.limits
-    traj = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), lim, mode=mode,
-                                accel_scale=0.99)  # fmt: skip
+    traj = da.plan_synchronized(
+        sda10.pose("home"), sda10.pose("ready"), lim, mode=mode, accel_scale=0.99
+    )
     rep = da.export_trajectory(traj, tmp_path / "p.csv")
     assert (rep.peak_accel_ratio <= 1.0).all()
     t = np.linspace(0.0, traj.duration, 20001)
     spline = CubicHermiteSpline(rep.points.t_s, rep.points.q, rep.points.v)
     assert (np.abs(spline(t) - traj.sample(t).q).max(axis=0) <= rep.error_bound_rad).all()
     # at the limit itself there is no room: a clear error, not a clamp
-    full = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), lim, mode=mode,
-                                accel_scale=1.0)  # fmt: skip
+    full = da.plan_synchronized(
+        sda10.pose("home"), sda10.pose("ready"), lim, mode=mode, accel_scale=1.0
+    )
     with pytest.raises(da.ExportError, match="beyond a_max.*plan at a lower accel_scale"):
         da.export_trajectory(full, tmp_path / "f.csv")
 
@@ -241,8 +250,9 @@ def test_cubic_closed_forms_match_dense_sampling():
         np.testing.assert_allclose(as_[:-1], spline(tau[:-1], 2), atol=1e-9)
         np.testing.assert_allclose(seg.accel_end[k], spline(t[k + 1] - 1e-12, 2), atol=1e-6)
         np.testing.assert_allclose(seg.peak_accel()[k], np.abs(as_).max(axis=0), rtol=1e-12)
-        np.testing.assert_allclose(cubic_velocity_extrema(seg)[k], np.abs(vs).max(axis=0),
-                                   rtol=1e-6)  # fmt: skip
+        np.testing.assert_allclose(
+            cubic_velocity_extrema(seg)[k], np.abs(vs).max(axis=0), rtol=1e-6
+        )
         low, high = cubic_position_extrema(seg)
         np.testing.assert_allclose(low[k], qs.min(axis=0), atol=1e-8)
         np.testing.assert_allclose(high[k], qs.max(axis=0), atol=1e-8)
@@ -292,8 +302,12 @@ def test_goal_rules(sda10):
     partial = dataclasses.replace(goal, names=goal.names[:-1], q=goal.q[:, :-1], v=goal.v[:, :-1])
     with pytest.raises(da.ExportError, match="every joint of the robot"):
         check_goal(partial, lim, "motoros2", partial.q[0])
-    many = ExportPoints(goal.names, np.arange(201, dtype=np.int64) * 10**9,
-                        np.zeros((201, sda10.nv)), np.zeros((201, sda10.nv)))  # fmt: skip
+    many = ExportPoints(
+        goal.names,
+        np.arange(201, dtype=np.int64) * 10**9,
+        np.zeros((201, sda10.nv)),
+        np.zeros((201, sda10.nv)),
+    )
     with pytest.raises(da.ExportError, match="between 2 and 200 points; got 201"):
         check_goal(many, lim, "motoros2", many.q[0])
     check_goal(many, lim, "jtc", many.q[0])  # no cap on a JTC
@@ -318,8 +332,9 @@ def test_export_errors_name_the_problem(tmp_path, sda10, handling_reference):
     still = da.plan_synchronized(sda10.pose("ready"), sda10.pose("ready"), sda10.limits)
     with pytest.raises(da.ConfigError, match="a goal needs a duration > 0"):
         da.export_trajectory(still, tmp_path / "s.yaml")
-    moving = da.plan_synchronized(sda10.pose("home"), sda10.pose("ready"), sda10.limits,
-                                  v_goal=np.full(sda10.nv, 0.1))  # fmt: skip
+    moving = da.plan_synchronized(
+        sda10.pose("home"), sda10.pose("ready"), sda10.limits, v_goal=np.full(sda10.nv, 0.1)
+    )
     with pytest.raises(da.ExportError, match="final velocity must be zero"):
         da.export_trajectory(moving, tmp_path / "m.yaml", robot_format="jtc")
     assert not list(tmp_path.iterdir())  # nothing written
@@ -353,8 +368,9 @@ def test_plan_cli_exports(tmp_path):
     result = CliRunner().invoke(app, ["plan", "--to", "ready", "--export", str(out)])
     assert result.exit_code == 0, result.output
     assert "3 points" in result.output and out.exists()
-    result = CliRunner().invoke(app, ["plan", "--to", "ready", "--export", str(out),
-                                      "--max-points", "300"])  # fmt: skip
+    result = CliRunner().invoke(
+        app, ["plan", "--to", "ready", "--export", str(out), "--max-points", "300"]
+    )
     assert result.exit_code == 2
     assert "--max-points: max_points must be an integer in [2, 200]" in result.output
 
@@ -374,5 +390,4 @@ def test_export_points_check_their_shapes(sda10):
     with pytest.raises(da.ConfigError, match=r"q must be finite with shape \(N, nv\) = \(2, 15\)"):
         ExportPoints(sda10.joint_names, np.array([0, 10]), np.zeros((2, 14)), np.zeros((2, 15)))
     with pytest.raises(da.ConfigError, match="t_ns must be integer nanoseconds"):
-        ExportPoints(sda10.joint_names, np.array([0.0, 0.5]), np.zeros((2, 15)),
-                     np.zeros((2, 15)))  # fmt: skip
+        ExportPoints(sda10.joint_names, np.array([0.0, 0.5]), np.zeros((2, 15)), np.zeros((2, 15)))

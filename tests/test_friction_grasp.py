@@ -236,17 +236,26 @@ class Hang:
 
 def hang(squeeze_n, com_offset_m=None):
     overrides = {
-        "task.grasp.mode": "friction", "task.table": False, "task.grasp.squeeze_n": squeeze_n,
+        "task.grasp.mode": "friction",
+        "task.table": False,
+        "task.grasp.squeeze_n": squeeze_n,
         "task.dwell_s": [HOLD_S + 1.0, 1.5, 1.5, 2.0],
-    }  # fmt: skip
+    }
     if com_offset_m is not None:
         overrides["task.box_com_offset_m"] = list(com_offset_m)
     scn = load_scenario("paper-nominal").with_overrides(overrides)
     task = build_handling_task(scn)
     setup = prepare_run(scn, "pid", task=task)
     ctrl = Hold(task.robot, setup.plant, task.q0, squeeze_n)
-    episode = Episode(setup.plant, ctrl, task, IdealSensor(task.robot.nv),
-                      setup.episode.timing, setup.safety, duration_s=HOLD_S)  # fmt: skip
+    episode = Episode(
+        setup.plant,
+        ctrl,
+        task,
+        IdealSensor(task.robot.nv),
+        setup.episode.timing,
+        setup.safety,
+        duration_s=HOLD_S,
+    )
     res = run(episode, seed=0)
     return Hang(res, compute_all(res), squeeze_n)
 
@@ -337,16 +346,28 @@ def hang_from_start(squeeze_n, duration_s):
     The fixture's start (the pads pressed into the box at reset) jerks the joints: the
     acceleration stop is set out of the way, so the grasp's own events are what is tested.
     """
-    scn = load_scenario("paper-nominal").with_overrides({
-        "task.grasp.mode": "friction", "task.table": False, "task.grasp.squeeze_n": squeeze_n,
-        "task.dwell_s": [HOLD_S + 1.0, 1.5, 1.5, 2.0], "timing.settle_s": 0.0,
-        "safety.accel_stop_ratio": 1e6,
-    })  # fmt: skip
+    scn = load_scenario("paper-nominal").with_overrides(
+        {
+            "task.grasp.mode": "friction",
+            "task.table": False,
+            "task.grasp.squeeze_n": squeeze_n,
+            "task.dwell_s": [HOLD_S + 1.0, 1.5, 1.5, 2.0],
+            "timing.settle_s": 0.0,
+            "safety.accel_stop_ratio": 1e6,
+        }
+    )
     task = build_handling_task(scn)
     setup = prepare_run(scn, "pid", task=task)
     ctrl = Hold(task.robot, setup.plant, task.q0, squeeze_n)
-    episode = Episode(setup.plant, ctrl, task, IdealSensor(task.robot.nv),
-                      setup.episode.timing, setup.safety, duration_s=duration_s)  # fmt: skip
+    episode = Episode(
+        setup.plant,
+        ctrl,
+        task,
+        IdealSensor(task.robot.nv),
+        setup.episode.timing,
+        setup.safety,
+        duration_s=duration_s,
+    )
     return run(episode, seed=0), scn
 
 

@@ -15,8 +15,9 @@ def test_fuzzy_dynamics_fit_on_the_sda10(sda10):
     centre = sda10.pose("ready")
     err_m, err_g, err_c = [], [], []
     for _ in range(40):
-        q = np.clip(centre + rng.uniform(-0.5, 0.5, sda10.nv), sda10.limits.q_min,
-                    sda10.limits.q_max)  # fmt: skip
+        q = np.clip(
+            centre + rng.uniform(-0.5, 0.5, sda10.nv), sda10.limits.q_min, sda10.limits.q_max
+        )
         v = rng.uniform(-0.5, 0.5, sda10.nv) * sda10.limits.v_max
         m, m_hat = dyn.mass_matrix(q), fuzzy.mass_matrix(q)
         err_m.append(np.linalg.norm(m_hat - m) / np.linalg.norm(m))

@@ -145,10 +145,17 @@ def test_the_figures_and_notes_show_a_failed_run_as_one():
 def grasp_values(**changes):
     """The grasp section's summary of the regulated composite on fast-vibration, as measured
     in docs/grasp.md (seed 0), with ``changes``."""
-    values = {"box_dropped": 0.0, "slip_max_mm": 0.175, "squeeze_error_rms_over_setpoint": 0.021,
-              "squeeze_peak_over_setpoint": 1.13, "accel_limit_violations": 4.0,
-              "tracking_error_mean_rad_over_weld": 4.3, "tracking_error_rms_rad_over_weld": 1.97,
-              "tracking_error_max_rad_over_weld": 1.03, **changes}  # fmt: skip
+    values = {
+        "box_dropped": 0.0,
+        "slip_max_mm": 0.175,
+        "squeeze_error_rms_over_setpoint": 0.021,
+        "squeeze_peak_over_setpoint": 1.13,
+        "accel_limit_violations": 4.0,
+        "tracking_error_mean_rad_over_weld": 4.3,
+        "tracking_error_rms_rad_over_weld": 1.97,
+        "tracking_error_max_rad_over_weld": 1.03,
+        **changes,
+    }
     return {VIBRATION: {REGULATED: values}}
 
 
@@ -169,11 +176,16 @@ def test_the_grasp_targets_are_judged_on_the_given_numbers():
         "RMS error / weld's": "met",
         "max error / weld's": "met",
     }
-    worse = _grasp_status(grasp_values(box_dropped=1.0, slip_max_mm=1.01,
-                                       squeeze_error_rms_over_setpoint=0.11,
-                                       squeeze_peak_over_setpoint=1.6,
-                                       accel_limit_violations=0.0,
-                                       tracking_error_mean_rad_over_weld=2.0))  # fmt: skip
+    worse = _grasp_status(
+        grasp_values(
+            box_dropped=1.0,
+            slip_max_mm=1.01,
+            squeeze_error_rms_over_setpoint=0.11,
+            squeeze_peak_over_setpoint=1.6,
+            accel_limit_violations=0.0,
+            tracking_error_mean_rad_over_weld=2.0,
+        )
+    )
     assert worse["box dropped"] == worse["slip max [mm]"] == "missed"
     assert worse["squeeze RMS err / set"] == worse["squeeze peak / set"] == "missed"
     assert worse["samples |a| > a_max"] == worse["mean error / weld's"] == "met"
@@ -196,9 +208,11 @@ def test_the_summary_of_the_section_is_what_the_scorecard_reads():
 
 
 def placed(slip_mm, dropped=False, grasp="friction", error_m=1e-4):
-    return TrialOutcome(0, "composite", True, placement_correct(
-        True, error_m, 0.01, load_scenario("paper-fast-nominal").success, grasp, slip_mm,
-        dropped), error_m, 0.01, "", {}, grasp, slip_mm, dropped)  # fmt: skip
+    tolerance = load_scenario("paper-fast-nominal").success
+    correct = placement_correct(True, error_m, 0.01, tolerance, grasp, slip_mm, dropped)
+    return TrialOutcome(
+        0, "composite", True, correct, error_m, 0.01, "", {}, grasp, slip_mm, dropped
+    )
 
 
 def test_e4_placement_with_the_friction_grasp_needs_the_slip_within_1_mm():
@@ -215,8 +229,19 @@ def test_e4_placement_with_the_friction_grasp_needs_the_slip_within_1_mm():
 
 
 def test_e4_friction_reports_slips_and_drops():
-    stopped = TrialOutcome(3, "composite", False, False, float("nan"), float("nan"), "dropped",
-                           {}, "friction", 25.0, True)  # fmt: skip
+    stopped = TrialOutcome(
+        3,
+        "composite",
+        False,
+        False,
+        float("nan"),
+        float("nan"),
+        "dropped",
+        {},
+        "friction",
+        25.0,
+        True,
+    )
     out = experiment_e4_friction([placed(0.5), placed(2.0), stopped])
     c = out.summary["composite"]
     assert (c["n"], c["placed"], c["correct"]) == (3, 2, 1)
@@ -258,8 +283,10 @@ def test_e4_and_e5_with_the_friction_grasp_run_the_composite_without_the_layer_t
     assert [label for _, _, label in e4[:3]] == ["composite", UNREGULATED, "pid"]
     (ours, _, _), (unregulated, _, _), (pid, _, _) = e4[:3]
     assert unregulated.controller == "composite" and unregulated.seed == ours.seed
-    assert unregulated.overrides == {**ours.overrides,
-                                     "controllers.composite.internal_force": False}  # fmt: skip
+    assert unregulated.overrides == {
+        **ours.overrides,
+        "controllers.composite.internal_force": False,
+    }
     assert pid.controller == "pid" and "controllers.pid.internal_force" not in pid.overrides
     assert len({t.trial_id for t, _, _ in e4}) == len(e4) == 6
     with pytest.raises(ConfigError, match="friction-grasp variant"):
@@ -280,8 +307,10 @@ def test_grasp_trials_set_the_grasp_and_the_layer_on_the_variant():
     assert regulated.controller == "composite" and regulated.seed == 1
     assert regulated.overrides["task.grasp.mode"] == "friction"
     assert regulated.overrides["controllers.composite.internal_force"] is True
-    assert pairs[(UNREGULATED, VIBRATION, 1)].overrides[
-        "controllers.composite.internal_force"] is False  # fmt: skip
+    assert (
+        pairs[(UNREGULATED, VIBRATION, 1)].overrides["controllers.composite.internal_force"]
+        is False
+    )
     assert pairs[(PID_ARM, NOMINAL, 0)].overrides["controllers.pid.internal_force"] is True
     assert len({t.trial_id for t in pairs.values()}) == 12
     # the weld counterparts are the ablation's own trials (found in the store, not rerun)
@@ -295,9 +324,12 @@ def test_grasp_trials_set_the_grasp_and_the_layer_on_the_variant():
 def test_run_grasp_stores_and_reads_back_the_runs(tmp_path):
     # one arm, 0.6 s of each binding scenario: the engine's runs, stored with time series
     arms = {UNREGULATED: GRASP_ARMS[UNREGULATED]}
-    short = {"task.waypoints": [[0.85, 0.0, 0.80, 0.0, 0.0, 0.0], [0.85, 0.0, 0.83, 0.0, 0.0, 0.0]],
-             "task.dwell_s": [0.1, 0.1], "task.segment_duration_s": "min",
-             "timing.settle_s": 0.2}  # fmt: skip
+    short = {
+        "task.waypoints": [[0.85, 0.0, 0.80, 0.0, 0.0, 0.0], [0.85, 0.0, 0.83, 0.0, 0.0, 0.0]],
+        "task.dwell_s": [0.1, 0.1],
+        "task.segment_duration_s": "min",
+        "timing.settle_s": 0.2,
+    }
     with open_store(tmp_path) as (store, _):
         runs, ran = run_grasp(store, (0,), arms=arms, overrides=short)
         again, ran_again = run_grasp(store, (0,), arms=arms, overrides=short)
@@ -326,12 +358,10 @@ def test_e5_with_the_friction_grasp_reports_slip_drops_and_failed_cells():
     nan = float("nan")
     cells = [
         StressOutcome(OURS, "composite", BASELINE, True, 0, 0.99, 1e-4, 4e-3, "", 0.2, 0.0),
-        StressOutcome(
-            OURS, "composite", "payload +50 %", False, nan, nan, nan, nan, "ConfigError"
-        ),  # fmt: skip
+        StressOutcome(OURS, "composite", "payload +50 %", False, nan, nan, nan, nan, "ConfigError"),
         StressOutcome(
             "PID", "pid", BASELINE, False, 3000, 33.0, 1e-2, 0.13, "acceleration", 25.0, 1.0
-        ),  # fmt: skip
+        ),
     ]
     out = experiment_e5(cells, grasp="friction")
     assert out.name.startswith("E5 friction:")

@@ -49,9 +49,10 @@ def test_the_split_of_a_known_grasp():
     split = split_wrenches(w, g, share_inverse(P_L, P_R, COM, share))
     np.testing.assert_allclose(split.net, [0.0, 0.0, m * G, 0.0, 0.0, 0.0], atol=1e-12)
     np.testing.assert_allclose(
-        split.shared, [0, 0, share * m * G, 0, 0, 0, 0, 0, (1 - share) * m * G, 0, 0, 0],
+        split.shared,
+        [0, 0, share * m * G, 0, 0, 0, 0, 0, (1 - share) * m * G, 0, 0, 0],
         atol=1e-12,
-    )  # fmt: skip
+    )
     np.testing.assert_allclose(split.internal, internal_squeeze_wrench(s, P_L, P_R), atol=1e-12)
     np.testing.assert_allclose(split.shared + split.internal, w, atol=1e-12)  # reconstructs
     assert squeeze_n(split.internal, P_L, P_R) == pytest.approx(s, abs=1e-12)
@@ -139,10 +140,14 @@ class HeldBox:
     """
 
     def __init__(self):
-        scn = load_scenario("paper-nominal").with_overrides({
-            "task.grasp.mode": "friction", "task.table": False,
-            "task.grasp.squeeze_n": SQUEEZE_N, "timing.settle_s": 0.5,
-        })  # fmt: skip
+        scn = load_scenario("paper-nominal").with_overrides(
+            {
+                "task.grasp.mode": "friction",
+                "task.table": False,
+                "task.grasp.squeeze_n": SQUEEZE_N,
+                "timing.settle_s": 0.5,
+            }
+        )
         self.task = task = build_handling_task(scn)
         setup = prepare_run(scn, "pid", task=task)
         self.plant = plant = setup.plant
@@ -171,8 +176,7 @@ class HeldBox:
         tau_max = self.task.robot.limits.tau_max
         for _ in range(n_control):
             mujoco.mj_forward(self.model, data)
-            data.ctrl[self.plant.actuators] = np.clip(self.torque(data, extra_n), -tau_max,
-                                                      tau_max)  # fmt: skip
+            data.ctrl[self.plant.actuators] = np.clip(self.torque(data, extra_n), -tau_max, tau_max)
             for _ in range(2):
                 mujoco.mj_step(self.model, data)
             if probe is not None:
@@ -281,8 +285,15 @@ def test_the_measured_squeeze_against_mujocos_contact_forces(sensing):
     setup = prepare_run(scn, "composite", task=task)
     probe = SqueezeProbe()
     t_end = float(task.reference.segment_start_times[1])  # the pick dwell, lift, rest
-    episode = Episode(setup.plant, setup.controller, task, setup.sensor, setup.episode.timing,
-                      setup.safety, duration_s=t_end)  # fmt: skip
+    episode = Episode(
+        setup.plant,
+        setup.controller,
+        task,
+        setup.sensor,
+        setup.episode.timing,
+        setup.safety,
+        duration_s=t_end,
+    )
     res = run_episode(episode, [probe], seed=0)
     k = np.asarray(probe.k) - 1  # measured at step k: the state recorded at the end of k - 1
     error = np.asarray(probe.measured) - truth_squeeze(res, k, task.friction.share["left"])

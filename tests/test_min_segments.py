@@ -65,8 +65,11 @@ def test_bad_segment_durations_name_the_field(value, match):
 
 
 def test_the_binding_scenarios_ship():
-    for name, scale in (("paper-fast-nominal", 0.8), ("paper-fast-vibration", 0.8),
-                        ("paper-at-limit", 1.0)):  # fmt: skip
+    for name, scale in (
+        ("paper-fast-nominal", 0.8),
+        ("paper-fast-vibration", 0.8),
+        ("paper-at-limit", 1.0),
+    ):
         scn = load_scenario(name)
         assert scn.task.segment_duration_s == ("min", "min", "min")
         assert scn.planner.accel_scale == scale

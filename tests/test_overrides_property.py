@@ -22,8 +22,13 @@ from dualarm.scenario import Scenario
 from dualarm.tasks.registry import TASKS
 
 BASE = "paper-nominal"
-SETTINGS = settings(max_examples=150, deadline=None, derandomize=True, database=None,
-                    suppress_health_check=[HealthCheck.too_slow])  # fmt: skip
+SETTINGS = settings(
+    max_examples=150,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 
 
 def _leaf_keys(path=(), kind="handling"):
@@ -89,8 +94,9 @@ def test_any_override_loads_or_names_its_key(base, key, value):
 
 
 @SETTINGS
-@given(key=st.one_of(st.integers(), st.none(), st.binary(max_size=4), st.tuples(part)),
-       value=values)  # fmt: skip
+@given(
+    key=st.one_of(st.integers(), st.none(), st.binary(max_size=4), st.tuples(part)), value=values
+)
 def test_a_key_that_is_not_text_is_named(base, key, value):
     with pytest.raises(ConfigError, match="override key must be a non-empty dotted string") as e:
         base.with_overrides({key: value})

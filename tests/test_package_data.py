@@ -16,9 +16,11 @@ PACKAGE = ROOT / "src" / "dualarm"
 def test_every_non_python_file_of_the_package_is_package_data():
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())
     patterns = config["tool"]["setuptools"]["package-data"]["dualarm"]
-    files = [p.relative_to(PACKAGE).as_posix() for p in PACKAGE.rglob("*")
-             if p.is_file() and p.suffix not in (".py", ".pyc")
-             and "__pycache__" not in p.parts]  # fmt: skip
+    files = [
+        p.relative_to(PACKAGE).as_posix()
+        for p in PACKAGE.rglob("*")
+        if p.is_file() and p.suffix not in (".py", ".pyc") and "__pycache__" not in p.parts
+    ]
     assert "data/gains/sda10-protocol.csv" in files
     missing = [f for f in files if not any(fnmatch.fnmatch(f, pat) for pat in patterns)]
     assert missing == []

@@ -111,9 +111,17 @@ def test_each_step_takes_one_step_of_the_adaptive_law(sda10, sda10_fuzzy):
     gains ``model_gain_g M_hat_jj(q_c)``.
     """
     model = _fresh(sda10_fuzzy)
-    ctrl = make_controller("composite", sda10, DT, model=model, governor="off",
-                           learn_limit=math.inf, model_adaptation=True,
-                           model_gain_g=500.0, model_gain_m=0.2)  # fmt: skip
+    ctrl = make_controller(
+        "composite",
+        sda10,
+        DT,
+        model=model,
+        governor="off",
+        learn_limit=math.inf,
+        model_adaptation=True,
+        model_gain_g=500.0,
+        model_gain_m=0.2,
+    )
     law = ctrl.model_adaptation
     assert law is not None and law.model is model
     shadow = _fresh(sda10_fuzzy)
@@ -126,9 +134,18 @@ def test_each_step_takes_one_step_of_the_adaptive_law(sda10, sda10_fuzzy):
         a_nom = ctrl.nominal_acceleration(q, v, q_d, v_d, a_d)
         ctrl.compute(DT * k, q, v, q_d, v_d, a_d)
         assert not ctrl.saturated.any()
-        shadow.adapt(q, ctrl.info.s, DT, gain_g=law.gains_g, gain_m=0.2, v=v, v_ref=v,
-                     a_ref=a_nom - ctrl.theta_hat, radius_g=law.radius_g,
-                     radius_m=law.radius_m)  # fmt: skip
+        shadow.adapt(
+            q,
+            ctrl.info.s,
+            DT,
+            gain_g=law.gains_g,
+            gain_m=0.2,
+            v=v,
+            v_ref=v,
+            a_ref=a_nom - ctrl.theta_hat,
+            radius_g=law.radius_g,
+            radius_m=law.radius_m,
+        )
         np.testing.assert_allclose(model.parameters, shadow.parameters, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(
         law.gains_g, 500.0 * np.diag(sda10_fuzzy.mass_matrix(_grid_centre(model))), rtol=1e-12
@@ -151,8 +168,9 @@ def test_without_model_adaptation_the_fuzzy_model_stays_fixed(sda10, sda10_fuzzy
     assert ctrl.model_adaptation is None
     ready = sda10.pose("ready")
     for k in range(5):
-        ctrl.compute(DT * k, ready + 0.01, np.zeros(sda10.nv), ready, np.zeros(sda10.nv),
-                     np.zeros(sda10.nv))  # fmt: skip
+        ctrl.compute(
+            DT * k, ready + 0.01, np.zeros(sda10.nv), ready, np.zeros(sda10.nv), np.zeros(sda10.nv)
+        )
     np.testing.assert_array_equal(model.parameters, before)
 
 

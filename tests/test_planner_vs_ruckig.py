@@ -85,8 +85,10 @@ def test_fixed_accel_matches_ruckig_duration_and_positions(comparisons):
         float(np.abs(fixed.sample(times).q - ref_q).max())
         for _, fixed, _, _, times, ref_q in comparisons
     )
-    print(f"\nfixed_accel vs ruckig over {len(comparisons)} moves x {N_JOINTS} joints: "
-          f"max |duration diff| = {dur_diff:.3g} s, max |q diff| = {pos_diff:.3g} rad")  # fmt: skip
+    print(
+        f"\nfixed_accel vs ruckig over {len(comparisons)} moves x {N_JOINTS} joints: "
+        f"max |duration diff| = {dur_diff:.3g} s, max |q diff| = {pos_diff:.3g} rad"
+    )
     assert dur_diff < 1e-6
     assert pos_diff < 1e-6
 
@@ -114,8 +116,9 @@ def test_ruckig_uses_the_fixed_accel_family(comparisons):
                 assert abs(acc[0]) == pytest.approx(limits.a_max[j], rel=1e-12)
                 assert np.sign(acc[0]) == np.sign(fixed.a_phase[j])
             if abs(fixed.a_phase[j]) > 0:
-                np.testing.assert_allclose(dts, [t1[j], t2[j] - t1[j], fixed.duration - t2[j]],
-                                           atol=1e-6)  # fmt: skip
+                np.testing.assert_allclose(
+                    dts, [t1[j], t2[j] - t1[j], fixed.duration - t2[j]], atol=1e-6
+                )
 
 
 def test_time_optimal_duration_with_boundary_velocities_matches_ruckig():

@@ -13,6 +13,12 @@ def test_error_classes_derive_from_builtins():
     assert issubclass(da.UnreachablePose, ValueError)
     assert issubclass(da.ConfigError, ValueError)
     assert issubclass(da.SimulationDiverged, RuntimeError)
-    for cls in (da.ModelError, da.LimitsError, da.InfeasibleTrajectory, da.UnreachablePose,
-                da.ConfigError, da.SimulationDiverged):  # fmt: skip
+    for cls in (
+        da.ModelError,
+        da.LimitsError,
+        da.InfeasibleTrajectory,
+        da.UnreachablePose,
+        da.ConfigError,
+        da.SimulationDiverged,
+    ):
         assert issubclass(cls, da.DualArmError)

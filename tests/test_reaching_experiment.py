@@ -41,20 +41,32 @@ def test_comparison_tables_aggregate_over_seeds():
         for law in REACHING_LAWS:
             for scenario in SCENARIOS:
                 for seed in (0, 1):
-                    rows.append({"controller": controller, "switching": law,
-                                 "scenario": scenario, "seed": seed,
-                                 **{k: float(rng.uniform(0, 10)) for k in REACHING_METRICS},
-                                 "safety_condition": ""})  # fmt: skip
+                    rows.append(
+                        {
+                            "controller": controller,
+                            "switching": law,
+                            "scenario": scenario,
+                            "seed": seed,
+                            **{k: float(rng.uniform(0, 10)) for k in REACHING_METRICS},
+                            "safety_condition": "",
+                        }
+                    )
     runs = pd.DataFrame(rows)
     runs["accel_limit_violations"] = runs["accel_limit_violations"].round()
     out = reaching_comparison(runs)
     summary, every = out.tables.values()
     assert len(summary) == 2 * 4 * 2 and len(every) == len(runs)
     assert set(summary["scenario"]) == {s.replace("paper-", "") for s in SCENARIOS}
-    pick = runs[(runs.controller == "composite") & (runs.switching == "super_twisting")
-                & (runs.scenario == SCENARIOS[1])]  # fmt: skip
-    row = summary[(summary.controller == "composite") & (summary.switching == "super_twisting")
-                  & (summary.scenario == "fast-vibration")].iloc[0]  # fmt: skip
+    pick = runs[
+        (runs.controller == "composite")
+        & (runs.switching == "super_twisting")
+        & (runs.scenario == SCENARIOS[1])
+    ]
+    row = summary[
+        (summary.controller == "composite")
+        & (summary.switching == "super_twisting")
+        & (summary.scenario == "fast-vibration")
+    ].iloc[0]
     assert row.chattering_index == pytest.approx(pick.chattering_index.mean())
     assert row.tracking_error_mean_rad == pytest.approx(pick.tracking_error_mean_rad.mean())
     assert row.tracking_error_max_rad == pick.tracking_error_max_rad.max()

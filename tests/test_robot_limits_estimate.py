@@ -45,14 +45,20 @@ def test_nothing_to_estimate_returns_the_given_limits():
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (([[1.0]], [12.0], [10.0], [NAN], ["shoulder"]),
-         r"joint 'shoulder' has tau_max=10 but needs \|g\|=12 to hold the reference pose"),
-        (([[0.0, 0.0], [0.0, 1.0]], [0.0, 0.0], [1.0, 1.0], [NAN, NAN], ["tip", "b"]),
-         r"joint 'tip' moves no inertia \(M_jj = 0\)"),
-        (([[2.0, 1.0], [1.0, 4.0]], [0.0, 0.0], [4.0, 10.0], [1.0, NAN], ["a", "b"]),
-         r"joint 'a' has tau_max=4 but needs \|g\|=0 .* and 2 for the given a_max"),
+        (
+            ([[1.0]], [12.0], [10.0], [NAN], ["shoulder"]),
+            r"joint 'shoulder' has tau_max=10 but needs \|g\|=12 to hold the reference pose",
+        ),
+        (
+            ([[0.0, 0.0], [0.0, 1.0]], [0.0, 0.0], [1.0, 1.0], [NAN, NAN], ["tip", "b"]),
+            r"joint 'tip' moves no inertia \(M_jj = 0\)",
+        ),
+        (
+            ([[2.0, 1.0], [1.0, 4.0]], [0.0, 0.0], [4.0, 10.0], [1.0, NAN], ["a", "b"]),
+            r"joint 'a' has tau_max=4 but needs \|g\|=0 .* and 2 for the given a_max",
+        ),
     ],
-)  # fmt: skip
+)
 def test_estimate_errors_name_the_joint(args, message):
     with pytest.raises(da.LimitsError, match=message):
         estimate_a_max(*args)
@@ -72,10 +78,12 @@ def pendulums_urdf():
     """Two one-joint arms about y, each a 2 kg link with its com 0.5 m out along x."""
     parts = [link("base", 10.0)]
     for side, y in (("left", 0.3), ("right", -0.3)):
-        parts += [link(f"{side}_link", MASS, f"{ARM} 0 0", I_LINK), link(f"{side}_hand", None),
-                  joint(f"{side}_j1", "base", f"{side}_link", f"0 {y} 1", "0 1 0", effort=TAU),
-                  joint(f"{side}_hand_fix", f"{side}_link", f"{side}_hand", "1 0 0",
-                        kind="fixed")]  # fmt: skip
+        parts += [
+            link(f"{side}_link", MASS, f"{ARM} 0 0", I_LINK),
+            link(f"{side}_hand", None),
+            joint(f"{side}_j1", "base", f"{side}_link", f"0 {y} 1", "0 1 0", effort=TAU),
+            joint(f"{side}_hand_fix", f"{side}_link", f"{side}_hand", "1 0 0", kind="fixed"),
+        ]
     return robot("pendulums", parts)
 
 
@@ -118,14 +126,18 @@ def test_estimate_obeys_the_row_inequality(name):
 
 def test_joint_that_cannot_hold_gravity(tmp_path):
     text = pendulums_urdf().replace(f'effort="{TAU}"', 'effort="5.0"')
-    with pytest.raises(da.LimitsError, match=r"joint 'left_j1' has tau_max=5 but needs "
-                       r"\|g\|=9.81.*pendulums.limits.toml"):  # fmt: skip
+    with pytest.raises(
+        da.LimitsError,
+        match=r"joint 'left_j1' has tau_max=5 but needs \|g\|=9.81.*pendulums.limits.toml",
+    ):
         da.load_robot(write(tmp_path, "pendulums", text))
 
 
 def test_zero_effort_in_the_urdf_names_field_and_sidecar(tmp_path):
     text = pendulums_urdf().replace(f'effort="{TAU}"', 'effort="0"', 1)
-    message = (r"joint 'left_j1' has effort 0 in the description, so tau_max must be > 0; "
-               r"give tau_max.*pendulums.limits.toml")  # fmt: skip
+    message = (
+        r"joint 'left_j1' has effort 0 in the description, so tau_max must be > 0; "
+        r"give tau_max.*pendulums.limits.toml"
+    )
     with pytest.raises(da.LimitsError, match=message):
         da.load_robot(write(tmp_path, "pendulums", text))

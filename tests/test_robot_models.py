@@ -29,9 +29,8 @@ def test_sda10_structure(sda10):
     assert sda10.joint_names[0] == "torso_joint_b1"
     assert len(sda10.groups["left"]) == len(sda10.groups["right"]) == 7
     assert sda10.groups["torso"] == (0,)
-    assert [sda10.joint_names[i][-3:] for i in sda10.groups["left"]] == [
-        "1_s", "2_l", "3_e", "4_u", "5_r", "6_b", "7_t",
-    ]  # fmt: skip
+    suffixes = ["1_s", "2_l", "3_e", "4_u", "5_r", "6_b", "7_t"]
+    assert [sda10.joint_names[i][-3:] for i in sda10.groups["left"]] == suffixes
     for left, right in sda10.pairs:
         assert sda10.joint_names[left].replace("left", "right") == sda10.joint_names[right]
     assert sda10.tool_frames == {"left": "arm_left_tcp", "right": "arm_right_tcp"}

@@ -27,11 +27,15 @@ def joint(name, parent, child, xyz="0 0 0", axis="0 0 1", kind="revolute", **lim
     effort, velocity = limit.get("effort", 50.0), limit.get("velocity", 2.0)
     mimic = limit.get("mimic")
     if kind == "fixed":
-        return (f'<joint name="{name}" type="fixed"><parent link="{parent}"/>'
-                f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/></joint>')  # fmt: skip
+        return (
+            f'<joint name="{name}" type="fixed"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/></joint>'
+        )
     if kind == "floating":
-        return (f'<joint name="{name}" type="floating"><parent link="{parent}"/>'
-                f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/></joint>')  # fmt: skip
+        return (
+            f'<joint name="{name}" type="floating"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{xyz}" rpy="0 0 0"/></joint>'
+        )
     text = (
         f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
         f'<origin xyz="{xyz}" rpy="0 0 0"/><axis xyz="{axis}"/>'
@@ -56,28 +60,39 @@ def humanoid_urdf(floating=False, hand_mass=1.0):
     """Pelvis; two 3-joint legs; waist -> chest; two 3-joint arms ending in hands; a neck."""
     parts = [link("pelvis", 5.0), link("chest", 8.0), link("head", 2.0)]
     if floating:
-        parts += [link("world", None), joint("root_joint", "world", "pelvis", "0 0 1",
-                                             kind="floating")]  # fmt: skip
+        parts += [
+            link("world", None),
+            joint("root_joint", "world", "pelvis", "0 0 1", kind="floating"),
+        ]
     for side, s in (("left", 1), ("right", -1)):
-        parts += [link(f"{side}_thigh", 3.0, "0 0 -0.2"), link(f"{side}_shin", 2.0, "0 0 -0.2"),
-                  link(f"{side}_foot", 1.0)]  # fmt: skip
+        parts += [
+            link(f"{side}_thigh", 3.0, "0 0 -0.2"),
+            link(f"{side}_shin", 2.0, "0 0 -0.2"),
+            link(f"{side}_foot", 1.0),
+        ]
         parts += [
             joint(f"{side}_hip_joint", "pelvis", f"{side}_thigh", f"0 {0.1 * s} -0.1", "0 1 0"),
             joint(f"{side}_knee_joint", f"{side}_thigh", f"{side}_shin", "0 0 -0.4", "0 1 0"),
             joint(f"{side}_ankle_joint", f"{side}_shin", f"{side}_foot", "0 0 -0.4", "0 1 0"),
         ]
-        parts += [link(f"{side}_upper_arm", 2.0, "0 0 -0.15"),
-                  link(f"{side}_forearm", 1.5, "0 0 -0.12"),
-                  link(f"{side}_hand", hand_mass)]  # fmt: skip
         parts += [
-            joint(f"{side}_shoulder_joint", "chest", f"{side}_upper_arm", f"0 {0.2 * s} 0.3",
-                  "0 1 0"),
-            joint(f"{side}_elbow_joint", f"{side}_upper_arm", f"{side}_forearm", "0 0 -0.3",
-                  "0 1 0"),
+            link(f"{side}_upper_arm", 2.0, "0 0 -0.15"),
+            link(f"{side}_forearm", 1.5, "0 0 -0.12"),
+            link(f"{side}_hand", hand_mass),
+        ]
+        parts += [
+            joint(
+                f"{side}_shoulder_joint", "chest", f"{side}_upper_arm", f"0 {0.2 * s} 0.3", "0 1 0"
+            ),
+            joint(
+                f"{side}_elbow_joint", f"{side}_upper_arm", f"{side}_forearm", "0 0 -0.3", "0 1 0"
+            ),
             joint(f"{side}_wrist_joint", f"{side}_forearm", f"{side}_hand", "0 0 -0.25"),
-        ]  # fmt: skip
-    parts += [joint("waist_joint", "pelvis", "chest", "0 0 0.2"),
-              joint("neck_joint", "chest", "head", "0 0 0.4")]  # fmt: skip
+        ]
+    parts += [
+        joint("waist_joint", "pelvis", "chest", "0 0 0.2"),
+        joint("neck_joint", "chest", "head", "0 0 0.4"),
+    ]
     return robot("humanoid", parts)
 
 
@@ -88,18 +103,39 @@ def gripper_urdf():
     """Two l_/r_ arms of 3 joints; each gripper has a finger and a mimic follower."""
     parts = [link("base", 10.0)]
     for p, s in (("l", 1), ("r", -1)):
-        parts += [link(f"{p}_upper", 2.0, "0.15 0 0"), link(f"{p}_fore", 1.5, "0.15 0 0"),
-                  link(f"{p}_gripper", 0.5), link(f"{p}_finger_a", 0.05),
-                  link(f"{p}_follower", 0.05)]  # fmt: skip
+        parts += [
+            link(f"{p}_upper", 2.0, "0.15 0 0"),
+            link(f"{p}_fore", 1.5, "0.15 0 0"),
+            link(f"{p}_gripper", 0.5),
+            link(f"{p}_finger_a", 0.05),
+            link(f"{p}_follower", 0.05),
+        ]
         parts += [
             joint(f"{p}_shoulder", "base", f"{p}_upper", f"0 {0.3 * s} 1.0"),
             joint(f"{p}_elbow", f"{p}_upper", f"{p}_fore", "0.3 0 0", "0 1 0"),
             joint(f"{p}_wrist", f"{p}_fore", f"{p}_gripper", "0.3 0 0", "1 0 0"),
-            joint(f"{p}_finger_joint", f"{p}_gripper", f"{p}_finger_a", "0.05 0.02 0",
-                  "0 1 0", kind="prismatic", lower=0.0, upper=0.04),
-            joint(f"{p}_follower_joint", f"{p}_gripper", f"{p}_follower", "0.05 -0.02 0",
-                  "0 1 0", kind="prismatic", lower=-0.04, upper=0.0, mimic=f"{p}_finger_joint"),
-        ]  # fmt: skip
+            joint(
+                f"{p}_finger_joint",
+                f"{p}_gripper",
+                f"{p}_finger_a",
+                "0.05 0.02 0",
+                "0 1 0",
+                kind="prismatic",
+                lower=0.0,
+                upper=0.04,
+            ),
+            joint(
+                f"{p}_follower_joint",
+                f"{p}_gripper",
+                f"{p}_follower",
+                "0.05 -0.02 0",
+                "0 1 0",
+                kind="prismatic",
+                lower=-0.04,
+                upper=0.0,
+                mimic=f"{p}_finger_joint",
+            ),
+        ]
     return robot("grippers", parts)
 
 
@@ -108,24 +144,30 @@ def numbered_urdf(tool_word="end"):
     parts = [link("base", 20.0), link("column", 5.0)]
     parts.append(joint("j_torso", "base", "column", "0 0 0.8"))
     for arm, y in ((1, -0.3), (2, 0.3)):
-        parts += [link(f"arm{arm}_link1", 2.0, "0.1 0 0"), link(f"arm{arm}_link2", 1.0, "0.1 0 0"),
-                  link(f"arm{arm}_{tool_word}", 0.3)]  # fmt: skip
+        parts += [
+            link(f"arm{arm}_link1", 2.0, "0.1 0 0"),
+            link(f"arm{arm}_link2", 1.0, "0.1 0 0"),
+            link(f"arm{arm}_{tool_word}", 0.3),
+        ]
         parts += [
             joint(f"j_arm{arm}_1", "column", f"arm{arm}_link1", f"0 {y} 0.4", "0 1 0"),
             joint(f"j_arm{arm}_2", f"arm{arm}_link1", f"arm{arm}_link2", "0.3 0 0", "0 1 0"),
-            joint(f"j_arm{arm}_3", f"arm{arm}_link2", f"arm{arm}_{tool_word}", "0.3 0 0",
-                  "1 0 0"),
-        ]  # fmt: skip
+            joint(f"j_arm{arm}_3", f"arm{arm}_link2", f"arm{arm}_{tool_word}", "0.3 0 0", "1 0 0"),
+        ]
     return robot("numbered", parts)
 
 
 def one_arm_urdf():
     """A single arm ending in a hand, and a head: no second arm anywhere."""
-    parts = [link("base", 10.0), link("link1", 2.0, "0.1 0 0"), link("hand", 0.5),
-             link("head", 1.0),
-             joint("j1", "base", "link1", "0 0 1", "0 1 0"),
-             joint("j2", "link1", "hand", "0.3 0 0", "0 1 0"),
-             joint("pan", "base", "head", "0 0 1.3")]  # fmt: skip
+    parts = [
+        link("base", 10.0),
+        link("link1", 2.0, "0.1 0 0"),
+        link("hand", 0.5),
+        link("head", 1.0),
+        joint("j1", "base", "link1", "0 0 1", "0 1 0"),
+        joint("j2", "link1", "hand", "0.3 0 0", "0 1 0"),
+        joint("pan", "base", "head", "0 0 1.3"),
+    ]
     return robot("one_arm", parts)
 
 
@@ -137,8 +179,7 @@ def names(rob, group):
 def test_humanoid_legs_are_locked_not_arms(tmp_path):
     rob = da.load_robot(write(tmp_path, "humanoid", humanoid_urdf()))
     assert names(rob, "left") == ("left_shoulder_joint", "left_elbow_joint", "left_wrist_joint")
-    assert names(rob, "right") == ("right_shoulder_joint", "right_elbow_joint",
-                                   "right_wrist_joint")  # fmt: skip
+    assert names(rob, "right") == ("right_shoulder_joint", "right_elbow_joint", "right_wrist_joint")
     assert names(rob, "torso") == ("waist_joint",)
     assert rob.tool_frames == {"left": "left_hand", "right": "right_hand"}
     assert set(rob.locked_joints) == LEGS | {"neck_joint"}
@@ -186,8 +227,11 @@ def test_gripper_fingers_and_mimic_joints_are_locked(tmp_path):
     assert rob.groups["torso"] == ()
     assert rob.tool_frames == {"left": "l_gripper", "right": "r_gripper"}
     assert set(rob.locked_joints) == {
-        "l_finger_joint", "l_follower_joint", "r_finger_joint", "r_follower_joint",
-    }  # fmt: skip
+        "l_finger_joint",
+        "l_follower_joint",
+        "r_finger_joint",
+        "r_follower_joint",
+    }
     assert rob.lock_reasons["l_follower_joint"].startswith("mimic joint")
     assert rob.lock_reasons["r_finger_joint"] == "finger or gripper joint"
     assert "2 mimic joint(s) locked" in rob.describe()
@@ -227,17 +271,22 @@ def test_explicit_groups_still_win(tmp_path):
     path = write(tmp_path, "humanoid", humanoid_urdf())
     rob = da.load_robot(
         path,
-        groups={"left": ["left_shoulder_joint", "left_elbow_joint"],
-                "right": ["right_shoulder_joint", "right_elbow_joint"],
-                "torso": []},
-    )  # fmt: skip
+        groups={
+            "left": ["left_shoulder_joint", "left_elbow_joint"],
+            "right": ["right_shoulder_joint", "right_elbow_joint"],
+            "torso": [],
+        },
+    )
     assert rob.nv == 4
     assert "waist_joint" in rob.locked_joints and "left_wrist_joint" in rob.locked_joints
     assert rob.lock_reasons["waist_joint"] == "in no group"
     assert "groups given" in rob.describe()
     with pytest.raises(da.ModelError, match="base='chest' applies only when the groups are"):
-        da.load_robot(path, groups={"left": ["left_elbow_joint"], "right": ["right_elbow_joint"]},
-                      base="chest")  # fmt: skip
+        da.load_robot(
+            path,
+            groups={"left": ["left_elbow_joint"], "right": ["right_elbow_joint"]},
+            base="chest",
+        )
 
 
 def test_detection_fails_with_a_clear_error(tmp_path):
@@ -271,8 +320,10 @@ def test_talos_groups(talos):
     legs = {f"leg_{s}_{k}_joint" for s in ("left", "right") for k in range(1, 7)}
     assert legs <= set(talos.locked_joints)
     assert {"head_1_joint", "head_2_joint", "gripper_left_joint"} <= set(talos.locked_joints)
-    assert talos.tool_frames == {"left": "gripper_left_base_link",
-                                 "right": "gripper_right_base_link"}  # fmt: skip
+    assert talos.tool_frames == {
+        "left": "gripper_left_base_link",
+        "right": "gripper_right_base_link",
+    }
     assert set(talos.joint_kinds) == {"revolute"}
     assert set(talos.limit_sources["tau_max"]) == {"urdf"}
     assert set(talos.limit_sources["a_max"]) == {"estimate"}
@@ -347,10 +398,9 @@ FLOATING_MJCF = """<mujoco model="floating">
 def test_mjcf_floating_base_is_fixed_where_the_file_puts_it(tmp_path, rng):
     path = tmp_path / "floating.xml"
     path.write_text(FLOATING_MJCF)
-    (tmp_path / "floating.limits.toml").write_text(
-        "[joints]\n" + "".join(f"{n} = {{ v_max = 2.0, tau_max = 10.0 }}\n"
-                               for n in ("left_j1", "left_j2", "right_j1", "right_j2"))
-    )  # fmt: skip
+    joints = ("left_j1", "left_j2", "right_j1", "right_j2")
+    limits = "".join(f"{n} = {{ v_max = 2.0, tau_max = 10.0 }}\n" for n in joints)
+    (tmp_path / "floating.limits.toml").write_text("[joints]\n" + limits)
     rob = da.load_robot(path)
     assert names(rob, "left") == ("left_j1", "left_j2") and rob.groups["torso"] == ()
     assert len(rob.locked_joints) == 1

@@ -35,8 +35,14 @@ def test_met_missed_and_not_run_on_known_values(target, value, status):
 
 
 def test_a_missing_run_or_a_non_number_is_not_run_and_missed():
-    for values in ({}, {"s": {}}, {"s": {"PID": {"e_max": 0.0}}}, {"s": {"composite": {}}},
-                   {"s": {"composite": {"e_max": "0.001"}}}, {"s": "x"}):  # fmt: skip
+    for values in (
+        {},
+        {"s": {}},
+        {"s": {"PID": {"e_max": 0.0}}},
+        {"s": {"composite": {}}},
+        {"s": {"composite": {"e_max": "0.001"}}},
+        {"s": "x"},
+    ):
         judged = score(AT_MOST, values)
         assert judged.status == "not run" and not judged.met and math.isnan(judged.value)
 

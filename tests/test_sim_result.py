@@ -262,8 +262,19 @@ def test_parquet_layout(tmp_path):
     table = pq.read_table(path)
     cols = table.column_names
     assert cols[0] == "t"
-    joint_series = ("q", "v", "a", "tau", "tau_saturated", "accel_limited", "q_ref", "v_ref",
-                    "a_ref", "q_meas", "v_meas")  # fmt: skip
+    joint_series = (
+        "q",
+        "v",
+        "a",
+        "tau",
+        "tau_saturated",
+        "accel_limited",
+        "q_ref",
+        "v_ref",
+        "a_ref",
+        "q_meas",
+        "v_meas",
+    )
     for key in joint_series:
         for name in NAMES:
             assert f"{key}__{name}" in cols

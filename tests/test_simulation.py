@@ -114,8 +114,9 @@ class WeldCheck(Hook):
 
 
 def test_weld_holds_over_a_full_run(nominal, nominal_task):
-    setup = prepare_run(nominal.with_overrides({"timing.settle_s": 1.0}), "composite",
-                        task=nominal_task)  # fmt: skip
+    setup = prepare_run(
+        nominal.with_overrides({"timing.settle_s": 1.0}), "composite", task=nominal_task
+    )
     check = WeldCheck(nominal_task)
     res = run(setup.episode, [check])
     assert check.steps == res.n_steps + 1000  # every step, the settle phase included
@@ -157,8 +158,14 @@ class HoldTask(HandlingTask):
     """The handling task's world and channels, started at q0 but told to hold ``q_ref``."""
 
     def __init__(self, task, q_ref, duration_s):
-        super().__init__(task.robot, task.box, task.grasp, task.box_waypoints,
-                         Hold(q_ref, duration_s), task.grip_force_limit_n)  # fmt: skip
+        super().__init__(
+            task.robot,
+            task.box,
+            task.grasp,
+            task.box_waypoints,
+            Hold(q_ref, duration_s),
+            task.grip_force_limit_n,
+        )
         self._q0 = task.q0
 
     @property
@@ -171,8 +178,9 @@ def squeeze_after_hold(task, q_ref, controller="pid"):
     timing = Timing.from_section(TimingSection(settle_s=0.0))
     plant = Plant(task.robot, timing.physics_dt_s, NO_MISMATCH, world=hold)
     ctrl = make_controller(controller, task.robot, 1e-3, model=controller_model(task, False))
-    sensor = Sensor.from_section(SensingSection(encoder_noise_rad=0.0), task.robot.nv, 1e-3,
-                                 np.random.default_rng(0))  # fmt: skip
+    sensor = Sensor.from_section(
+        SensingSection(encoder_noise_rad=0.0), task.robot.nv, 1e-3, np.random.default_rng(0)
+    )
     res = run(Episode(plant, ctrl, hold, sensor, timing))
     return internal_force_series_n(res)[-500:].mean()
 
@@ -223,8 +231,12 @@ def test_result_records_every_series(nominal_runs, nominal_task):
     # the measured acceleration is the plant's, not the reference
     assert not np.allclose(res.a, res.a_ref)
     assert res.info["completed"] and res.info["safety_stop"] is None
-    assert set(res.metrics) >= {"tracking_error_mean_rad", "accel_limit_violations",
-                                "internal_force_max_n", "control_compute_us_p99"}  # fmt: skip
+    assert set(res.metrics) >= {
+        "tracking_error_mean_rad",
+        "accel_limit_violations",
+        "internal_force_max_n",
+        "control_compute_us_p99",
+    }
 
 
 def test_control_period_must_divide_the_physics_step():
@@ -266,9 +278,13 @@ def test_bad_plant_inputs(nominal, nominal_task):
         add_welded_box(spec, task.robot, task.box, task.grasp, task.q0, weld_timeconst_s=1e-4)
     plant = build_plant(nominal, task)
     with pytest.raises(da.ConfigError, match="differs from the plant's timestep"):
-        Episode(plant, make_controller("pid", task.robot, 1e-3), task,
-                Sensor.from_section(SensingSection(), 15, 1e-3, np.random.default_rng(0)),
-                Timing(1e-3, 1e-3, 0.0, 1))  # fmt: skip
+        Episode(
+            plant,
+            make_controller("pid", task.robot, 1e-3),
+            task,
+            Sensor.from_section(SensingSection(), 15, 1e-3, np.random.default_rng(0)),
+            Timing(1e-3, 1e-3, 0.0, 1),
+        )
 
 
 def test_divergence_is_reported(nominal_task):
@@ -290,8 +306,14 @@ def test_divergence_is_reported(nominal_task):
 
 
 def test_safety_stop_ends_the_run(nominal, nominal_task):
-    res = da.simulate(nominal, "pid", seed=0, task=nominal_task, stop_on_safety=True,
-                      controller_params={"omega_n": 200.0, "zeta": 0.05})  # fmt: skip
+    res = da.simulate(
+        nominal,
+        "pid",
+        seed=0,
+        task=nominal_task,
+        stop_on_safety=True,
+        controller_params={"omega_n": 200.0, "zeta": 0.05},
+    )
     assert res.info["safety_stop"] is not None
     assert not res.info["completed"]
     assert res.t[-1] < 20.0

@@ -107,8 +107,9 @@ def test_a_variant_is_a_controller_with_parameter_overrides(base, mid_carry):
 
 
 def _outcome(variant, cell, violations, peak, stop="", completed=True):
-    return StressOutcome(variant, variant.lower(), cell, completed, violations, peak, 0.01, 0.1,
-                         stop)  # fmt: skip
+    return StressOutcome(
+        variant, variant.lower(), cell, completed, violations, peak, 0.01, 0.1, stop
+    )
 
 
 def test_the_table_figure_and_notes_report_what_was_measured():
@@ -126,13 +127,20 @@ def test_the_table_figure_and_notes_report_what_was_measured():
             math.nan,
             math.nan,
             "SimulationDiverged",
-        ),  # fmt: skip
+        ),
     ]
     out = experiment_e5(outcomes)
     table = out.tables["e5_stress"]
-    assert list(table.columns) == ["controller", "cell", "accel_limit_violations",
-                                   "accel_peak_ratio", "tracking_error_mean_rad",
-                                   "tracking_error_max_rad", "completed", "stop"]  # fmt: skip
+    assert list(table.columns) == [
+        "controller",
+        "cell",
+        "accel_limit_violations",
+        "accel_peak_ratio",
+        "tracking_error_mean_rad",
+        "tracking_error_max_rad",
+        "completed",
+        "stop",
+    ]
     assert table["completed"].tolist() == [True, False, True, False]
     assert table["accel_limit_violations"].tolist()[:3] == [0, 12, 3]
     assert pd.isna(table["accel_limit_violations"].iloc[3])
@@ -147,8 +155,12 @@ def test_the_table_figure_and_notes_report_what_was_measured():
     # the colour is diverging at the limit: log2(1) = 0 is the centre
     norm = ax.images[0].norm
     assert norm.vcenter == 0.0 and norm.vmin == -norm.vmax
-    assert out.summary["composite"] == {"cells": 2, "cells_over_a_max": 1, "completed": 1,
-                                        "worst_peak_ratio": 1.4}  # fmt: skip
+    assert out.summary["composite"] == {
+        "cells": 2,
+        "cells_over_a_max": 1,
+        "completed": 1,
+        "worst_peak_ratio": 1.4,
+    }
     assert out.notes[0].startswith("composite: |a| > a_max in 1 of 2 cells, worst 1.40 a_max")
     assert "3 samples over with no disturbance" in out.notes[1]
     assert "SimulationDiverged x1" in out.notes[1]
@@ -156,14 +168,25 @@ def test_the_table_figure_and_notes_report_what_was_measured():
 
 def test_one_cell_end_to_end_on_the_engine(tmp_path, mid_carry):
     """The payload step with PID on the engine; a cell that fails is recorded, not raised."""
-    far = {"task.waypoints": [[0.85, 0.0, 0.8, 0, 0, 0], [3.0, 0.0, 1.05, 0, 0, 0]],
-           "task.dwell_s": [0.5, 0.5], "task.segment_duration_s": ["min"]}  # fmt: skip
+    far = {
+        "task.waypoints": [[0.85, 0.0, 0.8, 0, 0, 0], [3.0, 0.0, 1.05, 0, 0, 0]],
+        "task.dwell_s": [0.5, 0.5],
+        "task.segment_duration_s": ["min"],
+    }
     cells = {"payload +50 %": e5_cells(mid_carry)["payload +50 %"], "unreachable": far}
     with open_store(tmp_path) as (store, _):
-        outcomes, ran = run_e5(store, variants={"PID": Variant("pid", {})}, cells=cells,
-                               backend=Backend("local", workers=1))  # fmt: skip
-        again, rerun = run_e5(store, variants={"PID": Variant("pid", {})}, cells=cells,
-                              backend=Backend("local", workers=1))  # fmt: skip
+        outcomes, ran = run_e5(
+            store,
+            variants={"PID": Variant("pid", {})},
+            cells=cells,
+            backend=Backend("local", workers=1),
+        )
+        again, rerun = run_e5(
+            store,
+            variants={"PID": Variant("pid", {})},
+            cells=cells,
+            backend=Backend("local", workers=1),
+        )
     assert (ran.n_run, rerun.n_run, rerun.n_skipped) == (2, 0, 2)
     assert again[0] == outcomes[0] and repr(again[1]) == repr(outcomes[1])  # NaN != NaN
     payload, unreachable = outcomes
@@ -184,8 +207,11 @@ def test_the_terminal_summary_fits_80_columns_one_row_per_variant(mid_carry):
     from dualarm.cli.reproduce import print_reproduction
     from dualarm.experiments.reproduce import Reproduction
 
-    outcomes = [_outcome(label, cell, 21695, 10.3, "acceleration", False)
-                for label in E5_VARIANTS for cell in e5_cells(mid_carry)]  # fmt: skip
+    outcomes = [
+        _outcome(label, cell, 21695, 10.3, "acceleration", False)
+        for label in E5_VARIANTS
+        for cell in e5_cells(mid_carry)
+    ]
     rep = Reproduction([experiment_e5(outcomes)], {}, [], {})
     buffer = io.StringIO()
     print_reproduction(Console(file=buffer, width=80), rep)

@@ -48,18 +48,26 @@ def _run(sda10, sda10_dyn, disturbance, switching, dt, duration_s=0.8):
         s_seen.append(de + ctrl.lam * e)
 
     t, _, _, tau = closed_loop(
-        ctrl, sda10, lambda t: (q_ref, zero, zero), duration_s, q0=q_ref + Q_OFFSET,
-        n_sub=round(dt / PHYSICS_DT), record=record,
+        ctrl,
+        sda10,
+        lambda t: (q_ref, zero, zero),
+        duration_s,
+        q0=q_ref + Q_OFFSET,
+        n_sub=round(dt / PHYSICS_DT),
+        record=record,
         disturbance=lambda t, q, v: sda10_dyn.mass_matrix(q) @ (amp * np.sin(omega * t + phase)),
-    )  # fmt: skip
+    )
     return t, np.array(s_seen), tau, ctrl
 
 
 @pytest.fixture(scope="module")
 def runs(sda10, sda10_dyn, disturbance):
     """Super-twisting and sign, each at a 1 ms and a 0.5 ms control period."""
-    return {(law, dt): _run(sda10, sda10_dyn, disturbance, law, dt)
-            for law in ("super_twisting", "sign") for dt in (1e-3, 5e-4)}  # fmt: skip
+    return {
+        (law, dt): _run(sda10, sda10_dyn, disturbance, law, dt)
+        for law in ("super_twisting", "sign")
+        for dt in (1e-3, 5e-4)
+    }
 
 
 def _steady(t, s, dt):
@@ -195,12 +203,20 @@ def test_integrator_holds_while_the_governor_clips(sda10, sda10_dyn, monkeypatch
     q_ref, zero = sda10.pose("ready"), np.zeros(sda10.nv)
 
     def run(hold):
-        ctrl = make_controller("composite", sda10, 1e-3, model=sda10_dyn, compensation=False,
-                               governor="clip", switching="super_twisting")  # fmt: skip
+        ctrl = make_controller(
+            "composite",
+            sda10,
+            1e-3,
+            model=sda10_dyn,
+            compensation=False,
+            governor="clip",
+            switching="super_twisting",
+        )
         if not hold:
             integrate = ctrl.twisting.integrate
-            monkeypatch.setattr(ctrl.twisting, "integrate",
-                                lambda s, h: integrate(s, np.zeros_like(h)))  # fmt: skip
+            monkeypatch.setattr(
+                ctrl.twisting, "integrate", lambda s, h: integrate(s, np.zeros_like(h))
+            )
         w, limited, s_seen = [], [], []
 
         def record(step, episode):
@@ -208,8 +224,9 @@ def test_integrator_holds_while_the_governor_clips(sda10, sda10_dyn, monkeypatch
             limited.append(ctrl.info.accel_limited.copy())
             s_seen.append(ctrl.info.s.copy())
 
-        t, q, qd, _ = closed_loop(ctrl, sda10, lambda t: (q_ref, zero, zero), 1.5,
-                                  q0=q_ref + 0.1, n_sub=2, record=record)  # fmt: skip
+        t, q, qd, _ = closed_loop(
+            ctrl, sda10, lambda t: (q_ref, zero, zero), 1.5, q0=q_ref + 0.1, n_sub=2, record=record
+        )
         return t, q - qd, np.array(w), np.array(limited), np.array(s_seen), ctrl
 
     t, e, w, limited, s, ctrl = run(hold=True)
@@ -237,12 +254,26 @@ def test_super_twisting_state_resets_and_inputs_are_checked(sda10, sda10_dyn):
     rng = np.random.default_rng(3)
     lim = sda10.limits
     q = rng.uniform(lim.q_min, lim.q_max)
-    inputs = [(q, rng.normal(0, 0.2, sda10.nv), q + rng.normal(0, 0.05, sda10.nv),
-               rng.normal(0, 0.2, sda10.nv), rng.normal(0, 1.0, sda10.nv))
-              for _ in range(20)]  # fmt: skip
+    inputs = [
+        (
+            q,
+            rng.normal(0, 0.2, sda10.nv),
+            q + rng.normal(0, 0.05, sda10.nv),
+            rng.normal(0, 0.2, sda10.nv),
+            rng.normal(0, 1.0, sda10.nv),
+        )
+        for _ in range(20)
+    ]
     for name in ("smc", "composite"):
-        ctrl = make_controller(name, sda10, 1e-3, model=sda10_dyn, switching="super_twisting",
-                               st_k1=5.0, st_k2=[50.0] * sda10.nv)  # fmt: skip
+        ctrl = make_controller(
+            name,
+            sda10,
+            1e-3,
+            model=sda10_dyn,
+            switching="super_twisting",
+            st_k1=5.0,
+            st_k2=[50.0] * sda10.nv,
+        )
         first = [ctrl.compute(0.0, *x) for x in inputs]
         assert np.any(ctrl.twisting.w != 0.0)
         ctrl.reset()

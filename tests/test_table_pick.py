@@ -107,13 +107,20 @@ def pick(request, scenario, task):
     t_lift, lift = float(ref.segment_start_times[0]), float(ref.segment_durations[0])
     dwell_after = scenario.task.dwell_per_waypoint_s[1]
     assert t_lift == scenario.task.dwell_per_waypoint_s[0] == 1.0  # the pick dwell is recorded
-    episode = Episode(setup.plant, setup.controller, task, setup.sensor,
-                      setup.episode.timing, setup.safety,
-                      duration_s=t_lift + lift + dwell_after)  # fmt: skip
+    episode = Episode(
+        setup.plant,
+        setup.controller,
+        task,
+        setup.sensor,
+        setup.episode.timing,
+        setup.safety,
+        duration_s=t_lift + lift + dwell_after,
+    )
     probe = TableProbe()
     res = run(episode, [probe], seed=setup.seed)
-    return PickRun(res, probe, weight_n(setup.plant), t_lift, lift, task.table.top_z_m,
-                   task.box.size_m[2])  # fmt: skip
+    return PickRun(
+        res, probe, weight_n(setup.plant), t_lift, lift, task.table.top_z_m, task.box.size_m[2]
+    )
 
 
 def test_the_table_carries_the_box_until_the_lift(pick):

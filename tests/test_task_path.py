@@ -9,8 +9,11 @@ from dualarm.planning.ik import DualArmIK, pose_error, pose_from_xyzrpy
 from dualarm.planning.path import plan_path
 from dualarm.planning.task_path import plan_box_path
 
-WAYPOINTS = [[0.85, 0.0, 0.80, 0, 0, 0], [0.85, 0.0, 1.05, 0, 0, 0],
-             [0.60, 0.60, 1.05, 0, 0, 0.785]]  # fmt: skip
+WAYPOINTS = [
+    [0.85, 0.0, 0.80, 0, 0, 0],
+    [0.85, 0.0, 1.05, 0, 0, 0],
+    [0.60, 0.60, 1.05, 0, 0, 0.785],
+]
 
 
 @pytest.fixture(scope="module")

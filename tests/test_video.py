@@ -85,8 +85,15 @@ def test_frames_are_due_at_k_over_fps_of_run_time(short_scenario):
     hook = FrameHook(25.0, 12, lambda k, t: taken.append((k, t, setup.plant.data.time)))
     episode = setup.episode
     # the same parts, filmed for 0.5 s only
-    short = Episode(episode.plant, episode.controller, setup.task, episode.sensor,
-                    episode.timing, episode.safety, duration_s=0.5)  # fmt: skip
+    short = Episode(
+        episode.plant,
+        episode.controller,
+        setup.task,
+        episode.sensor,
+        episode.timing,
+        episode.safety,
+        duration_s=0.5,
+    )
     run(short, [hook])
     assert [k for k, _, _ in taken] == list(range(12))
     for k, t_run, sim_time in taken:
@@ -99,8 +106,15 @@ def test_frames_are_due_at_k_over_fps_of_run_time(short_scenario):
 
 def test_free_tracking_is_filmed_too(tmp_path):
     scn = da.load_scenario("sda10-free-tracking", overrides={"timing.settle_s": 0.0})
-    info = render_video(scn, "pid", tmp_path / "free.mp4", fps=FPS, width=WIDTH, height=HEIGHT,
-                        duration_s=DURATION_S)  # fmt: skip
+    info = render_video(
+        scn,
+        "pid",
+        tmp_path / "free.mp4",
+        fps=FPS,
+        width=WIDTH,
+        height=HEIGHT,
+        duration_s=DURATION_S,
+    )
     n_frames, size, first = _decode(info.path)
     assert n_frames == 10 and tuple(size) == (WIDTH, HEIGHT)
     assert first.std() > 5.0
@@ -152,8 +166,10 @@ class _StoppingEncoder:
         if frame is None:  # the start
             return
         if self.sent == self.good:
-            raise OSError("[Errno 32] Broken pipe\n\nFFMPEG COMMAND:\nffmpeg -y ...\n\nFFMPEG "
-                          "STDERR OUTPUT:\n")  # fmt: skip
+            raise OSError(
+                "[Errno 32] Broken pipe\n\nFFMPEG COMMAND:\nffmpeg -y ...\n\nFFMPEG "
+                "STDERR OUTPUT:\n"
+            )
         with self.path.open("ab") as fh:
             fh.write(b"part of a frame")
         self.sent += 1
@@ -175,12 +191,13 @@ def stopping_encoder(monkeypatch):
     return made
 
 
-def test_an_encoder_failing_mid_way_is_an_output_error(short_scenario, tmp_path,
-                                                       stopping_encoder):  # fmt: skip
+def test_an_encoder_failing_mid_way_is_an_output_error(short_scenario, tmp_path, stopping_encoder):
     out = tmp_path / "clip.mp4"
     out.write_bytes(b"old video")
-    expected = (f"cannot write the output file '{out}': the encoder (ffmpeg) stopped taking "
-                "frames at frame 3 of 5 ([Errno 32] Broken pipe)")  # fmt: skip
+    expected = (
+        f"cannot write the output file '{out}': the encoder (ffmpeg) stopped taking "
+        "frames at frame 3 of 5 ([Errno 32] Broken pipe)"
+    )
     with pytest.raises(OutputError, match=re.escape(expected)):
         render_video(short_scenario, "pid", out, fps=10, width=32, height=32, duration_s=0.5)
     (encoder,) = stopping_encoder
@@ -195,13 +212,15 @@ def test_cli_render_failing_mid_way_exits_2_and_leaves_nothing(tmp_path, stoppin
     from dualarm.cli import app
 
     out = tmp_path / "clip.mp4"
-    result = CliRunner().invoke(app, ["render", "paper-nominal", "--controller", "pid", "--out",
-                                      str(out), "--duration", "0.5", "--fps", "10", "--width",
-                                      "32", "--height", "32"], env={"COLUMNS": "400"})  # fmt: skip
+    render = ["render", "paper-nominal", "--controller", "pid", "--out", str(out)]
+    options = ["--duration", "0.5", "--fps", "10", "--width", "32", "--height", "32"]
+    result = CliRunner().invoke(app, [*render, *options], env={"COLUMNS": "400"})
     assert result.exit_code == 2, result.output
     text = result.output.lstrip("\n")  # after the (transient) progress bar
-    assert text.startswith(f"error: cannot write the output file '{out}': the encoder (ffmpeg) "
-                           "stopped taking frames at frame 3 of 5")  # fmt: skip
+    assert text.startswith(
+        f"error: cannot write the output file '{out}': the encoder (ffmpeg) "
+        "stopped taking frames at frame 3 of 5"
+    )
     assert "Traceback" not in result.output and list(tmp_path.iterdir()) == []
 
 
@@ -221,8 +240,9 @@ class _TruncatingEncoder:
             self.path.write_bytes(data[: len(data) // 2])
 
 
-def test_an_encoder_failing_after_the_last_frame_is_an_output_error(short_scenario, tmp_path,
-                                                                    monkeypatch):  # fmt: skip
+def test_an_encoder_failing_after_the_last_frame_is_an_output_error(
+    short_scenario, tmp_path, monkeypatch
+):
     from dualarm.report import video
 
     real = video._video_writer
@@ -235,9 +255,12 @@ def test_an_encoder_failing_after_the_last_frame_is_an_output_error(short_scenar
     monkeypatch.setattr("dualarm.report.video._video_writer", writer)
     out = tmp_path / "clip.mp4"
     out.write_bytes(b"old video")
-    with pytest.raises(OutputError, match=re.escape(f"cannot write the output file '{out}': the "
-                                                    "encoder (ffmpeg) took all 5 frames but"
-                                                    )):  # fmt: skip
+    with pytest.raises(
+        OutputError,
+        match=re.escape(
+            f"cannot write the output file '{out}': the encoder (ffmpeg) took all 5 frames but"
+        ),
+    ):
         render_video(short_scenario, "pid", out, fps=10, width=32, height=32, duration_s=0.5)
     assert out.read_bytes() == b"old video" and sorted(tmp_path.iterdir()) == [out]
     assert not made[0].path.exists()  # the broken file is removed

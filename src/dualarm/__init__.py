@@ -4,7 +4,7 @@ model -> plan -> control -> simulate -> measure -> report
 """
 
 from dualarm.config import list_scenarios
-from dualarm.control import CONTROLLERS, Controller, make_controller
+from dualarm.control import CONTROLLERS, Controller, make_controller, register_controller
 from dualarm.dynamics import Dynamics
 from dualarm.errors import (
     ConfigError,
@@ -28,25 +28,28 @@ from dualarm.planning import (
 from dualarm.planning.export import ExportOptions, ExportReport, export_trajectory
 from dualarm.planning.task_path import BoxPathTrajectory, plan_box_path
 from dualarm.robot import BUILTIN_ROBOTS, JointLimits, RobotModel, load_robot
-from dualarm.run import simulate
+from dualarm.run import RunSetup, prepare_run, simulate
 from dualarm.scenario import Scenario, load_scenario
-from dualarm.sim import SimResult
-from dualarm.sim.bag import BagHook
+from dualarm.sim import Episode, Hook, SimResult, Step, run
+from dualarm.tasks.base import HeldObject, Task, TaskSection
+from dualarm.tasks.registry import TASKS, register_task
 
 __version__ = "0.1.0"
 
 __all__ = [
     "BUILTIN_ROBOTS",
-    "BagHook",
-    "CONTROLLERS",
     "BoxPathTrajectory",
+    "CONTROLLERS",
     "ConfigError",
     "Controller",
     "DualArmError",
     "Dynamics",
+    "Episode",
     "ExportError",
     "ExportOptions",
     "ExportReport",
+    "HeldObject",
+    "Hook",
     "InfeasibleTrajectory",
     "JointLimits",
     "LimitsError",
@@ -54,9 +57,14 @@ __all__ = [
     "OutputError",
     "PathTrajectory",
     "RobotModel",
+    "RunSetup",
     "Scenario",
     "SimResult",
     "SimulationDiverged",
+    "Step",
+    "TASKS",
+    "Task",
+    "TaskSection",
     "Trajectory",
     "TrajectorySample",
     "UnreachablePose",
@@ -70,5 +78,9 @@ __all__ = [
     "plan_box_path",
     "plan_path",
     "plan_synchronized",
+    "prepare_run",
+    "register_controller",
+    "register_task",
+    "run",
     "simulate",
 ]

@@ -76,9 +76,18 @@ class RosMessages:
         self._joint_state = types["sensor_msgs/msg/JointState"]
         self._geometry = {
             name: types[f"geometry_msgs/msg/{name}"]
-            for name in ("Point", "Quaternion", "Pose", "Vector3", "Wrench", "PoseStamped",
-                         "WrenchStamped", "PointStamped", "Vector3Stamped")
-        }  # fmt: skip
+            for name in (
+                "Point",
+                "Quaternion",
+                "Pose",
+                "Vector3",
+                "Wrench",
+                "PoseStamped",
+                "WrenchStamped",
+                "PointStamped",
+                "Vector3Stamped",
+            )
+        }
         self._multi = (
             types["std_msgs/msg/Float64MultiArray"],
             types["std_msgs/msg/MultiArrayLayout"],
@@ -139,9 +148,12 @@ class RosMessages:
             return np.zeros(0) if x is None else np.ascontiguousarray(x, dtype=np.float64)
 
         return self._joint_state(
-            header=self.header(stamp_ns), name=list(names), position=arr(q), velocity=arr(v),
+            header=self.header(stamp_ns),
+            name=list(names),
+            position=arr(q),
+            velocity=arr(v),
             effort=arr(effort),
-        )  # fmt: skip
+        )
 
     def pose_stamped(self, stamp_ns: int, frame_id: str, pose: ArrayLike) -> Any:
         """``geometry_msgs/PoseStamped`` of ``(x, y, z, qw, qx, qy, qz)`` [m, unit quaternion]."""
@@ -156,23 +168,26 @@ class RosMessages:
         """``geometry_msgs/WrenchStamped`` of ``(fx, fy, fz, mx, my, mz)`` [N, N m]."""
         fx, fy, fz, mx, my, mz = (float(c) for c in np.asarray(wrench, dtype=float))
         g = self._geometry
-        body = g["Wrench"](force=g["Vector3"](x=fx, y=fy, z=fz),
-                           torque=g["Vector3"](x=mx, y=my, z=mz))  # fmt: skip
+        body = g["Wrench"](
+            force=g["Vector3"](x=fx, y=fy, z=fz), torque=g["Vector3"](x=mx, y=my, z=mz)
+        )
         return g["WrenchStamped"](header=self.header(stamp_ns, frame_id), wrench=body)
 
     def point_stamped(self, stamp_ns: int, frame_id: str, xyz: ArrayLike) -> Any:
         """``geometry_msgs/PointStamped`` of ``(x, y, z)`` [m]."""
         x, y, z = (float(c) for c in np.asarray(xyz, dtype=float))
         g = self._geometry
-        return g["PointStamped"](header=self.header(stamp_ns, frame_id),
-                                 point=g["Point"](x=x, y=y, z=z))  # fmt: skip
+        return g["PointStamped"](
+            header=self.header(stamp_ns, frame_id), point=g["Point"](x=x, y=y, z=z)
+        )
 
     def vector3_stamped(self, stamp_ns: int, frame_id: str, xyz: ArrayLike) -> Any:
         """``geometry_msgs/Vector3Stamped`` of ``(x, y, z)``."""
         x, y, z = (float(c) for c in np.asarray(xyz, dtype=float))
         g = self._geometry
-        return g["Vector3Stamped"](header=self.header(stamp_ns, frame_id),
-                                   vector=g["Vector3"](x=x, y=y, z=z))  # fmt: skip
+        return g["Vector3Stamped"](
+            header=self.header(stamp_ns, frame_id), vector=g["Vector3"](x=x, y=y, z=z)
+        )
 
     def float64_array(self, labels: Sequence[str], values: ArrayLike) -> Any:
         """``std_msgs/Float64MultiArray``, one dimension labelled with the column names."""

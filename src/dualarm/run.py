@@ -39,7 +39,7 @@ from dualarm.sim.result import SimResult
 from dualarm.sim.safety import SafetyLimits
 from dualarm.sim.sensing import ForceTorqueSensor, IdealSensor, Sensor
 from dualarm.sim.timing import Timing
-from dualarm.tasks.base import Task
+from dualarm.tasks.base import HeldObject, Task
 from dualarm.tasks.grasp import FrictionGrasp, pad_sensor
 from dualarm.tasks.registry import build_task
 
@@ -127,18 +127,15 @@ def _controller_model(scn: Scenario, task: Task, model: str) -> DynamicsModel:
 
 
 def _task_gains(task: Task, controller: str) -> dict[str, Any]:
-    """Gains a task derives for its robot (auto-handling's ``controller_gains``), or {}.
+    """Gains the task derives for its robot (:meth:`Task.controller_gains`), or {}.
 
-    Such a task names its robot's gains file (``gains_path``, or None); its
-    ``controller_gains(controller, gains_file)`` picks the table or falls back to the
-    controller's defaults. The scenario's ``[controllers.NAME]`` keys and the call's
-    ``controller_params`` go over them, key by key.
+    The task names its robot's gains file (:attr:`Task.gains_path`, or None); read here with
+    its controller tables checked, its ``controller_gains(controller, gains_file)`` picks the
+    table or falls back to the controller's defaults. The scenario's ``[controllers.NAME]``
+    keys and the call's ``controller_params`` go over them, key by key.
     """
-    derive = getattr(task, "controller_gains", None)
-    if not callable(derive):
-        return {}
-    path = getattr(task, "gains_path", None)
-    return dict(derive(controller, read_gains(path) if path is not None else None))
+    path = task.gains_path
+    return dict(task.controller_gains(controller, read_gains(path) if path is not None else None))
 
 
 def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
@@ -171,7 +168,8 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
     params = _task_gains(task, controller)
     params.update(scn.controller_params(controller))
     params.update(controller_params or {})
-    friction: FrictionGrasp | None = getattr(task, "friction", None)
+    held = task.held_object()
+    friction = held.friction if held is not None else None
     regulate = resolve_internal_force(params.pop("internal_force", "auto"), friction is not None)
     belief = _controller_model(scn, task, model)
     ctrl = make_controller(controller, task.robot, timing.control_dt_s, model=belief, **params)
@@ -179,11 +177,10 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
         scn.sensing, task.robot.nv, timing.control_dt_s, np.random.default_rng(int(seed))
     )
     plant = build_plant(scn, task)
-    if regulate and friction is not None:
-        ctrl = _with_internal_force(ctrl, task, friction, plant, timing, int(seed))
-    closed_from_s: float | None = getattr(task, "velocity_projection_from_s", None)
-    if closed_from_s is not None:
-        ctrl = RigidGraspLayer(ctrl, Dynamics(task.robot), closed_from_s)
+    if regulate and held is not None and held.friction is not None:
+        ctrl = _with_internal_force(ctrl, task, held, held.friction, plant, timing, int(seed))
+    if held is not None and held.velocity_projection_from_s is not None:
+        ctrl = RigidGraspLayer(ctrl, Dynamics(task.robot), held.velocity_projection_from_s)
     episode = Episode(
         plant,
         ctrl,
@@ -198,6 +195,7 @@ def prepare_run(  # noqa: PLR0913 - the documented keywords of one run
 def _with_internal_force(  # noqa: PLR0913 - what the layer is composed from
     ctrl: Controller,
     task: Task,
+    held: HeldObject,
     friction: FrictionGrasp,
     plant: Plant,
     timing: Timing,
@@ -223,11 +221,9 @@ def _with_internal_force(  # noqa: PLR0913 - what the layer is composed from
         source = SiteWrenches(ft.measure, ft.reset, dyn)
     else:
         source = MomentumObserver(dyn, timing.control_dt_s, OBSERVER_BANDWIDTH_RAD_S)
-    grasp = getattr(task, "grasp")  # noqa: B009 - the handling task's reference grasp
-    box = getattr(task, "box")  # noqa: B009
     frames = GraspFrames(
-        grasp_left=np.asarray(grasp["left"], dtype=float),
-        com_object_m=np.asarray(box.com_offset_m, dtype=float),
+        grasp_left=np.asarray(held.grasp["left"], dtype=float),
+        com_object_m=np.asarray(held.box.com_offset_m, dtype=float),
         share_left=float(friction.share["left"]),
         squeeze_n=float(friction.squeeze_n),
         stiffness_n_per_m=(

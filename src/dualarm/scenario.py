@@ -42,9 +42,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, ClassVar, Union
+from typing import Any, ClassVar
 
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, SerializeAsAny, ValidationError, field_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from dualarm.config.gains import GainsFileBase, TunedFileBase, read_gains_file, read_tuned_file
 from dualarm.config.loading import list_scenarios, load_scenario_file
@@ -73,13 +74,41 @@ __all__ = [
     "read_tuned",
 ]
 
-if TYPE_CHECKING:
-    AnyTaskSection = TaskSection
-else:
-    AnyTaskSection = Annotated[
-        Union[tuple(cls.Section for cls in TASKS.values())],  # noqa: UP007 - built at runtime
-        Field(discriminator="kind"),
-    ]
+
+def _task_section(value: Any) -> Any:
+    """A ``[task]`` table validated by the section of the task its ``kind`` names.
+
+    The registry is read now, so a task registered after import (:func:`register_task`) is
+    known. Errors are located as a discriminated union's: ``("task", kind, field, ...)``.
+    """
+    if not isinstance(value, Mapping):
+        return value  # not a table: the field's own type check reports it
+    kind = value.get("kind", DEFAULT_TASK)
+    if kind not in TASKS:
+        tags = ", ".join(repr(k) for k in TASKS)
+        raise PydanticCustomError(
+            "union_tag_invalid",
+            "Input tag {tag!r} found using 'kind' does not match any of the expected tags: "
+            "{expected_tags}",
+            {"discriminator": "'kind'", "tag": str(kind), "expected_tags": tags},
+        )
+    try:
+        return TASKS[kind].Section.model_validate(value)
+    except ValidationError as exc:
+        errors = [_tagged(err, str(kind)) for err in exc.errors()]
+        raise ValidationError.from_exception_data(exc.title, errors) from None
+
+
+def _tagged(err: Any, kind: str) -> InitErrorDetails:
+    """One error of a task section, its location under the task's kind."""
+    out: dict[str, Any] = {"type": err["type"], "loc": (kind, *err["loc"]), "input": err["input"]}
+    if "ctx" in err:
+        out["ctx"] = err["ctx"]
+    if err["type"] == "value_error":  # the message, as the section's validator wrote it
+        out["type"] = PydanticCustomError(
+            "value_error", "{error}", {"error": str(err["ctx"]["error"])}
+        )
+    return out  # type: ignore[return-value]
 
 
 class _KnowsTheLayers:
@@ -134,13 +163,18 @@ class Scenario(_KnowsTheLayers, ScenarioModel):
     gains_model: ClassVar[type[GainsFileBase]] = GainsFile
     tuned_model: ClassVar[type[TunedFileBase]] = TunedFile
 
-    task: AnyTaskSection
+    task: SerializeAsAny[TaskSection]
     disturbance: DisturbanceSection = DisturbanceSection()
     mismatch: MismatchSection = MismatchSection()
     sensing: SensingSection = SensingSection()
     timing: TimingSection = TimingSection()
     safety: SafetySection = SafetySection()
     controllers: ControllerTables = {}
+
+    @field_validator("task", mode="before")
+    @classmethod
+    def _task_of_its_kind(cls, value: Any) -> Any:
+        return _task_section(value)
 
     @property
     def duration_s(self) -> float | None:

@@ -146,9 +146,13 @@ def bench_env(  # noqa: PLR0913 - the benchmark's documented knobs
         )
     overrides = {"timing.settle_s": 0.5, **dict(overrides or {})}
     scn = load_scenario(ENV_SCENARIO, overrides=overrides)
-    kwargs: dict[str, Any] = {"scenario": ENV_SCENARIO, "overrides": overrides,
-                              "duration_s": duration_s, "action_repeat": repeat,
-                              "stop_on_safety": False}  # fmt: skip
+    kwargs: dict[str, Any] = {
+        "scenario": ENV_SCENARIO,
+        "overrides": overrides,
+        "duration_s": duration_s,
+        "action_repeat": repeat,
+        "stop_on_safety": False,
+    }
     env = gymnasium.make(HANDLING_ID, **kwargs)
     shape = env.action_space.shape
     assert shape is not None  # a Box
@@ -158,8 +162,15 @@ def bench_env(  # noqa: PLR0913 - the benchmark's documented knobs
     zero = np.zeros((n, nv), dtype=np.float32)
     setup = prepare_run(scn, "composite", seed)
     base = setup.episode
-    plain = Episode(base.plant, base.controller, base.task, base.sensor, base.timing,
-                    base.safety, duration_s=duration_s)  # fmt: skip
+    plain = Episode(
+        base.plant,
+        base.controller,
+        base.task,
+        base.sensor,
+        base.timing,
+        base.safety,
+        duration_s=duration_s,
+    )
     samples: dict[str, list[tuple[float, float]]] = {"plain": [], "zero": [], "random": []}
     for _ in range(rounds):
         probe = _RateProbe()
@@ -172,23 +183,27 @@ def bench_env(  # noqa: PLR0913 - the benchmark's documented knobs
     env.close()
     plain_wall = np.array([s[0] for s in samples["plain"]])
     plain_cpu = np.array([s[1] for s in samples["plain"]])
-    labels = {"plain": "plain loop (run)", "zero": "env, zero action",
-              "random": "env, random residual"}  # fmt: skip
+    labels = {
+        "plain": "plain loop (run)",
+        "zero": "env, zero action",
+        "random": "env, random residual",
+    }
     rows = []
     for case, label in labels.items():
         wall = np.array([s[0] for s in samples[case]])
         cpu = np.array([s[1] for s in samples[case]])
-        rows.append({
-            "case": label,
-            "control_steps_per_s": float(np.median(wall)),
-            "cpu_control_steps_per_s": float(np.median(cpu)),
-            "env_steps_per_s": None if case == "plain" else float(np.median(wall)) / repeat,
-            "ratio_to_plain": float(np.median(wall / plain_wall)),
-            "cpu_ratio_to_plain": float(np.median(cpu / plain_cpu)),
-        })  # fmt: skip
+        rows.append(
+            {
+                "case": label,
+                "control_steps_per_s": float(np.median(wall)),
+                "cpu_control_steps_per_s": float(np.median(cpu)),
+                "env_steps_per_s": None if case == "plain" else float(np.median(wall)) / repeat,
+                "ratio_to_plain": float(np.median(wall / plain_wall)),
+                "cpu_ratio_to_plain": float(np.median(cpu / plain_cpu)),
+            }
+        )
     make_env = functools.partial(gymnasium.make, f"dualarm.envs:{HANDLING_ID}", **kwargs)
-    vector = [{"workers": w, "env_steps_per_s": _vector_rate(make_env, w, random)}
-              for w in counts]  # fmt: skip
+    vector = [{"workers": w, "env_steps_per_s": _vector_rate(make_env, w, random)} for w in counts]
     for row in vector:
         row["control_steps_per_s"] = row["env_steps_per_s"] * repeat
         row["ratio_to_first"] = row["env_steps_per_s"] / vector[0]["env_steps_per_s"]

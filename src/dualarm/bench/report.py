@@ -43,10 +43,15 @@ def title(results: Mapping[str, Any]) -> str:
 
 def _controllers(section: Mapping[str, Any]) -> pd.DataFrame:
     rows = [
-        {"case": r["case"], "median [us]": r["median_us"], "p99 [us]": r["p99_us"],
-         "cpu [us]": r["cpu_mean_us"], "x rnea": r["ratio_to_rnea"]}
+        {
+            "case": r["case"],
+            "median [us]": r["median_us"],
+            "p99 [us]": r["p99_us"],
+            "cpu [us]": r["cpu_mean_us"],
+            "x rnea": r["ratio_to_rnea"],
+        }
         for r in section["rows"]
-    ]  # fmt: skip
+    ]
     return pd.DataFrame(rows)
 
 
@@ -60,35 +65,61 @@ def _planner(section: Mapping[str, Any]) -> pd.DataFrame:
             if case == PLAN_CASE and RUCKIG_RATIO in section
             else None
         )
-        rows.append({"case": short_case(case), "median [us]": row["median_us"],
-                     "p99 [us]": row["p99_us"],
-                     "x ruckig": 1.0 if case == RUCKIG_CASE else ratio})  # fmt: skip
+        rows.append(
+            {
+                "case": short_case(case),
+                "median [us]": row["median_us"],
+                "p99 [us]": row["p99_us"],
+                "x ruckig": 1.0 if case == RUCKIG_CASE else ratio,
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def _simulation(section: Mapping[str, Any]) -> pd.DataFrame:
     mj = section["mj_step"]
     rows: list[dict[str, Any]] = [
-        {"case": "bare mj_step", "step": mj["median_us"], "cpu": mj.get("cpu_mean_us"),
-         "physics": None, "ctrl": None, "x work": None, "cpu x": None, "RTF": None,
-         "RTF e2e": None}
-    ]  # fmt: skip
+        {
+            "case": "bare mj_step",
+            "step": mj["median_us"],
+            "cpu": mj.get("cpu_mean_us"),
+            "physics": None,
+            "ctrl": None,
+            "x work": None,
+            "cpu x": None,
+            "RTF": None,
+            "RTF e2e": None,
+        }
+    ]
     for r in section["rows"]:
-        rows.append({"case": r["case"], "step": r["step_us"], "cpu": r["cpu_step_us"],
-                     "physics": r["physics_replay_us"], "ctrl": r["controller_median_us"],
-                     "x work": r["ratio_to_physics_and_control"],
-                     "cpu x": r["cpu_ratio_to_physics_and_control"],
-                     "RTF": r["rtf"], "RTF e2e": r["rtf_end_to_end"]})  # fmt: skip
+        rows.append(
+            {
+                "case": r["case"],
+                "step": r["step_us"],
+                "cpu": r["cpu_step_us"],
+                "physics": r["physics_replay_us"],
+                "ctrl": r["controller_median_us"],
+                "x work": r["ratio_to_physics_and_control"],
+                "cpu x": r["cpu_ratio_to_physics_and_control"],
+                "RTF": r["rtf"],
+                "RTF e2e": r["rtf_end_to_end"],
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def _sweep(section: Mapping[str, Any]) -> pd.DataFrame:
     rows = [
-        {"workers": f"{r['workers']} worker{'s' if r['workers'] > 1 else ''}",
-         "trials": r["trials"], "trials/s": r["trials_per_s"], "trial [s]": r["mean_trial_s"],
-         "pool [s]": r["pool_s"], "x first": r["ratio_to_1_worker"]}
+        {
+            "workers": f"{r['workers']} worker{'s' if r['workers'] > 1 else ''}",
+            "trials": r["trials"],
+            "trials/s": r["trials_per_s"],
+            "trial [s]": r["mean_trial_s"],
+            "pool [s]": r["pool_s"],
+            "x first": r["ratio_to_1_worker"],
+        }
         for r in section["rows"]
-    ]  # fmt: skip
+    ]
     return pd.DataFrame(rows)
 
 
@@ -96,25 +127,40 @@ def _env(section: Mapping[str, Any]) -> pd.DataFrame:
     if "skipped" in section:
         return pd.DataFrame([{"case": section["skipped"]}])
     rows = [
-        {"case": r["case"], "ctrl/s": r["control_steps_per_s"],
-         "env/s": r["env_steps_per_s"], "x plain": r["ratio_to_plain"],
-         "cpu x": r["cpu_ratio_to_plain"], "x 1 proc": None}
+        {
+            "case": r["case"],
+            "ctrl/s": r["control_steps_per_s"],
+            "env/s": r["env_steps_per_s"],
+            "x plain": r["ratio_to_plain"],
+            "cpu x": r["cpu_ratio_to_plain"],
+            "x 1 proc": None,
+        }
         for r in section["rows"]
-    ]  # fmt: skip
+    ]
     for r in section["vector"]:
         label = f"AsyncVectorEnv, {r['workers']} process{'es' if r['workers'] > 1 else ''}"
-        rows.append({"case": label, "ctrl/s": r["control_steps_per_s"],
-                     "env/s": r["env_steps_per_s"], "x plain": None, "cpu x": None,
-                     "x 1 proc": r["ratio_to_first"]})  # fmt: skip
+        rows.append(
+            {
+                "case": label,
+                "ctrl/s": r["control_steps_per_s"],
+                "env/s": r["env_steps_per_s"],
+                "x plain": None,
+                "cpu x": None,
+                "x 1 proc": r["ratio_to_first"],
+            }
+        )
     return pd.DataFrame(rows)
 
 
 def _targets(targets: list[Mapping[str, Any]]) -> pd.DataFrame:
     rows = [
-        {"target": f"{t['target']} {t['op']} {t['limit']:g} {t['unit']}", "value": t["value"],
-         "verdict": "n/a" if t["met"] is None else ("met" if t["met"] else "MISSED")}
+        {
+            "target": f"{t['target']} {t['op']} {t['limit']:g} {t['unit']}",
+            "value": t["value"],
+            "verdict": "n/a" if t["met"] is None else ("met" if t["met"] else "MISSED"),
+        }
         for t in targets
-    ]  # fmt: skip
+    ]
     return pd.DataFrame(rows)
 
 
@@ -138,16 +184,18 @@ def results_tables(results: Mapping[str, Any]) -> dict[str, pd.DataFrame]:
         and 2 processes) and the targets.
     """
     sim = results["simulation"]
+    sim_title = (
+        f"simulation [us]: one control step vs work = physics ({sim['substeps']} mj_step, "
+        "replayed) + ctrl"
+    )
     return {
         "controllers: compute() per call, SDA10": _controllers(results["controllers"]),
         "planner: 15 joints": _planner(results["planner"]),
-        f"simulation [us]: one control step vs work = physics ({sim['substeps']} mj_step, "
-        "replayed) + ctrl":
-            _simulation(sim),
+        sim_title: _simulation(sim),
         "sweep: throughput": _sweep(results["sweep"]),
         _env_title(results["env"]): _env(results["env"]),
         "targets": _targets(results["targets"]),
-    }  # fmt: skip
+    }
 
 
 def write_results(results: Mapping[str, Any], path: str | os.PathLike[str]) -> Path:

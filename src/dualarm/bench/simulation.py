@@ -226,8 +226,9 @@ class StepProbe(Hook):
         return timed_cpu_us(lambda _k: mujoco.mj_step(model, data), n_mj_steps)
 
 
-def _case(scn: Scenario, task: Any, controller: str, model: str, seed: int,
-          n_mj_steps: int) -> tuple[dict[str, Any], NDArray[np.float64], float]:  # fmt: skip
+def _case(
+    scn: Scenario, task: Any, controller: str, model: str, seed: int, n_mj_steps: int
+) -> tuple[dict[str, Any], NDArray[np.float64], float]:
     """One case: the run with a probe, then the bare steps right after it."""
     timing = scn.timing
     n_sub = timing.substeps

@@ -52,8 +52,10 @@ def _print_check(out: Console, report: CheckReport) -> None:
     for group, joints in report.groups.items():
         out.print(f"  {group} ({len(joints)}): {escape(', '.join(joints) or '(none)')}")
     if report.tools:
-        out.print(f"  tool frames: left {escape(report.tools['left'])}, "
-                  f"right {escape(report.tools['right'])}")  # fmt: skip
+        out.print(
+            f"  tool frames: left {escape(report.tools['left'])}, "
+            f"right {escape(report.tools['right'])}"
+        )
     if report.decisions:
         out.print("how they were found:")
         for decision in report.decisions:
@@ -64,13 +66,26 @@ def _print_check(out: Console, report: CheckReport) -> None:
             out.print(f"  - {escape(joint)}: {escape(why)}")
     if report.joints:
         rows = [
-            [j.name, j.group, num(j.limits["v_max"]), j.sources["v_max"], num(j.limits["a_max"]),
-             j.sources["a_max"], num(j.limits["tau_max"]), j.sources["tau_max"]]
+            [
+                j.name,
+                j.group,
+                num(j.limits["v_max"]),
+                j.sources["v_max"],
+                num(j.limits["a_max"]),
+                j.sources["a_max"],
+                num(j.limits["tau_max"]),
+                j.sources["tau_max"],
+            ]
             for j in report.joints
-        ]  # fmt: skip
+        ]
         headers = ("joint", "group", "v_max", "from", "a_max", "from", "tau_max", "from")
-        print_rows(out, "limits [rad or m, per s, per s^2; N m or N] and their source", headers,
-                   rows, left=(True, True, False, True, False, True, False, True))  # fmt: skip
+        print_rows(
+            out,
+            "limits [rad or m, per s, per s^2; N m or N] and their source",
+            headers,
+            rows,
+            left=(True, True, False, True, False, True, False, True),
+        )
         prismatic = [j.name for j in report.joints if j.kind == "prismatic"]
         if prismatic:
             out.print(f"prismatic (m, m/s, m/s^2, N): {escape(', '.join(prismatic))}")
@@ -137,11 +152,20 @@ def models(
         typer.echo(json.dumps(data, indent=2))
         return
     out = console()
-    print_rows(out, "dualarm robots", ("robot", "nv", "groups", "tools", "locked"),
-               _overview(robots), left=(True, False, True, True, False))  # fmt: skip
-    headers = ("#", "joint", "group", "unit", "q", "v_max /s", "a_max /s^2", "tau_max",
-               "armature")  # fmt: skip
+    print_rows(
+        out,
+        "dualarm robots",
+        ("robot", "nv", "groups", "tools", "locked"),
+        _overview(robots),
+        left=(True, False, True, True, False),
+    )
+    headers = ("#", "joint", "group", "unit", "q", "v_max /s", "a_max /s^2", "tau_max", "armature")
     for robot in robots:
-        print_rows(out, f"{robot.name}: joint limits (rad or m; tau_max N m or N)", headers,
-                   _limits(robot), left=(False, True, True, True, False, False, False, False,
-                                         False), keys=2)  # fmt: skip
+        print_rows(
+            out,
+            f"{robot.name}: joint limits (rad or m; tau_max N m or N)",
+            headers,
+            _limits(robot),
+            left=(False, True, True, True, False, False, False, False, False),
+            keys=2,
+        )

@@ -92,7 +92,7 @@ def plan(  # noqa: PLR0913 - one CLI option per parameter
             help="Write the plan for a robot: .yaml (FollowJointTrajectory goal), "
             ".mcap (ROS 2 bag) or .csv."
         ),
-    ] = None,  # fmt: skip
+    ] = None,
     robot_format: Annotated[
         str, typer.Option(help="The export's rule set: motoros2 or jtc.")
     ] = "motoros2",
@@ -110,13 +110,19 @@ def plan(  # noqa: PLR0913 - one CLI option per parameter
     """Plan a synchronised three-phase move and print its phases per joint."""
     report = None
     try:
-        options = export_options(export, robot_format=robot_format, max_points=max_points,
-                                 tolerance_rad=tolerance, goal_tolerance_rad=goal_tolerance,
-                                 goal_time_tolerance_s=goal_time_tolerance)  # fmt: skip
+        options = export_options(
+            export,
+            robot_format=robot_format,
+            max_points=max_points,
+            tolerance_rad=tolerance,
+            goal_tolerance_rad=goal_tolerance,
+            goal_time_tolerance_s=goal_time_tolerance,
+        )
         rob = load_robot(robot)
         q0, q1 = parse_joint_target(rob, start), parse_joint_target(rob, to)
-        traj = plan_synchronized(q0, q1, rob.limits, mode=mode, duration=duration,
-                                 accel_scale=accel_scale)  # fmt: skip
+        traj = plan_synchronized(
+            q0, q1, rob.limits, mode=mode, duration=duration, accel_scale=accel_scale
+        )
         if export:
             report = export_trajectory(traj, export, options=options)
     except DualArmError as exc:
@@ -124,14 +130,27 @@ def plan(  # noqa: PLR0913 - one CLI option per parameter
         return
     t1, t2 = traj.switch_times
     rows = [
-        [name, num(float(q1[i] - q0[i])), num(float(traj.a_phase[i])), num(float(t1[i])),
-         num(float(t2[i])), num(float(traj.cruise_velocity[i])),
-         num(float(abs(traj.a_phase[i]) / rob.limits.a_max[i]))]
+        [
+            name,
+            num(float(q1[i] - q0[i])),
+            num(float(traj.a_phase[i])),
+            num(float(t1[i])),
+            num(float(t2[i])),
+            num(float(traj.cruise_velocity[i])),
+            num(float(abs(traj.a_phase[i]) / rob.limits.a_max[i])),
+        ]
         for i, name in enumerate(rob.joint_names)
-    ]  # fmt: skip
+    ]
     out = console()
-    headers = ("joint", "dq [rad]", "a_phase [rad/s^2]", "t1 [s]", "t2 [s]", "cruise [rad/s]",
-               "|a_phase|/a_max")  # fmt: skip
+    headers = (
+        "joint",
+        "dq [rad]",
+        "a_phase [rad/s^2]",
+        "t1 [s]",
+        "t2 [s]",
+        "cruise [rad/s]",
+        "|a_phase|/a_max",
+    )
     print_rows(out, f"{rob.name}: {mode} plan, tm = {num(float(traj.duration))} s", headers, rows)
     if plot:
         path = save(plot_trajectory(traj, rob.limits), plot)

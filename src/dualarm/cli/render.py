@@ -30,10 +30,20 @@ def render(
     try:
         output_dir(Path(out).expanduser().parent, "folder of --out")
         with fraction_bar(terminal, f"render {scenario} / {controller}") as update:
-            info = render_video(scenario, controller, out, seed=seed, fps=fps, width=width,
-                                height=height, duration_s=duration, progress=update)  # fmt: skip
+            info = render_video(
+                scenario,
+                controller,
+                out,
+                seed=seed,
+                fps=fps,
+                width=width,
+                height=height,
+                duration_s=duration,
+                progress=update,
+            )
     except DualArmError as exc:
         fail(str(exc))
         return
-    terminal.print(f"wrote {info.path}: {info.n_frames} frames, {info.width}x{info.height}",
-                   highlight=False)  # fmt: skip
+    terminal.print(
+        f"wrote {info.path}: {info.n_frames} frames, {info.width}x{info.height}", highlight=False
+    )

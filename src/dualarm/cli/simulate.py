@@ -32,7 +32,7 @@ def simulate(
             help="Scenario override key=value (repeatable), e.g. "
             "disturbance.vibration.amplitude_mps2=0.8 or controllers.pid.omega_n=30.",
         ),
-    ] = None,  # fmt: skip
+    ] = None,
     out: Annotated[
         str | None, typer.Option(help="Write timeseries, metrics and scenario here.")
     ] = None,
@@ -66,10 +66,12 @@ def simulate(
     if folder is not None:
         with staged_dir(folder) as stage:  # all the files, or none
             files = res.write(stage)
-            atomic_write_bytes(stage / "scenario.json",
-                               (json.dumps(scn.to_dict(), indent=2) + "\n").encode())  # fmt: skip
+            atomic_write_bytes(
+                stage / "scenario.json", (json.dumps(scn.to_dict(), indent=2) + "\n").encode()
+            )
         written = [folder / p.name for p in (files.timeseries, files.metrics)]
-        terminal.print(f"wrote {written[0]}, {written[1]}, {folder / 'scenario.json'}",
-                       highlight=False)  # fmt: skip
+        terminal.print(
+            f"wrote {written[0]}, {written[1]}, {folder / 'scenario.json'}", highlight=False
+        )
     if bag_hook is not None:
         terminal.print(f"wrote {bag_hook.path}", highlight=False)

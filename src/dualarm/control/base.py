@@ -311,8 +311,7 @@ class ControllerParams:
 
         def check_types() -> None:
             for key, value in kwargs.items():
-                check_param_type(f"{controller} parameter {key}", value, hints[key],
-                                 defaults[key])  # fmt: skip
+                check_param_type(f"{controller} parameter {key}", value, hints[key], defaults[key])
 
         try:
             params = cls(**kwargs)

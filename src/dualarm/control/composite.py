@@ -149,9 +149,12 @@ class CompositeParams(SlidingModeParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_model_adaptation(self.model_adaptation, (self.model_gain_g, self.model_gain_m),
-                               (self.model_radius_g, self.model_radius_m),
-                               self.compensation)  # fmt: skip
+        check_model_adaptation(
+            self.model_adaptation,
+            (self.model_gain_g, self.model_gain_m),
+            (self.model_radius_g, self.model_radius_m),
+            self.compensation,
+        )
         if self.governor not in (*GOVERNOR_MODES, "off"):
             raise ConfigError(
                 f"governor must be one of {', '.join((*GOVERNOR_MODES, 'off'))}; "
@@ -272,11 +275,17 @@ class Composite(SlidingMode):
         self.theta_hat = np.zeros(nv)
         self.a_gov = np.zeros(nv)
         self.model_adaptation = (
-            ModelAdaptation(model, self.control_dt_s, params.model_gain_g, params.model_gain_m,
-                            params.model_radius_g, params.model_radius_m)
+            ModelAdaptation(
+                model,
+                self.control_dt_s,
+                params.model_gain_g,
+                params.model_gain_m,
+                params.model_radius_g,
+                params.model_radius_m,
+            )
             if params.model_adaptation
             else None
-        )  # fmt: skip
+        )
 
     def _use_boundary_layer(self, phi: NDArray[np.float64]) -> None:
         super()._use_boundary_layer(phi)

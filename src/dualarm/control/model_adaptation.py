@@ -147,6 +147,15 @@ class ModelAdaptation:
             active: joints adapting this step (None: all); the others' ``s`` counts as 0.
         """
         s = s_learn if active is None else s_learn * active
-        self.model.adapt(q, s, self.dt, gain_g=self.gains_g, gain_m=self.gain_m,
-                         v=v, v_ref=v, a_ref=a_model,
-                         radius_g=self.radius_g, radius_m=self.radius_m)  # fmt: skip
+        self.model.adapt(
+            q,
+            s,
+            self.dt,
+            gain_g=self.gains_g,
+            gain_m=self.gain_m,
+            v=v,
+            v_ref=v,
+            a_ref=a_model,
+            radius_g=self.radius_g,
+            radius_m=self.radius_m,
+        )

@@ -100,10 +100,13 @@ def make_controller(
         )
     cls = CONTROLLERS[name]
     params = {
-        key: per_group(value, f"{name} parameter {key}", robot) if isinstance(value, Mapping)
-        else value
+        key: (
+            per_group(value, f"{name} parameter {key}", robot)
+            if isinstance(value, Mapping)
+            else value
+        )
         for key, value in params.items()
-    }  # fmt: skip
+    }
     parsed = cls.Params.from_kwargs(name, **params)
     return cls(robot, dt, resolve_model(robot, model), parsed)
 

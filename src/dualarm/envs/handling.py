@@ -52,7 +52,7 @@ from dualarm.run import prepare_run
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.hooks import Step
 from dualarm.sim.loop import Episode
-from dualarm.tasks.handling import HandlingTask
+from dualarm.tasks.base import HeldObject, Task
 
 __all__ = ["ACTIONS", "HandlingEnv"]
 
@@ -136,13 +136,15 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         scn = _scenario(scenario, overrides)
         setup = prepare_run(scn, controller, 0, controller_params,
                             stop_on_safety=bool(stop_on_safety), model=model)  # fmt: skip
-        if not isinstance(setup.task, HandlingTask):
+        held = setup.task.held_object()
+        if held is None:
             raise ConfigError(
-                f"dualarm/Handling-v0 needs a handling scenario; {scn.name!r} has a "
-                f"{setup.task.kind!r} task"
+                f"dualarm/Handling-v0 needs a task that carries an object; {scn.name!r} has a "
+                f"{setup.task.kind!r} task, which carries none"
             )
         self.scenario = scn
-        self.task: HandlingTask = setup.task
+        self.task: Task = setup.task
+        self.held: HeldObject = held
         self.controller: Controller = self._agent_controller(
             setup.controller, controller, action, residual_scale
         )
@@ -175,7 +177,8 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         )
         self.slices: Mapping[str, slice] = observation_slices(nv)
         self._kin: Dynamics = Dynamics(robot)
-        self._grasp_inv: NDArray[np.float64] = np.linalg.inv(self.task.grasp_left)
+        grasp_inv = np.linalg.inv(self.held.grasp["left"])
+        self._grasp_inv: NDArray[np.float64] = grasp_inv.astype(np.float64)
         lim = robot.limits
         self._inv_v_max: NDArray[np.float64] = 1.0 / np.asarray(lim.v_max, dtype=float)
         self._inv_a_max: NDArray[np.float64] = 1.0 / np.asarray(lim.a_max, dtype=float)
@@ -318,7 +321,9 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         if isinstance(self._law, Composite) and last is not None:
             obs[sl["theta"]] = self._law.theta_hat * self._inv_a_max
         p_ref, rot_ref_t = self._box_reference(max(ep.k, 0))
-        box = self.task.box_pose_matrix(ep.plant)
+        box = self.task.object_pose(ep.plant)
+        if box is None:
+            raise ConfigError(f"task {self.task.kind!r} carries an object but gives no pose of it")
         obs[sl["box_position"]] = (box[:3, 3] - p_ref) / sc.box_position_m
         obs[sl["box_rotation"]] = rotation_vector(rot_ref_t @ box[:3, :3]) / sc.box_rotation_rad
         obs[sl["time"]] = ep.last_t_s / (ep.n_steps * ep.control_dt_s)

@@ -100,31 +100,43 @@ ABLATION: dict[str, Variant] = {
 def ablation(results: dict[tuple[str, str], SimResult]) -> ExperimentOutput:
     """Every ablation variant on both scenarios: key metrics and a bar chart."""
     out = ExperimentOutput("Ablation")
-    keys = ("tracking_error_mean_rad", "tracking_error_max_rad", "accel_limit_violations",
-            "accel_peak_ratio", "lr_accel_mismatch_rms", "lr_sync_error_rms_rad",
-            "internal_force_max_n",
-            "torque_saturation_fraction", "chattering_index",
-            "object_position_error_final_m")  # fmt: skip
+    keys = (
+        "tracking_error_mean_rad",
+        "tracking_error_max_rad",
+        "accel_limit_violations",
+        "accel_peak_ratio",
+        "lr_accel_mismatch_rms",
+        "lr_sync_error_rms_rad",
+        "internal_force_max_n",
+        "torque_saturation_fraction",
+        "chattering_index",
+        "object_position_error_final_m",
+    )
     rows = []
     for (label, scenario), res in results.items():
-        rows.append({"variant": label, "scenario": scenario,
-                     **{k: res.metrics[k] for k in keys}})  # fmt: skip
+        rows.append({"variant": label, "scenario": scenario, **{k: res.metrics[k] for k in keys}})
     # a count stays a whole number in the CSV and the report (metrics are stored as floats)
     table = pd.DataFrame(rows).astype({"accel_limit_violations": "Int64"})
     out.tables["ablation"] = table
     fig = Figure(figsize=(13, 8))
     axes = fig.subplots(2, 2)
-    shown = (("tracking_error_max_rad", "max tracking error [rad]", True),
-             ("accel_peak_ratio", "peak |a| / a_max", False),
-             ("lr_accel_mismatch_rms", "left/right accel mismatch (RMS / a_max)", False),
-             ("internal_force_max_n", "max internal (squeeze) force [N]", False))  # fmt: skip
+    shown = (
+        ("tracking_error_max_rad", "max tracking error [rad]", True),
+        ("accel_peak_ratio", "peak |a| / a_max", False),
+        ("lr_accel_mismatch_rms", "left/right accel mismatch (RMS / a_max)", False),
+        ("internal_force_max_n", "max internal (squeeze) force [N]", False),
+    )
     labels = list(dict.fromkeys(table["variant"]))
     x = np.arange(len(labels))
     for ax, (key, ylabel, log) in zip(axes.ravel(), shown):
         for k, scenario in enumerate(SCENARIOS):
             sub = table[table["scenario"] == scenario].set_index("variant").reindex(labels)
-            ax.bar(x + (k - 0.5) * 0.38, sub[key].to_numpy(), width=0.38,
-                   label=scenario.replace("paper-", ""))  # fmt: skip
+            ax.bar(
+                x + (k - 0.5) * 0.38,
+                sub[key].to_numpy(),
+                width=0.38,
+                label=scenario.replace("paper-", ""),
+            )
         if key == "accel_peak_ratio":
             ax.axhline(1.0, color="tab:red", ls="--", lw=1.0, label="$a_{max}$")
         if log:

@@ -186,8 +186,10 @@ def grasp_trials(
     out = []
     for label, arm in arms.items():
         controller = ABLATION[arm.variant].controller
-        grasp = {"task.grasp.mode": "friction",
-                 f"controllers.{controller}.internal_force": arm.internal_force}  # fmt: skip
+        grasp = {
+            "task.grasp.mode": "friction",
+            f"controllers.{controller}.internal_force": arm.internal_force,
+        }
         out += _trials(label, arm.variant, {**grasp, **(overrides or {})}, seeds, scns)
     return out
 

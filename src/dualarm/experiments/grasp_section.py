@@ -148,18 +148,36 @@ def hold_table(outcomes: Sequence[GraspOutcome]) -> pd.DataFrame:
         m = o.result.metrics
         setpoint = float(m["squeeze_setpoint_n"])
         share, time_share = slip_in_excess(o.result)
-        rows.append({**row, "setpoint_n": setpoint, "slip_max_mm": m["slip_max_mm"],
-                     "box_dropped": m["box_dropped"],
-                     "squeeze_error_rms_over_setpoint": _ratio(m["internal_force_error_rms_n"],
-                                                               setpoint),
-                     "squeeze_peak_over_setpoint": _ratio(m["internal_force_max_n"], setpoint),
-                     "friction_margin_min": m["friction_margin_min"],
-                     "slip_in_excess_pct": share, "time_in_excess_pct": time_share,
-                     "first_event": _event(o.result)})  # fmt: skip
-    columns = ["arm", "scenario", "seed", "setpoint_n", "slip_max_mm", "box_dropped",
-               "squeeze_error_rms_over_setpoint", "squeeze_peak_over_setpoint",
-               "friction_margin_min", "slip_in_excess_pct", "time_in_excess_pct",
-               "first_event"]  # fmt: skip
+        rows.append(
+            {
+                **row,
+                "setpoint_n": setpoint,
+                "slip_max_mm": m["slip_max_mm"],
+                "box_dropped": m["box_dropped"],
+                "squeeze_error_rms_over_setpoint": _ratio(
+                    m["internal_force_error_rms_n"], setpoint
+                ),
+                "squeeze_peak_over_setpoint": _ratio(m["internal_force_max_n"], setpoint),
+                "friction_margin_min": m["friction_margin_min"],
+                "slip_in_excess_pct": share,
+                "time_in_excess_pct": time_share,
+                "first_event": _event(o.result),
+            }
+        )
+    columns = [
+        "arm",
+        "scenario",
+        "seed",
+        "setpoint_n",
+        "slip_max_mm",
+        "box_dropped",
+        "squeeze_error_rms_over_setpoint",
+        "squeeze_peak_over_setpoint",
+        "friction_margin_min",
+        "slip_in_excess_pct",
+        "time_in_excess_pct",
+        "first_event",
+    ]
     return pd.DataFrame(rows, columns=columns).astype({"box_dropped": "Int64"})
 
 
@@ -195,8 +213,15 @@ def motion_table(
             for k in _TRACKING:
                 row[f"{k}_over_weld"] = _ratio(m[k], base.metrics[k]) if base else _NAN
         rows.append(row)
-    columns = ["arm", "scenario", "seed", "accel_limit_violations", "accel_peak_ratio",
-               *_TRACKING, *(f"{k}_over_weld" for k in _TRACKING)]  # fmt: skip
+    columns = [
+        "arm",
+        "scenario",
+        "seed",
+        "accel_limit_violations",
+        "accel_peak_ratio",
+        *_TRACKING,
+        *(f"{k}_over_weld" for k in _TRACKING),
+    ]
     return pd.DataFrame(rows, columns=columns).astype({"accel_limit_violations": "Int64"})
 
 
@@ -208,8 +233,11 @@ def grasp_summary(hold: pd.DataFrame, motion: pd.DataFrame, seed: int) -> dict[s
     both = hold.merge(motion, on=["arm", "scenario", "seed"], how="outer")
     out: dict[str, Any] = {}
     for row in both[both["seed"] == seed].to_dict("records"):
-        values = {k: (float(v) if not pd.isna(v) else _NAN) for k, v in row.items()
-                  if k not in ("arm", "scenario", "seed", "first_event")}  # fmt: skip
+        values = {
+            k: (float(v) if not pd.isna(v) else _NAN)
+            for k, v in row.items()
+            if k not in ("arm", "scenario", "seed", "first_event")
+        }
         values["first_event"] = row["first_event"]
         out.setdefault(f"paper-{row['scenario']}", {})[row["arm"]] = values
     return out
@@ -253,12 +281,18 @@ def squeeze_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
                 ax.plot(res.t, forces[:, k], lw=0.8, label=f"{side} pad")
             top = 0.0
             setpoint = float(res.metrics["squeeze_setpoint_n"])
-            ax.axhline(setpoint, color="black", ls="--", lw=1.0,
-                       label=f"set-point {num(setpoint)} N")  # fmt: skip
+            ax.axhline(
+                setpoint, color="black", ls="--", lw=1.0, label=f"set-point {num(setpoint)} N"
+            )
             limit = (res.scenario.get("safety") or {}).get("grip_force_limit_n")
             if limit is not None:
-                ax.axhline(float(limit), color="tab:red", ls=":", lw=1.2,
-                           label=f"grip limit {num(float(limit))} N")  # fmt: skip
+                ax.axhline(
+                    float(limit),
+                    color="tab:red",
+                    ls=":",
+                    lw=1.2,
+                    label=f"grip limit {num(float(limit))} N",
+                )
                 top = float(limit)
             finite = forces[np.isfinite(forces)]
             top = max(top, setpoint, float(finite.max()) if finite.size else 0.0)
@@ -266,8 +300,11 @@ def squeeze_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
             ax.legend(fontsize=7, loc="upper right", ncol=2)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
-    fig.suptitle(f"Friction grasp: each pad's normal force on the box against the squeeze "
-                 f"set-point (seed {seed})", fontsize=11)  # fmt: skip
+    fig.suptitle(
+        f"Friction grasp: each pad's normal force on the box against the squeeze "
+        f"set-point (seed {seed})",
+        fontsize=11,
+    )
     fig.tight_layout()
     return fig
 
@@ -310,20 +347,43 @@ def slip_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
             over = ratio > 1.0
             for k, (a, b) in enumerate(_spans(over, res.t)):
                 for ax in (top, low):
-                    ax.axvspan(a - 0.5 * res.control_dt_s, b + 0.5 * res.control_dt_s,
-                               color="tab:red", alpha=0.25, lw=0,
-                               label="|a| > a_max" if k == 0 and ax is top else None)  # fmt: skip
+                    ax.axvspan(
+                        a - 0.5 * res.control_dt_s,
+                        b + 0.5 * res.control_dt_s,
+                        color="tab:red",
+                        alpha=0.25,
+                        lw=0,
+                        label="|a| > a_max" if k == 0 and ax is top else None,
+                    )
             for k, side in enumerate(SIDES):
                 top.plot(res.t, slip[:, k], lw=0.9, label=f"{side} pad")
             # every sample over a_max also as a marker: a 1 ms span is too thin to see
-            top.plot(res.t[over], slip[over].max(axis=1), ls="none", marker="x", ms=5,
-                     color="tab:red", zorder=5)  # fmt: skip
-            low.plot(res.t[over], ratio[over], ls="none", marker="x", ms=5, color="tab:red",
-                     zorder=5)  # fmt: skip
-            top.axhline(SLIP_TOLERANCE_MM, color="black", ls="--", lw=1.0,
-                        label=f"tolerance {SLIP_TOLERANCE_MM:g} mm")  # fmt: skip
-            top.axhline(1e3 * DROP_SLIP_M, color="tab:red", ls=":", lw=1.2,
-                        label=f"drop {1e3 * DROP_SLIP_M:g} mm")  # fmt: skip
+            top.plot(
+                res.t[over],
+                slip[over].max(axis=1),
+                ls="none",
+                marker="x",
+                ms=5,
+                color="tab:red",
+                zorder=5,
+            )
+            low.plot(
+                res.t[over], ratio[over], ls="none", marker="x", ms=5, color="tab:red", zorder=5
+            )
+            top.axhline(
+                SLIP_TOLERANCE_MM,
+                color="black",
+                ls="--",
+                lw=1.0,
+                label=f"tolerance {SLIP_TOLERANCE_MM:g} mm",
+            )
+            top.axhline(
+                1e3 * DROP_SLIP_M,
+                color="tab:red",
+                ls=":",
+                lw=1.2,
+                label=f"drop {1e3 * DROP_SLIP_M:g} mm",
+            )
             top.set_yscale("log")
             top.set_ylim(floor / 2, 1e3 * DROP_SLIP_M * 40)  # room for the legend at the top
             top.legend(fontsize=7, loc="upper left", ncol=5)
@@ -331,10 +391,19 @@ def slip_figure(outcomes: Sequence[GraspOutcome], seed: int) -> Figure:
             low.axhline(1.0, color="tab:red", ls="--", lw=1.0)
             low.set_yscale("log")
             n = int(res.metrics["accel_limit_violations"])
-            low.text(0.01, 0.06, f"{n} samples over a_max (x)", transform=low.transAxes,
-                     fontsize=8, bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})  # fmt: skip
-    fig.suptitle(f"Friction grasp: slip over the pads against executed acceleration "
-                 f"(red: some joint's |a| > a_max; seed {seed})", fontsize=11)  # fmt: skip
+            low.text(
+                0.01,
+                0.06,
+                f"{n} samples over a_max (x)",
+                transform=low.transAxes,
+                fontsize=8,
+                bbox={"facecolor": "white", "alpha": 0.8, "lw": 0},
+            )
+    fig.suptitle(
+        f"Friction grasp: slip over the pads against executed acceleration "
+        f"(red: some joint's |a| > a_max; seed {seed})",
+        fontsize=11,
+    )
     fig.tight_layout()
     return fig
 
@@ -354,8 +423,10 @@ def _notes(hold: pd.DataFrame, motion: pd.DataFrame) -> list[str]:
     both = hold.merge(motion, on=["arm", "scenario", "seed"], how="left")
     for row in both.to_dict("records"):
         if pd.isna(row.get("slip_max_mm")):
-            notes.append(f"{row['arm']}, {row['scenario']}, seed {row['seed']}: failed "
-                         f"({row['first_event']}).")  # fmt: skip
+            notes.append(
+                f"{row['arm']}, {row['scenario']}, seed {row['seed']}: failed "
+                f"({row['first_event']})."
+            )
             continue
         dropped = "dropped the box" if row["box_dropped"] else "held the box"
         notes.append(

@@ -130,8 +130,15 @@ class TrialOutcome:
 
     def within(self, tolerance: SuccessSection) -> bool:
         """A correct placement at ``tolerance`` (:func:`placement_correct`)."""
-        return placement_correct(self.placed, self.position_error_m, self.orientation_error_deg,
-                                 tolerance, self.grasp, self.slip_mm, self.dropped)  # fmt: skip
+        return placement_correct(
+            self.placed,
+            self.position_error_m,
+            self.orientation_error_deg,
+            tolerance,
+            self.grasp,
+            self.slip_mm,
+            self.dropped,
+        )
 
     @property
     def correct_strict(self) -> bool:
@@ -153,8 +160,11 @@ def placement_correct(  # noqa: PLR0913 - the placement's measured figures
     Placed, the final box error within ``tolerance`` (a NaN error is not); with the friction
     grasp also held: not dropped and ``slip_mm <= SLIP_TOLERANCE_MM`` (a NaN slip is not).
     """
-    ok = bool(placed and position_error_m <= tolerance.position_tol_m
-              and orientation_error_deg <= tolerance.orientation_tol_deg)  # fmt: skip
+    ok = bool(
+        placed
+        and position_error_m <= tolerance.position_tol_m
+        and orientation_error_deg <= tolerance.orientation_tol_deg
+    )
     if grasp == "friction":
         ok = ok and not dropped and bool(slip_mm <= SLIP_TOLERANCE_MM)
     return ok
@@ -190,11 +200,21 @@ def count_outcomes(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
         precision = correct / placed if placed else 0.0
         recall = correct / n
         f1 = 2 * precision * recall / (precision + recall) if precision + recall else 0.0
-        rows.append({"controller": controller, "n": n, "placed": placed, "correct": correct,
-                     "correct_strict": strict, "completion_pct": 100 * placed / n,
-                     "success_pct": 100 * correct / n, "success_strict_pct": 100 * strict / n,
-                     "precision_pct": 100 * precision, "recall_pct": 100 * recall,
-                     "f1_pct": 100 * f1})  # fmt: skip
+        rows.append(
+            {
+                "controller": controller,
+                "n": n,
+                "placed": placed,
+                "correct": correct,
+                "correct_strict": strict,
+                "completion_pct": 100 * placed / n,
+                "success_pct": 100 * correct / n,
+                "success_strict_pct": 100 * strict / n,
+                "precision_pct": 100 * precision,
+                "recall_pct": 100 * recall,
+                "f1_pct": 100 * f1,
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -249,24 +269,30 @@ def error_histogram(
     axes = fig.subplots(1, 2)
     groups = _by_controller(outcomes)
     errors = {c: _placed_errors(mine) for c, mine in groups.items()}
-    shown = ((0, 1e3, "mm", "position", tolerance.position_tol_m * 1e3,
-              strict.position_tol_m * 1e3),
-             (1, 1.0, "deg", "orientation", tolerance.orientation_tol_deg,
-              strict.orientation_tol_deg))  # fmt: skip
+    shown = (
+        (0, 1e3, "mm", "position", tolerance.position_tol_m * 1e3, strict.position_tol_m * 1e3),
+        (1, 1.0, "deg", "orientation", tolerance.orientation_tol_deg, strict.orientation_tol_deg),
+    )
     for ax, (k, scale, unit, what, tol, tol_strict) in zip(axes, shown):
         values = {c: scale * e[k] for c, e in errors.items()}
         pooled = np.concatenate([*values.values(), [tol, tol_strict]])
         positive = pooled[pooled > 0]
         bins = np.geomspace(positive.min() / 2, positive.max() * 2, 31)
         for controller, v in values.items():  # an error of 0 goes into the lowest bin
-            ax.hist(np.clip(v, bins[0], None), bins=bins, histtype="step", lw=1.5,
-                    label=f"{controller} ({len(v)} placed)")  # fmt: skip
+            ax.hist(
+                np.clip(v, bins[0], None),
+                bins=bins,
+                histtype="step",
+                lw=1.5,
+                label=f"{controller} ({len(v)} placed)",
+            )
         ax.set_ylim(0.0, None if any(len(v) for v in values.values()) else 1.0)
         if not any(len(v) for v in values.values()):
             ax.text(0.5, 0.5, "no trial was placed", transform=ax.transAxes, ha="center")
         ax.axvline(tol, color="tab:red", ls="--", lw=1.0, label=f"success: {tol:g} {unit}")
-        ax.axvline(tol_strict, color="tab:orange", ls=":", lw=1.2,
-                   label=f"strict: {tol_strict:g} {unit}")  # fmt: skip
+        ax.axvline(
+            tol_strict, color="tab:orange", ls=":", lw=1.2, label=f"strict: {tol_strict:g} {unit}"
+        )
         ax.set_xscale("log")
         ax.set_xlim(bins[0], bins[-1])
         ax.xaxis.set_minor_formatter(NullFormatter())
@@ -300,14 +326,20 @@ def make_trials(n: int, seed: int = 0) -> list[dict[str, Any]]:
         direction = rng.normal(size=3)
         offset = direction / np.linalg.norm(direction) * 0.1 * rng.uniform() ** (1 / 3)
         radius, bearing = rng.uniform(0.75, 0.95), np.deg2rad(rng.uniform(20.0, 60.0))
-        trials.append({
-            "trial": k,
-            "box_mass_kg": float(rng.uniform(2.0, 18.0)),
-            "box_com_offset_m": [float(x) for x in offset],
-            "place_xyz_yaw": [float(radius * np.cos(bearing)), float(radius * np.sin(bearing)),
-                              float(rng.uniform(0.83, 0.95)), float(bearing)],
-            "vibration": k % 2 == 1,
-        })  # fmt: skip
+        trials.append(
+            {
+                "trial": k,
+                "box_mass_kg": float(rng.uniform(2.0, 18.0)),
+                "box_com_offset_m": [float(x) for x in offset],
+                "place_xyz_yaw": [
+                    float(radius * np.cos(bearing)),
+                    float(radius * np.sin(bearing)),
+                    float(rng.uniform(0.83, 0.95)),
+                    float(bearing),
+                ],
+                "vibration": k % 2 == 1,
+            }
+        )
     return trials
 
 
@@ -328,10 +360,14 @@ def trial_overrides(params: dict[str, Any]) -> dict[str, Any]:
         "task.box_mass_kg": params["box_mass_kg"],
         "task.box_com_offset_m": params["box_com_offset_m"],
         "task.table_top_m": list(E4_TABLE_TOP_M),
-        "task.waypoints": [[0.85, 0.0, 0.80, 0.0, 0.0, 0.0], [0.85, 0.0, 1.05, 0.0, 0.0, 0.0],
-                           [x, y, z + 0.2, 0.0, 0.0, yaw], [x, y, z, 0.0, 0.0, yaw]],
+        "task.waypoints": [
+            [0.85, 0.0, 0.80, 0.0, 0.0, 0.0],
+            [0.85, 0.0, 1.05, 0.0, 0.0, 0.0],
+            [x, y, z + 0.2, 0.0, 0.0, yaw],
+            [x, y, z, 0.0, 0.0, yaw],
+        ],
         **E4_TIMING,
-    }  # fmt: skip
+    }
     if params["vibration"]:
         overrides["disturbance.vibration.amplitude_mps2"] = 0.5
         overrides["disturbance.vibration.frequency_hz"] = 5.0
@@ -386,8 +422,9 @@ def e4_trials(
             if extra:
                 mine = {**overrides, **extra}
                 my_scn = base.with_overrides(mine)
-            trial = Trial.for_scenario(controller, run_seed, my_scn, mine, E4_SCENARIO,
-                                       stop_on_safety=True)  # fmt: skip
+            trial = Trial.for_scenario(
+                controller, run_seed, my_scn, mine, E4_SCENARIO, stop_on_safety=True
+            )
             out.append((trial, p, label))
     return out
 
@@ -407,8 +444,7 @@ def _outcome(  # noqa: PLR0913 - the trial and how to read it
     k = int(params["trial"])
     nan = math.nan  # the one NaN object (float() of it is itself): outcomes compare equal
     if rec.status == "error":  # a build or run failure (e.g. an unreachable place pose)
-        return TrialOutcome(k, label, False, False, nan, nan, str(rec.error_type),
-                            params, grasp)  # fmt: skip
+        return TrialOutcome(k, label, False, False, nan, nan, str(rec.error_type), params, grasp)
     metrics = store.metrics(trial.trial_id)
     placed = rec.safety_stop is None and bool(rec.completed)
     # the final box error against the place pose is a metric of the run
@@ -417,8 +453,9 @@ def _outcome(  # noqa: PLR0913 - the trial and how to read it
     slip = float(metrics.get("slip_max_mm", nan))
     dropped = bool(metrics.get("box_dropped", 0.0))
     correct = placement_correct(placed, dp, dr_deg, tol, grasp, slip, dropped)
-    return TrialOutcome(k, label, placed, correct, dp, dr_deg,
-                        rec.safety_stop or "", params, grasp, slip, dropped)  # fmt: skip
+    return TrialOutcome(
+        k, label, placed, correct, dp, dr_deg, rec.safety_stop or "", params, grasp, slip, dropped
+    )
 
 
 def run_e4(
@@ -454,27 +491,35 @@ def run_e4(
     base = load_scenario(E4_SCENARIO)
     triples = e4_trials(make_trials(n_trials, seed), seed, controllers, base=base, grasp=grasp)
     options = TrialOptions(timeseries=False, errors=(DualArmError,))
-    ran = run_trials(store, [t for t, _, _ in triples], {E4_SCENARIO: base}, backend, options,
-                     progress)  # fmt: skip
-    outcomes = [_outcome(store, trial, params, label, base.success, grasp)
-                for trial, params, label in triples]  # fmt: skip
+    ran = run_trials(
+        store, [t for t, _, _ in triples], {E4_SCENARIO: base}, backend, options, progress
+    )
+    outcomes = [
+        _outcome(store, trial, params, label, base.success, grasp)
+        for trial, params, label in triples
+    ]
     return outcomes, ran
 
 
 def _rates_table(counts: pd.DataFrame, tol: SuccessSection) -> pd.DataFrame:
     """One row per rate: its definition and each controller's value [%]."""
     paper = f"{1e3 * tol.position_tol_m:g} mm, {tol.orientation_tol_deg:g} deg"
-    strict = (f"{1e3 * STRICT_TOLERANCE.position_tol_m:g} mm, "
-              f"{STRICT_TOLERANCE.orientation_tol_deg:g} deg")  # fmt: skip
+    strict = (
+        f"{1e3 * STRICT_TOLERANCE.position_tol_m:g} mm, "
+        f"{STRICT_TOLERANCE.orientation_tol_deg:g} deg"
+    )
     measures = (
         ("completion", "placed / N (ran to the end, no safety stop)", "completion_pct"),
         (f"success ({paper})", f"correct / N, final box error within {paper}", "success_pct"),
-        (f"success ({strict})", f"correct / N, final box error within {strict}",
-         "success_strict_pct"),
+        (
+            f"success ({strict})",
+            f"correct / N, final box error within {strict}",
+            "success_strict_pct",
+        ),
         ("precision (paper's accuracy rate)", f"correct / placed, at {paper}", "precision_pct"),
         ("recall (paper)", f"correct / N, at {paper}: the success rate", "recall_pct"),
         ("F1 (paper)", "2 precision recall / (precision + recall)", "f1_pct"),
-    )  # fmt: skip
+    )
     rows = []
     for measure, definition, column in measures:
         row: dict[str, Any] = {"measure": measure, "definition": definition}
@@ -498,9 +543,11 @@ def experiment_e4(
     out = ExperimentOutput("E4: randomised handling trials (Table 3)")
     counts = count_outcomes(outcomes).set_index("controller")
     rows = []
-    for measure, column, k in (("precision = correct / placed (accuracy rate)", "precision_pct", 0),
-                               ("recall = correct / N", "recall_pct", 1),
-                               ("F1 = 2PR / (P + R)", "f1_pct", 2)):  # fmt: skip
+    for measure, column, k in (
+        ("precision = correct / placed (accuracy rate)", "precision_pct", 0),
+        ("recall = correct / N", "recall_pct", 1),
+        ("F1 = 2PR / (P + R)", "f1_pct", 2),
+    ):
         row: dict[str, Any] = {"measure": measure}
         for controller in ("composite", "pid"):
             row[f"paper_{controller}_pct"] = PAPER["table3"][controller][k]
@@ -516,13 +563,17 @@ def experiment_e4(
     out.tables["E4 final box error (placed trials)"] = errors.reset_index()
     out.figures["e4_final_errors"] = error_histogram(outcomes, tol, STRICT_TOLERANCE)
     out.summary = {
-        c: {**{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
+        c: {
+            **{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
             "n_placed": int(errors.loc[c, "n_placed"]),
-            **{k: float(v) for k, v in errors.loc[c].drop("n_placed").items()}}
+            **{k: float(v) for k, v in errors.loc[c].drop("n_placed").items()},
+        }
         for c in counts.index
-    }  # fmt: skip
-    out.summary["tolerances"] = {"success": tol.model_dump(),
-                                 "success_strict": STRICT_TOLERANCE.model_dump()}  # fmt: skip
+    }
+    out.summary["tolerances"] = {
+        "success": tol.model_dump(),
+        "success_strict": STRICT_TOLERANCE.model_dump(),
+    }
     out.notes += [
         'Every trial\'s segments run at the shortest duration the planner allows ("min"), '
         "so each segment's reference reaches accel_scale a_max on its limiting joint.",
@@ -548,8 +599,8 @@ def _stop_notes(outcomes: Sequence[TrialOutcome]) -> list[str]:
     stops = pd.Series([o.stop_reason for o in outcomes if o.stop_reason], dtype=object)
     if not len(stops):
         return []
-    return ["Safety stops and failures: " + ", ".join(
-        f"{reason} x{count}" for reason, count in stops.value_counts().items())]  # fmt: skip
+    listed = ", ".join(f"{reason} x{count}" for reason, count in stops.value_counts().items())
+    return ["Safety stops and failures: " + listed]
 
 
 def _slip_table(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
@@ -559,12 +610,20 @@ def _slip_table(outcomes: Sequence[TrialOutcome]) -> pd.DataFrame:
         slip = np.array([o.slip_mm for o in mine], dtype=float)
         ran = slip[np.isfinite(slip)]
         p50, p95, top = _p50_p95_max(ran)
-        rows.append({"controller": controller, "n": len(mine), "n_ran": int(len(ran)),
-                     "slip_p50_mm": p50, "slip_p95_mm": p95, "slip_max_mm": top,
-                     "dropped": sum(o.dropped for o in mine),
-                     "placed_but_slipped": sum(o.placed and not o.dropped
-                                               and not o.slip_mm <= SLIP_TOLERANCE_MM
-                                               for o in mine)})  # fmt: skip
+        rows.append(
+            {
+                "controller": controller,
+                "n": len(mine),
+                "n_ran": int(len(ran)),
+                "slip_p50_mm": p50,
+                "slip_p95_mm": p95,
+                "slip_max_mm": top,
+                "dropped": sum(o.dropped for o in mine),
+                "placed_but_slipped": sum(
+                    o.placed and not o.dropped and not o.slip_mm <= SLIP_TOLERANCE_MM for o in mine
+                ),
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -588,11 +647,13 @@ def experiment_e4_friction(
     slip = _slip_table(outcomes)
     out.tables["E4 friction slip"] = slip
     out.summary = {
-        c: {**{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
-            **{k: float(v) for k, v in row.items() if k not in ("controller", "n")}}
+        c: {
+            **{k: int(v) if k in tallies else float(v) for k, v in counts.loc[c].items()},
+            **{k: float(v) for k, v in row.items() if k not in ("controller", "n")},
+        }
         for c in counts.index
         for row in [slip.set_index("controller").loc[c].to_dict()]
-    }  # fmt: skip
+    }
     out.summary["slip_tolerance_mm"] = SLIP_TOLERANCE_MM
     out.notes += [
         "The E4 trials (the same boxes, place poses and seeds) with the friction grasp: "

@@ -110,16 +110,19 @@ class Target:
 def _run_targets(scenario: str, mean_rad: float, max_rad: float, experiment: str) -> list[Target]:
     """The composite's targets on one binding scenario (the paper's E2 or E3 beside them)."""
     scope = scenario.replace("paper-", "")
+
+    def path(key: str) -> tuple[str, ...]:
+        return (scenario, OURS, key)
+
+    paper_mean, paper_max = PAPER[f"{experiment}_mean_rad"], PAPER[f"{experiment}_max_rad"]
     return [
-        Target(scope, "mean error [rad]", (scenario, OURS, "tracking_error_mean_rad"),
-               "<=", mean_rad, PAPER[f"{experiment}_mean_rad"]),
-        Target(scope, "max error [rad]", (scenario, OURS, "tracking_error_max_rad"),
-               "<=", max_rad, PAPER[f"{experiment}_max_rad"]),
-        Target(scope, "samples |a| > a_max", (scenario, OURS, "accel_limit_violations"),
-               "==", 0, count=True),
-        Target(scope, "L/R accel mismatch", (scenario, OURS, "lr_accel_mismatch_rms"),
-               "<=", 0.05),
-    ]  # fmt: skip
+        Target(
+            scope, "mean error [rad]", path("tracking_error_mean_rad"), "<=", mean_rad, paper_mean
+        ),
+        Target(scope, "max error [rad]", path("tracking_error_max_rad"), "<=", max_rad, paper_max),
+        Target(scope, "samples |a| > a_max", path("accel_limit_violations"), "==", 0, count=True),
+        Target(scope, "L/R accel mismatch", path("lr_accel_mismatch_rms"), "<=", 0.05),
+    ]
 
 
 def _grasp_targets() -> list[Target]:
@@ -136,27 +139,28 @@ def _grasp_targets() -> list[Target]:
     return [
         Target(scope, "box dropped", path("box_dropped"), "==", 0, count=True),
         Target(scope, "slip max [mm]", path("slip_max_mm"), "<=", 1.0),
-        Target(scope, "squeeze RMS err / set", path("squeeze_error_rms_over_setpoint"),
-               "<=", 0.10),
+        Target(scope, "squeeze RMS err / set", path("squeeze_error_rms_over_setpoint"), "<=", 0.10),
         Target(scope, "squeeze peak / set", path("squeeze_peak_over_setpoint"), "<=", 1.5),
-        Target(scope, "samples |a| > a_max", path("accel_limit_violations"), "==", 0,
-               count=True),
-        Target(scope, "mean error / weld's", path("tracking_error_mean_rad_over_weld"),
-               "<=", 2.0),
-        Target(scope, "RMS error / weld's", path("tracking_error_rms_rad_over_weld"),
-               "<=", 2.0),
-        Target(scope, "max error / weld's", path("tracking_error_max_rad_over_weld"),
-               "<=", 2.0),
-    ]  # fmt: skip
+        Target(scope, "samples |a| > a_max", path("accel_limit_violations"), "==", 0, count=True),
+        Target(scope, "mean error / weld's", path("tracking_error_mean_rad_over_weld"), "<=", 2.0),
+        Target(scope, "RMS error / weld's", path("tracking_error_rms_rad_over_weld"), "<=", 2.0),
+        Target(scope, "max error / weld's", path("tracking_error_max_rad_over_weld"), "<=", 2.0),
+    ]
 
 
 TARGETS: tuple[Target, ...] = (
     *_run_targets(NOMINAL, 0.001, 0.005, "e2"),
     *_run_targets(VIBRATION, 0.002, 0.01, "e3"),
-    Target("E4", "success 5 mm/1 deg [%]", ("E4", "composite", "success_pct"), ">=", 99.5,
-           PAPER["table3"]["composite"][1]),
+    Target(
+        "E4",
+        "success 5 mm/1 deg [%]",
+        ("E4", "composite", "success_pct"),
+        ">=",
+        99.5,
+        PAPER["table3"]["composite"][1],
+    ),
     *_grasp_targets(),
-)  # fmt: skip
+)
 """The reproduction's targets, all for the composite method, seed 0.
 
 Tracking errors are ``|q - q_ref|`` over every joint and control period; violations count the

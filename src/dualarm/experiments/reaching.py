@@ -145,8 +145,12 @@ def run_reaching(
     rows = []
     for (controller, law, scenario, seed), trial in pairs:
         rec = store.record(trial.trial_id)
-        row: dict[str, Any] = {"controller": controller, "switching": law,
-                               "scenario": scenario, "seed": seed}  # fmt: skip
+        row: dict[str, Any] = {
+            "controller": controller,
+            "switching": law,
+            "scenario": scenario,
+            "seed": seed,
+        }
         if rec is None or rec.status != "ok":
             row.update({k: float("nan") for k in REACHING_METRICS})
             row["safety_condition"] = "unfinished" if rec is None else str(rec.error_type)
@@ -210,21 +214,27 @@ def _figure(summary: pd.DataFrame) -> Figure:
     x = np.arange(len(labels))
     scenarios = list(dict.fromkeys(summary["scenario"]))
     width = 0.8 / max(len(scenarios), 1)
-    shown = (("chattering_index", "chattering index", "log"),
-             ("tracking_error_max_rad", "max tracking error [rad]", "log"),
-             ("accel_limit_violations", "executed |a| > a_max (samples)", "symlog"))  # fmt: skip
+    shown = (
+        ("chattering_index", "chattering index", "log"),
+        ("tracking_error_max_rad", "max tracking error [rad]", "log"),
+        ("accel_limit_violations", "executed |a| > a_max (samples)", "symlog"),
+    )
     for ax, (key, ylabel, scale) in zip(axes, shown):
         for k, scenario in enumerate(scenarios):
             sub = summary[summary["scenario"] == scenario].set_index(["controller", "switching"])
             values = sub.reindex(labels)[key].to_numpy(dtype=float)
-            ax.bar(x + (k - (len(scenarios) - 1) / 2) * width, values, width=width,
-                   label=scenario)  # fmt: skip
+            ax.bar(x + (k - (len(scenarios) - 1) / 2) * width, values, width=width, label=scenario)
         if scale == "symlog":  # a count of 0 stays on the axis
             ax.set_yscale("symlog", linthresh=1.0)
         else:
             ax.set_yscale(scale)
-        ax.set_xticks(x, [f"{c}: {law.replace('_', '-')}" for c, law in labels], rotation=40,
-                      ha="right", fontsize=8)  # fmt: skip
+        ax.set_xticks(
+            x,
+            [f"{c}: {law.replace('_', '-')}" for c, law in labels],
+            rotation=40,
+            ha="right",
+            fontsize=8,
+        )
         ax.set_ylabel(ylabel, fontsize=9)
         ax.grid(alpha=0.3, axis="y")
         ax.legend(fontsize=8)

@@ -125,14 +125,17 @@ def scorecard_table(scores: Sequence[Score]) -> pd.DataFrame:
     as an integer, "-" when not run); the target as its operator and bound ("<= 0.001",
     "= 0"); the paper's figure "-" where it has none.
     """
-    rows = [{
-        "scope": s.target.scope,
-        "measure": s.target.measure,
-        "ours": num(int(s.value) if s.target.count and math.isfinite(s.value) else s.value),
-        "target": f"{s.target.op} {num(float(s.target.bound))}".replace("== ", "= "),
-        "paper": "-" if s.target.paper is None else num(float(s.target.paper)),
-        "result": s.status,
-    } for s in scores]  # fmt: skip
+    rows = [
+        {
+            "scope": s.target.scope,
+            "measure": s.target.measure,
+            "ours": num(int(s.value) if s.target.count and math.isfinite(s.value) else s.value),
+            "target": f"{s.target.op} {num(float(s.target.bound))}".replace("== ", "= "),
+            "paper": "-" if s.target.paper is None else num(float(s.target.paper)),
+            "result": s.status,
+        }
+        for s in scores
+    ]
     columns = ["scope", "measure", "ours", "target", "paper", "result"]
     return pd.DataFrame(rows, columns=columns)
 
@@ -142,7 +145,17 @@ def scorecard_json(scores: Sequence[Score]) -> list[dict[str, Any]]:
 
     ``value`` is None when not run; ``met`` is the status "met".
     """
-    return [{"scope": s.target.scope, "measure": s.target.measure, "path": list(s.target.path),
-             "op": s.target.op, "bound": s.target.bound, "paper": s.target.paper,
-             "value": s.value if math.isfinite(s.value) else None, "status": s.status,
-             "met": s.met} for s in scores]  # fmt: skip
+    return [
+        {
+            "scope": s.target.scope,
+            "measure": s.target.measure,
+            "path": list(s.target.path),
+            "op": s.target.op,
+            "bound": s.target.bound,
+            "paper": s.target.paper,
+            "value": s.value if math.isfinite(s.value) else None,
+            "status": s.status,
+            "met": s.met,
+        }
+        for s in scores
+    ]

@@ -56,8 +56,15 @@ else:  # Python 3.10
 __all__ = ["SWEEP_FIELDS", "Sweep"]
 
 SWEEP_FIELDS = (
-    "name", "description", "scenario", "controllers", "seeds", "base", "grid", "plugins",
-)  # fmt: skip
+    "name",
+    "description",
+    "scenario",
+    "controllers",
+    "seeds",
+    "base",
+    "grid",
+    "plugins",
+)
 
 
 def _plain(value: Any) -> Any:
@@ -351,8 +358,14 @@ class Sweep:
                 raise fail(f"[grid] point ({text})" if keys else "[base]", exc) from None
             for controller in self.controllers:
                 for seed in self.seeds:
-                    trial = Trial.for_scenario(controller, seed, resolved, _plain(overrides),
-                                               self.scenario, plugins=self.plugins)  # fmt: skip
+                    trial = Trial.for_scenario(
+                        controller,
+                        seed,
+                        resolved,
+                        _plain(overrides),
+                        self.scenario,
+                        plugins=self.plugins,
+                    )
                     if trial.trial_id in owner:
                         raise ConfigError(
                             f"{label}: grid points ({owner[trial.trial_id]}) and ({text}) give "

@@ -85,7 +85,7 @@ E5_VARIANTS: dict[str, Variant] = {
         "computed torque",
         "sliding mode alone",
         "Slotine-Li",
-    )  # fmt: skip
+    )
 }
 """The controller variants of E5, label -> :class:`~dualarm.experiments.ablation.Variant`: the
 three composites and the four baselines of the ablation, with the same labels."""
@@ -154,9 +154,11 @@ def carry_midpoint_s(scenario: Scenario) -> float:
 
 def _vibration_cell(amplitude_mps2: float, frequency_hz: float) -> tuple[str, dict[str, Any]]:
     name = f"vib {amplitude_mps2:g} m/s^2 {frequency_hz:g} Hz"
-    return name, {"disturbance.vibration.amplitude_mps2": amplitude_mps2,
-                  "disturbance.vibration.frequency_hz": frequency_hz,
-                  "disturbance.vibration.direction": [0.0, 0.0, 1.0]}  # fmt: skip
+    return name, {
+        "disturbance.vibration.amplitude_mps2": amplitude_mps2,
+        "disturbance.vibration.frequency_hz": frequency_hz,
+        "disturbance.vibration.direction": [0.0, 0.0, 1.0],
+    }
 
 
 def e5_cells(at_s: float, quick: bool = False) -> dict[str, dict[str, Any]]:
@@ -272,15 +274,24 @@ def _outcome(store: TrialStore, key: tuple[str, str], trial: Trial) -> StressOut
     label, cell = key
     if rec.status == "error":
         nan = float("nan")
-        return StressOutcome(label, trial.controller, cell, False, nan, nan, nan, nan,
-                             str(rec.error_type))  # fmt: skip
+        return StressOutcome(
+            label, trial.controller, cell, False, nan, nan, nan, nan, str(rec.error_type)
+        )
     m = store.metrics(trial.trial_id)
     stop = rec.safety_stop or ""
-    return StressOutcome(label, trial.controller, cell, bool(rec.completed) and not stop,
-                         float(m["accel_limit_violations"]), float(m["accel_peak_ratio"]),
-                         float(m["tracking_error_mean_rad"]), float(m["tracking_error_max_rad"]),
-                         stop, float(m.get("slip_max_mm", math.nan)),
-                         float(m.get("box_dropped", math.nan)))  # fmt: skip
+    return StressOutcome(
+        label,
+        trial.controller,
+        cell,
+        bool(rec.completed) and not stop,
+        float(m["accel_limit_violations"]),
+        float(m["accel_peak_ratio"]),
+        float(m["tracking_error_mean_rad"]),
+        float(m["tracking_error_max_rad"]),
+        stop,
+        float(m.get("slip_max_mm", math.nan)),
+        float(m.get("box_dropped", math.nan)),
+    )
 
 
 def run_e5(  # noqa: PLR0913 - the documented keywords of the E5 run
@@ -370,8 +381,12 @@ def stress_figure(table: pd.DataFrame, title: str) -> Figure:
     span = max(1.0, float(np.abs(finite).max()) if finite.size else 1.0)
     fig = Figure(figsize=(1.6 * len(variants) + 3.4, 0.5 * len(cells) + 2.0))
     ax = fig.subplots()
-    image = ax.imshow(np.ma.masked_invalid(log_peak), cmap=_cmap(), aspect="auto",
-                      norm=TwoSlopeNorm(vmin=-span, vcenter=0.0, vmax=span))  # fmt: skip
+    image = ax.imshow(
+        np.ma.masked_invalid(log_peak),
+        cmap=_cmap(),
+        aspect="auto",
+        norm=TwoSlopeNorm(vmin=-span, vcenter=0.0, vmax=span),
+    )
     for i, cell in enumerate(cells):
         for j, variant in enumerate(variants):
             if (cell, variant) not in by.index:
@@ -383,8 +398,9 @@ def stress_figure(table: pd.DataFrame, title: str) -> Figure:
                 stop = "*" if row["stop"] else ""
                 text = f"{int(row['accel_limit_violations'])}{stop}\n{peak[i, j]:.2f}"
             dark = np.isfinite(log_peak[i, j]) and abs(log_peak[i, j]) > 0.6 * span
-            ax.text(j, i, text, ha="center", va="center", fontsize=8,
-                    color="white" if dark else "black")  # fmt: skip
+            ax.text(
+                j, i, text, ha="center", va="center", fontsize=8, color="white" if dark else "black"
+            )
     ax.set_xticks(range(len(variants)), variants, rotation=20, ha="right", fontsize=9)
     ax.set_yticks(range(len(cells)), cells, fontsize=9)
     bar = fig.colorbar(image, ax=ax)
@@ -431,17 +447,19 @@ def experiment_e5(outcomes: Sequence[StressOutcome], grasp: str = "weld") -> Exp
     ``e5_friction_stress``), with each cell's slip and drop in the table and the summary.
     """
     friction = grasp == "friction"
-    out = ExperimentOutput("E5 friction: stress suite, friction grasp" if friction
-                           else "E5: stress suite")  # fmt: skip
+    out = ExperimentOutput(
+        "E5 friction: stress suite, friction grasp" if friction else "E5: stress suite"
+    )
     stem = "e5_friction_stress" if friction else "e5_stress"
     table = _table(outcomes, grasp)
     out.tables[stem] = table
     which = " with the friction grasp" if friction else ""
     out.figures[stem] = stress_figure(
-        table, f"E5 stress suite on {E5_SCENARIO}{which}: colour = peak executed |a| / a_max "
+        table,
+        f"E5 stress suite on {E5_SCENARIO}{which}: colour = peak executed |a| / a_max "
         "over every joint;\nnumbers = samples over a_max (* a safety-stop condition was met) "
-        "and the peak ratio"
-    )  # fmt: skip
+        "and the peak ratio",
+    )
     out.summary = {
         variant: {
             "cells": len(mine),

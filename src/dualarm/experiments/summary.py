@@ -109,8 +109,11 @@ def plot_sweep(
                 ax.axhline(1.0, color="grey", ls="--", lw=0.8)
             ax.set_ylabel(metric)
             ax.grid(True, alpha=0.3)
-        fig.suptitle(f"{sweep.name}: mean over seeds" + ("" if key == "controller"
-                     else " and the other grid keys"), fontsize=10)  # fmt: skip
+        fig.suptitle(
+            f"{sweep.name}: mean over seeds"
+            + ("" if key == "controller" else " and the other grid keys"),
+            fontsize=10,
+        )
         path = folder / f"{_file_stem(key)}.png"
         atomic_write(path, functools.partial(fig.savefig, dpi=110, format="png"))
         written.append(path)
@@ -139,8 +142,7 @@ def _grid_lines(
     order = sorted(cells) if numeric else cells
     for controller in controllers:
         sub = ok[ok["controller"] == controller]
-        ys = [sub.loc[sub[key] == c, metric].mean() if len(sub) else math.nan
-              for c in order]  # fmt: skip
+        ys = [sub.loc[sub[key] == c, metric].mean() if len(sub) else math.nan for c in order]
         ax.plot(xs, ys, marker="o", label=controller)
     if not numeric:
         if len(cells) <= 6:

@@ -158,8 +158,10 @@ def _draw_accel(
 
 def _a_max_lines(ax: Axes, a_max: float) -> Artist:
     """Dashed lines at +-a_max, below every run; returns the upper one."""
-    lines = [ax.axhline(sign * a_max, color="tab:red", ls="--", lw=1.0, zorder=1,
-                        label="$\\pm a_{max}$") for sign in (1, -1)]  # fmt: skip
+    lines = [
+        ax.axhline(sign * a_max, color="tab:red", ls="--", lw=1.0, zorder=1, label="$\\pm a_{max}$")
+        for sign in (1, -1)
+    ]
     return lines[0]
 
 
@@ -256,14 +258,16 @@ def _accel_table(runs: Mapping[str, SimResult]) -> pd.DataFrame:
         for side in ("left", "right"):
             j = _joint(res, side, LOWER)
             a = np.abs(res.a[:, j])
-            rows.append({
-                "controller": label,
-                "joint": res.joint_names[j],
-                "a_max_rad_s2": res.a_max[j],
-                "peak_abs_accel_rad_s2": float(a.max()),
-                "peak_ratio": float(a.max() / res.a_max[j]),
-                "samples_over_a_max": int((a > res.a_max[j]).sum()),
-            })  # fmt: skip
+            rows.append(
+                {
+                    "controller": label,
+                    "joint": res.joint_names[j],
+                    "a_max_rad_s2": res.a_max[j],
+                    "peak_abs_accel_rad_s2": float(a.max()),
+                    "peak_ratio": float(a.max() / res.a_max[j]),
+                    "samples_over_a_max": int((a > res.a_max[j]).sum()),
+                }
+            )
     return pd.DataFrame(rows)
 
 
@@ -487,11 +491,17 @@ def _tracking_table(runs: Mapping[str, SimResult], experiment: str) -> pd.DataFr
     """
     papers = (PAPER[f"{experiment}_mean_rad"], PAPER[f"{experiment}_max_rad"])
     first = next(iter(runs.values()))
-    return pd.DataFrame([
-        {"measure": k, "paper": paper, "target": _target_rad(first, k),
-         **{label: res.metrics[k] for label, res in runs.items()}}
-        for k, paper in zip(_TRACKING, papers)
-    ])  # fmt: skip
+    return pd.DataFrame(
+        [
+            {
+                "measure": k,
+                "paper": paper,
+                "target": _target_rad(first, k),
+                **{label: res.metrics[k] for label, res in runs.items()},
+            }
+            for k, paper in zip(_TRACKING, papers)
+        ]
+    )
 
 
 def experiment_e2(variants: Mapping[str, SimResult]) -> ExperimentOutput:
@@ -509,8 +519,11 @@ def experiment_e2(variants: Mapping[str, SimResult]) -> ExperimentOutput:
         paper_max_rad=float(PAPER["e2_max_rad"]),
     )
     out.tables["E2 tracking error (nominal)"] = _tracking_table(variants, "e2")
-    out.summary = {**{k: ours.metrics[k] for k in _TRACKING}, "composite": label,
-                   "by_variant": _by_variant(variants, _ROW_METRICS)}  # fmt: skip
+    out.summary = {
+        **{k: ours.metrics[k] for k in _TRACKING},
+        "composite": label,
+        "by_variant": _by_variant(variants, _ROW_METRICS),
+    }
     return out
 
 
@@ -540,13 +553,15 @@ def experiment_e3(pid: SimResult, variants: Mapping[str, SimResult]) -> Experime
     out.tables["E3 tracking error (vibration)"] = _tracking_table({**variants, "PID": pid}, "e3")
     out.tables["E3 lower-joint accelerations (vibration)"] = _accel_table({"PID": pid, **variants})
     m = ours.metrics
-    out.summary = {**{k: m[k] for k in _TRACKING},
-                   "accel_limit_violations": m["accel_limit_violations"],
-                   "pid_accel_limit_violations": pid.metrics["accel_limit_violations"],
-                   "lr_accel_mismatch_rms": m["lr_accel_mismatch_rms"],
-                   "pid_lr_accel_mismatch_rms": pid.metrics["lr_accel_mismatch_rms"],
-                   "composite": label,
-                   "by_variant": _by_variant(variants, _ROW_METRICS)}  # fmt: skip
+    out.summary = {
+        **{k: m[k] for k in _TRACKING},
+        "accel_limit_violations": m["accel_limit_violations"],
+        "pid_accel_limit_violations": pid.metrics["accel_limit_violations"],
+        "lr_accel_mismatch_rms": m["lr_accel_mismatch_rms"],
+        "pid_lr_accel_mismatch_rms": pid.metrics["lr_accel_mismatch_rms"],
+        "composite": label,
+        "by_variant": _by_variant(variants, _ROW_METRICS),
+    }
     if pid.metrics["accel_limit_violations"] == 0:
         out.notes.append(
             "Measured: under vibration PID also stays within a_max here (peak "

@@ -53,11 +53,22 @@ def project_commit() -> str:
     """The project's git commit (``+dirty`` with uncommitted changes), or "unknown"."""
     here = Path(__file__).resolve().parent
     try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                              text=True, check=True, timeout=10).stdout.strip()  # fmt: skip
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               cwd=here, capture_output=True, text=True, check=True,
-                               timeout=10).stdout.strip()  # fmt: skip
+        head = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=here,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return head + ("+dirty" if dirty else "")
@@ -186,8 +197,11 @@ def write_best_gains(
         data["controllers"][spec.controller] = params
         key = spec.controller
     else:
-        data["variants"][variant] = {"controller": spec.controller, "model": spec.model,
-                                     "params": params}  # fmt: skip
+        data["variants"][variant] = {
+            "controller": spec.controller,
+            "model": spec.model,
+            "params": params,
+        }
         key = variant
     data["provenance"][key] = provenance(result)
     text = _render(robot, data)
@@ -217,13 +231,18 @@ def gains_output(robot: str = "sda10", folder: Path = GAINS_DIR) -> ExperimentOu
     tuned = read_tuned(path)
     rows = []
     for key, prov in tuned.provenance.items():
-        rows.append({"gains": key, "study": prov.get("study", ""),
-                     "trials": prov.get("budget_trials", -1),
-                     "feasible": prov.get("feasible_trials", -1),
-                     "error_mean_rad": prov.get("objective_value", math.nan),
-                     "sampler": prov.get("sampler", ""),
-                     "commit": str(prov.get("dualarm_commit", ""))[:12],
-                     "date_utc": prov.get("date_utc", "")})  # fmt: skip
+        rows.append(
+            {
+                "gains": key,
+                "study": prov.get("study", ""),
+                "trials": prov.get("budget_trials", -1),
+                "feasible": prov.get("feasible_trials", -1),
+                "error_mean_rad": prov.get("objective_value", math.nan),
+                "sampler": prov.get("sampler", ""),
+                "commit": str(prov.get("dualarm_commit", ""))[:12],
+                "date_utc": prov.get("date_utc", ""),
+            }
+        )
     out.tables["gains"] = pd.DataFrame(rows)
     names = ", ".join(tuned.provenance) or "none"
     out.notes.append(

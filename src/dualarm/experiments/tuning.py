@@ -107,8 +107,10 @@ _ERROR_METRIC = "tracking_error_mean_rad"
 
 
 def _suggest(trial: Any, spec: TuneSpec) -> dict[str, Any]:
-    return {name: trial.suggest_float(name, r.low, r.high, log=r.log)
-            for name, r in search_space(spec).items()}  # fmt: skip
+    return {
+        name: trial.suggest_float(name, r.low, r.high, log=r.log)
+        for name, r in search_space(spec).items()
+    }
 
 
 def _record(trial: Any, spec: TuneSpec, ev: Evaluation) -> tuple[float, ...]:
@@ -123,13 +125,21 @@ def _record(trial: Any, spec: TuneSpec, ev: Evaluation) -> tuple[float, ...]:
     trial.set_user_attr("peak_ratio", ev.peak_ratio)
     trial.set_user_attr("skipped_runs", ev.skipped)
     trial.set_user_attr("skipped_samples", ev.skipped_samples)
-    trial.set_user_attr("runs", [{"scenario": r.scenario, "seed": r.seed,
-                                  "safety_stop": r.safety_stop,
-                                  "tracking_error_mean_rad": r.metrics[_ERROR_METRIC],
-                                  "accel_limit_violations": r.metrics["accel_limit_violations"],
-                                  "accel_peak_ratio": r.metrics["accel_peak_ratio"],
-                                  "planned_samples": r.planned_samples}
-                                 for r in ev.runs])  # fmt: skip
+    trial.set_user_attr(
+        "runs",
+        [
+            {
+                "scenario": r.scenario,
+                "seed": r.seed,
+                "safety_stop": r.safety_stop,
+                "tracking_error_mean_rad": r.metrics[_ERROR_METRIC],
+                "accel_limit_violations": r.metrics["accel_limit_violations"],
+                "accel_peak_ratio": r.metrics["accel_peak_ratio"],
+                "planned_samples": r.planned_samples,
+            }
+            for r in ev.runs
+        ],
+    )
     if spec.multi_objective:
         return (ev.error_mean_rad, ev.peak_ratio)
     return (ev.error_mean_rad,)
@@ -222,8 +232,7 @@ def run_study(spec: TuneSpec, progress: Callable[[int, int], None] | None = None
     after = count_finished(study)
     if progress is not None:
         progress(after, spec.trials)
-    return study_result(spec, study, n_interrupted, after - first,
-                        time.perf_counter() - start)  # fmt: skip
+    return study_result(spec, study, n_interrupted, after - first, time.perf_counter() - start)
 
 
 def _progress_callback(
@@ -234,10 +243,15 @@ def _progress_callback(
     return [lambda study, _trial: progress(count_finished(study), spec.trials)]
 
 
-def _run_here(study: Any, spec: TuneSpec, need: int,
-              progress: Callable[[int, int], None] | None) -> None:  # fmt: skip
-    study.optimize(_Objective(spec), n_trials=need, catch=(Exception,),
-                   callbacks=_progress_callback(spec, progress))  # fmt: skip
+def _run_here(
+    study: Any, spec: TuneSpec, need: int, progress: Callable[[int, int], None] | None
+) -> None:
+    study.optimize(
+        _Objective(spec),
+        n_trials=need,
+        catch=(Exception,),
+        callbacks=_progress_callback(spec, progress),
+    )
 
 
 def _watch_parent(parent_pid: int) -> None:
@@ -257,15 +271,18 @@ def _worker(spec: TuneSpec, n_trials: int, seed: int, parent_pid: int) -> None:
     study.optimize(_Objective(spec), n_trials=n_trials, catch=(Exception,))
 
 
-def _run_processes(spec: TuneSpec, need: int, before: int,
-                   progress: Callable[[int, int], None] | None) -> None:  # fmt: skip
+def _run_processes(
+    spec: TuneSpec, need: int, before: int, progress: Callable[[int, int], None] | None
+) -> None:
     """``spec.jobs`` spawned processes, each optimising its share on the shared storage."""
     n = min(spec.jobs, need)
     shares = [need // n + (1 if i < need % n else 0) for i in range(n)]
     seeds = np.random.SeedSequence([spec.sampler_seed, before]).generate_state(n)
     context = multiprocessing.get_context("spawn")
-    procs = [context.Process(target=_worker, args=(spec, share, int(seed), os.getpid()))
-             for share, seed in zip(shares, seeds)]  # fmt: skip
+    procs = [
+        context.Process(target=_worker, args=(spec, share, int(seed), os.getpid()))
+        for share, seed in zip(shares, seeds)
+    ]
     for p in procs:
         p.start()
     study = open_study(spec)
@@ -319,13 +336,15 @@ def _cluster(spec: TuneSpec) -> Iterator[Backend]:
         raise ConfigError(
             'the dask backend needs dask[distributed]: pip install "dualarm[cluster]"'
         ) from None
-    with LocalCluster(n_workers=spec.jobs, threads_per_worker=1, processes=True,
-                      dashboard_address=None) as cluster:  # fmt: skip
+    with LocalCluster(
+        n_workers=spec.jobs, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
         yield Backend("dask", None, cluster.scheduler_address)
 
 
-def _run_engine(study: Any, spec: TuneSpec, need: int,
-                progress: Callable[[int, int], None] | None) -> None:  # fmt: skip
+def _run_engine(
+    study: Any, spec: TuneSpec, need: int, progress: Callable[[int, int], None] | None
+) -> None:
     """Ask batches of trials, run their simulations on the trial engine, tell the results."""
     optuna = optuna_module()
     states = optuna.trial.TrialState
@@ -348,8 +367,13 @@ def _run_engine(study: Any, spec: TuneSpec, need: int,
                     for name in spec.scenarios
                     for seed in range(spec.seeds)
                 ]
-            run_trials(store, [r for rs in runs.values() for r in rs], scenarios, backend,
-                       TrialOptions(timeseries=False))  # fmt: skip
+            run_trials(
+                store,
+                [r for rs in runs.values() for r in rs],
+                scenarios,
+                backend,
+                TrialOptions(timeseries=False),
+            )
             for t in batch:
                 try:
                     ev = evaluation_of(
@@ -364,11 +388,19 @@ def _run_engine(study: Any, spec: TuneSpec, need: int,
                     progress(count_finished(study), spec.trials)
 
 
-def _engine_trial(spec: TuneSpec, scn: Scenario, label: str, seed: int,
-                  params: Mapping[str, Any]) -> Trial:  # fmt: skip
+def _engine_trial(
+    spec: TuneSpec, scn: Scenario, label: str, seed: int, params: Mapping[str, Any]
+) -> Trial:
     overrides = {f"controllers.{spec.controller}.{k}": v for k, v in sorted(params.items())}
-    return Trial.for_scenario(spec.controller, seed, scn.with_overrides(overrides), overrides,
-                              label, stop_on_safety=True, model=spec.model)  # fmt: skip
+    return Trial.for_scenario(
+        spec.controller,
+        seed,
+        scn.with_overrides(overrides),
+        overrides,
+        label,
+        stop_on_safety=True,
+        model=spec.model,
+    )
 
 
 class _RunFailed(Exception):
@@ -384,5 +416,11 @@ def _outcome(
     if rec.status != "ok":
         raise _RunFailed(f"{rec.error_type}: {rec.error}")
     grip = float(scenarios[trial.scenario].safety.grip_force_limit_n)
-    return RunOutcome(trial.scenario, trial.seed, store.metrics(trial.trial_id), rec.safety_stop,
-                      grip, samples[trial.scenario])  # fmt: skip
+    return RunOutcome(
+        trial.scenario,
+        trial.seed,
+        store.metrics(trial.trial_id),
+        rec.safety_stop,
+        grip,
+        samples[trial.scenario],
+    )

@@ -58,8 +58,15 @@ PROTOCOL_SEEDS = 2
 PROTOCOL_STUDY_SEEDS = (0, 1, 2)
 """The sampler seeds every variant is tuned with (median and spread over them)."""
 
-PROTOCOL_VARIANTS = (RIGID_VARIANT, PAPER_VARIANT, FIXED_VARIANT, "sliding mode alone",
-                     "computed torque", "Slotine-Li", "PID")  # fmt: skip
+PROTOCOL_VARIANTS = (
+    RIGID_VARIANT,
+    PAPER_VARIANT,
+    FIXED_VARIANT,
+    "sliding mode alone",
+    "computed torque",
+    "Slotine-Li",
+    "PID",
+)
 """The ablation's variants that are tuned: the three composites and the four baselines."""
 
 _DEFAULT_TABLE = {RIGID_VARIANT, "sliding mode alone", "computed torque", "Slotine-Li", "PID"}
@@ -92,10 +99,19 @@ def protocol_specs(  # noqa: PLR0913 - the protocol's documented knobs
         controller, params, model = ABLATION[label]
         fixed = {f"controllers.{controller}.{k}": v for k, v in sorted(params.items())}
         for seed in study_seeds:
-            spec = TuneSpec(controller, tuple(scenarios), trials, seeds, study_name(label, seed),
-                            storage=storage, overrides={**(overrides or {}), **fixed},
-                            model=model, sampler="tpe", sampler_seed=int(seed),
-                            jobs=jobs)  # fmt: skip
+            spec = TuneSpec(
+                controller,
+                tuple(scenarios),
+                trials,
+                seeds,
+                study_name(label, seed),
+                storage=storage,
+                overrides={**(overrides or {}), **fixed},
+                model=model,
+                sampler="tpe",
+                sampler_seed=int(seed),
+                jobs=jobs,
+            )
             out.append((label, spec))
     return out
 
@@ -148,8 +164,9 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
         record_out: the record's CSV (default: beside the tuned file, ``<robot>-protocol.csv``),
             which ``dualarm reproduce`` shows when it ships.
     """
-    specs = protocol_specs(storage, study_seeds, trials, seeds, scenarios, overrides, jobs or 1,
-                           variants)  # fmt: skip
+    specs = protocol_specs(
+        storage, study_seeds, trials, seeds, scenarios, overrides, jobs or 1, variants
+    )
     out = ProtocolResult([])
     for label, spec in specs:
         stage = None if progress is None else (lambda d, n, s=spec.study: progress(s, d, n))
@@ -163,8 +180,7 @@ def run_protocol(  # noqa: PLR0913 - the protocol's documented knobs
         chosen = by_study.get(shipped.get(label, ""))
         out.shipped[label] = None if chosen is None else chosen.spec.study
         if chosen is not None:
-            path = write_best_gains(chosen, gains_out,
-                                    None if label in _DEFAULT_TABLE else label)  # fmt: skip
+            path = write_best_gains(chosen, gains_out, None if label in _DEFAULT_TABLE else label)
             if path is not None and path not in out.written:
                 out.written.append(path)
     if specs:

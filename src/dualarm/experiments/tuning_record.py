@@ -50,9 +50,20 @@ RECORD_SUFFIX = "-protocol.csv"
 """The record's file name after the robot's name, beside its gains."""
 
 RECORD_COLUMNS = (
-    "variant", "study", "study_seed", "number", "state", "error_mean_rad", "peak_ratio",
-    "violations", "feasible", "stopped", "trial_s", "commit", "params",
-)  # fmt: skip
+    "variant",
+    "study",
+    "study_seed",
+    "number",
+    "state",
+    "error_mean_rad",
+    "peak_ratio",
+    "violations",
+    "feasible",
+    "stopped",
+    "trial_s",
+    "commit",
+    "params",
+)
 """One row per finished trial: ``state`` COMPLETE or FAIL (a failed trial has no measures);
 ``violations`` its executed joint-samples over a_max summed over its runs; ``stopped`` a run
 of it ended on a safety condition; ``trial_s`` its wall time [s]; ``commit`` the project's
@@ -139,7 +150,7 @@ def record_points(record: pd.DataFrame) -> dict[str, list[TrialPoint]]:
                     bool(row.feasible),
                     bool(row.stopped),
                     float(row.violations),
-                )  # fmt: skip
+                )
             )
     return out
 
@@ -175,27 +186,33 @@ def record_table(record: pd.DataFrame) -> pd.DataFrame:
         best = np.array(sorted(bests.values()), dtype=float)
         closest = ran.sort_values(["violations", "error_mean_rad"]).head(1)
         start = complete[complete["number"] == 0].head(1)  # the shipped gains, trial 0
-        rows.append({
-            "variant": label,
-            "studies": trials["study"].nunique(),
-            "trials": len(trials),
-            "failed": int((trials["state"] == "FAIL").sum()),
-            "ran_to_end": len(ran),
-            "feasible": len(feasible),
-            "best_error_median_rad": float(np.median(best)) if best.size else np.nan,
-            "best_error_min_rad": float(best.min()) if best.size else np.nan,
-            "best_error_max_rad": float(best.max()) if best.size else np.nan,
-            "fewest_violations": float(closest["violations"].iloc[0]) if len(closest) else np.nan,
-            "its_error_mean_rad": (float(closest["error_mean_rad"].iloc[0])
-                                   if len(closest) else np.nan),
-            "its_peak_ratio": float(closest["peak_ratio"].iloc[0]) if len(closest) else np.nan,
-            "start_violations": float(start["violations"].iloc[0]) if len(start) else np.nan,
-            "start_error_mean_rad": (float(start["error_mean_rad"].iloc[0])
-                                     if len(start) else np.nan),
-            "start_stopped": bool(start["stopped"].iloc[0]) if len(start) else False,
-            "compute_s": float(np.nansum(trials["trial_s"].to_numpy(dtype=float))),
-            "shipped_study": _median_best(bests) or "none feasible",
-        })  # fmt: skip
+        rows.append(
+            {
+                "variant": label,
+                "studies": trials["study"].nunique(),
+                "trials": len(trials),
+                "failed": int((trials["state"] == "FAIL").sum()),
+                "ran_to_end": len(ran),
+                "feasible": len(feasible),
+                "best_error_median_rad": float(np.median(best)) if best.size else np.nan,
+                "best_error_min_rad": float(best.min()) if best.size else np.nan,
+                "best_error_max_rad": float(best.max()) if best.size else np.nan,
+                "fewest_violations": (
+                    float(closest["violations"].iloc[0]) if len(closest) else np.nan
+                ),
+                "its_error_mean_rad": (
+                    float(closest["error_mean_rad"].iloc[0]) if len(closest) else np.nan
+                ),
+                "its_peak_ratio": float(closest["peak_ratio"].iloc[0]) if len(closest) else np.nan,
+                "start_violations": float(start["violations"].iloc[0]) if len(start) else np.nan,
+                "start_error_mean_rad": (
+                    float(start["error_mean_rad"].iloc[0]) if len(start) else np.nan
+                ),
+                "start_stopped": bool(start["stopped"].iloc[0]) if len(start) else False,
+                "compute_s": float(np.nansum(trials["trial_s"].to_numpy(dtype=float))),
+                "shipped_study": _median_best(bests) or "none feasible",
+            }
+        )
     return pd.DataFrame(rows)
 
 
@@ -237,20 +254,33 @@ def pareto_figure(points: Mapping[str, Sequence[TrialPoint]]) -> Figure:
     for k, (label, pts) in enumerate(points.items()):
         colour = f"C{k % 10}"
         kinds: tuple[tuple[str, Callable[[TrialPoint], bool], dict[str, Any]], ...] = (
-                 ("feasible", lambda p: p.feasible, {"color": colour}),
-                 ("infeasible", lambda p: not p.feasible and not p.stopped,
-                  {"facecolors": "none", "edgecolors": colour}),
-                 ("stopped", lambda p: p.stopped, {"color": colour, "marker": "x"}))  # fmt: skip
+            ("feasible", lambda p: p.feasible, {"color": colour}),
+            (
+                "infeasible",
+                lambda p: not p.feasible and not p.stopped,
+                {"facecolors": "none", "edgecolors": colour},
+            ),
+            ("stopped", lambda p: p.stopped, {"color": colour, "marker": "x"}),
+        )
         for name, pick, style in kinds:
             chosen = [p for p in pts if pick(p)]
             if chosen:
-                ax.scatter([p.peak_ratio for p in chosen], [p.error_mean_rad for p in chosen],
-                           s=18, label=f"{label} ({name})", **style)  # fmt: skip
+                ax.scatter(
+                    [p.peak_ratio for p in chosen],
+                    [p.error_mean_rad for p in chosen],
+                    s=18,
+                    label=f"{label} ({name})",
+                    **style,
+                )
         ran = [p for p in pts if not p.stopped]
         front = pareto_front([(p.peak_ratio, p.error_mean_rad) for p in ran])
         if len(front) > 1:
-            ax.plot([ran[i].peak_ratio for i in front], [ran[i].error_mean_rad for i in front],
-                    color=colour, lw=1.0)  # fmt: skip
+            ax.plot(
+                [ran[i].peak_ratio for i in front],
+                [ran[i].error_mean_rad for i in front],
+                color=colour,
+                lw=1.0,
+            )
     ax.axvline(1.0, color="tab:red", ls="--", lw=1.0, label="$a_{max}$")
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -263,12 +293,26 @@ def pareto_figure(points: Mapping[str, Sequence[TrialPoint]]) -> Figure:
     return fig
 
 
-_FEASIBILITY_COLUMNS = ("studies", "trials", "failed", "ran_to_end", "feasible",
-                        "best_error_median_rad", "best_error_min_rad", "best_error_max_rad",
-                        "shipped_study")  # fmt: skip
-_NEAREST_COLUMNS = ("fewest_violations", "its_error_mean_rad", "its_peak_ratio",
-                    "start_violations", "start_error_mean_rad", "start_stopped",
-                    "compute_s")  # fmt: skip
+_FEASIBILITY_COLUMNS = (
+    "studies",
+    "trials",
+    "failed",
+    "ran_to_end",
+    "feasible",
+    "best_error_median_rad",
+    "best_error_min_rad",
+    "best_error_max_rad",
+    "shipped_study",
+)
+_NEAREST_COLUMNS = (
+    "fewest_violations",
+    "its_error_mean_rad",
+    "its_peak_ratio",
+    "start_violations",
+    "start_error_mean_rad",
+    "start_stopped",
+    "compute_s",
+)
 
 
 def tuning_output(record: pd.DataFrame, source: str) -> ExperimentOutput:
@@ -289,8 +333,11 @@ def tuning_output(record: pd.DataFrame, source: str) -> ExperimentOutput:
     total = float(table["compute_s"].sum()) if len(table) else 0.0
     out.summary["tuning_compute_s"] = total
     studies = int(table["studies"].sum()) if len(table) else 0
-    none = [str(v) for v, s in zip(table["variant"], table["shipped_study"], strict=True)
-            if s == "none feasible"]  # fmt: skip
+    none = [
+        str(v)
+        for v, s in zip(table["variant"], table["shipped_study"], strict=True)
+        if s == "none feasible"
+    ]
     commits = sorted({str(c) for c in record["commit"]})
     out.notes.append(
         f"The fair-comparison protocol ({source}; commit {', '.join(commits) or 'unknown'}): "

@@ -256,8 +256,11 @@ def evaluation_of(
     (a stop at the first spike must not look better than a run with a few violations).
     """
     errors = [float(r.metrics[_ERROR_METRIC]) for r in runs]
-    squeeze = [float(r.metrics["internal_force_max_n"]) - r.grip_limit_n for r in runs
-               if math.isfinite(r.metrics.get("internal_force_max_n", math.nan))]  # fmt: skip
+    squeeze = [
+        float(r.metrics["internal_force_max_n"]) - r.grip_limit_n
+        for r in runs
+        if math.isfinite(r.metrics.get("internal_force_max_n", math.nan))
+    ]
     constraints = {
         "accel_violations": float(sum(r.metrics["accel_limit_violations"] for r in runs)),
         "saturation": max(float(r.metrics["torque_saturation_fraction"]) for r in runs)
@@ -314,12 +317,25 @@ def evaluate(
     runs: list[RunOutcome] = []
     for k, (name, seed) in enumerate(pairs):
         scn = scns[name]
-        res = simulate(scn, spec.controller, seed=seed, controller_params=dict(params),
-                       stop_on_safety=True, model=spec.model)  # fmt: skip
+        res = simulate(
+            scn,
+            spec.controller,
+            seed=seed,
+            controller_params=dict(params),
+            stop_on_safety=True,
+            model=spec.model,
+        )
         stop = res.info.get("safety_stop")
-        runs.append(RunOutcome(name, seed, dict(res.metrics),
-                               None if stop is None else str(stop["reason"]),
-                               float(scn.safety.grip_force_limit_n), planned[name]))  # fmt: skip
+        runs.append(
+            RunOutcome(
+                name,
+                seed,
+                dict(res.metrics),
+                None if stop is None else str(stop["reason"]),
+                float(scn.safety.grip_force_limit_n),
+                planned[name],
+            )
+        )
         if stop is not None:
             rest = pairs[k + 1 :]
             return evaluation_of(runs, len(rest), sum(planned[n] for n, _ in rest))

@@ -74,13 +74,15 @@ def _sampler(spec: TuneSpec, seed: int, n_trials: int) -> Any:
     if spec.sampler == "cmaes":
         if importlib.util.find_spec("cmaes") is None:  # CmaEsSampler's own dependency
             raise ConfigError("the cmaes sampler needs the cmaes package: pip install cmaes")
-        return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=1,
-                                            warn_independent_sampling=False)  # fmt: skip
+        return optuna.samplers.CmaEsSampler(
+            seed=seed, n_startup_trials=1, warn_independent_sampling=False
+        )
     startup = max(4, min(10, n_trials // 4))
     if hasattr(optuna.trial.Trial, "set_constraint"):
         return optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup)
-    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup,
-                                      constraints_func=_constraints_of)  # fmt: skip
+    return optuna.samplers.TPESampler(
+        seed=seed, n_startup_trials=startup, constraints_func=_constraints_of
+    )
 
 
 def _constraints_of(trial: Any) -> list[float]:
@@ -116,8 +118,13 @@ def open_study(spec: TuneSpec, seed: int | None = None) -> Any:
     directions = ["minimize", "minimize"] if spec.multi_objective else ["minimize"]
     sampler = _sampler(spec, spec.sampler_seed if seed is None else seed, spec.trials)
     try:
-        study = optuna.create_study(storage=storage, study_name=spec.study, sampler=sampler,
-                                    directions=directions, load_if_exists=True)  # fmt: skip
+        study = optuna.create_study(
+            storage=storage,
+            study_name=spec.study,
+            sampler=sampler,
+            directions=directions,
+            load_if_exists=True,
+        )
     except ValueError as exc:  # e.g. the stored study has other directions
         raise ConfigError(f"study {spec.study!r} in {spec.storage!r}: {exc}") from None
     stored = study.user_attrs.get("settings")
@@ -232,8 +239,9 @@ class StudyResult:
     wall_time_s: float
 
 
-def study_result(spec: TuneSpec, study: Any, n_interrupted: int = 0, n_run: int = 0,
-                 wall_time_s: float = 0.0) -> StudyResult:  # fmt: skip
+def study_result(
+    spec: TuneSpec, study: Any, n_interrupted: int = 0, n_run: int = 0, wall_time_s: float = 0.0
+) -> StudyResult:
     """The counts and the best feasible trial of a study (infeasible trials never best)."""
     states = optuna_module().trial.TrialState
     trials = study.get_trials(deepcopy=False)
@@ -248,8 +256,16 @@ def study_result(spec: TuneSpec, study: Any, n_interrupted: int = 0, n_run: int 
     elif feasible:
         best = min(feasible, key=lambda t: (t.value, t.number))
     return StudyResult(
-        spec, len(complete) + len(failed), len(complete), len(failed), len(feasible),
-        n_interrupted, n_run, None if best is None else dict(best.params),
-        None if best is None else float(best.value), None if best is None else best.number,
-        pareto, wall_time_s,
-    )  # fmt: skip
+        spec,
+        len(complete) + len(failed),
+        len(complete),
+        len(failed),
+        len(feasible),
+        n_interrupted,
+        n_run,
+        None if best is None else dict(best.params),
+        None if best is None else float(best.value),
+        None if best is None else best.number,
+        pareto,
+        wall_time_s,
+    )

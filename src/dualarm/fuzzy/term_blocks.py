@@ -92,8 +92,8 @@ class TermBlocks:
             (pair_blocks[transposed[pair_blocks]], pair_term[transposed[pair_blocks]], n_pair),
             (single_blocks, single_term, n_single),
         ):
-            groups.append((blocks, terms, *_slots(terms, row_of[blocks], fblock_of[blocks],
-                                                  pad=(zero, 0), n_terms=n_terms)))  # fmt: skip
+            slots = _slots(terms, row_of[blocks], fblock_of[blocks], pad=(zero, 0), n_terms=n_terms)
+            groups.append((blocks, terms, *slots))
         self._in_order, self._transposed, self._single = groups
         # the pair slots over the stacked sources [features; features transposed per block]
         n_fblocks = tables.n_features // r2
@@ -123,11 +123,15 @@ class TermBlocks:
         stacked[:nf] = o.reshape(-1, r * r)
         stacked[nf:].reshape(-1, r, r)[:] = stacked[:nf].reshape(-1, r, r).transpose(0, 2, 1)
         # sum over a term's blocks k of its weight times its features (einsum: ~2x a product)
-        pair = np.einsum("kt,ktj->tj", lam.take(self._pair_rows),
-                         stacked.take(self._pair_fblocks, axis=0))  # fmt: skip
+        pair = np.einsum(
+            "kt,ktj->tj", lam.take(self._pair_rows), stacked.take(self._pair_fblocks, axis=0)
+        )
         single_source = stacked[:nf, ::r]  # a single term's features: its block's first column
-        single = np.einsum("kt,ktj->tj", lam.take(self._single_rows),
-                           single_source.take(self._single_fblocks, axis=0))  # fmt: skip
+        single = np.einsum(
+            "kt,ktj->tj",
+            lam.take(self._single_rows),
+            single_source.take(self._single_fblocks, axis=0),
+        )
         parts = (pair.ravel(), single.ravel(), lam[self._bias_weights])
         grad: NDArray[np.float64] = np.concatenate(parts).take(self._assemble)
         return grad

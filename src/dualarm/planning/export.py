@@ -73,8 +73,12 @@ class ExportOptions:
 
     def __post_init__(self) -> None:
         check_max_points(self.max_points, self.robot_format)
-        for name, low_open in (("tolerance_rad", True), ("goal_tolerance_rad", False),
-                               ("goal_time_tolerance_s", False), ("check_dt_s", True)):  # fmt: skip
+        for name, low_open in (
+            ("tolerance_rad", True),
+            ("goal_tolerance_rad", False),
+            ("goal_time_tolerance_s", False),
+            ("check_dt_s", True),
+        ):
             value = getattr(self, name)
             ok = isinstance(value, (int, float)) and not isinstance(value, bool)
             ok = ok and math.isfinite(value) and (value > 0 if low_open else value >= 0)
@@ -112,8 +116,10 @@ def _format(path: Path, format: str | None) -> str:
     format = "yaml" if format == "yml" else format
     from_suffix = "yaml" if suffix == "yml" else suffix
     if format is not None and (not isinstance(format, str) or format not in FORMATS):
-        raise ConfigError(f"format must be one of {', '.join(FORMATS)} (or None: from the "
-                          f"file's suffix); got {format!r}")  # fmt: skip
+        raise ConfigError(
+            f"format must be one of {', '.join(FORMATS)} (or None: from the "
+            f"file's suffix); got {format!r}"
+        )
     if format is None and from_suffix not in FORMATS:
         raise ConfigError(
             f"export path must end in .yaml (or .yml), .mcap or .csv (or give format=, one of "
@@ -260,7 +266,7 @@ def goal_dict(points: ExportPoints, options: ExportOptions) -> dict[str, Any]:
                 "acceleration": 0.0,
             }
             for name in names
-        ],  # fmt: skip
+        ],
         "goal_time_tolerance": _duration(round(options.goal_time_tolerance_s * 1e9)),
     }
 
@@ -276,8 +282,9 @@ def _write_yaml(target: Path, points: ExportPoints, options: ExportOptions) -> N
         f"dualarm\n# {len(points)} points, positions and velocities (the controller "
         f"interpolates a cubic)\n"
     )
-    text = yaml.safe_dump(goal_dict(points, options), default_flow_style=None, sort_keys=False,
-                          width=100)  # fmt: skip
+    text = yaml.safe_dump(
+        goal_dict(points, options), default_flow_style=None, sort_keys=False, width=100
+    )
     atomic_write_bytes(target, (head + text).encode())
 
 
@@ -298,9 +305,13 @@ def _write_csv(target: Path, points: ExportPoints, options: ExportOptions) -> No
     del options
     out = io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
-    writer.writerow(["time_from_start_s"] + [f"q__{n}" for n in points.names]
-                    + [f"v__{n}" for n in points.names])  # fmt: skip
+    writer.writerow(
+        ["time_from_start_s"]
+        + [f"q__{n}" for n in points.names]
+        + [f"v__{n}" for n in points.names]
+    )
     for t, q, v in zip(points.t_s, points.q, points.v):
-        writer.writerow([repr(float(t))] + [repr(float(x)) for x in q]
-                        + [repr(float(x)) for x in v])  # fmt: skip
+        writer.writerow(
+            [repr(float(t))] + [repr(float(x)) for x in q] + [repr(float(x)) for x in v]
+        )
     atomic_write_bytes(target, out.getvalue().encode())

@@ -181,7 +181,7 @@ class DualArmIK:
                 position_cost=1.0,
                 orientation_cost=1.0,
                 lm_damping=1e-6,
-            )  # fmt: skip
+            )
             for side in ("left", "right")
         }
         left = as_pose(grasp_left, "grasp_left")
@@ -227,8 +227,15 @@ class DualArmIK:
             dp, dr = self._residual(targets)
             if dp <= 0.2 * self.tol_position_m and dr <= 0.2 * self.tol_orientation_rad:
                 return
-            vel = self._mink.solve_ik(self.configuration, tasks, 1.0, "daqp", damping=1e-9,
-                                      limits=self.limits, constraints=self.freeze)  # fmt: skip
+            vel = self._mink.solve_ik(
+                self.configuration,
+                tasks,
+                1.0,
+                "daqp",
+                damping=1e-9,
+                limits=self.limits,
+                constraints=self.freeze,
+            )
             self.configuration.integrate_inplace(vel, 1.0)
             if float(np.linalg.norm(vel)) < 1e-12:
                 return
@@ -258,11 +265,15 @@ class DualArmIK:
         """
         if self._point_tasks is None:
             self._point_tasks = {
-                side: self._mink.FrameTask(self.robot.tool_frames[side], "body",
-                                           position_cost=1.0, orientation_cost=0.0,
-                                           lm_damping=1e-6)
+                side: self._mink.FrameTask(
+                    self.robot.tool_frames[side],
+                    "body",
+                    position_cost=1.0,
+                    orientation_cost=0.0,
+                    lm_damping=1e-6,
+                )
                 for side in ("left", "right")
-            }  # fmt: skip
+            }
             self._point_posture = self._mink.PostureTask(self.model, cost=1e-3)
         conf = self.configuration
         conf.update(self._to_mujoco(q_seed))
@@ -273,8 +284,9 @@ class DualArmIK:
             self._point_tasks[side].set_target(self._mink.SE3.from_matrix(pose))
         tasks = [*self._point_tasks.values(), self._point_posture]
         for _ in range(400):
-            vel = self._mink.solve_ik(conf, tasks, 1.0, "daqp", damping=1e-9,
-                                      limits=self.limits, constraints=self.freeze)  # fmt: skip
+            vel = self._mink.solve_ik(
+                conf, tasks, 1.0, "daqp", damping=1e-9, limits=self.limits, constraints=self.freeze
+            )
             conf.integrate_inplace(vel, 1.0)
             if float(np.linalg.norm(vel)) < 1e-10:
                 break

@@ -242,9 +242,12 @@ def plan_box_path(  # noqa: PLR0913 - the path, its limits, its timing, where th
     t = float(dwells[0])
     for i in range(k - 1):
         path = _interpolate_box(poses[i], poses[i + 1], u_knots)
-        labels = [f"box waypoint {i + 1}" if u == 1.0 else
-                  f"box pose {100 * u:.0f} % of the way from box waypoint {i} to {i + 1}"
-                  for u in u_knots]  # fmt: skip
+        labels = [
+            f"box waypoint {i + 1}"
+            if u == 1.0
+            else f"box pose {100 * u:.0f} % of the way from box waypoint {i} to {i + 1}"
+            for u in u_knots
+        ]
         labels[0] = f"box waypoint {i}"
         on_line = (
             None

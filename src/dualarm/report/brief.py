@@ -247,9 +247,13 @@ def _tracking(prefix: str) -> Callable[[ExperimentOutput], list[BriefTable]]:
     return brief
 
 
-_E4_RATES = (("completion", "completion_pct", None), ("success", "success_pct", None),
-             ("precision", "precision_pct", 0), ("recall", "recall_pct", 1),
-             ("F1", "f1_pct", 2))  # fmt: skip
+_E4_RATES = (
+    ("completion", "completion_pct", None),
+    ("success", "success_pct", None),
+    ("precision", "precision_pct", 0),
+    ("recall", "recall_pct", 1),
+    ("F1", "f1_pct", 2),
+)
 """E4's rates: measure, its summary key, its index in the paper's Table 3 (None: not there)."""
 
 
@@ -290,19 +294,33 @@ def _ablation(exp: ExperimentOutput) -> list[BriefTable]:
 
 
 def _e5(exp: ExperimentOutput) -> list[BriefTable]:
-    rows = [{"controller": variant, **values} for variant, values in exp.summary.items()
-            if isinstance(values, Mapping)]  # fmt: skip
+    rows = [
+        {"controller": variant, **values}
+        for variant, values in exp.summary.items()
+        if isinstance(values, Mapping)
+    ]
     if not rows:
         return _first(exp)
     frame = pd.DataFrame(rows)
     return [BriefTable(f"{exp.name}, per controller over its cells", frame.iloc[:, :MAX_COLUMNS])]
 
 
-_GRASP_HOLD = ("arm", "scenario", "slip_max_mm", "box_dropped",
-               "squeeze_error_rms_over_setpoint", "squeeze_peak_over_setpoint")  # fmt: skip
-_GRASP_MOTION = ("arm", "scenario", "accel_limit_violations", "accel_peak_ratio",
-                 "tracking_error_mean_rad_over_weld",
-                 "tracking_error_max_rad_over_weld")  # fmt: skip
+_GRASP_HOLD = (
+    "arm",
+    "scenario",
+    "slip_max_mm",
+    "box_dropped",
+    "squeeze_error_rms_over_setpoint",
+    "squeeze_peak_over_setpoint",
+)
+_GRASP_MOTION = (
+    "arm",
+    "scenario",
+    "accel_limit_violations",
+    "accel_peak_ratio",
+    "tracking_error_mean_rad_over_weld",
+    "tracking_error_max_rad_over_weld",
+)
 
 
 def _grasp(exp: ExperimentOutput) -> list[BriefTable]:

@@ -103,8 +103,10 @@ def _table(frame: pd.DataFrame) -> str:
     The headers are :func:`_header`'s (names for people); the frame itself is not changed.
     """
     text = [_is_text(frame[c]) for c in frame.columns]
-    head = "".join(("<th class=\"text\">" if t else "<th>") + f"{_header(c)}</th>"
-                   for c, t in zip(frame.columns, text))  # fmt: skip
+    head = "".join(
+        ('<th class="text">' if t else "<th>") + f"{_header(c)}</th>"
+        for c, t in zip(frame.columns, text)
+    )
     cells = list(zip(text, frame.columns))
     body = "".join(
         "<tr>" + "".join(_cell(v, t, c) for v, (t, c) in zip(row, cells)) + "</tr>"

@@ -22,10 +22,23 @@ from dualarm.scenario import load_scenario
 
 __all__ = ["FIGURES", "TABLES", "table_stem", "write_reproduction"]
 
-FIGURES = ("fig4_accel_nominal", "fig5_trajectories", "fig6_accel_vibration", "grasp_squeeze",
-           "grasp_slip", "ablation", "e5_stress")  # fmt: skip
-TABLES = ("table2_vibration_errors", "table3_handling_accuracy", "grasp_hold", "grasp_motion",
-          "ablation", "e5_stress")  # fmt: skip
+FIGURES = (
+    "fig4_accel_nominal",
+    "fig5_trajectories",
+    "fig6_accel_vibration",
+    "grasp_squeeze",
+    "grasp_slip",
+    "ablation",
+    "e5_stress",
+)
+TABLES = (
+    "table2_vibration_errors",
+    "table3_handling_accuracy",
+    "grasp_hold",
+    "grasp_motion",
+    "ablation",
+    "e5_stress",
+)
 """The tables named as files already (every other table gets a file name by :func:`table_stem`)."""
 
 
@@ -61,9 +74,13 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
     (out / "tables").mkdir(parents=True, exist_ok=True)
     paths: dict[str, Path] = {}
     card = scorecard_table(rep.scores)
-    sections: list[dict[str, Any]] = [{"name": scorecard_title(rep),
-                                       "tables": {"scorecard": card},
-                                       "notes_below": list(SCORECARD_NOTES)}]  # fmt: skip
+    sections: list[dict[str, Any]] = [
+        {
+            "name": scorecard_title(rep),
+            "tables": {"scorecard": card},
+            "notes_below": list(SCORECARD_NOTES),
+        }
+    ]
     _write_table(out, "scorecard", card, paths)
     for exp in rep.experiments:
         pngs = {}
@@ -75,14 +92,18 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
             paths[f"figures/{stem}.png"] = path
         for name, frame in exp.tables.items():
             _write_table(out, name, frame, paths)
-        sections.append({"name": exp.name, "figures": pngs, "tables": exp.tables,
-                         "notes": exp.notes})  # fmt: skip
+        sections.append(
+            {"name": exp.name, "figures": pngs, "tables": exp.tables, "notes": exp.notes}
+        )
     scenarios = {name: load_scenario(name).to_dict() for name in rep.config["scenarios"]}
     parameters = {"run": rep.config, "scenarios": scenarios}
     report = render_report(
         "dualarm: the paper's experiments reproduced on the Motoman SDA10",
-        sections, parameters, software_versions(), rep.wall_time_s,
-    )  # fmt: skip
+        sections,
+        parameters,
+        software_versions(),
+        rep.wall_time_s,
+    )
     paths["report.html"] = out / "report.html"
     atomic_write_bytes(paths["report.html"], report.encode())
     frame = rep.results_frame()
@@ -93,8 +114,9 @@ def write_reproduction(rep: Reproduction, out_dir: str | Path) -> dict[str, Path
     summary["config"] = rep.config
     summary["wall_time_s"] = rep.wall_time_s
     paths["metrics.json"] = out / "metrics.json"
-    atomic_write_bytes(paths["metrics.json"],
-                  (json.dumps(_jsonable(summary), indent=2) + "\n").encode())  # fmt: skip
+    atomic_write_bytes(
+        paths["metrics.json"], (json.dumps(_jsonable(summary), indent=2) + "\n").encode()
+    )
     return paths
 
 

@@ -16,7 +16,6 @@ from dualarm.dynamics import Dynamics
 from dualarm.robot.model import RobotModel
 from dualarm.sim.plant import Plant
 from dualarm.tasks.base import Task
-from dualarm.tasks.handling import HandlingTask
 
 __all__ = ["ReferenceOverlay", "task_camera"]
 
@@ -69,9 +68,10 @@ class ReferenceOverlay:
     def __init__(self, plant: Plant, task: Task) -> None:
         self._kin = _Kinematics(plant, task.robot)
         self._box: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-        if isinstance(task, HandlingTask):
-            half_size = 0.5 * GHOST_SCALE * np.asarray(task.box.size_m, dtype=float)
-            self._box = (np.linalg.inv(task.grasp["left"]), half_size)
+        held = task.held_object()
+        if held is not None:
+            half_size = 0.5 * GHOST_SCALE * np.asarray(held.box.size_m, dtype=float)
+            self._box = (np.linalg.inv(held.grasp["left"]).astype(np.float64), half_size)
         ref = task.reference
         q_path = ref.sample(np.linspace(0.0, ref.duration, PATH_POINTS + 1)).q
         self.paths = self._reference_paths(q_path)
@@ -128,8 +128,9 @@ def task_camera(
 
 
 def _looked_at(task: Task) -> NDArray[np.float64]:
-    if isinstance(task, HandlingTask):
-        return np.asarray(task.box_waypoints)[:, :3, 3]
+    held = task.held_object()
+    if held is not None:
+        return np.asarray(held.waypoints)[:, :3, 3]
     dyn = Dynamics(task.robot)
     ref = task.reference
     q_path = ref.sample(np.linspace(0.0, ref.duration, 20)).q

@@ -214,8 +214,15 @@ def render_video(  # noqa: PLR0913 - the documented keywords of `dualarm render`
     setup = prepare_run(scn, controller, seed, model=model)
     episode = setup.episode
     if duration_s is not None:
-        episode = Episode(episode.plant, episode.controller, setup.task, episode.sensor,
-                          episode.timing, episode.safety, duration_s=duration_s)  # fmt: skip
+        episode = Episode(
+            episode.plant,
+            episode.controller,
+            setup.task,
+            episode.sensor,
+            episode.timing,
+            episode.safety,
+            duration_s=duration_s,
+        )
     extra = list(hooks) + ([ProgressHook(progress)] if progress is not None else [])
     return _film(episode, setup.seed, out, settings, extra)
 
@@ -262,8 +269,9 @@ def _film(
             writer.close()
             if not ok:
                 tmp.unlink(missing_ok=True)
-    return VideoInfo(path=out, n_frames=n_frames, width=settings.width,
-                     height=settings.height, fps=fps)  # fmt: skip
+    return VideoInfo(
+        path=out, n_frames=n_frames, width=settings.width, height=settings.height, fps=fps
+    )
 
 
 def _check_encoded(tmp: Path, out: Path, n_frames: int) -> None:

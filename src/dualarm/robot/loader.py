@@ -296,11 +296,15 @@ def _structure(
             )
         found = _resolve_groups(movable, request.groups)
         keep = _controlled(found)
-        decisions = [f"groups {request.groups_origin} ({request.groups_origin} groups win over "
-                     "the tree analysis)"]  # fmt: skip
+        decisions = [
+            f"groups {request.groups_origin} ({request.groups_origin} groups win over "
+            "the tree analysis)"
+        ]
         if request.tools is not None:
-            decisions.append(f"tool frames {request.tools_origin}: left {request.tools[0]!r}, "
-                             f"right {request.tools[1]!r}")  # fmt: skip
+            decisions.append(
+                f"tool frames {request.tools_origin}: left {request.tools[0]!r}, "
+                f"right {request.tools[1]!r}"
+            )
         reasons = {
             n: "mimic joint (follows another joint)" if n in mimic else "in no group"
             for n in movable
@@ -313,8 +317,10 @@ def _structure(
     found = {"left": list(arms.left), "right": list(arms.right), "torso": list(arms.torso)}
     decisions = ["groups found from the kinematic tree", *arms.decisions]
     if request.tools is not None:
-        decisions[1] = (f"tool frames {request.tools_origin}: left {request.tools[0]!r}, "
-                        f"right {request.tools[1]!r}")  # fmt: skip
+        decisions[1] = (
+            f"tool frames {request.tools_origin}: left {request.tools[0]!r}, "
+            f"right {request.tools[1]!r}"
+        )
     tools = (arms.tools["left"], arms.tools["right"])
     return _Structure(found, tools, dict(arms.locked), decisions)
 
@@ -335,11 +341,14 @@ def _parse_urdf(name: str, path: Path, raw: str, request: _Request) -> _Parsed:
     found, reasons = found_structure.found, found_structure.reasons
     decisions = list(found_structure.decisions)
     for joint, child in floating.items():
-        decisions.append(f"floating base: joint {joint!r} fixed, link {child!r} held at the "
-                         "origin of its parent")  # fmt: skip
+        decisions.append(
+            f"floating base: joint {joint!r} fixed, link {child!r} held at the origin of its parent"
+        )
     if mimic:
-        decisions.append(f"{len(mimic)} mimic joint(s) locked (Pinocchio and MuJoCo are built "
-                         "without mimic coupling)")  # fmt: skip
+        decisions.append(
+            f"{len(mimic)} mimic joint(s) locked (Pinocchio and MuJoCo are built "
+            "without mimic coupling)"
+        )
     keep = _controlled(found)
     locked = urdf_xml.lock_joints(root, keep)
     joint_extra: dict[str, dict[str, float]] = {}
@@ -586,16 +595,28 @@ def _estimate(
 ) -> NDArray[np.float64]:
     """``a_max`` with its NaN entries estimated at ``reference_pose`` (accel_estimate rule)."""
     # validate q, v and tau (a_max stand-in 1) before they enter the estimate
-    JointLimits(arrays["q_min"], arrays["q_max"], arrays["v_max"], np.ones(len(joint_names)),
-                arrays["tau_max"], joint_names)  # fmt: skip
+    JointLimits(
+        arrays["q_min"],
+        arrays["q_max"],
+        arrays["v_max"],
+        np.ones(len(joint_names)),
+        arrays["tau_max"],
+        joint_names,
+    )
     model = parsed.model.copy()
     model.armature = armature.copy()
     data = model.createData()
     mass = np.array(pin.crba(model, data, reference_pose))
     mass = np.triu(mass) + np.triu(mass, 1).T
     gravity = np.array(pin.computeGeneralizedGravity(model, data, reference_pose))
-    return estimate_a_max(mass, gravity, arrays["tau_max"], arrays["a_max"], joint_names,
-                          where=_sidecar_name(parsed.path))  # fmt: skip
+    return estimate_a_max(
+        mass,
+        gravity,
+        arrays["tau_max"],
+        arrays["a_max"],
+        joint_names,
+        where=_sidecar_name(parsed.path),
+    )
 
 
 def _sidecar_name(path: Path) -> str:
@@ -653,8 +674,9 @@ def _joint_kinds(model: pin.Model) -> tuple[str, ...]:
     kinds = []
     for j in range(1, model.njoints):
         short = model.joints[j].shortname()
-        kinds.append("prismatic" if "Prismatic" in short or short.startswith("JointModelP")
-                     else "revolute")  # fmt: skip
+        kinds.append(
+            "prismatic" if "Prismatic" in short or short.startswith("JointModelP") else "revolute"
+        )
     return tuple(kinds)
 
 

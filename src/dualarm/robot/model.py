@@ -189,13 +189,16 @@ class RobotModel:
 
     def describe(self) -> str:
         """Plain text: the groups, tool frames, locked joints, limit sources and why."""
-        lines = [f"{self.name}: {self.nv} controlled joints ({self.source_format}, "
-                 f"{self.description_path.name})"]  # fmt: skip
+        lines = [
+            f"{self.name}: {self.nv} controlled joints ({self.source_format}, "
+            f"{self.description_path.name})"
+        ]
         for group, members in self.groups.items():
             names = ", ".join(self.joint_names[i] for i in members) or "(none)"
             lines.append(f"  {group} ({len(members)}): {names}")
-        lines.append(f"  tool frames: left {self.tool_frames['left']!r}, "
-                     f"right {self.tool_frames['right']!r}")  # fmt: skip
+        lines.append(
+            f"  tool frames: left {self.tool_frames['left']!r}, right {self.tool_frames['right']!r}"
+        )
         lines.append("how they were found:")
         lines.extend(f"  - {d}" for d in self.decisions)
         lines.append(f"locked joints ({len(self.locked_joints)}, held at q = 0):")

@@ -294,8 +294,10 @@ def find_arms(
         for jid in base_path:
             locked[tree.name(jid)] = f"between the root and the fixed base body {base!r}"
         torso_ids = [j for j in torso_ids if j not in base_path]
-        decisions.append(f"the base is fixed at body {base!r}: its {len(base_path)} joint(s) "
-                         "from the root are locked")  # fmt: skip
+        decisions.append(
+            f"the base is fixed at body {base!r}: its {len(base_path)} joint(s) "
+            "from the root are locked"
+        )
     kept = set(torso_ids) | set(left_ids) | set(right_ids)
     for jid in range(1, model.njoints):
         name = tree.name(jid)
@@ -384,24 +386,33 @@ def _found_tools(tree: _Tree) -> tuple[str, str, str]:
     cand = best[1]
     if cand.rule == "1/2":
         left, right, note = _side_by_geometry(model, cand.left, cand.right)
-        return left, right, (f"tool frames {left!r} (left) and {right!r} (right) paired by "
-                             f"their 1/2 names; left is the larger y: {note}")  # fmt: skip
-    return cand.left, cand.right, (f"tool frames {cand.left!r} and {cand.right!r}: the "
-                                   f"deepest pair of tool-named links ({cand.rule} names) on "
-                                   "the main chain")  # fmt: skip
+        reason = (
+            f"tool frames {left!r} (left) and {right!r} (right) paired by "
+            f"their 1/2 names; left is the larger y: {note}"
+        )
+        return left, right, reason
+    reason = (
+        f"tool frames {cand.left!r} and {cand.right!r}: the "
+        f"deepest pair of tool-named links ({cand.rule} names) on "
+        "the main chain"
+    )
+    return cand.left, cand.right, reason
 
 
 def _base_path(tree: _Tree, base: str, arm_ids: set[int]) -> list[int]:
     """The joints from the root to the base body, which must not lie on an arm."""
     if base not in tree.frame_ids:
         bodies = [f.name for f in tree.model.frames if f.type == pin.FrameType.BODY]
-        raise ModelError(f"base body {base!r} is not a body of the model; bodies: "
-                         + ", ".join(bodies))  # fmt: skip
+        raise ModelError(
+            f"base body {base!r} is not a body of the model; bodies: " + ", ".join(bodies)
+        )
     path = tree.joint_path(tree.frame_joint(base))
     inside = [tree.name(j) for j in path if j in arm_ids]
     if inside:
-        raise ModelError(f"base body {base!r} lies on an arm (past joint {inside[0]!r}); "
-                         "name a body on the torso or below it")  # fmt: skip
+        raise ModelError(
+            f"base body {base!r} lies on an arm (past joint {inside[0]!r}); "
+            "name a body on the torso or below it"
+        )
     return path
 
 

@@ -201,8 +201,14 @@ def add_planar_carrier(root: ET.Element, spec: CarrierSpec) -> None:
         ET.SubElement(joint, "child", link=child)
         ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
         ET.SubElement(joint, "axis", xyz=axis)
-        ET.SubElement(joint, "limit", lower=f"{-rng!r}", upper=f"{rng!r}",
-                      effort=f"{effort}", velocity=f"{vel}")  # fmt: skip
+        ET.SubElement(
+            joint,
+            "limit",
+            lower=f"{-rng!r}",
+            upper=f"{rng!r}",
+            effort=f"{effort}",
+            velocity=f"{vel}",
+        )
         root.insert(len(links) + index, joint)
     mount = ET.Element("joint", name="carrier_mount", type="fixed")
     ET.SubElement(mount, "parent", link="carrier_platform")

@@ -141,8 +141,11 @@ class BagHook(Hook):
         end, start = int(self._stamp_end[k]), int(self._stamp_start[k])
         q, v, _ = episode.plant.joint_views()
         bag.write(self.topic("joint_states"), end, m.joint_state(end, names, q, v))
-        bag.write(self.topic("joint_states_measured"), start,
-                  m.joint_state(start, names, step.q_meas, step.v_meas))  # fmt: skip
+        bag.write(
+            self.topic("joint_states_measured"),
+            start,
+            m.joint_state(start, names, step.q_meas, step.v_meas),
+        )
         bag.write(self.topic("torque"), start, m.joint_state(start, names, effort=step.tau))
         ref = episode.ref_record
         point = m.trajectory_point(0, ref.q[k], ref.v[k], ref.a[k])

@@ -94,8 +94,12 @@ class Shock:
     @classmethod
     def from_section(cls, section: ShockSection) -> Shock:
         """The shock a validated ``[disturbance.shock]`` table describes."""
-        return cls(float(section.peak_mps2), float(section.duration_s), float(section.at_s),
-                   section.unit_direction)  # fmt: skip
+        return cls(
+            float(section.peak_mps2),
+            float(section.duration_s),
+            float(section.at_s),
+            section.unit_direction,
+        )
 
     @classmethod
     def none(cls) -> Shock:

@@ -38,9 +38,17 @@ class LoopTask(Protocol):
         channels: the channels ``after_step`` returns, name -> column names.
     """
 
-    reference: TrajectoryBase
-    q0: NDArray[np.float64]
     channels: Mapping[str, tuple[str, ...]]
+
+    @property
+    def reference(self) -> TrajectoryBase:
+        """The joint reference trajectory the controller tracks."""
+        ...
+
+    @property
+    def q0(self) -> NDArray[np.float64]:
+        """The joint configuration the run starts from [rad or m], shape (nv,)."""
+        ...
 
     def build(self, spec: mujoco.MjSpec) -> None:
         """Add the task's parts to the plant's MuJoCo spec, before it is compiled."""
@@ -168,8 +176,11 @@ class Episode:
         plant_seq, noise_seq, task_seq = np.random.SeedSequence(self.seed).spawn(3)
         plant, task = self.plant, self.task
         timing = self.timing
-        plant.reset(task.q0, np.random.default_rng(plant_seq),
-                    time_s=-timing.settle_steps * timing.control_dt_s)  # fmt: skip
+        plant.reset(
+            task.q0,
+            np.random.default_rng(plant_seq),
+            time_s=-timing.settle_steps * timing.control_dt_s,
+        )
         task.initialize(plant, np.random.default_rng(task_seq))
         self.controller.reset()
         self.sensor.reset(plant.q, plant.v, rng=np.random.default_rng(noise_seq))

@@ -177,9 +177,11 @@ class Plant:
                 gear=[1.0, 0, 0, 0, 0, 0],
             )
         spec.worldbody.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3.0, 3.0, 0.05],
+            name="floor",
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[3.0, 3.0, 0.05],
             rgba=[0.85, 0.85, 0.85, 1.0],
-        )  # fmt: skip
+        )
         spec.worldbody.add_light(name="sun", pos=[0.5, 0.0, 4.0], dir=[0.0, 0.0, -1.0])
         return spec
 

@@ -14,8 +14,18 @@ from dualarm.sim.step import RUN, Step
 
 __all__ = ["Recorder"]
 
-_FIELDS = ("q", "v", "a", "tau", "q_meas", "v_meas", "tau_saturated", "accel_limited",
-           "compute_time_s", "channels")  # fmt: skip
+_FIELDS = (
+    "q",
+    "v",
+    "a",
+    "tau",
+    "q_meas",
+    "v_meas",
+    "tau_saturated",
+    "accel_limited",
+    "compute_time_s",
+    "channels",
+)
 
 
 class Recorder(Hook):
@@ -38,9 +48,19 @@ class Recorder(Hook):
         q, v, a = episode.plant.joint_views()
         info = episode.controller.info
         self._rows.append(
-            (q.copy(), v.copy(), a.copy(), np.array(step.tau), step.q_meas, step.v_meas,
-             info.saturated, info.accel_limited, step.compute_s, step.channels)
-        )  # fmt: skip
+            (
+                q.copy(),
+                v.copy(),
+                a.copy(),
+                np.array(step.tau),
+                step.q_meas,
+                step.v_meas,
+                info.saturated,
+                info.accel_limited,
+                step.compute_s,
+                step.channels,
+            )
+        )
 
     def _stacked(self) -> tuple[dict[str, Any], dict[str, Any]]:
         rows, nv = self._rows, self._nv

@@ -61,9 +61,18 @@ WRENCH_COLUMNS = ("fx", "fy", "fz", "mx", "my", "mz")
 
 # Per-joint series, (T, nv), in file column order.
 _JOINT_SERIES = (
-    "q", "v", "a", "tau", "tau_saturated", "accel_limited", "q_ref", "v_ref", "a_ref", "q_meas",
+    "q",
+    "v",
+    "a",
+    "tau",
+    "tau_saturated",
+    "accel_limited",
+    "q_ref",
+    "v_ref",
+    "a_ref",
+    "q_meas",
     "v_meas",
-)  # fmt: skip
+)
 _BOOL_SERIES = ("tau_saturated", "accel_limited")
 _SEP = "__"
 _META_PREFIX = "dualarm."
@@ -234,8 +243,9 @@ class SimResult:
             cols = tuple(str(c) for c in self.channel_columns[name])
             if not cols or len(set(cols)) != len(cols):
                 raise ConfigError(f"channel {name!r} needs unique column names, got {cols}")
-            arr = _as_array(value, f"channels[{name!r}]", float, (n_steps, len(cols)),
-                            f"(T, {len(cols)})")  # fmt: skip
+            arr = _as_array(
+                value, f"channels[{name!r}]", float, (n_steps, len(cols)), f"(T, {len(cols)})"
+            )
             arr.setflags(write=False)
             channels[name], columns[name] = arr, cols
         object.__setattr__(self, "channels", channels)

@@ -14,16 +14,23 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal, Protocol, runtime_checkable
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import StrictStr, field_validator, model_validator
 
 from dualarm._schema import NonNegativeReal, PositiveReal, Real, Section, format_value, is_number
+from dualarm.config.gains import GainsFileBase
 from dualarm.config.sections import PlannerSection
 from dualarm.errors import ConfigError
 from dualarm.sim.config import DisturbanceSection, SafetySection, TimingSection
 from dualarm.sim.loop import LoopTask, Stop
+from dualarm.sim.plant import Plant
+from dualarm.tasks.box import BoxSpec
+from dualarm.tasks.grasp import FrictionGrasp
 
 if TYPE_CHECKING:
     from dualarm.dynamics import Dynamics
@@ -32,6 +39,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "MIN_DURATION",
+    "HeldObject",
     "JointValues",
     "MotionSection",
     "Stop",
@@ -214,7 +222,34 @@ def joint_configuration(value: str | tuple[float, ...], robot: RobotModel, field
     return q
 
 
-@runtime_checkable
+@dataclass(frozen=True, eq=False)
+class HeldObject:
+    """The object a task carries (:meth:`Task.held_object`).
+
+    :mod:`dualarm.run` composes the grasp's layers from it; the video and the environments
+    draw and observe it.
+
+    Attributes:
+        box: the object (size [m], mass [kg], centre of mass in its frame [m]).
+        grasp: "left"/"right" -> the 4x4 pose of that tool frame in the object's frame, as
+            the reference holds it.
+        waypoints: the object's poses at the task's waypoints, shape (K, 4, 4) [m].
+        friction: the friction grasp (pads, squeeze set-point, contact stiffness); None: the
+            object is welded to both tools. With it, :mod:`dualarm.run` wraps the controller
+            in the internal-force layer (unless the controller parameter ``internal_force``
+            is false).
+        velocity_projection_from_s: with the welds, from when the run feeds the controller
+            the measured velocity projected onto the rigid grasp's constraint [s]
+            (:class:`~dualarm.control.rigid_grasp.RigidGraspLayer`); None: never.
+    """
+
+    box: BoxSpec
+    grasp: Mapping[str, NDArray[np.float64]]
+    waypoints: NDArray[np.float64]
+    friction: FrictionGrasp | None = None
+    velocity_projection_from_s: float | None = None
+
+
 class TaskScenario(Protocol):
     """What a task reads of a scenario (:class:`dualarm.scenario.Scenario` is one).
 
@@ -252,11 +287,20 @@ class TaskScenario(Protocol):
         ...
 
 
+@runtime_checkable
 class Task(LoopTask, Protocol):
     """What a task provides: the loop's part (:class:`dualarm.sim.loop.LoopTask`) plus these.
 
     The loop's part: ``build(spec)``, ``initialize(plant, rng)``, ``reference``, ``q0``,
     ``channels``, ``after_step(plant, t_s)``, ``should_stop(plant, t_s)`` and ``info()``.
+    Then ``from_scenario``, ``controller_model`` and ``metrics``, and three capabilities
+    that :mod:`dualarm.run` and the tools read, each with a default here for a task that
+    subclasses :class:`Task` (as the shipped ones do):
+
+    - :meth:`held_object`: the object it carries and how it is held (default None: none);
+    - :meth:`object_pose`: where that object is in the plant (default None);
+    - :attr:`gains_path` and :meth:`controller_gains`: gains the task derives for its
+      robot (default: no gains file, no gains: the scenario's ``[controllers.NAME]``).
 
     Attributes:
         kind: the registry name, as in the ``[task]`` table's ``kind``.
@@ -280,3 +324,24 @@ class Task(LoopTask, Protocol):
     def metrics(self, result: SimResult) -> Mapping[str, float]:
         """The task's own metrics of a finished run (read from the result only)."""
         ...
+
+    def held_object(self) -> HeldObject | None:
+        """The object the task carries and its grasp, or None (this default) for none."""
+        return None
+
+    def object_pose(self, plant: Plant) -> NDArray[np.float64] | None:
+        """The carried object's 4x4 world pose in the plant now, or None (this default)."""
+        return None
+
+    @property
+    def gains_path(self) -> Path | None:
+        """The robot's gains file the task derives its gains from, or None (this default)."""
+        return None
+
+    def controller_gains(self, controller: str, gains: GainsFileBase | None) -> dict[str, Any]:
+        """Gains the task derives for ``controller`` from ``gains`` (:attr:`gains_path` read).
+
+        The scenario's ``[controllers.NAME]`` keys and the run's ``controller_params`` go over
+        them, key by key. This default derives none: ``{}``.
+        """
+        return {}

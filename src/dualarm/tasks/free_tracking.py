@@ -29,6 +29,7 @@ from dualarm.sim.result import POSITION_COLUMNS, SimResult
 from dualarm.tasks.base import (
     JointValues,
     MotionSection,
+    Task,
     TaskScenario,
     joint_configuration,
     named_or_joints,
@@ -59,7 +60,7 @@ class FreeTrackingSection(MotionSection):
         return tuple(named_or_joints(v) for v in value)
 
 
-class FreeTrackingTask:
+class FreeTrackingTask(Task):
     """Track a synchronised joint path in free space (the :class:`~dualarm.tasks.Task`).
 
     Args:

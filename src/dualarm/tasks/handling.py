@@ -72,8 +72,10 @@ from dualarm.sim.result import (
 from dualarm.sim.stop import Stop
 from dualarm.tasks import handling_metrics
 from dualarm.tasks.base import (
+    HeldObject,
     JointValues,
     MotionSection,
+    Task,
     TaskScenario,
     joint_configuration,
     named_or_joints,
@@ -218,7 +220,7 @@ def box_pose_vector(pose: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.concatenate([pose[:3, 3], quat_from_matrix(pose[:3, :3])])
 
 
-class HandlingTask:
+class HandlingTask(Task):
     """Both grippers carry one box along box waypoints (the :class:`~dualarm.tasks.Task`).
 
     Args:
@@ -370,6 +372,20 @@ class HandlingTask:
         if not self.velocity_projection:
             return None
         return 0.0 if self.table is not None else -math.inf
+
+    def held_object(self) -> HeldObject:
+        """The box, its grasp, its waypoints, the friction grasp and the velocity projection."""
+        return HeldObject(
+            box=self.box,
+            grasp=self.grasp,
+            waypoints=self.box_waypoints,
+            friction=self.friction,
+            velocity_projection_from_s=self.velocity_projection_from_s,
+        )
+
+    def object_pose(self, plant: Plant) -> NDArray[np.float64]:
+        """The box's 4x4 world pose in the plant now (:meth:`box_pose_matrix`)."""
+        return self.box_pose_matrix(plant)
 
     @property
     def reference(self) -> BoxPathTrajectory:
