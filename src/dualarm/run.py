@@ -213,11 +213,15 @@ def _with_internal_force(  # noqa: PLR0913 - what the layer is composed from
     source: WrenchSource
     if section.sensing == "ft":
         ft = ForceTorqueSensor(
-            plant.model, plant.data,
+            plant.model,
+            plant.data,
             tuple((pad_sensor(s, "force"), pad_sensor(s, "torque")) for s in ("left", "right")),
-            section.ft_noise_n, section.ft_noise_nm, section.ft_filter_hz,
-            timing.control_dt_s, seed=seed + FT_SEED_OFFSET,
-        )  # fmt: skip
+            section.ft_noise_n,
+            section.ft_noise_nm,
+            section.ft_filter_hz,
+            timing.control_dt_s,
+            seed=seed + FT_SEED_OFFSET,
+        )
         source = SiteWrenches(ft.measure, ft.reset, dyn)
     else:
         source = MomentumObserver(dyn, timing.control_dt_s, OBSERVER_BANDWIDTH_RAD_S)

@@ -124,8 +124,9 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
             raise ConfigError(f"render_mode must be None (no rendering), got {render_mode!r}")
         if action not in ACTIONS:
             raise ConfigError(f"unknown action {action!r}; valid: {', '.join(ACTIONS)}")
-        if not (isinstance(gain_range, (int, float)) and np.isfinite(gain_range)
-                and gain_range > 1.0):  # fmt: skip
+        if not (
+            isinstance(gain_range, (int, float)) and np.isfinite(gain_range) and gain_range > 1.0
+        ):
             raise ConfigError(f"gain_range must be a number > 1, got {gain_range!r}")
         self.render_mode = None
         self.action_mode = action
@@ -134,8 +135,9 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         self.reward_weights = RewardWeights.from_mapping(reward_weights)
         self.scales = ObservationScales()
         scn = _scenario(scenario, overrides)
-        setup = prepare_run(scn, controller, 0, controller_params,
-                            stop_on_safety=bool(stop_on_safety), model=model)  # fmt: skip
+        setup = prepare_run(
+            scn, controller, 0, controller_params, stop_on_safety=bool(stop_on_safety), model=model
+        )
         held = setup.task.held_object()
         if held is None:
             raise ConfigError(
@@ -165,9 +167,10 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
         nv = robot.nv
         self.nv = nv
         self._law: Controller = (
-            self.controller.inner if isinstance(self.controller, ResidualAcceleration)
+            self.controller.inner
+            if isinstance(self.controller, ResidualAcceleration)
             else self.controller
-        )  # fmt: skip
+        )
         n_act = nv if action == "residual" else 2
         self.action_space = spaces.Box(-1.0, 1.0, shape=(n_act,), dtype=np.float32)
         n_obs = observation_size(nv)
@@ -284,8 +287,10 @@ class HandlingEnv(gymnasium.Env[NDArray[np.float32], NDArray[np.float32]]):
             return
         law = self.controller
         assert isinstance(law, ScheduledComposite)
-        law.set_gains(gamma=law.base_gamma * self.gain_range ** u[0],
-                      boundary_layer=law.base_boundary_layer * self.gain_range ** u[1])  # fmt: skip
+        law.set_gains(
+            gamma=law.base_gamma * self.gain_range ** u[0],
+            boundary_layer=law.base_boundary_layer * self.gain_range ** u[1],
+        )
 
     def box_reference_pose(self, q_ref: NDArray[np.float64]) -> NDArray[np.float64]:
         """4x4 world pose the reference configuration holds the box at (left grasp)."""

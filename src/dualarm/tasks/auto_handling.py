@@ -269,17 +269,22 @@ def _box_mass(
             "a joint needs all its torque for gravity"
         )
     cap = section.capacity_fraction * capacity
-    cap_text = (f"{section.capacity_fraction:g} of the static capacity {capacity:.3g} kg at "
-                "the comfortable pose")  # fmt: skip
+    cap_text = (
+        f"{section.capacity_fraction:g} of the static capacity {capacity:.3g} kg at "
+        "the comfortable pose"
+    )
     if robot.payload_kg is None:
         return cap, f"box mass {cap:.3g} kg: {cap_text} (no rated payload in the sidecar)"
     rated = section.payload_fraction * 2.0 * robot.payload_kg
-    rated_text = (f"{section.payload_fraction:g} of both arms' rated payload "
-                  f"({robot.payload_kg:g} kg each)")  # fmt: skip
+    rated_text = (
+        f"{section.payload_fraction:g} of both arms' rated payload ({robot.payload_kg:g} kg each)"
+    )
     if rated <= cap:
         return rated, f"box mass {rated:.3g} kg: {rated_text}"
-    return cap, (f"box mass {cap:.3g} kg: {cap_text}, less than {rated_text}, {rated:.3g} kg, "
-                 "which the description's torque limits cannot hold there")  # fmt: skip
+    return cap, (
+        f"box mass {cap:.3g} kg: {cap_text}, less than {rated_text}, {rated:.3g} kg, "
+        "which the description's torque limits cannot hold there"
+    )
 
 
 def _waypoints(pick: NDArray[np.float64], lift_m: float, carry_m: float) -> NDArray[np.float64]:
@@ -389,8 +394,9 @@ def _plan(
             failure = exc
             continue
         decisions += [*notes, note]
-        return AutoHandlingPlan(q_c, reach, distance, box, mass_rule, grasp, waypoints, traj,
-                                with_table, decisions)  # fmt: skip
+        return AutoHandlingPlan(
+            q_c, reach, distance, box, mass_rule, grasp, waypoints, traj, with_table, decisions
+        )
     if with_table:
         raise _NoTable(f"no path that lifts the box off a table and clears it holds ({failure})")
     raise UnreachablePose(
@@ -428,13 +434,21 @@ class _PathSearch:
             check_clear_of_table(table, box, waypoints)
         dwell = section.dwell_per_waypoint_s
         given = section.planner_durations()
-        traj = plan_box_path(self.ik, list(waypoints), self.q_seed, self.robot.limits,
-                             dwell=list(dwell), accel_scale=self.accel_scale,
-                             durations=given)  # fmt: skip
+        traj = plan_box_path(
+            self.ik,
+            list(waypoints),
+            self.q_seed,
+            self.robot.limits,
+            dwell=list(dwell),
+            accel_scale=self.accel_scale,
+            durations=given,
+        )
         margin = float(section.limit_margin)
         _check_margin(self.robot, traj.waypoints, margin)
-        note = (f"waypoints: lift {lift:.3g} m, carry {carry:.3g} m toward the left, place "
-                f"(IK within the joint limits less {margin:g})")  # fmt: skip
+        note = (
+            f"waypoints: lift {lift:.3g} m, carry {carry:.3g} m toward the left, place "
+            f"(IK within the joint limits less {margin:g})"
+        )
         return _floored(traj, section.min_segment_s, given, dwell), waypoints, note
 
 
@@ -464,8 +478,15 @@ class AutoHandlingTask(HandlingTask):
         if plan.table:
             top = TABLE_TOP_PER_FOOTPRINT * np.asarray(plan.box.size_m[:2])
             table_spec = table_under_box(plan.box, plan.box_waypoints[0], tuple(top))
-        super().__init__(robot, plan.box, plan.grasp, plan.box_waypoints, plan.trajectory,
-                         grip_force_limit_n, table_spec)  # fmt: skip
+        super().__init__(
+            robot,
+            plan.box,
+            plan.grasp,
+            plan.box_waypoints,
+            plan.trajectory,
+            grip_force_limit_n,
+            table_spec,
+        )
         self.plan = plan
         self.warnings: list[str] = []
 
@@ -514,8 +535,10 @@ class AutoHandlingTask(HandlingTask):
             if table:
                 return dict(table)
         where = path.name if path is not None else "no gains file"
-        warning = (f"no tuned {controller} gains for robot {self.robot.name!r} ({where}): the "
-                   "controller's default rule, scaled by the robot's inertia, is used")  # fmt: skip
+        warning = (
+            f"no tuned {controller} gains for robot {self.robot.name!r} ({where}): the "
+            "controller's default rule, scaled by the robot's inertia, is used"
+        )
         if warning not in self.warnings:
             self.warnings.append(warning)
         return {}

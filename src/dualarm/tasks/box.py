@@ -108,16 +108,22 @@ def add_box(spec: mujoco.MjSpec, box: BoxSpec, pose_world: NDArray[np.float64]) 
         box: the box (its geom is centred on the body frame; the centre of mass is offset).
         pose_world: 4x4 pose of the box frame in the world [m].
     """
-    body = spec.worldbody.add_body(name=BOX_BODY, pos=pose_world[:3, 3],
-                                   quat=quat_from_matrix(pose_world[:3, :3]))  # fmt: skip
+    body = spec.worldbody.add_body(
+        name=BOX_BODY, pos=pose_world[:3, 3], quat=quat_from_matrix(pose_world[:3, :3])
+    )
     body.add_freejoint(name="box_free")
     body.explicitinertial = True
     body.mass = float(box.mass_kg)
     body.ipos = np.asarray(box.com_offset_m, float)
     body.inertia = box.inertia_kgm2()
-    body.add_geom(name=BOX_GEOM, type=mujoco.mjtGeom.mjGEOM_BOX,
-                  size=0.5 * np.asarray(box.size_m, float), rgba=[0.8, 0.5, 0.2, 1.0],
-                  mass=0.0, density=0.0)  # fmt: skip
+    body.add_geom(
+        name=BOX_GEOM,
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=0.5 * np.asarray(box.size_m, float),
+        rgba=[0.8, 0.5, 0.2, 1.0],
+        mass=0.0,
+        density=0.0,
+    )
 
 
 def add_welds(
@@ -192,8 +198,7 @@ def add_welded_box(  # noqa: PLR0913 - the box, where it is held, and how stiffl
     kdata = mujoco.MjData(kinematic)
     kdata.qpos[[kinematic.joint(n).qposadr[0] for n in robot.joint_names]] = q0
     mujoco.mj_kinematics(kinematic, kdata)
-    add_box(spec, box, box_on_left_tool(kinematic, kdata, robot.tool_frames["left"],
-                                        grasp["left"]))  # fmt: skip
+    add_box(spec, box, box_on_left_tool(kinematic, kdata, robot.tool_frames["left"], grasp["left"]))
     add_welds(spec, robot, grasp, weld_timeconst_s, active=True)
 
 

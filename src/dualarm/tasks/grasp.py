@@ -313,14 +313,27 @@ def add_pads(  # noqa: PLR0913 - the pads, where they sit, and their contact
         in_box[:3, 3] = grasp[side][:3, 3] + half * np.asarray(normal_box[side])
         in_tool = np.linalg.inv(grasp[side]) @ in_box
         pad.add_geom(
-            name=pad_geom(side), type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
-            pos=in_tool[:3, 3], quat=quat_from_matrix(in_tool[:3, :3]),
-            rgba=[0.2, 0.2, 0.25, 1.0], mass=0.0, density=0.0,
-        )  # fmt: skip
-        spec.add_sensor(name=pad_sensor(side, "force"), type=mujoco.mjtSensor.mjSENS_FORCE,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"ft_{side}")  # fmt: skip
-        spec.add_sensor(name=pad_sensor(side, "torque"), type=mujoco.mjtSensor.mjSENS_TORQUE,
-                        objtype=mujoco.mjtObj.mjOBJ_SITE, objname=f"ft_{side}")  # fmt: skip
+            name=pad_geom(side),
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=half,
+            pos=in_tool[:3, 3],
+            quat=quat_from_matrix(in_tool[:3, :3]),
+            rgba=[0.2, 0.2, 0.25, 1.0],
+            mass=0.0,
+            density=0.0,
+        )
+        spec.add_sensor(
+            name=pad_sensor(side, "force"),
+            type=mujoco.mjtSensor.mjSENS_FORCE,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"ft_{side}",
+        )
+        spec.add_sensor(
+            name=pad_sensor(side, "torque"),
+            type=mujoco.mjtSensor.mjSENS_TORQUE,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            objname=f"ft_{side}",
+        )
     spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.noslip_iterations = NOSLIP_ITERATIONS
@@ -329,10 +342,15 @@ def add_pads(  # noqa: PLR0913 - the pads, where they sit, and their contact
         geom.conaffinity = 0
     for side in SIDES:
         spec.add_pair(
-            name=pad_pair(side), geomname1=pad_geom(side), geomname2=BOX_GEOM, condim=3,
-            friction=[mu, mu, 0.0, 0.0, 0.0], solref=[PAD_TIMECONST_S, PAD_DAMPRATIO],
-            solimp=list(PAD_SOLIMP), solreffriction=[PAD_FRICTION_TIMECONST_S, 1.0],
-        )  # fmt: skip
+            name=pad_pair(side),
+            geomname1=pad_geom(side),
+            geomname2=BOX_GEOM,
+            condim=3,
+            friction=[mu, mu, 0.0, 0.0, 0.0],
+            solref=[PAD_TIMECONST_S, PAD_DAMPRATIO],
+            solimp=list(PAD_SOLIMP),
+            solreffriction=[PAD_FRICTION_TIMECONST_S, 1.0],
+        )
 
 
 def contact_force_n(model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, tuple[float, float]]:
@@ -485,10 +503,15 @@ def friction_grasp(  # noqa: PLR0913 - what the grasp is made from
     accel = plan_accel_mps2(box, box_waypoints, durations_s)
     if section.squeeze_n == AUTO:
         squeeze = auto_squeeze_n(
-            heavy, section.friction, max(share.values()), accel, limits.disturbance_mps2,
-            section.squeeze_margin, twist_lever_m(grasp, box, box_waypoints),
+            heavy,
+            section.friction,
+            max(share.values()),
+            accel,
+            limits.disturbance_mps2,
+            section.squeeze_margin,
+            twist_lever_m(grasp, box, box_waypoints),
             patch_radius_m(section.pad_size_m),
-        )  # fmt: skip
+        )
         if squeeze > limits.grip_force_limit_n:
             raise ConfigError(
                 f"task.grasp.squeeze_n = 'auto' asks for {squeeze:.4g} N (friction "

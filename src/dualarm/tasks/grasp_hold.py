@@ -213,8 +213,10 @@ class FrictionHold:
         """Forget the first pose and the violation clocks."""
         self._first: list[NDArray[np.float64]] | None = None
         self._since: dict[str, float | None] = {
-            "dropped": None, "grip_force": None, "friction_cone": None,
-        }  # fmt: skip
+            "dropped": None,
+            "grip_force": None,
+            "friction_cone": None,
+        }
         self._stop: Stop | None = None
         self.wrench = np.zeros((2, 6))
 
@@ -258,10 +260,12 @@ class FrictionHold:
         t_s: float,
     ) -> None:
         assert self._first is not None
-        slip = np.array([
-            slip_m(np.stack([self._first[k], poses[k]]), self._corners[k], self._normals[k])[-1]
-            for k in range(2)
-        ])  # fmt: skip
+        slip = np.array(
+            [
+                slip_m(np.stack([self._first[k], poses[k]]), self._corners[k], self._normals[k])[-1]
+                for k in range(2)
+            ]
+        )
         if (slip > DROP_SLIP_M).any():
             k = int(np.argmax(slip))
             self._stop = Stop("dropped", SIDES[k], float(slip[k] * 1e3))

@@ -338,9 +338,14 @@ class HandlingTask(Task):
         friction = None
         if section.grasp.mode == "friction":
             friction = friction_grasp(
-                robot, box, ik.grasp, section.grasp, box_waypoints,
-                trajectory.segment_durations, _grasp_limits(scenario),
-            )  # fmt: skip
+                robot,
+                box,
+                ik.grasp,
+                section.grasp,
+                box_waypoints,
+                trajectory.segment_durations,
+                _grasp_limits(scenario),
+            )
             # the reference holds each tool frame its offset inside the face: the squeeze
             squeezed = {
                 s: squeezed_grasp(ik.grasp[s], friction.normal_box[s], friction.offset_m[s])
@@ -453,8 +458,12 @@ class HandlingTask(Task):
         self._box = WeldedBox(model, self.robot, self.grasp["left"])
         if self.friction is not None:
             self._box.release(data)
-            self._hold = FrictionHold(model, self.friction, self.grip_force_limit_n,
-                                      self.friction.section.violation_stop_s)  # fmt: skip
+            self._hold = FrictionHold(
+                model,
+                self.friction,
+                self.grip_force_limit_n,
+                self.friction.section.violation_stop_s,
+            )
             if self.table is None:
                 self._box.place_on_left_tool(data)
             else:
