@@ -19,6 +19,7 @@ import dualarm._io as dio
 from dualarm._io import atomic_write_bytes, output_dir, staged_dir
 from dualarm.cli import app
 from dualarm.cli._output import GuardedGroup
+from dualarm.sim.bag import BagHook
 from dualarm.cli.sweep import sweep_main
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError, DualArmError, OutputError, WorkerLost
@@ -55,9 +56,13 @@ def plugin_registry():
 
 def sweep_file(path, controllers, base=None, plugins=(PLUGIN,)):
     """A sweep file of SHORT trials with the fault plugin."""
-    lines = [f'name = "{path.stem}"', 'scenario = "paper-vibration"',
-             f"controllers = {json.dumps(controllers)}", "seeds = 1",
-             f"plugins = {json.dumps(list(plugins))}"]  # fmt: skip
+    lines = [
+        f'name = "{path.stem}"',
+        'scenario = "paper-vibration"',
+        f"controllers = {json.dumps(controllers)}",
+        "seeds = 1",
+        f"plugins = {json.dumps(list(plugins))}",
+    ]
     lines.append("[base]")
     lines += [f"{json.dumps(k)} = {json.dumps(v)}" for k, v in {**SHORT, **(base or {})}.items()]
     path.write_text("\n".join(lines) + "\n")
@@ -114,7 +119,10 @@ def test_a_dying_worker_fails_only_its_own_trial(tmp_path, plugin_registry):
     assert leftovers(out) == []
     table = summary.table
     assert dict(zip(table["controller"], table["n_error"])) == {
-        "crash_exit": 1, "pid": 0, "crash_segv": 1}  # fmt: skip
+        "crash_exit": 1,
+        "pid": 0,
+        "crash_segv": 1,
+    }
     assert set(summary.failed) == {exit_rec.trial_id, segv_rec.trial_id}
     # a rerun finds all three finished; the CLI prints the failures with their causes
     buffer = io.StringIO()
@@ -131,8 +139,11 @@ def test_dask_retries_a_lost_worker_trial_once(tmp_path, plugin_registry):
     """Dask: a trial whose worker dies once succeeds on its retry; one that always kills its
     worker is retried once, then recorded as failed."""
     marker = tmp_path / "crashed-once"
-    path = sweep_file(tmp_path / "dask.toml", ["crash_once", "crash_exit"],
-                      base={"controllers.crash_once.marker": str(marker)})  # fmt: skip
+    path = sweep_file(
+        tmp_path / "dask.toml",
+        ["crash_once", "crash_exit"],
+        base={"controllers.crash_once.marker": str(marker)},
+    )
     summary = run_sweep(Sweep.from_toml(path), tmp_path / "out", backend="dask", workers=2)
     assert marker.is_file()  # the first attempt died
     assert (summary.n_run, summary.n_ok, summary.n_error) == (2, 1, 1)
@@ -152,8 +163,13 @@ def test_a_death_ends_a_run_where_no_failure_is_an_outcome(tmp_path, plugin_regi
     sweep = Sweep.from_toml(sweep_file(tmp_path / "e.toml", ["crash_exit"]))
     with open_store(tmp_path / "out") as (store, _):
         with pytest.raises(WorkerLost, match=r"trial crash_exit-s0-\w+: worker died: exit code 1"):
-            run_trials(store, sweep.trials(), {sweep.scenario: sweep.base_scenario},
-                       Backend("local", workers=1), TrialOptions(errors=()))  # fmt: skip
+            run_trials(
+                store,
+                sweep.trials(),
+                {sweep.scenario: sweep.base_scenario},
+                Backend("local", workers=1),
+                TrialOptions(errors=()),
+            )
         assert store.finished_ids() == [] and leftovers(tmp_path / "out") == []
 
 
@@ -162,13 +178,20 @@ def test_workers_that_die_while_starting_end_the_run_blaming_no_trial(tmp_path):
     """A script without the ``__main__`` guard: every spawned worker dies importing it."""
     sweep = sweep_file(tmp_path / "s.toml", ["pid"], plugins=())
     script = tmp_path / "unguarded.py"
-    script.write_text("from dualarm.experiments import Sweep, run_sweep\n"
-                      f"run_sweep(Sweep.from_toml({str(sweep)!r}), {str(tmp_path / 'out')!r}, "
-                      "workers=1)\n")  # fmt: skip
+    script.write_text(
+        "from dualarm.experiments import Sweep, run_sweep\n"
+        f"run_sweep(Sweep.from_toml({str(sweep)!r}), {str(tmp_path / 'out')!r}, "
+        "workers=1)\n"
+    )
     src = Path(dualarm.__file__).resolve().parents[1]
-    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          env={**os.environ, "PYTHONPATH": str(src)}, timeout=300,
-                          check=False)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, str(script)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONPATH": str(src)},
+        timeout=300,
+        check=False,
+    )
     assert proc.returncode == 1
     assert proc.stderr.rstrip().endswith(
         "dualarm.errors.WorkerLost: a worker process died while starting (exit code 1), before "
@@ -181,8 +204,10 @@ def test_workers_that_die_while_starting_end_the_run_blaming_no_trial(tmp_path):
 def test_plugins_are_checked_and_named(tmp_path, plugin_registry):
     with pytest.raises(ConfigError, match=r"p\.toml: plugins: 'no such' is not a module name"):
         Sweep.from_toml(sweep_file(tmp_path / "p.toml", ["pid"], plugins=["no such"]))
-    with pytest.raises(ConfigError, match=r"plugins: cannot import 'dualarm_no_such_plugin': "
-                                          r"ModuleNotFoundError"):  # fmt: skip
+    with pytest.raises(
+        ConfigError,
+        match=r"plugins: cannot import 'dualarm_no_such_plugin': ModuleNotFoundError",
+    ):
         load_plugins(["dualarm_no_such_plugin"])
     with pytest.raises(ConfigError, match=r"plugins must be a list of module names"):
         load_plugins("fault_plugin")
@@ -328,8 +353,11 @@ def test_an_export_on_a_full_disk_leaves_the_old_file_and_no_partial(
     else:
         real = os.fdopen
         monkeypatch.setattr(dio.os, "fdopen", lambda fd, *a, **k: FullDisk(real(fd, *a, **k), 100))
-    with pytest.raises(OutputError, match=rf"cannot write the output file '{target}': no space "
-                                          r"left on the device$"):  # fmt: skip
+    with pytest.raises(
+        OutputError,
+        match=rf"cannot write the output file '{target}': no space "
+        r"left on the device$",
+    ):
         dualarm.export_trajectory(traj, target)
     assert target.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == [target.name]  # no temp file or folder
@@ -338,11 +366,13 @@ def test_an_export_on_a_full_disk_leaves_the_old_file_and_no_partial(
 def test_plan_export_on_a_full_disk_exits_2_naming_the_file(tmp_path, full_disk_mcap):
     full_disk_mcap(100)
     out = tmp_path / "plan.mcap"
-    result = runner.invoke(app, ["plan", "--to", "ready", "--export", str(out)],
-                           env={"COLUMNS": "300"})  # fmt: skip
+    result = runner.invoke(
+        app, ["plan", "--to", "ready", "--export", str(out)], env={"COLUMNS": "300"}
+    )
     assert result.exit_code == 2, result.output
     assert f"error: cannot write the output file '{out}': no space left on the device" in (
-        result.output.replace("\n", ""))  # fmt: skip
+        result.output.replace("\n", "")
+    )
     assert "Traceback" not in result.output and list(tmp_path.iterdir()) == []
 
 
@@ -356,7 +386,7 @@ def test_a_run_bag_on_a_disk_that_fills_mid_run_is_an_output_error(tmp_path, ful
     bag = tmp_path / "run.mcap"
     scn = dualarm.load_scenario("paper-vibration", overrides=SHORT)
     with pytest.raises(OutputError) as caught:
-        dualarm.simulate(scn, "pid", hooks=[dualarm.BagHook(bag)])
+        dualarm.simulate(scn, "pid", hooks=[BagHook(bag)])
     assert str(caught.value) == f"cannot write the output file '{bag}': no space left on the device"
     (disk,) = disks
     assert disk.room < 1_500_000 - 2**20  # more than one chunk had reached the disk
@@ -367,11 +397,15 @@ def test_a_run_bag_on_a_disk_that_fills_mid_run_is_an_output_error(tmp_path, ful
 def test_cli_simulate_bag_on_a_full_disk_exits_2_naming_the_bag(tmp_path, full_disk_mcap):
     full_disk_mcap(100)
     bag = tmp_path / "run.mcap"
-    result = runner.invoke(app, ["simulate", "paper-vibration", "--controller", "pid", *SHORT_SET,
-                                 "--bag", str(bag)], env={"COLUMNS": "300"})  # fmt: skip
+    result = runner.invoke(
+        app,
+        ["simulate", "paper-vibration", "--controller", "pid", *SHORT_SET, "--bag", str(bag)],
+        env={"COLUMNS": "300"},
+    )
     assert result.exit_code == 2, result.output
     assert f"error: cannot write the output file '{bag}': no space left on the device" in (
-        result.output.replace("\n", ""))  # fmt: skip
+        result.output.replace("\n", "")
+    )
     assert "Traceback" not in result.output
     gc.collect()
     assert list(tmp_path.iterdir()) == []
@@ -386,8 +420,15 @@ def test_store_commit_on_a_full_disk_leaves_the_trial_unfinished(tmp_path, monke
         return FullDisk(fh, room=10) if "w" in mode else fh
 
     monkeypatch.setattr("builtins.open", full_open)
-    rec = TrialRecord(trial_id="pid-s0-x", controller="pid", seed=0, overrides={},
-                      status="error", wall_time_s=0.1, error="e")  # fmt: skip
+    rec = TrialRecord(
+        trial_id="pid-s0-x",
+        controller="pid",
+        seed=0,
+        overrides={},
+        status="error",
+        wall_time_s=0.1,
+        error="e",
+    )
     with pytest.raises(OutputError, match=r"trial folder .*pid-s0-x'.*no space left"):
         store.commit(rec)
     monkeypatch.undo()
@@ -403,10 +444,10 @@ def test_sweep_into_an_unwritable_folder_fails_before_any_trial(tmp_path, plugin
     assert "/proc/no/such/dir" in result.output and "Traceback" not in result.output
 
 
-@pytest.mark.parametrize(("where", "option"), [("proc", "--out"), ("below_file", "--out"),
-                                              ("proc", "--bag")])  # fmt: skip
-def test_cli_simulate_unwritable_out_exits_2_before_running(tmp_path, monkeypatch, where,
-                                                            option):  # fmt: skip
+@pytest.mark.parametrize(
+    ("where", "option"), [("proc", "--out"), ("below_file", "--out"), ("proc", "--bag")]
+)
+def test_cli_simulate_unwritable_out_exits_2_before_running(tmp_path, monkeypatch, where, option):
     def must_not_run(*args, **kwargs):
         raise AssertionError(f"the simulation ran although {option} is unwritable")
 
@@ -414,8 +455,7 @@ def test_cli_simulate_unwritable_out_exits_2_before_running(tmp_path, monkeypatc
     (tmp_path / "file").write_text("")
     out = UNDER_PROC if where == "proc" else str(tmp_path / "file" / "run")
     arg = out if option == "--out" else out + "/run.mcap"
-    result = runner.invoke(app, ["simulate", "paper-nominal", option, arg],
-                           env={"COLUMNS": "300"})  # fmt: skip
+    result = runner.invoke(app, ["simulate", "paper-nominal", option, arg], env={"COLUMNS": "300"})
     assert result.exit_code == 2, result.output
     assert f"error: cannot write the output folder of {option} '{out}'" in result.output
     assert "Traceback" not in result.output and not isinstance(result.exception, Exception)
@@ -423,8 +463,11 @@ def test_cli_simulate_unwritable_out_exits_2_before_running(tmp_path, monkeypatc
 
 def test_cli_simulate_on_a_full_disk_writes_no_file(tmp_path, full_disk):
     out = tmp_path / "run"
-    result = runner.invoke(app, ["simulate", "paper-vibration", "--controller", "pid", *SHORT_SET,
-                                 "--out", str(out)], env={"COLUMNS": "300"})  # fmt: skip
+    result = runner.invoke(
+        app,
+        ["simulate", "paper-vibration", "--controller", "pid", *SHORT_SET, "--out", str(out)],
+        env={"COLUMNS": "300"},
+    )
     assert result.exit_code == 2, result.output
     assert "no space left on the device" in result.output and "Traceback" not in result.output
     assert f"'{out / 'timeseries.parquet'}'" in result.output.replace("\n", "")
@@ -443,8 +486,11 @@ def test_cli_unwritable_outputs_exit_2_before_any_work(monkeypatch, argv, heavy)
     def must_not_run(*args, **kwargs):
         raise AssertionError(f"{heavy} ran although the output is unwritable")
 
-    module = {"run_paper_experiments": "dualarm.cli.reproduce", "render_video":
-              "dualarm.cli.render", "run_benchmarks": "dualarm.bench.suite"}[heavy]  # fmt: skip
+    module = {
+        "run_paper_experiments": "dualarm.cli.reproduce",
+        "render_video": "dualarm.cli.render",
+        "run_benchmarks": "dualarm.bench.suite",
+    }[heavy]
     monkeypatch.setattr(f"{module}.{heavy}", must_not_run)
     result = runner.invoke(app, argv, env={"COLUMNS": "300"})
     assert result.exit_code == 2, result.output
@@ -455,9 +501,14 @@ def test_the_reported_case_end_to_end_no_traceback():
     """``dualarm simulate paper-nominal --out /proc/no/such/dir`` as a user runs it."""
     src = Path(dualarm.__file__).resolve().parents[1]
     env = {**os.environ, "PYTHONPATH": str(src), "COLUMNS": "300"}
-    proc = subprocess.run([sys.executable, "-m", "dualarm", "simulate", "paper-nominal", "--out",
-                           UNDER_PROC], capture_output=True, text=True, env=env, timeout=300,
-                          check=False)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-m", "dualarm", "simulate", "paper-nominal", "--out", UNDER_PROC],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        check=False,
+    )
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert proc.stdout == (
         "error: cannot write the output folder of --out '/proc/no/such/dir': No such file or "
@@ -473,7 +524,8 @@ def test_every_command_runs_inside_the_guarded_group():
     group = typer.main.get_command(app)
     assert isinstance(group, GuardedGroup)
     assert {"simulate", "plan", "sweep", "reproduce", "render", "bench", "models"} <= set(
-        group.commands)  # fmt: skip
+        group.commands
+    )
 
 
 def test_a_command_added_later_gets_the_handling():
@@ -494,8 +546,11 @@ def test_a_command_added_later_gets_the_handling():
 
 
 def test_library_error_is_one_paragraph_and_exit_2():
-    result = runner.invoke(app, ["simulate", "paper-nominal", "--set", "task.box_mass_kg=-1",
-                                 "--set", "task.dwell_s=-2"], env={"COLUMNS": "300"})  # fmt: skip
+    result = runner.invoke(
+        app,
+        ["simulate", "paper-nominal", "--set", "task.box_mass_kg=-1", "--set", "task.dwell_s=-2"],
+        env={"COLUMNS": "300"},
+    )
     assert result.exit_code == 2
     lines = result.output.rstrip("\n").split("\n")
     assert lines[0].startswith("error: invalid scenario paper-nominal.toml (2 errors):")

@@ -1,6 +1,7 @@
 """`dualarm reproduce`: the paper's experiments end to end, their files, and E4's counting."""
 
 import json
+import re
 
 import pandas as pd
 import pytest
@@ -17,8 +18,9 @@ SHOWN = (*FIGURES, "e4_final_errors", "tuning_pareto")  # the protocol's, from t
 
 
 def _reproduce(out):
-    result = runner.invoke(app, ["reproduce", "--quick", "--out", str(out), "--seed", "0"],
-                           env={"COLUMNS": "80"})  # fmt: skip
+    result = runner.invoke(
+        app, ["reproduce", "--quick", "--out", str(out), "--seed", "0"], env={"COLUMNS": "80"}
+    )
     assert result.exit_code == 0, result.output
     return result
 
@@ -47,8 +49,13 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert ratio.between(0.45, 0.5).all() and ratio.max() - ratio.min() < 0.002
     assert {"paper_left_upper_rad", "ours_left_upper_rad", "ours_right_lower_rad"} <= set(table2)
     table3 = pd.read_csv(out / "tables" / "table3_handling_accuracy.csv")
-    assert list(table3.columns) == ["measure", "paper_composite_pct", "ours_composite_pct",
-                                    "paper_pid_pct", "ours_pid_pct"]  # fmt: skip
+    assert list(table3.columns) == [
+        "measure",
+        "paper_composite_pct",
+        "ours_composite_pct",
+        "paper_pid_pct",
+        "ours_pid_pct",
+    ]
     assert table3["paper_composite_pct"].tolist() == [96.4, 95.8, 96.1]
     ablation = pd.read_csv(out / "tables" / "ablation.csv")
     assert len(ablation) == 18  # 9 variants x 2 scenarios
@@ -61,8 +68,11 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert set(grasp["seed"]) == {0} and grasp["slip_max_mm"].notna().all()
     hold = pd.read_csv(out / "tables" / "grasp_hold.csv")
     assert len(hold) == 3 and set(hold["scenario"]) == {"fast-vibration"}
-    assert set(hold["arm"]) == {"composite, regulation", "composite, no regulation",
-                                "PID, regulation"}  # fmt: skip
+    assert set(hold["arm"]) == {
+        "composite, regulation",
+        "composite, no regulation",
+        "PID, regulation",
+    }
     motion = pd.read_csv(out / "tables" / "grasp_motion.csv")
     assert motion["tracking_error_mean_rad_over_weld"].notna().all()
     assert not (results["experiment"] == "E4 friction").any()  # the full run only
@@ -77,15 +87,26 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert metrics["E4"]["composite"]["n"] == 20
     card = metrics["scorecard"]
     assert len(card) == 17 and all(c["status"] in ("met", "missed") for c in card)
-    assert card[9]["path"] == ["Grasp", "paper-fast-vibration", "composite, regulation",
-                               "box_dropped"]  # fmt: skip
+    assert card[9]["path"] == [
+        "Grasp",
+        "paper-fast-vibration",
+        "composite, regulation",
+        "box_dropped",
+    ]
     assert card[0]["path"] == ["paper-fast-nominal", OURS, "tracking_error_mean_rad"]
     assert html.index("<h2>Scorecard:") < html.index("<h2>E1:")
     assert html.index("<h2>E3:") < html.index("<h2>Grasp:") < html.index("<h2>E4:")
     assert metrics["E5"][OURS]["cells"] == 6
     assert "E5: stress suite" in html and "E5: stress suite" in output
-    # the terminal: the scorecard first, the paper's figure beside ours, in 80 columns
-    assert output.lstrip().startswith("Scorecard:")
+    # the terminal: no terminal here (CliRunner), so the stages' progress lines, then the
+    # scorecard first, the paper's figure beside ours, in 80 columns
+    progress, card = output.split("Scorecard:", 1)
+    assert progress.splitlines()[0] == "simulations: start, 18 trials"
+    assert "E4 trials: end, 40/40 trials (0 failed)" in progress
+    assert all(
+        re.fullmatch(r"[\w -]+: (start, \d+ trials.*|(end, )?\d+/\d+ trials.*, \d+ s)", line)
+        for line in progress.splitlines()
+    ), progress
     assert "paper" in output and "96.4" in output
     assert max(len(line) for line in output.splitlines()) <= 80
     assert f"{out / 'tables'}/*.csv" in output.replace("\n", "")
@@ -104,22 +125,25 @@ def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
 @pytest.mark.slow
 def test_rerun_into_the_same_folder_resumes(quick_run):
     out, first_output = quick_run
-    assert "simulations: 18 run, 0 already finished" in first_output
-    # the grasp section's weld counterparts are the ablation's runs of ours and PID
-    assert "grasp trials: 3 run, 2 already finished" in first_output
-    assert "E4 trials: 40 run, 0 already finished" in first_output
+    assert "simulations: 18 run, 0 failed, 0 retried" in first_output
+    # the grasp section's weld counterparts are the ablation's runs of ours and PID: shared
+    assert "grasp trials: 3 run, 2 shared with simulations, 0 failed" in first_output
+    assert "E4 trials: 40 run, 0 failed" in first_output
     # E5's baseline cell of each of its 6 quick variants is the ablation's run on
     # paper-fast-nominal (the same trial)
-    assert "E5 trials: 30 run, 6 already finished" in first_output
+    assert "E5 trials: 30 run, 6 shared with simulations, 0 failed" in first_output
+    assert "(resumed)" not in first_output and "already finished" not in first_output
     trials = sorted((out / "trials").iterdir())
     assert len(trials) == 18 + 3 + 40 + 30
     before = {p.name: (p / "trial.json").read_bytes() for p in trials}
     tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
     output = _reproduce(out).output
-    assert "simulations: 0 run, 18 already finished" in output
-    assert "grasp trials: 0 run, 5 already finished" in output
-    assert "E4 trials: 0 run, 40 already finished" in output
-    assert "E5 trials: 0 run, 36 already finished" in output
+    # every trial finished in the first run: resumed, none shared (this run ran none)
+    assert "simulations: 0 run, 18 finished in an earlier run (resumed)" in output
+    assert "grasp trials: 0 run, 5 finished in an earlier run (resumed)" in output
+    assert "E4 trials: 0 run, 40 finished in an earlier run (resumed)" in output
+    assert "E5 trials: 0 run, 36 finished in an earlier run (resumed)" in output
+    assert "shared with" not in output
     assert {p.name: (p / "trial.json").read_bytes() for p in (out / "trials").iterdir()} == before
     for name, text in tables.items():
         assert (out / "tables" / f"{name}.csv").read_text() == text, name
@@ -164,8 +188,9 @@ def _chrome():
     if not (browser and driver):
         if os.environ.get("CI"):
             pytest.fail("CI must provide Debian's chromium and chromium-driver (see .ci/run)")
-        pytest.skip("needs Debian's chromium and chromium-driver: apt-get install chromium "
-                    "chromium-driver")  # fmt: skip
+        pytest.skip(
+            "needs Debian's chromium and chromium-driver: apt-get install chromium chromium-driver"
+        )
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -183,7 +208,7 @@ def _chrome():
         "--disable-sync",
         "--window-size=1000,2000",
     ):
-        options.add_argument(flag)  # fmt: skip
+        options.add_argument(flag)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     return webdriver.Chrome(service=Service(driver), options=options)
 

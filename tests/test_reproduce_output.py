@@ -54,15 +54,33 @@ def synthetic_run(controller, scenario, seed=0, spikes=()):
         a[k, joint] = value
     zeros = np.zeros_like(q)
     res = SimResult(
-        t=t, q=q, v=zeros, a=a, tau=zeros,
-        tau_saturated=np.zeros(q.shape, dtype=bool), accel_limited=np.zeros(q.shape, dtype=bool),
-        q_ref=q_ref, v_ref=zeros, a_ref=zeros, q_meas=q, v_meas=zeros,
-        channels={}, channel_columns={}, compute_time_s=np.full(STEPS, 2e-5),
-        joint_names=NAMES, groups={"left": (0, 1), "right": (2, 3)}, pairs=((0, 2), (1, 3)),
-        mirror=np.array([1.0, -1.0]), a_max=A_MAX, v_max=np.full(4, 2.0),
-        tau_max=np.full(4, 100.0), controller=controller, seed=seed, control_dt_s=DT_S,
+        t=t,
+        q=q,
+        v=zeros,
+        a=a,
+        tau=zeros,
+        tau_saturated=np.zeros(q.shape, dtype=bool),
+        accel_limited=np.zeros(q.shape, dtype=bool),
+        q_ref=q_ref,
+        v_ref=zeros,
+        a_ref=zeros,
+        q_meas=q,
+        v_meas=zeros,
+        channels={},
+        channel_columns={},
+        compute_time_s=np.full(STEPS, 2e-5),
+        joint_names=NAMES,
+        groups={"left": (0, 1), "right": (2, 3)},
+        pairs=((0, 2), (1, 3)),
+        mirror=np.array([1.0, -1.0]),
+        a_max=A_MAX,
+        v_max=np.full(4, 2.0),
+        tau_max=np.full(4, 100.0),
+        controller=controller,
+        seed=seed,
+        control_dt_s=DT_S,
         scenario={"name": scenario},
-    )  # fmt: skip
+    )
     return res.with_metrics({**m.compute_all(res), **TASK_METRICS})
 
 
@@ -72,17 +90,26 @@ PID_SPIKES = ((1, 100, 4.5), (1, 101, -4.2), (1, 500, 6.0), (3, 700, -5.0), (0, 
 @pytest.fixture(scope="module")
 def reproduction():
     runs = {}
-    for label, controller in ((OURS, "composite"), ("PID", "pid"),
-                              ("composite, fuzzy model (paper)", "composite")):  # fmt: skip
+    for label, controller in (
+        (OURS, "composite"),
+        ("PID", "pid"),
+        ("composite, fuzzy model (paper)", "composite"),
+    ):
         for k, scenario in enumerate(SCENARIOS):
             spikes = PID_SPIKES if controller == "pid" else ()
             runs[(label, scenario)] = synthetic_run(controller, scenario, k, spikes)
     params = {"box_mass_kg": 5.0, "vibration": False}
-    outcomes = [TrialOutcome(k, c, True, k != 3 or c == "composite", 1e-4 * (k + 1), 0.01, "",
-                             params) for k in range(10) for c in ("composite", "pid")]  # fmt: skip
+    outcomes = [
+        TrialOutcome(k, c, True, k != 3 or c == "composite", 1e-4 * (k + 1), 0.01, "", params)
+        for k in range(10)
+        for c in ("composite", "pid")
+    ]
     cells = ((BASELINE, 0, 0.81), ("noise x10", 7, 1.2))
-    stress = [StressOutcome(v, v.lower(), cell, True, n, peak, 1e-4, 2e-3, "")
-              for v in ("composite", "PID") for cell, n, peak in cells]  # fmt: skip
+    stress = [
+        StressOutcome(v, v.lower(), cell, True, n, peak, 1e-4, 2e-3, "")
+        for v in ("composite", "PID")
+        for cell, n, peak in cells
+    ]
     e4 = experiment_e4(outcomes)
     grasp = experiment_grasp(*outcomes_and_welds(slip_steps=(40, 41), excess=(39,)))
     experiments = [
@@ -107,12 +134,23 @@ def _protocol_record():
         for study in range(3):
             for n in range(3):
                 stopped = k >= 4 or (k == 3 and n != 1)  # the last three: none ran to the end
-                rows.append({"variant": variant, "study": f"s{k}-{study}", "study_seed": study,
-                             "number": n, "state": "COMPLETE",
-                             "error_mean_rad": 1.2345e-4 * (n + 1),
-                             "peak_ratio": 1.1 + n, "violations": 5.0 + 100 * k + n,
-                             "feasible": False, "stopped": stopped, "trial_s": 12.5,
-                             "commit": "c0ffee", "params": "{}"})  # fmt: skip
+                rows.append(
+                    {
+                        "variant": variant,
+                        "study": f"s{k}-{study}",
+                        "study_seed": study,
+                        "number": n,
+                        "state": "COMPLETE",
+                        "error_mean_rad": 1.2345e-4 * (n + 1),
+                        "peak_ratio": 1.1 + n,
+                        "violations": 5.0 + 100 * k + n,
+                        "feasible": False,
+                        "stopped": stopped,
+                        "trial_s": 12.5,
+                        "commit": "c0ffee",
+                        "params": "{}",
+                    }
+                )
     return pd.DataFrame(rows, columns=list(RECORD_COLUMNS))
 
 
@@ -132,8 +170,12 @@ def test_the_terminal_summary_fits_80_columns_and_shows_no_rounded_zeros(reprodu
     assert not ZEROS.search(text), ZEROS.search(text)
     # the scorecard first, then the experiments, then where the full tables are
     assert lines[0].strip().startswith("Scorecard:")
-    assert (text.index("Scorecard") < text.index("E1:") < text.index("E5: stress suite")
-            < text.index("Tuning: 63 trials, 0 feasible"))  # fmt: skip
+    assert (
+        text.index("Scorecard")
+        < text.index("E1:")
+        < text.index("E5: stress suite")
+        < text.index("Tuning: 63 trials, 0 feasible")
+    )
     # a variant none of whose trials ran to the end, and whose start a safety stop ended
     assert re.search(r"\n PID\s+0\s+-\s+-\s+stopped", text)
     assert re.search(r"composite, rigid-body model\s+9\s+5\s+0.000123\s+5", text)
@@ -165,8 +207,9 @@ def test_the_scorecard_on_the_synthetic_runs(reproduction):
     assert status[("E4", "success 5 mm/1 deg [%]")] == "met"  # 10 of 10 within 5 mm
     # the mismatch of the synthetic runs: the right arm is not the left's mirror image
     mismatch = reproduction.runs[(OURS, NOMINAL)].metrics["lr_accel_mismatch_rms"]
-    assert status[("fast-nominal", "L/R accel mismatch")] == ("met" if mismatch <= 0.05
-                                                               else "missed")  # fmt: skip
+    assert status[("fast-nominal", "L/R accel mismatch")] == (
+        "met" if mismatch <= 0.05 else "missed"
+    )
 
 
 def test_the_report_opens_with_the_scorecard_and_metrics_json_holds_it(reproduction, tmp_path):
@@ -226,8 +269,11 @@ def test_fig4_marks_every_excursion_and_counts_it_in_the_legend():
             n = m.accel_limit_violations(res, joint)
             assert f"{label}: {n} samples over a_max" in legend, legend
             j = res.joint_names.index(joint)
-            markers = [line for line in ax.get_lines()
-                       if line.get_label() == f"{label}: {n} samples over a_max"]  # fmt: skip
+            markers = [
+                line
+                for line in ax.get_lines()
+                if line.get_label() == f"{label}: {n} samples over a_max"
+            ]
             assert len(markers) == 1
             np.testing.assert_array_equal(markers[0].get_xdata(), res.t[over_a_max(res, j)])
             assert len(markers[0].get_xdata()) == n

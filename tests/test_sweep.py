@@ -35,8 +35,18 @@ from short_trial import PICK, SHORT
 FAR = [PICK, [3.0, 0.0, 0.9, 0.0, 0.0, 0.0]]  # 2 m beyond the arms' reach
 AMPLITUDE = "disturbance.vibration.amplitude_mps2"
 WALL_CLOCK = {"control_compute_us_p50", "control_compute_us_p99"}
-MY_NAMES = ("Sweep", "SweepSummary", "Trial", "TrialRecord", "TrialStore", "load_results",
-            "run_sweep", "run_trial", "run_trials", "Backend")  # fmt: skip
+MY_NAMES = (
+    "Sweep",
+    "SweepSummary",
+    "Trial",
+    "TrialRecord",
+    "TrialStore",
+    "load_results",
+    "run_sweep",
+    "run_trial",
+    "run_trials",
+    "Backend",
+)
 
 
 def toml_text(data):
@@ -50,8 +60,14 @@ def toml_text(data):
 
 
 def write_sweep(path, **fields):
-    data = {"name": "t", "scenario": "paper-vibration", "controllers": ["pid"], "seeds": 1,
-            "base": dict(SHORT), **fields}  # fmt: skip
+    data = {
+        "name": "t",
+        "scenario": "paper-vibration",
+        "controllers": ["pid"],
+        "seeds": 1,
+        "base": dict(SHORT),
+        **fields,
+    }
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(toml_text(data))
     return path
@@ -96,17 +112,24 @@ def test_sweep_file_trials_and_ids(tmp_path):
     assert len({t.trial_id for t in trials}) == len(trials)
     first = trials[0]
     assert first.trial_id.startswith("composite-s0-")
-    assert first.overrides == {"task.dwell_s": 0.2, AMPLITUDE: 0.0,
-                               "disturbance.vibration.frequency_hz": 1.0}  # fmt: skip
+    assert first.overrides == {
+        "task.dwell_s": 0.2,
+        AMPLITUDE: 0.0,
+        "disturbance.vibration.frequency_hz": 1.0,
+    }
     assert sweep.scenario_for(first).disturbance.vibration.frequency_hz == 1.0
     # content-derived ids: the same on a reread, with the grid keys reordered, with ints for
     # floats, and with the scenario given by its shipped name
     assert [t.trial_id for t in Sweep.from_toml(path).trials()] == [t.trial_id for t in trials]
-    other = Sweep.from_dict({
-        "scenario": "paper-vibration", "controllers": ["pid", "composite"], "seeds": [1, 0],
-        "base": {"task": {"dwell_s": 0.2}},
-        "grid": {"disturbance.vibration.frequency_hz": [5, 1], AMPLITUDE: [1, 0.5, 0]},
-    })  # fmt: skip
+    other = Sweep.from_dict(
+        {
+            "scenario": "paper-vibration",
+            "controllers": ["pid", "composite"],
+            "seeds": [1, 0],
+            "base": {"task": {"dwell_s": 0.2}},
+            "grid": {"disturbance.vibration.frequency_hz": [5, 1], AMPLITUDE: [1, 0.5, 0]},
+        }
+    )
     assert {t.trial_id for t in other.trials()} == {t.trial_id for t in trials}
 
 
@@ -120,25 +143,36 @@ def test_sweep_file_trials_and_ids(tmp_path):
         ({"seeds": 0}, r"seeds = 0: a count of seeds must be >= 1"),
         ({"seeds": [0, -1]}, r"seeds must be a count N >= 1 .* got \[0, -1\]"),
         ({"seeds": [1, 1]}, r"seeds: repeated 1"),
-        ({"scenario": "paper-nope"},
-         r"unknown scenario 'paper-nope'; shipped: auto-handling, baxter-free-tracking"),
+        (
+            {"scenario": "paper-nope"},
+            r"unknown scenario 'paper-nope'; shipped: auto-handling, baxter-free-tracking",
+        ),
         ({"scenario": "nothere/s.toml"}, r"scenario: file not found"),
-        ({"grid": {AMPLITUDE: 0.5}}, r"\[grid\] 'disturbance.vibration.amplitude_mps2': must be "
-                                     r"a non-empty list"),
+        (
+            {"grid": {AMPLITUDE: 0.5}},
+            r"\[grid\] 'disturbance.vibration.amplitude_mps2': must be a non-empty list",
+        ),
         ({"grid": {AMPLITUDE: []}}, r"must be a non-empty list"),
         ({"grid": {AMPLITUDE: [0.5, 0.5]}}, r"value 0.5 appears more than once"),
-        ({"grid": {"task.dwell": [0.1, 0.2]}},
-         r"\[grid\] point \(task.dwell = 0.1\): .*unknown key 'dwell'; valid keys of \[task\]: "
-         r"kind, .*box_size_m"),
-        ({"grid": {AMPLITUDE: [0.5, -1.0]}}, r"\[grid\] point \(disturbance.vibration."
-                                             r"amplitude_mps2 = -1.0\): .*amplitude_mps2: Input "
-                                             r"should be greater than or equal to 0"),
+        (
+            {"grid": {"task.dwell": [0.1, 0.2]}},
+            r"\[grid\] point \(task.dwell = 0.1\): .*unknown key 'dwell'; valid keys of \[task\]: "
+            r"kind, .*box_size_m",
+        ),
+        (
+            {"grid": {AMPLITUDE: [0.5, -1.0]}},
+            r"\[grid\] point \(disturbance.vibration."
+            r"amplitude_mps2 = -1.0\): .*amplitude_mps2: Input "
+            r"should be greater than or equal to 0",
+        ),
         ({"grid": {"timing.settle_s": [0.2]}}, r"'timing.settle_s': the key is also set in"),
         ({"base": {"task.box_mass": 3.0}}, r"\[base\]: .*unknown key 'box_mass'"),
-        ({"base": {"task.segment_duration_s": [1.0]}, "grid": {"task.waypoints": [[PICK] * 3]}},
-         r"task.segment_duration_s has 1 entries; it needs one per segment"),
+        (
+            {"base": {"task.segment_duration_s": [1.0]}, "grid": {"task.waypoints": [[PICK] * 3]}},
+            r"task.segment_duration_s has 1 entries; it needs one per segment",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_sweep_file_names_the_field(tmp_path, fields, match):
     path = write_sweep(tmp_path / "grid.toml", **fields)
     with pytest.raises(ConfigError, match="(?s)" + match):
@@ -181,8 +215,15 @@ def test_dask_missing_gives_install_hint(tmp_path, monkeypatch):
 
 
 def record(trial_id, status="ok", **kw):
-    return TrialRecord(trial_id=trial_id, controller="pid", seed=0, overrides={"a.b": 1},
-                       status=status, wall_time_s=0.5, **kw)  # fmt: skip
+    return TrialRecord(
+        trial_id=trial_id,
+        controller="pid",
+        seed=0,
+        overrides={"a.b": 1},
+        status=status,
+        wall_time_s=0.5,
+        **kw,
+    )
 
 
 def test_store_commit_is_atomic_and_never_duplicates(tmp_path):
@@ -226,9 +267,12 @@ def test_store_lock_excludes_a_second_run(tmp_path):
 
 @pytest.mark.slow
 def test_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
-    path = write_sweep(tmp_path / "fail.toml", controllers=["pid"],
-                       base={k: v for k, v in SHORT.items() if k != "task.waypoints"},
-                       grid={"task.waypoints": [SHORT["task.waypoints"], FAR]})  # fmt: skip
+    path = write_sweep(
+        tmp_path / "fail.toml",
+        controllers=["pid"],
+        base={k: v for k, v in SHORT.items() if k != "task.waypoints"},
+        grid={"task.waypoints": [SHORT["task.waypoints"], FAR]},
+    )
     sweep = Sweep.from_toml(path)  # valid: the far pose only fails at run time (IK)
     out = tmp_path / "out"
     calls = []
@@ -262,8 +306,9 @@ def test_failure_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert "0 run, 2 already finished, 1 ok, 1 failed" in text
     # the command: the summary is written, the last line says it failed, exit code 3
     (out / "summary.csv").unlink()
-    result = CliRunner().invoke(app, ["sweep", str(path), "--out", str(out)],
-                                env={"COLUMNS": "400"})  # fmt: skip
+    result = CliRunner().invoke(
+        app, ["sweep", str(path), "--out", str(out)], env={"COLUMNS": "400"}
+    )
     assert result.exit_code == 3, result.output
     assert (out / "summary.csv").is_file()
     assert result.output.splitlines()[-1] == (
@@ -279,10 +324,8 @@ def test_the_sweep_command_exits_3_when_any_trial_failed(tmp_path, monkeypatch, 
     out = tmp_path / "out"
     summary = SimpleNamespace(n_error=n_error, n_trials=3, out_dir=out)
     calls = []
-    monkeypatch.setattr("dualarm.cli.sweep.sweep_main",
-                        lambda *args: calls.append(args) or summary)  # fmt: skip
-    result = CliRunner().invoke(app, ["sweep", "s.toml", "--out", str(out)],
-                                env={"COLUMNS": "400"})  # fmt: skip
+    monkeypatch.setattr("dualarm.cli.sweep.sweep_main", lambda *args: calls.append(args) or summary)
+    result = CliRunner().invoke(app, ["sweep", "s.toml", "--out", str(out)], env={"COLUMNS": "400"})
     assert len(calls) == 1 and result.exit_code == code, result.output
     if n_error:
         assert result.output == (
@@ -298,25 +341,38 @@ def finished(trials_dir):
     """The final trial folders (not the hidden temp folders) that hold a trial.json."""
     if not trials_dir.is_dir():
         return []
-    return [p for p in trials_dir.iterdir()
-            if not p.name.startswith(".") and (p / "trial.json").is_file()]  # fmt: skip
+    return [
+        p
+        for p in trials_dir.iterdir()
+        if not p.name.startswith(".") and (p / "trial.json").is_file()
+    ]
 
 
 @pytest.mark.slow
 def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
-    path = write_sweep(tmp_path / "resume.toml", controllers=["composite", "pid"], seeds=2,
-                       grid={AMPLITUDE: [0.0, 0.5, 1.0]})  # fmt: skip
+    path = write_sweep(
+        tmp_path / "resume.toml",
+        controllers=["composite", "pid"],
+        seeds=2,
+        grid={AMPLITUDE: [0.0, 0.5, 1.0]},
+    )
     sweep = Sweep.from_toml(path)
     ids = {t.trial_id for t in sweep.trials()}
     assert len(ids) == 12
     out = tmp_path / "out"
     trials_dir = out / "trials"
-    code = ("from dualarm.experiments import Sweep, run_sweep; "
-            f"run_sweep(Sweep.from_toml({str(path)!r}), {str(out)!r}, workers=1)")  # fmt: skip
+    code = (
+        "from dualarm.experiments import Sweep, run_sweep; "
+        f"run_sweep(Sweep.from_toml({str(path)!r}), {str(out)!r}, workers=1)"
+    )
     log = tmp_path / "stderr.txt"
     with open(log, "wb") as err:
-        proc = subprocess.Popen([sys.executable, "-c", code], start_new_session=True,
-                                stdout=subprocess.DEVNULL, stderr=err)  # fmt: skip
+        proc = subprocess.Popen(
+            [sys.executable, "-c", code],
+            start_new_session=True,
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+        )
     try:
         deadline = time.monotonic() + 120.0
         while not finished(trials_dir):
@@ -348,14 +404,18 @@ def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
 
 @pytest.mark.slow
 def test_dask_matches_local(tmp_path):
-    sweep = Sweep.from_toml(write_sweep(tmp_path / "d.toml", controllers=["composite", "pid"],
-                                        grid={AMPLITUDE: [0.0, 1.0]}))  # fmt: skip
+    path = write_sweep(
+        tmp_path / "d.toml", controllers=["composite", "pid"], grid={AMPLITUDE: [0.0, 1.0]}
+    )
+    sweep = Sweep.from_toml(path)
     local = run_sweep(sweep, tmp_path / "local", workers=2)
     dask = run_sweep(sweep, tmp_path / "dask", backend="dask", workers=2)
     assert local.n_ok == dask.n_ok == 4
     for trial in sweep.trials():
-        a, b = (json.loads((d.out_dir / "trials" / trial.trial_id / "metrics.json").read_text())
-                for d in (local, dask))  # fmt: skip
+        a, b = (
+            json.loads((d.out_dir / "trials" / trial.trial_id / "metrics.json").read_text())
+            for d in (local, dask)
+        )
         for key in WALL_CLOCK:
             a.pop(key), b.pop(key)
         assert a == b, trial.trial_id

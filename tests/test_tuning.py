@@ -63,8 +63,8 @@ SRC = Path(da.__file__).resolve().parents[1]
 # 0.2 s dwells and settle (about 0.1-0.3 s of CPU a run). Its PID at 30 rad/s breaks the
 # acceleration limit (4 samples), at 15 rad/s it does not; computed torque at 25 rad/s holds
 # it with a mean error of 0.012 rad.
-_READY = [0.0, 0.8495, 1.1028, -0.4999, -1.2963, -0.913, 0.7107, 1.8235,
-          0.8495, 1.1028, -0.4999, -1.2963, -0.913, 0.7107, 1.8235]  # fmt: skip
+_ARM_READY = [0.8495, 1.1028, -0.4999, -1.2963, -0.913, 0.7107, 1.8235]  # either arm
+_READY = [0.0, *_ARM_READY, *_ARM_READY]
 _GOAL = [_READY[0]] + [x + 0.3 for x in _READY[1:]]
 CHEAP = {
     "task.waypoints": ["ready", _GOAL],
@@ -83,8 +83,15 @@ SET_ARGS = [
 
 def cheap_spec(tmp_path, controller="computed_torque", trials=8, **kw):
     kw.setdefault("storage", f"sqlite:///{tmp_path / 'tune.db'}")
-    return TuneSpec(controller, (SCENARIO,), trials, 1, kw.pop("study", controller),
-                    overrides={**CHEAP, **kw.pop("overrides", {})}, **kw)  # fmt: skip
+    return TuneSpec(
+        controller,
+        (SCENARIO,),
+        trials,
+        1,
+        kw.pop("study", controller),
+        overrides={**CHEAP, **kw.pop("overrides", {})},
+        **kw,
+    )
 
 
 def env():
@@ -99,10 +106,13 @@ def trials_of(spec):
 
 
 def test_every_controller_declares_a_valid_search_space():
-    expected = {"pid": {"omega_n", "zeta", "t_i"}, "computed_torque": {"omega_n", "zeta", "ki"},
-                "smc": {"lam", "k", "boundary_layer"},
-                "composite": {"lam", "k", "boundary_layer", "gamma"},
-                "slotine_li": {"lam", "kd_omega", "gamma"}}  # fmt: skip
+    expected = {
+        "pid": {"omega_n", "zeta", "t_i"},
+        "computed_torque": {"omega_n", "zeta", "ki"},
+        "smc": {"lam", "k", "boundary_layer"},
+        "composite": {"lam", "k", "boundary_layer", "gamma"},
+        "slotine_li": {"lam", "kd_omega", "gamma"},
+    }
     assert set(CONTROLLERS) == set(expected)
     for name, cls in CONTROLLERS.items():
         space = cls.Params.search_space()
@@ -135,8 +145,10 @@ def test_search_space_less_fixed_and_unknown_parameters(tmp_path):
     spec = cheap_spec(tmp_path, "pid", overrides={"controllers.pid.zeta": 1.0})
     assert set(search_space(spec)) == {"omega_n", "t_i"}
     assert spec.fixed() == {"zeta": 1.0}
-    with pytest.raises(ConfigError, match=r"'kp' of controller 'pid' has no search space; "
-                       r"searchable: omega_n, zeta, t_i"):  # fmt: skip
+    with pytest.raises(
+        ConfigError,
+        match=r"'kp' of controller 'pid' has no search space; searchable: omega_n, zeta, t_i",
+    ):
         cheap_spec(tmp_path, "pid", params=("omega_n", "kp"))
     with pytest.raises(ConfigError, match="both searched and fixed"):
         cheap_spec(tmp_path, "pid", params=("zeta",), overrides={"controllers.pid.zeta": 1.0})
@@ -146,8 +158,12 @@ def test_super_twisting_gains_are_searched_only_on_request(tmp_path):
     # not in the default space (a stored composite or smc study keeps its settings) ...
     assert "st_k1" not in search_space(cheap_spec(tmp_path, "composite"))
     # ... but a study may name them, with their declared ranges, k2 free of k1
-    spec = cheap_spec(tmp_path, "composite", params=("st_k1", "st_k2"),
-                      overrides={"controllers.composite.switching": "super_twisting"})  # fmt: skip
+    spec = cheap_spec(
+        tmp_path,
+        "composite",
+        params=("st_k1", "st_k2"),
+        overrides={"controllers.composite.switching": "super_twisting"},
+    )
     space = search_space(spec)
     assert space == {
         "st_k1": SearchRange(0.5, 100.0, True),
@@ -202,22 +218,29 @@ def test_computed_torque_integral_grows_with_the_error_and_is_clamped(sda10):
 # ------------------------------------------------------------------ the objective
 
 
-def _run(errors=0.01, violations=0.0, saturation=0.0, squeeze=50.0, stop=None, peak=0.9,
-         planned=15000.0):  # fmt: skip
-    metrics = {"tracking_error_mean_rad": errors, "accel_limit_violations": violations,
-               "torque_saturation_fraction": saturation, "internal_force_max_n": squeeze,
-               "accel_peak_ratio": peak}  # fmt: skip
+def _run(
+    errors=0.01, violations=0.0, saturation=0.0, squeeze=50.0, stop=None, peak=0.9, planned=15000.0
+):
+    metrics = {
+        "tracking_error_mean_rad": errors,
+        "accel_limit_violations": violations,
+        "torque_saturation_fraction": saturation,
+        "internal_force_max_n": squeeze,
+        "accel_peak_ratio": peak,
+    }
     return RunOutcome("s", 0, metrics, stop, 200.0, planned)
 
 
 def test_evaluation_constraints_from_the_runs():
-    ev = evaluation_of([_run(0.01, 0, 0.002, 150.0), _run(0.03, 3, 0.02, 250.0, "acceleration",
-                                                          1.7)])  # fmt: skip
+    ev = evaluation_of(
+        [_run(0.01, 0, 0.002, 150.0), _run(0.03, 3, 0.02, 250.0, "acceleration", 1.7)]
+    )
     assert ev.error_mean_rad == pytest.approx(0.02)
     assert ev.peak_ratio == 1.7
     # the stopped run counts as violating every joint for its whole planned length
-    assert ev.constraints == pytest.approx({"accel_violations": 3.0, "saturation": 0.01,
-                                            "squeeze": 50.0, "safety_stop": 15000.0})  # fmt: skip
+    assert ev.constraints == pytest.approx(
+        {"accel_violations": 3.0, "saturation": 0.01, "squeeze": 50.0, "safety_stop": 15000.0}
+    )
     assert not ev.feasible
     ok = evaluation_of([_run(squeeze=math.nan)])  # no object: the squeeze does not apply
     assert ok.constraints["squeeze"] == 0.0 and ok.feasible
@@ -283,8 +306,11 @@ def test_multi_objective_front_is_feasible_and_non_dominated(tmp_path):
         assert t.user_attrs["feasible"] and "accel_violations" not in t.constraints
         for other in trials.values():
             if other.user_attrs["feasible"] and other.number != t.number:
-                assert not (other.values[0] <= t.values[0] and other.values[1] <= t.values[1]
-                            and other.values != t.values)  # fmt: skip
+                assert not (
+                    other.values[0] <= t.values[0]
+                    and other.values[1] <= t.values[1]
+                    and other.values != t.values
+                )
 
 
 def test_pareto_front_known_answer():
@@ -317,8 +343,12 @@ def test_a_failing_trial_is_recorded_as_fail_and_the_study_goes_on(tmp_path, mon
 
 
 def test_an_infeasible_gain_fails_every_trial_with_its_error(tmp_path):
-    spec = cheap_spec(tmp_path, "computed_torque", trials=3,
-                      overrides={"controllers.computed_torque.integral_limit": -1.0})  # fmt: skip
+    spec = cheap_spec(
+        tmp_path,
+        "computed_torque",
+        trials=3,
+        overrides={"controllers.computed_torque.integral_limit": -1.0},
+    )
     result = run_study(spec)
     assert (result.n_finished, result.n_failed, result.best_params) == (3, 3, None)
     for t in trials_of(spec):
@@ -332,9 +362,9 @@ def test_an_infeasible_gain_fails_every_trial_with_its_error(tmp_path):
 
 
 def _tune_cmd(storage, trials, *extra):
-    return [sys.executable, "-m", "dualarm", "tune", SCENARIO, "--controller", "pid",
-            "--trials", str(trials), "--seeds", "2", "--storage", storage, "--study", "k",
-            "--no-write", *SET_ARGS, *extra]  # fmt: skip
+    tune = [sys.executable, "-m", "dualarm", "tune", SCENARIO, "--controller", "pid"]
+    options = ["--trials", str(trials), "--seeds", "2", "--storage", storage, "--study", "k"]
+    return [*tune, *options, "--no-write", *SET_ARGS, *extra]
 
 
 @pytest.mark.slow
@@ -342,8 +372,9 @@ def test_resume_after_sigkill_gives_the_exact_trial_count(tmp_path):
     storage = f"sqlite:///{tmp_path / 'kill.db'}"
     log = tmp_path / "killed.log"
     with log.open("wb") as sink:
-        proc = subprocess.Popen(_tune_cmd(storage, 40), env=env(), cwd=tmp_path, stdout=sink,
-                                stderr=subprocess.STDOUT)  # fmt: skip
+        proc = subprocess.Popen(
+            _tune_cmd(storage, 40), env=env(), cwd=tmp_path, stdout=sink, stderr=subprocess.STDOUT
+        )
     states = optuna.trial.TrialState
     deadline = time.monotonic() + 120
     try:
@@ -367,8 +398,9 @@ def test_resume_after_sigkill_gives_the_exact_trial_count(tmp_path):
     running = {t.number: t.params for t in killed if t.state == states.RUNNING}
     n_done = sum(t.state == states.COMPLETE for t in killed)
     assert running and 3 <= n_done < 40
-    subprocess.run(_tune_cmd(storage, n_done + 3), env=env(), cwd=tmp_path, check=True,
-                   capture_output=True)  # fmt: skip
+    subprocess.run(
+        _tune_cmd(storage, n_done + 3), env=env(), cwd=tmp_path, check=True, capture_output=True
+    )
     study = optuna.load_study(study_name="k", storage=storage)
     trials = study.get_trials(deepcopy=False)
     assert count_finished(study) == n_done + 3
@@ -384,19 +416,18 @@ def test_resume_after_sigkill_gives_the_exact_trial_count(tmp_path):
 @pytest.mark.slow
 def test_jobs_share_a_journal_storage_and_stop_at_the_count(tmp_path):
     journal = str(tmp_path / "tune.log")
-    result = runner.invoke(app, ["tune", SCENARIO, "--controller", "pid", "--trials", "5",
-                                 "--seeds", "1", "--storage", journal, "--study", "j",
-                                 "--jobs", "2", "--no-write", *SET_ARGS])  # fmt: skip
+    tune = ["tune", SCENARIO, "--controller", "pid", "--trials", "5", "--seeds", "1"]
+    study_args = ["--storage", journal, "--study", "j"]
+    result = runner.invoke(app, [*tune, *study_args, "--jobs", "2", "--no-write", *SET_ARGS])
     assert result.exit_code == 0, result.output
-    study = optuna.load_study(study_name="j",
-                              storage=optuna.storages.JournalStorage(
-                                  optuna.storages.journal.JournalFileBackend(journal)))  # fmt: skip
+    study = optuna.load_study(
+        study_name="j",
+        storage=optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(journal)),
+    )
     trials = study.get_trials(deepcopy=False)
     assert len(trials) == 5 and count_finished(study) == 5
     assert len({t.user_attrs["worker"] for t in trials}) == 2  # two processes ran them
-    again = runner.invoke(app, ["tune", SCENARIO, "--controller", "pid", "--trials", "5",
-                                "--seeds", "1", "--storage", journal, "--study", "j",
-                                "--no-write", *SET_ARGS])  # fmt: skip
+    again = runner.invoke(app, [*tune, *study_args, "--no-write", *SET_ARGS])
     assert again.exit_code == 0 and "run now                   0" in again.output
     assert len(study.get_trials(deepcopy=False)) == 5
 
@@ -491,22 +522,30 @@ def test_best_gains_go_to_the_tuned_file_that_scenarios_then_use(tmp_path):
 @pytest.mark.slow
 def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tmp_path):
     storage = f"sqlite:///{tmp_path / 'p.db'}"
-    out = run_protocol(storage, study_seeds=(0, 1, 2), trials=2, seeds=1, scenarios=(SCENARIO,),
-                       overrides=CHEAP, variants=("computed torque",),
-                       gains_out=tmp_path / "sda10-tuned.toml")  # fmt: skip
+    out = run_protocol(
+        storage,
+        study_seeds=(0, 1, 2),
+        trials=2,
+        seeds=1,
+        scenarios=(SCENARIO,),
+        overrides=CHEAP,
+        variants=("computed torque",),
+        gains_out=tmp_path / "sda10-tuned.toml",
+    )
     # the record: one row per finished trial, written beside the tuned file
     assert out.record_file == tmp_path / "sda10-protocol.csv"
     assert len(out.record) == 6 and list(out.record.columns) == list(RECORD_COLUMNS)
     shipped_record = read_record(out.record_file)
     pd.testing.assert_frame_equal(shipped_record, out.record)
     for row in out.record.itertuples():
-        trial = trials_of(next(r for _, r in out.studies if r.spec.study == row.study).spec)[
-            row.number]  # fmt: skip
+        spec = next(r for _, r in out.studies if r.spec.study == row.study).spec
+        trial = trials_of(spec)[row.number]
         assert row.error_mean_rad == trial.value
         assert row.violations == trial.user_attrs["constraints"][0]
         assert json.loads(row.params) == trial.params
-    assert [s.spec.study for _, s in out.studies] == [study_name("computed torque", k)
-                                                      for k in range(3)]  # fmt: skip
+    assert [s.spec.study for _, s in out.studies] == [
+        study_name("computed torque", k) for k in range(3)
+    ]
     assert (
         study_name("composite, fuzzy model (paper)", 1) == "protocol-composite-fuzzy-model-paper-s1"
     )
@@ -540,8 +579,14 @@ def test_protocol_on_a_cheap_task_writes_the_median_study_and_draws_the_front(tm
 
 
 def _record(rows):
-    base = {"study_seed": 0, "state": "COMPLETE", "stopped": False, "trial_s": 2.0,
-            "commit": "c0ffee", "params": "{}"}  # fmt: skip
+    base = {
+        "study_seed": 0,
+        "state": "COMPLETE",
+        "stopped": False,
+        "trial_s": 2.0,
+        "commit": "c0ffee",
+        "params": "{}",
+    }
     return pd.DataFrame([{**base, **r} for r in rows], columns=list(RECORD_COLUMNS))
 
 
@@ -628,9 +673,10 @@ def test_reproduce_retune_runs_the_protocol_first_and_reports_it(tmp_path, monke
 @pytest.mark.slow
 def test_dask_backend_runs_trials_on_the_engine(tmp_path):
     store = tmp_path / "sims"
-    cli = ["tune", SCENARIO, "--controller", "pid", "--trials", "3", "--seeds", "1",
-           "--storage", f"sqlite:///{tmp_path / 'd.db'}", "--study", "d", "--backend", "dask",
-           "--jobs", "2", "--store", str(store), "--no-write", *SET_ARGS]  # fmt: skip
+    tune = ["tune", SCENARIO, "--controller", "pid", "--trials", "3", "--seeds", "1"]
+    study_args = ["--storage", f"sqlite:///{tmp_path / 'd.db'}", "--study", "d"]
+    engine = ["--backend", "dask", "--jobs", "2", "--store", str(store)]
+    cli = [*tune, *study_args, *engine, "--no-write", *SET_ARGS]
     result = runner.invoke(app, cli)
     assert result.exit_code == 0, result.output
     study = optuna.load_study(study_name="d", storage=f"sqlite:///{tmp_path / 'd.db'}")
@@ -647,9 +693,13 @@ def test_dask_backend_runs_trials_on_the_engine(tmp_path):
 
 
 def test_pareto_figure_marks_feasible_infeasible_and_stopped_trials():
-    pts = [TrialPoint(0, 1e-3, 0.9, True), TrialPoint(1, 5e-4, 1.2, False),
-           TrialPoint(2, 2e-3, 0.95, True), TrialPoint(3, 1e-5, 3.0, False, stopped=True),
-           TrialPoint(4, 2e-4, 2.0, False)]  # fmt: skip
+    pts = [
+        TrialPoint(0, 1e-3, 0.9, True),
+        TrialPoint(1, 5e-4, 1.2, False),
+        TrialPoint(2, 2e-3, 0.95, True),
+        TrialPoint(3, 1e-5, 3.0, False, stopped=True),
+        TrialPoint(4, 2e-4, 2.0, False),
+    ]
     ax = pareto_figure({"PID": pts, "empty": []}).axes[0]
     drawn = {c.get_label(): len(c.get_offsets()) for c in ax.collections}
     assert drawn == {"PID (feasible)": 2, "PID (infeasible)": 2, "PID (stopped)": 1}
@@ -687,8 +737,16 @@ def test_reproduce_shows_the_shipped_record_or_the_retune_it_just_ran(tmp_path):
 
     shipped = tmp_path / "sda10-protocol.csv"
     assert tuning_section_of(None, shipped) is None  # nothing ships: no section
-    record = _record([{"variant": "PID", "study": "p0", "number": 0, "error_mean_rad": 1e-3,
-                       "peak_ratio": 2.0, "violations": 9.0, "feasible": False}])  # fmt: skip
+    row = {
+        "variant": "PID",
+        "study": "p0",
+        "number": 0,
+        "error_mean_rad": 1e-3,
+        "peak_ratio": 2.0,
+        "violations": 9.0,
+        "feasible": False,
+    }
+    record = _record([row])
     write_record(record, shipped)
     section = tuning_section_of(None, shipped)
     assert section is not None and "the shipped record sda10-protocol.csv" in section.notes[0]
@@ -714,7 +772,8 @@ def test_the_shipped_protocol_record_is_complete_and_reruns_exactly():
     assert (counts == PROTOCOL_TRIALS).all()
     specs = {(label, s.sampler_seed): s for label, s in protocol_specs("sqlite:///unused.db")}
     assert set(zip(record["variant"], record["study"], strict=True)) == {
-        (label, s.study) for (label, _), s in specs.items()}  # fmt: skip
+        (label, s.study) for (label, _), s in specs.items()
+    }
     # trial numbers are unique per study (an interrupted trial, queued again under a new
     # number, is not in the record: a study may skip a number)
     assert not record.duplicated(["study", "number"]).any()
@@ -728,8 +787,11 @@ def test_the_shipped_protocol_record_is_complete_and_reruns_exactly():
     # AVX-512 kernel), where any change of the controller, the plant or the scenario moves them
     # by more than 1e-6
     for variant, seed, number in (("PID", 0, 3), ("computed torque", 1, 10)):
-        row = record[(record["variant"] == variant) & (record["study_seed"] == seed)
-                     & (record["number"] == number)].iloc[0]  # fmt: skip
+        row = record[
+            (record["variant"] == variant)
+            & (record["study_seed"] == seed)
+            & (record["number"] == number)
+        ].iloc[0]
         ev = evaluate(specs[(variant, seed)], json.loads(row["params"]))
         assert ev.error_mean_rad == pytest.approx(row["error_mean_rad"], rel=1e-8)
         assert ev.constraints["accel_violations"] == row["violations"]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, NoReturn
@@ -27,6 +29,8 @@ __all__ = [
     "EXIT_USER_ERROR",
     "WIDTH",
     "GuardedGroup",
+    "ProgressLines",
+    "StageUpdate",
     "console",
     "fail",
     "fail_on",
@@ -117,8 +121,9 @@ class GuardedGroup(TyperGroup):
             fail_on(exc)
 
 
-def _table(title: str, headers: Sequence[str], rows: Sequence[Sequence[str]],
-           left: Sequence[bool]) -> Table:  # fmt: skip
+def _table(
+    title: str, headers: Sequence[str], rows: Sequence[Sequence[str]], left: Sequence[bool]
+) -> Table:
     table = Table(title=escape(title), box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
     for header, is_left in zip(headers, left):
         table.add_column(escape(header), justify="left" if is_left else "right", no_wrap=True)
@@ -156,8 +161,12 @@ def print_rows(
     current: list[int] = []
     for col in range(len(key_cols), len(headers)):
         trial = key_cols + current + [col]
-        table = _table(title, [headers[i] for i in trial], [[r[i] for i in trial] for r in rows],
-                       [left[i] for i in trial])  # fmt: skip
+        table = _table(
+            title,
+            [headers[i] for i in trial],
+            [[r[i] for i in trial] for r in rows],
+            [left[i] for i in trial],
+        )
         if current and _width(table) > WIDTH:
             parts.append(current)
             current = [col]
@@ -167,8 +176,14 @@ def print_rows(
     for k, part in enumerate(parts):
         cols = key_cols + part
         name = title if len(parts) == 1 else f"{title} ({k + 1}/{len(parts)})"
-        out.print(_table(name, [headers[i] for i in cols], [[r[i] for i in cols] for r in rows],
-                         [left[i] for i in cols]))  # fmt: skip
+        out.print(
+            _table(
+                name,
+                [headers[i] for i in cols],
+                [[r[i] for i in cols] for r in rows],
+                [left[i] for i in cols],
+            )
+        )
 
 
 def print_frame(
@@ -198,23 +213,90 @@ def print_frame(
 @contextmanager
 def fraction_bar(out: Console, description: str) -> Iterator[Callable[[int, int], None]]:
     """A transient progress bar; yields ``update(done, total)``."""
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                  TextColumn("{task.percentage:>3.0f}%"), TimeRemainingColumn(),
-                  console=out, transient=True) as bar:  # fmt: skip
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeRemainingColumn(),
+        console=out,
+        transient=True,
+    ) as bar:
         job = bar.add_task(escape(description), total=1.0)
         yield lambda done, total: bar.update(job, completed=done / max(total, 1))
 
 
+StageUpdate = Callable[..., None]
+"""``update(stage, done, total, failed=None)``: a stage's trials done out of all, and of them
+the failed ones (None: not counted)."""
+
+
 @contextmanager
-def stage_bars(out: Console, transient: bool = True) -> Iterator[Callable[[str, int, int], None]]:
-    """Progress bars, one per stage; yields ``update(stage, done, total)``."""
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeRemainingColumn(), console=out, transient=transient) as bar:  # fmt: skip
+def stage_bars(out: Console, transient: bool = True) -> Iterator[StageUpdate]:
+    """Progress of stages of trials; yields ``update(stage, done, total, failed=None)``.
+
+    On a terminal (or in Jupyter): a progress bar per stage. Otherwise (output to a file or a
+    pipe): plain progress lines (:class:`ProgressLines`), each flushed.
+    """
+    if not (out.is_terminal or out.is_jupyter):
+        yield ProgressLines(out)
+        return
+    with Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeRemainingColumn(),
+        console=out,
+        transient=transient,
+    ) as bar:
         tasks: dict[str, Any] = {}
 
-        def update(stage: str, done: int, total: int) -> None:
+        def update(stage: str, done: int, total: int, failed: int | None = None) -> None:
             if stage not in tasks:
                 tasks[stage] = bar.add_task(escape(stage), total=total)
             bar.update(tasks[stage], completed=done, total=total)
 
         yield update
+
+
+class ProgressLines:
+    """Stage progress as plain lines, for output that is not a terminal (a log file).
+
+    Called as ``update(stage, done, total, failed=None)``, like :func:`stage_bars`' bars. Per
+    stage it prints a line at its first call (the start), one each time ``done`` passes
+    another tenth of ``total``, and one when ``done`` reaches ``total`` (the end, which is
+    also the last tenth's); e.g. ``E4 trials: 10/100 trials (2 failed), 41 s``. Each line is
+    flushed at once.
+    """
+
+    def __init__(self, out: Console, clock: Callable[[], float] = time.monotonic) -> None:
+        self.out = out
+        self.clock = clock
+        self._started: dict[str, float] = {}
+        self._tenth: dict[str, int] = {}
+        self._ended: set[str] = set()
+
+    def __call__(self, stage: str, done: int, total: int, failed: int | None = None) -> None:
+        if stage in self._ended:
+            return
+        tenth = 10 * done // total if total > 0 else 10
+        if stage not in self._started:
+            self._started[stage] = self.clock()
+            self._tenth[stage] = tenth
+            before = f", {done} of them finished before this stage" if done else ""
+            self._line(f"{stage}: start, {total} trials{before}")
+        elif tenth > self._tenth[stage] and done < total:
+            self._tenth[stage] = tenth
+            self._line(f"{stage}: {self._count(stage, done, total, failed)}")
+        if done >= total:
+            self._ended.add(stage)
+            self._line(f"{stage}: end, {self._count(stage, done, total, failed)}")
+
+    def _count(self, stage: str, done: int, total: int, failed: int | None) -> str:
+        failures = "" if failed is None else f" ({failed} failed)"
+        elapsed = self.clock() - self._started[stage]
+        return f"{done}/{total} trials{failures}, {elapsed:.0f} s"
+
+    def _line(self, text: str) -> None:
+        self.out.print(text, highlight=False, markup=False, soft_wrap=True)
+        with contextlib.suppress(OSError, ValueError):  # a closed or unflushable file
+            self.out.file.flush()

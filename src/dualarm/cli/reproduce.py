@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Annotated
 
@@ -13,13 +14,14 @@ from rich.markup import escape
 from dualarm._io import output_dir
 from dualarm.cli._output import console, fail, num, print_frame, print_rows, stage_bars
 from dualarm.errors import DualArmError
+from dualarm.experiments.engine import TrialRun, WithFailures
 from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
 from dualarm.experiments.scorecard import SCORECARD_NOTES
 from dualarm.experiments.tuning_protocol import ProtocolResult, run_protocol
 from dualarm.report.brief import brief_tables, scorecard_brief
 from dualarm.report.outputs import write_reproduction
 
-__all__ = ["header", "print_reproduction", "reproduce"]
+__all__ = ["header", "print_reproduction", "reproduce", "stage_lines"]
 
 _SHORT = {
     "tracking_error_mean_rad": "e mean [rad]",
@@ -138,17 +140,58 @@ def reproduce(
                 Path(out).mkdir(parents=True, exist_ok=True)
                 storage = tune_storage or f"sqlite:///{Path(out) / 'tuning.db'}"
                 tuning = run_protocol(storage, jobs=jobs, progress=progress)
-            rep = run_paper_experiments(quick=quick, trials=trials, jobs=jobs, seed=seed,
-                                        progress=progress, out_dir=out,
-                                        tuning=tuning)  # fmt: skip
+            rep = run_paper_experiments(
+                quick=quick,
+                trials=trials,
+                jobs=jobs,
+                seed=seed,
+                progress=WithFailures(progress),
+                out_dir=out,
+                tuning=tuning,
+            )
         paths = write_reproduction(rep, out)
     except DualArmError as exc:
         fail(str(exc))
         return
     print_reproduction(terminal, rep, out)
-    for stage, ran in rep.trial_runs.items():
-        terminal.print(f"{stage}: {ran.n_run} run, {ran.n_skipped} already finished, "
-                       f"{ran.n_failed} failed, {ran.n_retried} retried",
-                       highlight=False)  # fmt: skip
-    terminal.print(f"wrote {paths['report.html']} and {len(paths) - 1} more files "
-                   f"in {num(rep.wall_time_s)} s", highlight=False)  # fmt: skip
+    for line in stage_lines(rep.trial_runs):
+        terminal.print(line, highlight=False, markup=False)
+    terminal.print(
+        f"wrote {paths['report.html']} and {len(paths) - 1} more files in {num(rep.wall_time_s)} s",
+        highlight=False,
+    )
+
+
+def stage_lines(trial_runs: Mapping[str, TrialRun]) -> list[str]:
+    """One line per stage: its trials run, shared with earlier stages, resumed, failed.
+
+    A trial shared with an earlier stage (the same trial id; the store ran it once) is named
+    with that stage, e.g. ``grasp trials: 3 run, 2 shared with simulations, 0 failed, 0
+    retried``; one finished by an earlier run into the same folder is resumed, e.g. ``E4
+    trials: 0 run, 40 finished in an earlier run (resumed), 0 failed, 0 retried``.
+    """
+    lines = []
+    earlier: list[tuple[str, TrialRun]] = []
+    for stage, ran in trial_runs.items():
+        parts = [f"{ran.n_run} run"]
+        if ran.n_shared:
+            parts.append(f"{ran.n_shared} shared with {_sharers(ran, earlier)}")
+        if ran.n_resumed:
+            parts.append(f"{ran.n_resumed} finished in an earlier run (resumed)")
+        parts += [f"{ran.n_failed} failed", f"{ran.n_retried} retried"]
+        lines.append(f"{stage}: {', '.join(parts)}")
+        earlier.append((stage, ran))
+    return lines
+
+
+def _sharers(ran: TrialRun, earlier: Sequence[tuple[str, TrialRun]]) -> str:
+    """The earlier stages that ran ``ran``'s shared trials: "simulations", or with counts."""
+    counts: dict[str, int] = {}
+    for trial_id in ran.shared_ids:
+        stage = next((s for s, r in earlier if trial_id in r.ran_ids), "an earlier stage")
+        counts[stage] = counts.get(stage, 0) + 1
+    if len(counts) == 1:
+        return next(iter(counts))
+    order = {stage: k for k, (stage, _) in enumerate(earlier)}
+    named = sorted(counts.items(), key=lambda kv: order.get(kv[0], len(order)))
+    return "earlier stages (" + ", ".join(f"{s} {n}" for s, n in named) + ")"

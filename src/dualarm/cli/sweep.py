@@ -19,7 +19,7 @@ from dualarm.cli._output import (
     stage_bars,
 )
 from dualarm.errors import DualArmError
-from dualarm.experiments.engine import Backend
+from dualarm.experiments.engine import Backend, WithFailures
 from dualarm.experiments.spec import Sweep
 from dualarm.experiments.store import TrialStore
 from dualarm.experiments.sweep import SweepSummary, run_sweep
@@ -46,16 +46,20 @@ def summary_rows(sweep: Sweep, table: pd.DataFrame) -> tuple[list[str], list[lis
         cells.append(f"{row['n_ok']}/{row['n_trials']}")
         for metric in shown:
             mean, std = float(row[f"{metric}_mean"]), float(row[f"{metric}_std"])
-            cells.append("-" if math.isnan(mean) else
-                         num(mean) + ("" if math.isnan(std) else f" +- {num(std)}"))  # fmt: skip
+            cells.append(
+                "-"
+                if math.isnan(mean)
+                else num(mean) + ("" if math.isnan(std) else f" +- {num(std)}")
+            )
         rows.append(cells)
     return headers, rows
 
 
 def _print_summary(out: Console, sweep: Sweep, summary: SweepSummary) -> None:
     headers, rows = summary_rows(sweep, summary.table)
-    print_rows(out, f"{sweep.name}: mean +- std over seeds", headers, rows,
-               keys=1 + len(sweep.grid))  # fmt: skip
+    print_rows(
+        out, f"{sweep.name}: mean +- std over seeds", headers, rows, keys=1 + len(sweep.grid)
+    )
     if summary.failed:
         out.print(f"[yellow]{summary.n_error} trial(s) failed:[/yellow]")
         store = TrialStore(summary.out_dir)
@@ -84,6 +88,9 @@ def sweep_main(
 ) -> SweepSummary:
     """Run a sweep file with a progress bar, then print its summary table and failures.
 
+    Output that is not a terminal (a log file) gets plain progress lines instead of the bar:
+    the start, every tenth of the trials, the end (:class:`~dualarm.cli._output.ProgressLines`).
+
     Raises:
         ConfigError: a bad sweep file or run option (see :func:`run_sweep`).
     """
@@ -91,8 +98,9 @@ def sweep_main(
     where = backend or Backend()
     sweep = Sweep.from_toml(sweep_file)
     n = len(sweep.trials())
-    pool = where.address or (f"LocalCluster of {where.n_workers}" if where.kind == "dask"
-                             else f"{where.n_workers}")  # fmt: skip
+    pool = where.address or (
+        f"LocalCluster of {where.n_workers}" if where.kind == "dask" else f"{where.n_workers}"
+    )
     pool += " workers" if where.address is None else ""
     out.print(
         f"sweep [bold]{sweep.name}[/bold]: {len(sweep.controllers)} controllers x "
@@ -102,12 +110,18 @@ def sweep_main(
     )
     with stage_bars(out, transient=False) as progress:
 
-        def trials(done: int, total: int) -> None:
-            progress("trials", done, total)
+        def trials(done: int, total: int, failed: int | None) -> None:
+            progress("trials", done, total, failed)
 
-        summary = run_sweep(sweep, out_dir, backend=where.kind, workers=where.workers,
-                            address=where.address, retry_failed=retry_failed,
-                            progress=trials)  # fmt: skip
+        summary = run_sweep(
+            sweep,
+            out_dir,
+            backend=where.kind,
+            workers=where.workers,
+            address=where.address,
+            retry_failed=retry_failed,
+            progress=WithFailures(trials),
+        )
     _print_summary(out, sweep, summary)
     return summary
 

@@ -42,20 +42,34 @@ def _failures(spec: TuneSpec) -> list[str]:
 def print_study(out: Console, result: StudyResult, written: Path | None) -> None:
     """The study's counts, its best trial's parameters, failures and what was written."""
     spec = result.spec
-    counts = [["finished", str(result.n_finished)], ["complete", str(result.n_complete)],
-              ["feasible", str(result.n_feasible)], ["failed", str(result.n_failed)],
-              ["interrupted, retried", str(result.n_interrupted)],
-              ["run now", str(result.n_run)]]  # fmt: skip
-    out.print(f"[bold]study {spec.study}[/bold]: {spec.controller} ({spec.model} model)",
-              highlight=False)  # fmt: skip
+    counts = [
+        ["finished", str(result.n_finished)],
+        ["complete", str(result.n_complete)],
+        ["feasible", str(result.n_feasible)],
+        ["failed", str(result.n_failed)],
+        ["interrupted, retried", str(result.n_interrupted)],
+        ["run now", str(result.n_run)],
+    ]
+    out.print(
+        f"[bold]study {spec.study}[/bold]: {spec.controller} ({spec.model} model)", highlight=False
+    )
     print_rows(out, "", ["trials", "count"], counts)
     if result.best_params is not None:
         space = spec_space(spec)
-        rows = [[name, num(value), num(space[name].low), num(space[name].high),
-                 "log" if space[name].log else "linear"]
-                for name, value in result.best_params.items()]  # fmt: skip
-        out.print(f"best: trial {result.best_number}, mean error "
-                  f"{num(result.best_value or 0.0)} rad", highlight=False)  # fmt: skip
+        rows = [
+            [
+                name,
+                num(value),
+                num(space[name].low),
+                num(space[name].high),
+                "log" if space[name].log else "linear",
+            ]
+            for name, value in result.best_params.items()
+        ]
+        out.print(
+            f"best: trial {result.best_number}, mean error {num(result.best_value or 0.0)} rad",
+            highlight=False,
+        )
         print_rows(out, "", ["parameter", "value", "low", "high", "scale"], rows)
     elif spec.multi_objective:
         out.print(f"Pareto front (feasible): trials {list(result.pareto)}", highlight=False)
@@ -82,15 +96,24 @@ def tune_main(
 ) -> tuple[StudyResult, Path | None]:
     """Run the study with a progress bar, write the best gains, print the summary.
 
+    Output that is not a terminal (a log file) gets plain progress lines instead of the bar:
+    the start, every tenth of the trials, the end (:class:`~dualarm.cli._output.ProgressLines`).
+
     Raises:
         ConfigError: a bad spec, storage or study (see :func:`run_study`).
     """
     out = terminal or console()
-    where = f"dask ({spec.address or f'{spec.jobs} workers'})" if spec.backend == "dask" else (
-        f"{spec.jobs} process{'es' if spec.jobs > 1 else ''}")  # fmt: skip
-    out.print(f"tune [bold]{spec.controller}[/bold] on {', '.join(spec.scenarios)} x "
-              f"{spec.seeds} seeds: {spec.trials} trials, {spec.sampler}, {where}, study "
-              f"{spec.study!r} in {_masked(spec.storage)}", highlight=False)  # fmt: skip
+    where = (
+        f"dask ({spec.address or f'{spec.jobs} workers'})"
+        if spec.backend == "dask"
+        else f"{spec.jobs} process{'es' if spec.jobs > 1 else ''}"
+    )
+    out.print(
+        f"tune [bold]{spec.controller}[/bold] on {', '.join(spec.scenarios)} x "
+        f"{spec.seeds} seeds: {spec.trials} trials, {spec.sampler}, {where}, study "
+        f"{spec.study!r} in {_masked(spec.storage)}",
+        highlight=False,
+    )
     with stage_bars(out, transient=False) as progress:
         result = run_study(spec, lambda done, total: progress("trials", done, total))
     written = None
@@ -149,11 +172,24 @@ def tune(  # noqa: PLR0913 - the command's documented options
         overrides = dict(parse_override(text) for text in (set_ or []))
         names = None if params is None else tuple(p.strip() for p in params.split(",") if p)
         name = study or controller
-        spec = TuneSpec(controller, tuple(scenarios), trials, seeds, name, storage=storage,
-                        overrides=overrides, params=names, model=model, sampler=sampler,
-                        sampler_seed=sampler_seed, multi_objective=multi_objective, jobs=jobs,
-                        backend=backend, address=address,
-                        store_dir=store or str(Path("results") / "tune" / name))  # fmt: skip
+        spec = TuneSpec(
+            controller,
+            tuple(scenarios),
+            trials,
+            seeds,
+            name,
+            storage=storage,
+            overrides=overrides,
+            params=names,
+            model=model,
+            sampler=sampler,
+            sampler_seed=sampler_seed,
+            multi_objective=multi_objective,
+            jobs=jobs,
+            backend=backend,
+            address=address,
+            store_dir=store or str(Path("results") / "tune" / name),
+        )
         tune_main(spec, gains_out, write, variant)
     except DualArmError as exc:
         fail(str(exc))

@@ -14,7 +14,11 @@ and is replaced by a fresh process; the other trials go on. Each local worker is
 trial at a time over its own pipe, so the parent always knows which trial a dead worker was
 running: no other trial is blamed or rerun. A Dask worker lost mid-trial gets the trial
 retried once (on another or a restarted worker); lost again, the trial is recorded as failed.
-:class:`TrialRun` counts the trials run, failed and retried.
+:class:`TrialRun` counts the trials run, failed and retried, and tells the finished trials
+it did not run again apart: resumed (finished before this store object's first run, e.g. by an
+earlier ``dualarm reproduce`` into the same folder) or shared (finished by an earlier
+:func:`run_trials` call on the same store object, e.g. another stage of this reproduction that
+asks for the same trial id).
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ __all__ = [
     "TrialOptions",
     "TrialRun",
     "WORKER_LOST",
+    "WithFailures",
     "canonical",
     "describe_exit",
     "load_plugins",
@@ -291,13 +296,18 @@ class TrialRun:
 
     Attributes:
         n_trials: trials asked for.
-        n_skipped: trials already finished before this run (not run again).
+        n_skipped: trials already finished when this call started (not run again): the
+            resumed ones and the shared ones.
         n_run: trials run by this call (each counted once, retried or not).
         n_failed: trials run by this call that ended with status "error" (worker deaths
             included).
         n_lost: of those, the trials whose worker died running them (``error_type``
             :data:`WORKER_LOST`).
         n_retried: trials run a second time because their Dask worker was lost.
+        n_shared: of the skipped trials, those an earlier :func:`run_trials` call on the same
+            store object ran (another stage asked for the same trial id).
+        ran_ids: the ids of the trials this call ran.
+        shared_ids: the ids of the shared trials.
     """
 
     n_trials: int
@@ -306,6 +316,42 @@ class TrialRun:
     n_failed: int = 0
     n_lost: int = 0
     n_retried: int = 0
+    n_shared: int = 0
+    ran_ids: frozenset[str] = field(default=frozenset(), repr=False, compare=False)
+    shared_ids: frozenset[str] = field(default=frozenset(), repr=False, compare=False)
+
+    @property
+    def n_resumed(self) -> int:
+        """Skipped trials finished before this store object's first run (an earlier run's)."""
+        return self.n_skipped - self.n_shared
+
+
+@dataclass(frozen=True)
+class WithFailures:
+    """A progress callback that is also told how many trials failed.
+
+    Where a plain callback is called as ``progress(*args)`` (:func:`run_trials`:
+    ``(done, total)``), one wrapped in this is called as ``report(*args, failed)``, ``failed``
+    the trials with status "error" among the ``done`` ones (None: a caller that does not
+    count them).
+
+    Attributes:
+        report: the callback, taking the plain arguments and then ``failed``.
+    """
+
+    report: Callable[..., None]
+
+    def __call__(self, *args: Any, failed: int | None = None) -> None:
+        """Call ``report(*args, failed)``."""
+        self.report(*args, failed)
+
+
+def _tell(progress: Callable[..., None] | None, *args: Any, failed: int = 0) -> None:
+    """Call ``progress(*args)``; a :class:`WithFailures` also gets ``failed``; None: nothing."""
+    if isinstance(progress, WithFailures):
+        progress(*args, failed=failed)
+    elif progress is not None:
+        progress(*args)
 
 
 @contextlib.contextmanager
@@ -400,7 +446,13 @@ def _needs_run(store: TrialStore, trial: Trial, opts: TrialOptions) -> bool:
 
     A trial another stage ran metrics-only runs again when these options want its time series.
     """
-    rec = store.record(trial.trial_id)
+    return _needs_run_of(store, trial, opts, store.record(trial.trial_id))
+
+
+def _needs_run_of(
+    store: TrialStore, trial: Trial, opts: TrialOptions, rec: TrialRecord | None
+) -> bool:
+    """:func:`_needs_run`, given the trial's record ``rec`` (None: unfinished)."""
     if rec is None:
         return True
     if rec.status == "error":
@@ -432,7 +484,11 @@ def run_trials(
         backend: where to run them (default: a local pool, one process per CPU).
         options: how workers run and record trials.
         progress: called as ``progress(done, total)`` with finished trials out of all, once
-            before any runs and after each trial.
+            before any runs and after each trial; a :class:`WithFailures` also gets the
+            failed ones among them (finished earlier with status "error" included).
+
+    The finished trials not run again are counted as shared when an earlier call on the same
+    ``store`` object ran them (:meth:`TrialStore.ran_here`), else as resumed.
 
     Raises:
         ConfigError: a trial's scenario label is not in ``scenarios``; dask missing (with
@@ -443,11 +499,22 @@ def run_trials(
     missing = sorted({t.scenario for t in trials} - set(scenarios))
     if missing:
         raise ConfigError(f"no base scenario given for {', '.join(map(repr, missing))}")
-    pending = [trial for trial in trials if _needs_run(store, trial, opts)]
+    pending = []
+    failed_before = 0
+    for trial in trials:
+        rec = store.record(trial.trial_id)
+        if _needs_run_of(store, trial, opts, rec):
+            pending.append(trial)
+        else:
+            failed_before += rec is not None and rec.status == "error"
     total = len(trials)
     done = total - len(pending)
-    if progress is not None:
-        progress(done, total)
+    ran_before = store.ran_here()
+    pending_ids = {t.trial_id for t in pending}
+    shared = frozenset(
+        t.trial_id for t in trials if t.trial_id not in pending_ids and t.trial_id in ran_before
+    )
+    _tell(progress, done, total, failed=failed_before)
     n_failed = n_lost = n_retried = 0
     if pending:
         data = {label: scn.to_dict() for label, scn in scenarios.items()}
@@ -456,13 +523,22 @@ def run_trials(
         run = _run_dask if backend.kind == "dask" else _run_local
         for outcome in run(jobs, n, backend.address):
             done += 1
+            store.mark_ran(outcome.record.trial_id)
             n_failed += outcome.record.status == "error"
             n_lost += outcome.record.error_type == WORKER_LOST
             n_retried += outcome.retried
-            if progress is not None:
-                progress(done, total)
-    return TrialRun(n_trials=total, n_skipped=total - len(pending), n_run=len(pending),
-                    n_failed=n_failed, n_lost=n_lost, n_retried=n_retried)  # fmt: skip
+            _tell(progress, done, total, failed=failed_before + n_failed)
+    return TrialRun(
+        n_trials=total,
+        n_skipped=total - len(pending),
+        n_run=len(pending),
+        n_failed=n_failed,
+        n_lost=n_lost,
+        n_retried=n_retried,
+        n_shared=len(shared),
+        ran_ids=frozenset(pending_ids),
+        shared_ids=shared,
+    )
 
 
 _Job = tuple[Trial, Mapping[str, Any], str, TrialOptions]

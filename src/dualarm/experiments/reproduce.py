@@ -29,7 +29,14 @@ import pandas as pd
 
 from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import COMPOSITE_VARIANTS, ablation, ablation_trials
-from dualarm.experiments.engine import Backend, TrialOptions, TrialRun, open_store, run_trials
+from dualarm.experiments.engine import (
+    Backend,
+    TrialOptions,
+    TrialRun,
+    WithFailures,
+    open_store,
+    run_trials,
+)
 from dualarm.experiments.grasp import GraspRuns, run_grasp
 from dualarm.experiments.grasp_section import experiment_grasp
 from dualarm.experiments.handling import (
@@ -79,7 +86,9 @@ class Reproduction:
         outcomes: the E4 outcomes, trial by trial.
         config: the run's parameters.
         wall_time_s: wall time of the whole call [s].
-        trial_runs: stage -> what the engine ran of it (and skipped, already finished).
+        trial_runs: stage -> what the engine ran of it, and what it did not run again: the
+            trials an earlier stage of this call ran (shared: the same trial id) and those an
+            earlier run into ``out_dir`` finished (resumed).
         stress: the E5 outcomes, variant by variant and cell by cell.
         scores: the scorecard: every target of
             :data:`~dualarm.experiments.paper.TARGETS` judged on these results.
@@ -198,7 +207,9 @@ def run_paper_experiments(
         trials: override the number of E4 trials.
         jobs: worker processes (default: the number of CPUs).
         seed: seeds the plants' mass factors and noise, and the E4 trial generator.
-        progress: called as progress(stage, done, total), stage one of :data:`STAGES`.
+        progress: called as progress(stage, done, total), stage one of :data:`STAGES`; a
+            :class:`~dualarm.experiments.engine.WithFailures` is called as
+            ``report(stage, done, total, failed)``.
         out_dir: the folder whose trial store keeps every run (``out_dir/trials``); a rerun
             into it runs only the unfinished ones. None: a temporary folder.
         tuning: the fair-comparison protocol just run (``--retune``): its table and Pareto
@@ -219,6 +230,9 @@ def run_paper_experiments(
     backend = Backend("local", workers=jobs)
 
     def stage(name: str) -> Callable[[int, int], None] | None:
+        if isinstance(progress, WithFailures):
+            report = progress.report
+            return WithFailures(lambda d, n, f: report(name, d, n, f))
         return None if progress is None else (lambda d, n: progress(name, d, n))
 
     # the quick run's budget: the scorecard's scenario only, one seed (a friction run costs

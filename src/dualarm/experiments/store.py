@@ -150,14 +150,28 @@ class TrialRecord:
 class TrialStore:
     """The trial folders of one output folder (see the module docstring).
 
+    The object also remembers (in memory only, nothing is written) which trials the trial
+    engine ran into it (:meth:`mark_ran`, :meth:`ran_here`): the stages of one run share a
+    store object, so a stage can tell a trial another stage ran (shared) from one an earlier
+    run left in the folder (resumed).
+
     Attributes:
         root: the output folder ``out_dir``.
     """
 
     root: Path
+    _ran: set[str] = field(default_factory=set, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "root", Path(self.root))
+
+    def mark_ran(self, trial_id: str) -> None:
+        """Remember that a run through this object finished ``trial_id`` (in memory)."""
+        self._ran.add(trial_id)
+
+    def ran_here(self) -> frozenset[str]:
+        """The ids of the trials runs through this object finished (:meth:`mark_ran`)."""
+        return frozenset(self._ran)
 
     @property
     def trials_dir(self) -> Path:

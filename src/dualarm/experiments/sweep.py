@@ -91,7 +91,8 @@ def run_sweep(
             (default: ``os.cpu_count()``, at most one per pending trial).
         address: dask only: a running scheduler, ``tcp://HOST:PORT``; None starts (and closes)
             a LocalCluster of ``workers`` single-threaded processes.
-        progress: called as ``progress(done, total)`` with finished trials out of all.
+        progress: called as ``progress(done, total)`` with finished trials out of all (a
+            :class:`~dualarm.experiments.engine.WithFailures` also gets the failed ones).
         retry_failed: run again the trials whose record has status "error".
 
     A worker that dies running a trial (segfault, ``os._exit``, out of memory) makes that
