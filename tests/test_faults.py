@@ -19,7 +19,6 @@ import dualarm._io as dio
 from dualarm._io import atomic_write_bytes, output_dir, staged_dir
 from dualarm.cli import app
 from dualarm.cli._output import GuardedGroup
-from dualarm.sim.bag import BagHook
 from dualarm.cli.sweep import sweep_main
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError, DualArmError, OutputError, WorkerLost
@@ -33,6 +32,7 @@ from dualarm.experiments.engine import (
     open_store,
     run_trials,
 )
+from dualarm.sim.bag import BagHook
 from short_trial import SHORT
 
 runner = CliRunner()
