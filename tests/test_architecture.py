@@ -97,6 +97,12 @@ def test_no_function_level_imports_except_optional_dependencies():
         ("robot", ("dynamics", "control", "sim", "tasks", "planning", "run", "experiments")),
         ("fuzzy", ("control", "sim", "tasks", "run", "experiments")),
         ("tasks", ("run", "scenario", "experiments", "report", "cli", "bench")),
+        # the trial engine runs trials of any experiment; the experiments run on it; tuning
+        # tunes the experiments' variants; reproduce composes the experiments and tuning
+        ("trials", ("experiments", "tuning", "reproduce", "report", "cli", "bench", "envs")),
+        ("experiments", ("tuning", "reproduce", "cli", "bench", "envs")),
+        ("tuning", ("reproduce", "cli", "bench", "envs")),
+        ("reproduce", ("cli", "bench")),
         # configuration is the file machinery: each layer owns and validates its own section
         (
             "config",

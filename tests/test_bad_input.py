@@ -29,8 +29,9 @@ from dualarm.errors import (
     ModelError,
     OutputError,
 )
-from dualarm.experiments import Sweep, run_sweep
-from dualarm.experiments.engine import Backend
+from dualarm.trials.engine import Backend
+from dualarm.trials.sweep import run_sweep
+from dualarm.trials.sweep_spec import Sweep
 from short_trial import SHORT
 
 runner = CliRunner()

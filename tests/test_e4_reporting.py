@@ -8,8 +8,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from dualarm.config import SuccessSection
-from dualarm.experiments.engine import Backend, open_store
-from dualarm.experiments.handling import (
+from dualarm.experiments.randomised_handling import (
     E4_SCENARIO,
     E4_TIMING,
     STRICT_TOLERANCE,
@@ -24,6 +23,7 @@ from dualarm.experiments.handling import (
 )
 from dualarm.scenario import load_scenario
 from dualarm.tasks import build_task
+from dualarm.trials.engine import Backend, open_store
 from reference_peaks import at_limit, segment_peaks
 
 PAPER_SENSE = SuccessSection(position_tol_m=0.005, orientation_tol_deg=1.0)

@@ -51,7 +51,7 @@ def random_actions(n, size, seed=7, scale=1.0):
 # ---------------------------------------------------------------------------- registration
 def test_import_registers_the_environment_with_its_contract():
     spec = gymnasium.spec(HANDLING_ID)
-    assert spec.entry_point == "dualarm.envs.handling:HandlingEnv"
+    assert spec.entry_point == "dualarm.envs.handling_env:HandlingEnv"
     env = make()
     assert isinstance(env.unwrapped, HandlingEnv)
     meta = env.unwrapped.metadata

@@ -22,8 +22,8 @@ from dualarm.cli._output import GuardedGroup
 from dualarm.cli.sweep import sweep_main
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError, DualArmError, OutputError, WorkerLost
-from dualarm.experiments import Sweep, TrialRecord, TrialStore, run_sweep
-from dualarm.experiments.engine import (
+from dualarm.sim.bag import BagHook
+from dualarm.trials.engine import (
     WORKER_LOST,
     Backend,
     TrialOptions,
@@ -32,7 +32,9 @@ from dualarm.experiments.engine import (
     open_store,
     run_trials,
 )
-from dualarm.sim.bag import BagHook
+from dualarm.trials.store import TrialRecord, TrialStore
+from dualarm.trials.sweep import run_sweep
+from dualarm.trials.sweep_spec import Sweep
 from short_trial import SHORT
 
 runner = CliRunner()

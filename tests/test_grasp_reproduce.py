@@ -9,7 +9,6 @@ import pytest
 
 from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import ablation_trials
-from dualarm.experiments.engine import open_store
 from dualarm.experiments.grasp import (
     GRASP_ARMS,
     PID_ARM,
@@ -30,7 +29,8 @@ from dualarm.experiments.grasp_section import (
     slip_in_excess,
     squeeze_figure,
 )
-from dualarm.experiments.handling import (
+from dualarm.experiments.paper import NOMINAL, OURS, SCENARIOS, TARGETS, VIBRATION
+from dualarm.experiments.randomised_handling import (
     E4_FRICTION_CONTROLLERS,
     SLIP_TOLERANCE_MM,
     STRICT_TOLERANCE,
@@ -41,8 +41,6 @@ from dualarm.experiments.handling import (
     make_trials,
     placement_correct,
 )
-from dualarm.experiments.paper import NOMINAL, OURS, SCENARIOS, TARGETS, VIBRATION
-from dualarm.experiments.reproduce import Reproduction
 from dualarm.experiments.scorecard import measured_values, scorecard
 from dualarm.experiments.stress import (
     BASELINE,
@@ -52,8 +50,10 @@ from dualarm.experiments.stress import (
     e5_trials,
     experiment_e5,
 )
+from dualarm.reproduce import Reproduction
 from dualarm.run import prepare_run
 from dualarm.scenario import load_scenario
+from dualarm.trials.engine import open_store
 from grasp_fakes import SETPOINT_N, STEPS, friction_run, outcomes_and_welds
 
 

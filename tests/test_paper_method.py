@@ -17,13 +17,13 @@ from dualarm.experiments.ablation import (
     RIGID_VARIANT,
     ablation_trials,
 )
-from dualarm.experiments.engine import Trial, trial_id
-from dualarm.experiments.store import TrialRecord
 from dualarm.fuzzy import FuzzyDynamics
 from dualarm.metrics import compute_all
 from dualarm.run import prepare_run
 from dualarm.scenario import load_scenario
 from dualarm.sim.loop import run
+from dualarm.trials.engine import Trial, trial_id
+from dualarm.trials.store import TrialRecord
 
 DT = 1e-3
 SCENARIO = "paper-fast-nominal"

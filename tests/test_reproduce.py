@@ -8,8 +8,8 @@ import pytest
 from typer.testing import CliRunner
 
 from dualarm.cli import app
-from dualarm.experiments import TrialOutcome, count_outcomes, make_trials
 from dualarm.experiments.paper import OURS
+from dualarm.experiments.randomised_handling import TrialOutcome, count_outcomes, make_trials
 from dualarm.report.outputs import FIGURES, TABLES
 
 runner = CliRunner()

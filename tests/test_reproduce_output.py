@@ -13,9 +13,8 @@ import dualarm.metrics as m
 from dualarm.cli.reproduce import print_reproduction
 from dualarm.experiments.ablation import ablation
 from dualarm.experiments.grasp_section import experiment_grasp
-from dualarm.experiments.handling import TrialOutcome, experiment_e4
 from dualarm.experiments.paper import NOMINAL, OURS, PAPER, SCENARIOS, VIBRATION
-from dualarm.experiments.reproduce import Reproduction
+from dualarm.experiments.randomised_handling import TrialOutcome, experiment_e4
 from dualarm.experiments.scorecard import measured_values, scorecard
 from dualarm.experiments.stress import BASELINE, StressOutcome, experiment_e5
 from dualarm.experiments.tracking import (
@@ -26,10 +25,11 @@ from dualarm.experiments.tracking import (
     over_a_max,
     table2_times_s,
 )
-from dualarm.experiments.tuning_protocol import PROTOCOL_VARIANTS
-from dualarm.experiments.tuning_record import RECORD_COLUMNS, tuning_output
 from dualarm.report.outputs import write_reproduction
+from dualarm.reproduce import Reproduction
 from dualarm.sim import SimResult
+from dualarm.tuning.protocol import PROTOCOL_VARIANTS
+from dualarm.tuning.record import RECORD_COLUMNS, tuning_output
 from grasp_fakes import outcomes_and_welds
 
 NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")

@@ -13,8 +13,8 @@ from rich.console import Console
 from dualarm.cli._output import ProgressLines, stage_bars
 from dualarm.cli.reproduce import stage_lines
 from dualarm.cli.sweep import sweep_main
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, open_store, run_trials
 from dualarm.scenario import load_scenario
+from dualarm.trials.engine import Backend, Trial, TrialOptions, open_store, run_trials
 from short_trial import PICK, SHORT
 
 ANSI = re.compile(r"\x1b\[")

@@ -10,7 +10,6 @@ from matplotlib.figure import Figure
 import dualarm as da
 from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import Variant
-from dualarm.experiments.engine import Backend, open_store
 from dualarm.experiments.stress import (
     BASELINE,
     E5_SCENARIO,
@@ -23,6 +22,7 @@ from dualarm.experiments.stress import (
     run_e5,
 )
 from dualarm.tasks import build_task
+from dualarm.trials.engine import Backend, open_store
 
 NAMED = [
     *(f"vib {a:g} m/s^2 {f:g} Hz" for a in (0.5, 1, 2) for f in (2, 5, 10)),
@@ -205,7 +205,7 @@ def test_the_terminal_summary_fits_80_columns_one_row_per_variant(mid_carry):
     from rich.console import Console
 
     from dualarm.cli.reproduce import print_reproduction
-    from dualarm.experiments.reproduce import Reproduction
+    from dualarm.reproduce import Reproduction
 
     outcomes = [
         _outcome(label, cell, 21695, 10.3, "acceleration", False)

@@ -15,21 +15,17 @@ import pytest
 from rich.console import Console
 from typer.testing import CliRunner
 
-import dualarm.experiments as experiments
+import dualarm.trials as trials
 from dualarm.cli import app
 from dualarm.cli.sweep import sweep_main
 from dualarm.config import SCENARIO_DIR
 from dualarm.errors import ConfigError
-from dualarm.experiments import (
-    Sweep,
-    TrialRecord,
-    TrialStore,
-    load_results,
-    run_sweep,
-)
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, open_store, run_trials
 from dualarm.scenario import load_scenario
 from dualarm.sim.result import TIMESERIES_FILE, SimResult
+from dualarm.trials.engine import Backend, Trial, TrialOptions, open_store, run_trials
+from dualarm.trials.store import TrialRecord, TrialStore, load_results
+from dualarm.trials.sweep import run_sweep
+from dualarm.trials.sweep_spec import Sweep
 from short_trial import PICK, SHORT
 
 FAR = [PICK, [3.0, 0.0, 0.9, 0.0, 0.0, 0.0]]  # 2 m beyond the arms' reach
@@ -75,8 +71,8 @@ def write_sweep(path, **fields):
 
 def test_public_names():
     for name in MY_NAMES:
-        assert name in experiments.__all__
-        assert getattr(experiments, name) is not None
+        assert name in trials.__all__
+        assert getattr(trials, name) is not None
 
 
 # ------------------------------------------------------------------ the sweep file

@@ -19,31 +19,21 @@ import pytest
 from typer.testing import CliRunner
 
 import dualarm as da
-import dualarm.experiments.tuning_spec as tuning_spec
+import dualarm.tuning.spec as tuning_spec
 from dualarm.cli.app import app
 from dualarm.config.gains import GAINS_DIR
 from dualarm.control import CONTROLLERS
 from dualarm.control.base import ControllerParams, SearchRange
 from dualarm.errors import ConfigError, SimulationDiverged
-from dualarm.experiments.store import TrialStore
-from dualarm.experiments.tuned_gains import gains_output, write_best_gains
-from dualarm.experiments.tuning import (
-    RunOutcome,
-    TuneSpec,
-    count_finished,
-    evaluate,
-    open_study,
-    pareto_front,
-    run_study,
-    search_space,
-)
-from dualarm.experiments.tuning_protocol import (
+from dualarm.scenario import load_scenario, read_tuned
+from dualarm.trials.store import TrialStore
+from dualarm.tuning.protocol import (
     ProtocolResult,
     protocol_table,
     run_protocol,
     study_name,
 )
-from dualarm.experiments.tuning_record import (
+from dualarm.tuning.record import (
     RECORD_COLUMNS,
     TrialPoint,
     pareto_figure,
@@ -53,8 +43,18 @@ from dualarm.experiments.tuning_record import (
     tuning_output,
     write_record,
 )
-from dualarm.experiments.tuning_spec import evaluation_of, planned_samples
-from dualarm.scenario import load_scenario, read_tuned
+from dualarm.tuning.spec import evaluation_of, planned_samples
+from dualarm.tuning.study import (
+    RunOutcome,
+    TuneSpec,
+    count_finished,
+    evaluate,
+    open_study,
+    pareto_front,
+    run_study,
+    search_space,
+)
+from dualarm.tuning.tuned_file import gains_output, write_best_gains
 
 runner = CliRunner()
 SRC = Path(da.__file__).resolve().parents[1]
@@ -733,7 +733,7 @@ def test_ctrl_c_interrupts_a_trial_that_is_retried_not_counted(tmp_path, monkeyp
 
 
 def test_reproduce_shows_the_shipped_record_or_the_retune_it_just_ran(tmp_path):
-    from dualarm.experiments.reproduce import tuning_section_of
+    from dualarm.reproduce import tuning_section_of
 
     shipped = tmp_path / "sda10-protocol.csv"
     assert tuning_section_of(None, shipped) is None  # nothing ships: no section
@@ -757,13 +757,13 @@ def test_reproduce_shows_the_shipped_record_or_the_retune_it_just_ran(tmp_path):
 
 
 def test_the_shipped_protocol_record_is_complete_and_reruns_exactly():
-    from dualarm.experiments.tuning_protocol import (
+    from dualarm.tuning.protocol import (
         PROTOCOL_STUDY_SEEDS,
         PROTOCOL_TRIALS,
         PROTOCOL_VARIANTS,
         protocol_specs,
     )
-    from dualarm.experiments.tuning_record import default_record_file
+    from dualarm.tuning.record import default_record_file
 
     record = read_record(default_record_file("sda10"))
     # every variant x study seed, each with exactly the protocol's budget of finished trials

@@ -53,7 +53,7 @@ from dualarm.bench.simulation import (
     tiny_run_overrides,
 )
 from dualarm.bench.suite import SECTIONS, TARGETS, run_benchmarks
-from dualarm.bench.sweep import bench_sweep
+from dualarm.bench.sweep_throughput import bench_sweep
 
 __all__ = [
     "CONTROLLER_CASES",

@@ -12,7 +12,7 @@ from dualarm.bench.env import HANDLING_ID, bench_env
 from dualarm.bench.machine import load_average, machine_info
 from dualarm.bench.planner import PLAN_CASE, RUCKIG_RATIO, bench_planner
 from dualarm.bench.simulation import SIMULATION_CASES, bench_simulation, tiny_run_overrides
-from dualarm.bench.sweep import bench_sweep
+from dualarm.bench.sweep_throughput import bench_sweep
 
 __all__ = ["SECTIONS", "TARGETS", "run_benchmarks"]
 

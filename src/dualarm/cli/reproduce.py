@@ -14,12 +14,12 @@ from rich.markup import escape
 from dualarm._io import output_dir
 from dualarm.cli._output import console, fail, num, print_frame, print_rows, stage_bars
 from dualarm.errors import DualArmError
-from dualarm.experiments.engine import TrialRun, WithFailures
-from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
 from dualarm.experiments.scorecard import SCORECARD_NOTES
-from dualarm.experiments.tuning_protocol import ProtocolResult, run_protocol
 from dualarm.report.brief import brief_tables, scorecard_brief
 from dualarm.report.outputs import write_reproduction
+from dualarm.reproduce import Reproduction, run_paper_experiments
+from dualarm.trials.engine import TrialRun, WithFailures
+from dualarm.tuning.protocol import ProtocolResult, run_protocol
 
 __all__ = ["header", "print_reproduction", "reproduce", "stage_lines"]
 

@@ -19,10 +19,10 @@ from dualarm.cli._output import (
     stage_bars,
 )
 from dualarm.errors import DualArmError
-from dualarm.experiments.engine import Backend, WithFailures
-from dualarm.experiments.spec import Sweep
-from dualarm.experiments.store import TrialStore
-from dualarm.experiments.sweep import SweepSummary, run_sweep
+from dualarm.trials.engine import Backend, WithFailures
+from dualarm.trials.store import TrialStore
+from dualarm.trials.sweep import SweepSummary, run_sweep
+from dualarm.trials.sweep_spec import Sweep
 
 __all__ = ["failed_line", "summary_rows", "sweep", "sweep_main"]
 

@@ -13,10 +13,10 @@ from dualarm.cli._output import console, fail, num, print_rows, stage_bars
 from dualarm.config import parse_override
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import DualArmError
-from dualarm.experiments.tuned_gains import write_best_gains
-from dualarm.experiments.tuning import DEFAULT_STORAGE, StudyResult, TuneSpec, run_study
-from dualarm.experiments.tuning import search_space as spec_space
-from dualarm.experiments.tuning_study import open_study
+from dualarm.tuning.storage import open_study
+from dualarm.tuning.study import DEFAULT_STORAGE, StudyResult, TuneSpec, run_study
+from dualarm.tuning.study import search_space as spec_space
+from dualarm.tuning.tuned_file import write_best_gains
 
 __all__ = ["print_study", "tune", "tune_main"]
 

@@ -15,7 +15,7 @@ except ImportError as exc:  # pragma: no cover - depends on the installed extras
         "dualarm.envs needs gymnasium, the 'gym' extra: pip install 'dualarm[gym]'"
     ) from exc
 
-from dualarm.envs.handling import ACTIONS, HandlingEnv
+from dualarm.envs.handling_env import ACTIONS, HandlingEnv
 from dualarm.envs.observation import (
     OBSERVATION_LIMIT,
     OBSERVATION_SLICES,
@@ -41,4 +41,4 @@ HANDLING_ID = "dualarm/Handling-v0"
 """The registered id of :class:`HandlingEnv`."""
 
 if HANDLING_ID not in gymnasium.registry:
-    gymnasium.register(id=HANDLING_ID, entry_point="dualarm.envs.handling:HandlingEnv")
+    gymnasium.register(id=HANDLING_ID, entry_point="dualarm.envs.handling_env:HandlingEnv")

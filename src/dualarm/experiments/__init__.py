@@ -1,38 +1,24 @@
-"""Experiments: the paper's E1-E5, ablation and scorecard; sweeps; the trial engine they run on."""
+"""The paper's experiments, each a function from runs to tables and figures.
+
+E1-E5, the grasp section, the ablation, the reaching laws and the scorecard, each giving an
+:class:`ExperimentOutput`. They run on the trial engine (:mod:`dualarm.trials`);
+:mod:`dualarm.reproduce` runs them all.
+"""
 
 from dualarm.experiments.ablation import ABLATION
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trial, run_trials
-from dualarm.experiments.handling import TrialOutcome, count_outcomes, make_trials
 from dualarm.experiments.paper import PAPER, TARGETS, ExperimentOutput, Target
-from dualarm.experiments.reproduce import Reproduction, run_paper_experiments
+from dualarm.experiments.randomised_handling import TrialOutcome, count_outcomes, make_trials
 from dualarm.experiments.scorecard import Score, scorecard
-from dualarm.experiments.spec import Sweep
-from dualarm.experiments.store import TrialRecord, TrialStore, load_results
-from dualarm.experiments.sweep import SweepSummary, run_sweep
 
 __all__ = [
     "ABLATION",
     "PAPER",
     "TARGETS",
-    "Backend",
     "ExperimentOutput",
-    "Reproduction",
     "Score",
-    "Sweep",
-    "SweepSummary",
     "Target",
-    "Trial",
-    "TrialOptions",
     "TrialOutcome",
-    "TrialRecord",
-    "TrialRun",
-    "TrialStore",
     "count_outcomes",
-    "load_results",
     "make_trials",
-    "run_paper_experiments",
-    "run_sweep",
-    "run_trial",
-    "run_trials",
     "scorecard",
 ]

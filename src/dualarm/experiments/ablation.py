@@ -17,10 +17,10 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm.config.gains import tuned_variant_params
-from dualarm.experiments.engine import Trial
 from dualarm.experiments.paper import OURS, SCENARIOS, ExperimentOutput
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.result import SimResult
+from dualarm.trials.engine import Trial
 
 __all__ = [
     "ABLATION",
@@ -167,7 +167,7 @@ def ablation_trials(
     A variant's extra parameters become overrides of its scenario's ``[controllers.NAME]``
     table (what ``controller_params`` on top of that table would give), with its tuned
     parameters when the SDA10's tuned file holds a ``[variants."LABEL"]`` table (written by
-    the tuning protocol, :mod:`dualarm.experiments.tuning_protocol`); its model is the
+    the tuning protocol, :mod:`dualarm.tuning.protocol`); its model is the
     trial's (and part of its id).
 
     Args:

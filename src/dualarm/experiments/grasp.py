@@ -24,13 +24,13 @@ from numpy.typing import NDArray
 
 from dualarm.errors import DualArmError
 from dualarm.experiments.ablation import ABLATION, RIGID_VARIANT, variant_params
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import GRASP_REGULATED, GRASP_UNREGULATED, SCENARIOS
-from dualarm.experiments.store import TrialStore
 from dualarm.run import simulate
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.result import SimResult
 from dualarm.tasks.handling_metrics import internal_force_series_n, slip_series_mm
+from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
+from dualarm.trials.store import TrialStore
 
 __all__ = [
     "GRASP_ARMS",

@@ -30,8 +30,8 @@ from numpy.typing import NDArray
 
 from dualarm._format import num
 from dualarm.experiments.grasp import GRASP_ARMS, GraspOutcome
-from dualarm.experiments.handling import SLIP_TOLERANCE_MM
 from dualarm.experiments.paper import ExperimentOutput
+from dualarm.experiments.randomised_handling import SLIP_TOLERANCE_MM
 from dualarm.sim.result import SimResult
 from dualarm.tasks.box import SIDES
 from dualarm.tasks.grasp_hold import DROP_SLIP_M, quat_rows_to_matrices

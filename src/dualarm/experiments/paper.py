@@ -4,10 +4,10 @@ The experiments themselves, each a function from simulation results to an
 :class:`ExperimentOutput` (pandas tables and matplotlib figures; nothing prints):
 
 - :mod:`dualarm.experiments.tracking`: E1 (Fig. 4), E2 (Fig. 5), E3 (Fig. 6, Table 2);
-- :mod:`dualarm.experiments.handling`: E4 (Table 3), the randomised handling trials;
+- :mod:`dualarm.experiments.randomised_handling`: E4 (Table 3), the randomised handling trials;
 - :mod:`dualarm.experiments.ablation`: every controller variant on both scenarios;
 - :mod:`dualarm.experiments.scorecard`: :data:`TARGETS` judged on the reproduction's results;
-- :mod:`dualarm.experiments.reproduce`: runs every simulation on the trial engine and builds
+- :mod:`dualarm.reproduce`: runs every simulation on the trial engine and builds
   all of them (``dualarm reproduce``).
 """
 

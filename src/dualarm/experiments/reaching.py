@@ -21,10 +21,10 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm.errors import DualArmError
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
-from dualarm.experiments.store import TrialStore
 from dualarm.scenario import Scenario, load_scenario
+from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
+from dualarm.trials.store import TrialStore
 
 __all__ = [
     "REACHING_CONTROLLERS",

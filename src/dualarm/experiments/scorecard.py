@@ -77,7 +77,7 @@ def measured_values(
 
     Args:
         runs: (variant label, scenario) -> the run's result (its ``metrics``).
-        e4_summary: E4's summary (:func:`~dualarm.experiments.handling.experiment_e4`),
+        e4_summary: E4's summary (:func:`~dualarm.experiments.randomised_handling.experiment_e4`),
             controller -> its rates; None when E4 was not run.
         grasp_summary: the grasp section's summary
             (:func:`~dualarm.experiments.grasp_section.grasp_summary`); None when not run.

@@ -12,7 +12,7 @@ limiting joint's reference reaches 0.8 a_max) crossed with each cell of :func:`e
 - encoder noise x10 (1e-4 rad); 2 ms of sensing delay (2 control periods at 1 kHz);
 - and, as the reference point, the binding reference alone (:data:`BASELINE`).
 
-Each (variant, cell) is one engine trial (:mod:`dualarm.experiments.engine`), metrics only,
+Each (variant, cell) is one engine trial (:mod:`dualarm.trials.engine`), metrics only,
 run to its end: the runs do not stop at a safety-stop condition, so the metrics cover the
 whole run, and a run is *completed* when it met no safety-stop condition and did not fail
 (what a run with ``stop_on_safety`` would have called completed). A failure of the library
@@ -48,12 +48,12 @@ from dualarm.experiments.ablation import (
     RIGID_VARIANT,
     Variant,
 )
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import GRASP_UNREGULATED, ExperimentOutput
-from dualarm.experiments.store import TrialStore
 from dualarm.planning.task_path import BoxPathTrajectory
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.tasks.registry import build_task
+from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
+from dualarm.trials.store import TrialStore
 
 __all__ = [
     "BASELINE",

@@ -36,8 +36,8 @@ import pandas as pd
 
 from dualarm._format import is_count
 from dualarm.experiments.paper import PAPER, ExperimentOutput
-from dualarm.experiments.reproduce import Reproduction
 from dualarm.experiments.scorecard import scorecard_table
+from dualarm.reproduce import Reproduction
 
 __all__ = [
     "HEADERS",

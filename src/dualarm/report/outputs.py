@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 from dualarm._io import atomic_write, atomic_write_bytes
-from dualarm.experiments.reproduce import Reproduction
 from dualarm.experiments.scorecard import SCORECARD_NOTES, scorecard_json, scorecard_table
 from dualarm.report.brief import scorecard_title
 from dualarm.report.html import figure_png, render_report, software_versions
+from dualarm.reproduce import Reproduction
 from dualarm.scenario import load_scenario
 
 __all__ = ["FIGURES", "TABLES", "table_stem", "write_reproduction"]

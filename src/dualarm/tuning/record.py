@@ -1,6 +1,6 @@
 """The fair-comparison protocol's record: every trial of every study, its table and its figure.
 
-The protocol (:mod:`dualarm.experiments.tuning_protocol`) takes hours; its studies live in an
+The protocol (:mod:`dualarm.tuning.protocol`) takes hours; its studies live in an
 Optuna storage the package does not ship. What the report needs of them is small: per trial
 its variant, study, objective, peak ``|a| / a_max``, executed violations, feasibility and
 whether a safety condition stopped it. That is the *record*, one row per finished trial
@@ -28,8 +28,8 @@ from dualarm._io import atomic_write_bytes
 from dualarm.config.gains import GAINS_DIR
 from dualarm.errors import ConfigError
 from dualarm.experiments.paper import ExperimentOutput
-from dualarm.experiments.tuning import TuneSpec, open_study, pareto_front
-from dualarm.experiments.tuning_study import INTERRUPTED
+from dualarm.tuning.storage import INTERRUPTED
+from dualarm.tuning.study import TuneSpec, open_study, pareto_front
 
 __all__ = [
     "RECORD_COLUMNS",
@@ -68,7 +68,7 @@ RECORD_COLUMNS = (
 ``violations`` its executed joint-samples over a_max summed over its runs; ``stopped`` a run
 of it ended on a safety condition; ``trial_s`` its wall time [s]; ``commit`` the project's
 commit that ran the protocol; ``params`` the trial's searched parameters as JSON (with the
-study's fixed ones, :func:`~dualarm.experiments.tuning_protocol.protocol_specs`, they rerun
+study's fixed ones, :func:`~dualarm.tuning.protocol.protocol_specs`, they rerun
 it)."""
 
 
@@ -158,7 +158,7 @@ def record_points(record: pd.DataFrame) -> dict[str, list[TrialPoint]]:
 def _median_best(bests: Mapping[str, float]) -> str | None:
     """The study whose best feasible value is the median (lower median for an even count).
 
-    The protocol ships this study's gains (:func:`~dualarm.experiments.tuning_protocol.run_protocol`
+    The protocol ships this study's gains (:func:`~dualarm.tuning.protocol.run_protocol`
     reads it from :func:`record_table`).
     """
     ranked = sorted(bests, key=lambda s: bests[s])

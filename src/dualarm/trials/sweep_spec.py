@@ -24,7 +24,7 @@ controller of one's own (:func:`dualarm.control.register_controller`) that ``con
 then names.
 
 Each trial has a content-derived id, ``<controller>-s<seed>-<12 hex digits>``
-(:func:`dualarm.experiments.engine.trial_id`): the digits are a SHA-256 of the controller, the
+(:func:`dualarm.trials.engine.trial_id`): the digits are a SHA-256 of the controller, the
 seed and the trial's fully resolved scenario (its name and description left out). Reruns,
 reordered grids and grids extended with new values map to the same ids, so finished trials
 are found again; a changed scenario file gives new ids.
@@ -45,8 +45,8 @@ from dualarm.config import list_scenarios
 from dualarm.config.tables import names_a_file
 from dualarm.control import CONTROLLERS
 from dualarm.errors import ConfigError
-from dualarm.experiments.engine import Trial, canonical, load_plugins
 from dualarm.scenario import Scenario, load_scenario
+from dualarm.trials.engine import Trial, canonical, load_plugins
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -18,10 +18,10 @@ import numpy as np
 from dualarm.control.base import SearchRange
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
-from dualarm.experiments.engine import Backend
 from dualarm.run import MODELS, simulate
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.tasks.registry import build_task
+from dualarm.trials.engine import Backend
 
 __all__ = [
     "CONSTRAINTS",

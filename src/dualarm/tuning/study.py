@@ -35,7 +35,7 @@ with it; a rerun with other settings is an error.
 **Parallelism.** ``jobs = J`` runs J processes that share the storage, each a share of the
 missing trials (a journal file storage suits several processes best); the ``dask`` backend
 runs each trial's simulations on the trial engine's Dask cluster
-(:mod:`dualarm.experiments.engine`), batches of trials at a time, from this process.
+(:mod:`dualarm.trials.engine`), batches of trials at a time, from this process.
 """
 
 from __future__ import annotations
@@ -53,8 +53,9 @@ import numpy as np
 
 from dualarm.control.registry import CONTROLLERS
 from dualarm.errors import ConfigError
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, open_store, run_trials
-from dualarm.experiments.tuning_spec import (
+from dualarm.scenario import Scenario, load_scenario
+from dualarm.trials.engine import Backend, Trial, TrialOptions, open_store, run_trials
+from dualarm.tuning.spec import (
     CONSTRAINTS,
     DEFAULT_STORAGE,
     SAMPLERS,
@@ -70,7 +71,7 @@ from dualarm.experiments.tuning_spec import (
     planned_samples,
     search_space,
 )
-from dualarm.experiments.tuning_study import (
+from dualarm.tuning.storage import (
     INTERRUPTED,
     WORKER,
     StudyResult,
@@ -82,7 +83,6 @@ from dualarm.experiments.tuning_study import (
     study_result,
     worker_id,
 )
-from dualarm.scenario import Scenario, load_scenario
 
 __all__ = [
     "CONSTRAINTS",

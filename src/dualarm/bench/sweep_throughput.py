@@ -11,9 +11,9 @@ import numpy as np
 
 from dualarm.bench.timing import check_count
 from dualarm.errors import ConfigError
-from dualarm.experiments.spec import Sweep
-from dualarm.experiments.store import TrialStore
-from dualarm.experiments.sweep import run_sweep
+from dualarm.trials.store import TrialStore
+from dualarm.trials.sweep import run_sweep
+from dualarm.trials.sweep_spec import Sweep
 
 __all__ = ["bench_sweep"]
 
@@ -28,7 +28,7 @@ def bench_sweep(
     """Sweep throughput (trials per second) with each worker count, on fresh output folders.
 
     One sweep of ``n_trials`` seeds of one controller (with ``overrides`` on the scenario) is
-    run by :func:`dualarm.experiments.sweep.run_sweep` (backend "local": a spawned process
+    run by :func:`dualarm.trials.sweep.run_sweep` (backend "local": a spawned process
     pool) once per worker count, each into its own temporary folder so that nothing is
     skipped. Throughput is counted over the pool phase, from the sweep's first progress call
     (before the pool starts) to its last trial, so it includes starting the worker processes

@@ -4,7 +4,7 @@ A :class:`Trial` is one run: a controller (and the dynamics model it believes in
 scenario overrides on a base scenario.
 Its id is derived from its content (:func:`trial_id`), so a rerun, a reordered grid or an
 extended one finds its finished trials again. :func:`run_trials` runs the unfinished trials of
-a :class:`~dualarm.experiments.store.TrialStore` on a pool of spawned local processes or on a
+a :class:`~dualarm.trials.store.TrialStore` on a pool of spawned local processes or on a
 Dask cluster (:class:`Backend`); each worker writes its own trial into the store, atomically,
 so a run killed at any instant loses at most the trials it was running.
 
@@ -42,10 +42,10 @@ from pathlib import Path
 from typing import Any
 
 from dualarm.errors import ConfigError, WorkerLost
-from dualarm.experiments.store import TrialRecord, TrialStore
 from dualarm.run import MODELS, simulate
 from dualarm.scenario import Scenario
 from dualarm.sim.result import TIMESERIES_FILE
+from dualarm.trials.store import TrialRecord, TrialStore
 
 __all__ = [
     "BACKENDS",

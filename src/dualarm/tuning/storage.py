@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from dualarm.errors import ConfigError
-from dualarm.experiments.tuning_spec import TuneSpec, optuna_module
+from dualarm.tuning.spec import TuneSpec, optuna_module
 
 __all__ = [
     "INTERRUPTED",

@@ -1,14 +1,14 @@
 """The fair-comparison protocol: every controller tuned with the same effort, then compared.
 
 Every variant of :data:`PROTOCOL_VARIANTS` (the three composites and the four baselines of
-the ablation) is tuned by :func:`dualarm.experiments.tuning.run_study` with the same sampler
+the ablation) is tuned by :func:`dualarm.tuning.study.run_study` with the same sampler
 (TPE), the same budget (:data:`PROTOCOL_TRIALS` finished trials, the first the shipped
 gains), the same seeds (:data:`PROTOCOL_SEEDS` per scenario) on the same binding scenarios
 (:data:`~dualarm.experiments.paper.SCENARIOS`), each over the same study seeds
 (:data:`PROTOCOL_STUDY_SEEDS`). Per variant the best feasible objective of each study seed
 gives a median and a spread; the gains shipped are those of the study whose best is the
 median (not the luckiest), written into the robot's tuned file
-(:mod:`dualarm.experiments.tuned_gains`). Every study is named by its variant and study
+(:mod:`dualarm.tuning.tuned_file`). Every study is named by its variant and study
 seed (:func:`study_name`), so a rerun continues where a killed one stopped.
 """
 
@@ -26,15 +26,15 @@ import pandas as pd
 from dualarm.config.gains import TUNED_SUFFIX
 from dualarm.experiments.ablation import ABLATION, FIXED_VARIANT, PAPER_VARIANT, RIGID_VARIANT
 from dualarm.experiments.paper import SCENARIOS
-from dualarm.experiments.tuned_gains import default_tuned_file, project_commit, write_best_gains
-from dualarm.experiments.tuning import DEFAULT_STORAGE, StudyResult, TuneSpec, run_study
-from dualarm.experiments.tuning_record import (
+from dualarm.tuning.record import (
     RECORD_COLUMNS,
     RECORD_SUFFIX,
     record_table,
     study_record,
     write_record,
 )
+from dualarm.tuning.study import DEFAULT_STORAGE, StudyResult, TuneSpec, run_study
+from dualarm.tuning.tuned_file import default_tuned_file, project_commit, write_best_gains
 
 __all__ = [
     "PROTOCOL_SEEDS",
@@ -124,7 +124,7 @@ class ProtocolResult:
         studies: (variant label, study result), in the order run.
         shipped: variant label -> the study whose gains were written (None: none feasible).
         written: the tuned files written.
-        record: every finished trial (:mod:`dualarm.experiments.tuning_record`).
+        record: every finished trial (:mod:`dualarm.tuning.record`).
         record_file: where the record was written (None: not written).
     """
 
@@ -202,11 +202,11 @@ def _record_path(
 
 
 def protocol_record(result: ProtocolResult, commit: str = "unknown") -> pd.DataFrame:
-    """The record (:data:`~dualarm.experiments.tuning_record.RECORD_COLUMNS`) of every study."""
+    """The record (:data:`~dualarm.tuning.record.RECORD_COLUMNS`) of every study."""
     parts = [study_record(label, r.spec, commit) for label, r in result.studies]
     return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame(columns=RECORD_COLUMNS)
 
 
 def protocol_table(result: ProtocolResult) -> pd.DataFrame:
-    """:func:`~dualarm.experiments.tuning_record.record_table` of the protocol's record."""
+    """:func:`~dualarm.tuning.record.record_table` of the protocol's record."""
     return record_table(protocol_record(result))

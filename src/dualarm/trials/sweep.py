@@ -1,9 +1,9 @@
 """Running a sweep: its unfinished trials on the trial engine, then its summary and plots.
 
-:func:`run_sweep` runs a :class:`~dualarm.experiments.spec.Sweep`'s unfinished trials on the
-trial engine (:mod:`dualarm.experiments.engine`), each worker writing its trial into the
-store (:mod:`dualarm.experiments.store`), then writes ``summary.csv`` and ``plots/*.png``
-(:mod:`dualarm.experiments.summary`).
+:func:`run_sweep` runs a :class:`~dualarm.trials.sweep_spec.Sweep`'s unfinished trials on the
+trial engine (:mod:`dualarm.trials.engine`), each worker writing its trial into the
+store (:mod:`dualarm.trials.store`), then writes ``summary.csv`` and ``plots/*.png``
+(:mod:`dualarm.trials.sweep_summary`).
 """
 
 from __future__ import annotations
@@ -19,10 +19,10 @@ import pandas as pd
 
 from dualarm._io import atomic_write_bytes
 from dualarm.errors import ConfigError
-from dualarm.experiments.engine import Backend, TrialOptions, open_store, run_trials
-from dualarm.experiments.spec import Sweep
-from dualarm.experiments.store import load_results
-from dualarm.experiments.summary import plot_sweep, summarize
+from dualarm.trials.engine import Backend, TrialOptions, open_store, run_trials
+from dualarm.trials.store import load_results
+from dualarm.trials.sweep_spec import Sweep
+from dualarm.trials.sweep_summary import plot_sweep, summarize
 
 __all__ = ["SweepSummary", "run_sweep"]
 
@@ -79,7 +79,7 @@ def run_sweep(
     Finished trials (status ok or error) are skipped, so a rerun (after a kill, or with new
     grid values) runs only what is missing; ``retry_failed=True`` also reruns the trials
     whose status is "error". Each trial is written by the worker that ran it, atomically
-    (see :mod:`dualarm.experiments.store`). Only one run at a time may write into an
+    (see :mod:`dualarm.trials.store`). Only one run at a time may write into an
     ``out_dir`` (a lock file enforces it); stale temp folders are removed at the start.
 
     Args:
@@ -92,12 +92,12 @@ def run_sweep(
         address: dask only: a running scheduler, ``tcp://HOST:PORT``; None starts (and closes)
             a LocalCluster of ``workers`` single-threaded processes.
         progress: called as ``progress(done, total)`` with finished trials out of all (a
-            :class:`~dualarm.experiments.engine.WithFailures` also gets the failed ones).
+            :class:`~dualarm.trials.engine.WithFailures` also gets the failed ones).
         retry_failed: run again the trials whose record has status "error".
 
     A worker that dies running a trial (segfault, ``os._exit``, out of memory) makes that
     trial's error record, with the exit code or signal, and is replaced; a Dask worker lost
-    mid-trial gets the trial retried once (see :mod:`dualarm.experiments.engine`).
+    mid-trial gets the trial retried once (see :mod:`dualarm.trials.engine`).
 
     Raises:
         ConfigError: unknown backend, bad workers / address, dask missing (with the install

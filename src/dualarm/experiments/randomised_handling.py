@@ -5,7 +5,7 @@ vibrates (:func:`make_trials`); every controller runs it on paper-fast-nominal w
 overrides (:func:`trial_overrides`): every segment at the shortest duration the planner allows
 (``"min"``), so the limiting joint's reference reaches ``accel_scale * a_max``, and the run ends
 at the first safety-stop condition. A run is one engine trial
-(:mod:`dualarm.experiments.engine`), stored with its metrics, so a rerun of
+(:mod:`dualarm.trials.engine`), stored with its metrics, so a rerun of
 ``dualarm reproduce`` into the same folder runs only the trials it has not finished.
 
 Of ``N`` trials of a controller, ``placed`` ran to the end without a safety stop or a failure,
@@ -44,10 +44,10 @@ from matplotlib.ticker import NullFormatter
 
 from dualarm.config import SuccessSection
 from dualarm.errors import ConfigError, DualArmError
-from dualarm.experiments.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.experiments.paper import GRASP_UNREGULATED, PAPER, ExperimentOutput
-from dualarm.experiments.store import TrialStore
 from dualarm.scenario import Scenario, load_scenario
+from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
+from dualarm.trials.store import TrialStore
 
 __all__ = [
     "E4_CONTROLLERS",
@@ -475,7 +475,7 @@ def run_e4(
     tolerance.
 
     Args:
-        store: the trial store (its lock held: :func:`~dualarm.experiments.engine.open_store`).
+        store: the trial store (its lock held: :func:`~dualarm.trials.engine.open_store`).
         n_trials: trials drawn by :func:`make_trials`, each run by every controller.
         seed: seeds the trial generator; trial ``k`` runs with seed ``seed + k``.
         backend: where the trials run (default: a local pool).

@@ -1,6 +1,6 @@
 """``dualarm reproduce``: every simulation of E1-E5 and the ablation, then every experiment.
 
-All runs go through the trial engine (:mod:`dualarm.experiments.engine`) into the trial store
+All runs go through the trial engine (:mod:`dualarm.trials.engine`) into the trial store
 of the output folder (``out_dir/trials/``): the runs of E1-E3 and the ablation on the binding
 :data:`~dualarm.experiments.paper.SCENARIOS` with their time series (the figures are drawn
 from them), the E4 trials and the E5 stress cells with their metrics only. A rerun into the
@@ -29,17 +29,10 @@ import pandas as pd
 
 from dualarm.errors import ConfigError
 from dualarm.experiments.ablation import COMPOSITE_VARIANTS, ablation, ablation_trials
-from dualarm.experiments.engine import (
-    Backend,
-    TrialOptions,
-    TrialRun,
-    WithFailures,
-    open_store,
-    run_trials,
-)
 from dualarm.experiments.grasp import GraspRuns, run_grasp
 from dualarm.experiments.grasp_section import experiment_grasp
-from dualarm.experiments.handling import (
+from dualarm.experiments.paper import NOMINAL, SCENARIOS, VIBRATION, ExperimentOutput
+from dualarm.experiments.randomised_handling import (
     E4_FRICTION_CONTROLLERS,
     E4_SCENARIO,
     E4_TIMING,
@@ -48,10 +41,8 @@ from dualarm.experiments.handling import (
     experiment_e4_friction,
     run_e4,
 )
-from dualarm.experiments.paper import NOMINAL, SCENARIOS, VIBRATION, ExperimentOutput
 from dualarm.experiments.reaching import reaching_comparison, run_reaching
 from dualarm.experiments.scorecard import Score, measured_values, scorecard
-from dualarm.experiments.store import TrialStore
 from dualarm.experiments.stress import (
     E5_FRICTION_VARIANTS,
     E5_SCENARIO,
@@ -60,11 +51,20 @@ from dualarm.experiments.stress import (
     run_e5,
 )
 from dualarm.experiments.tracking import experiment_e1, experiment_e2, experiment_e3
-from dualarm.experiments.tuned_gains import gains_output
-from dualarm.experiments.tuning_protocol import ProtocolResult
-from dualarm.experiments.tuning_record import default_record_file, read_record, tuning_output
 from dualarm.scenario import load_scenario
 from dualarm.sim.result import SimResult
+from dualarm.trials.engine import (
+    Backend,
+    TrialOptions,
+    TrialRun,
+    WithFailures,
+    open_store,
+    run_trials,
+)
+from dualarm.trials.store import TrialStore
+from dualarm.tuning.protocol import ProtocolResult
+from dualarm.tuning.record import default_record_file, read_record, tuning_output
+from dualarm.tuning.tuned_file import gains_output
 
 __all__ = ["STAGES", "Reproduction", "run_paper_experiments", "tuning_section_of"]
 
@@ -113,8 +113,9 @@ class Reproduction:
         """One row per simulation run, E4 trial outcome and E5 cell (for results.parquet).
 
         An E4 row's ``correct`` is at the scenario's ``[success]`` tolerance,
-        ``correct_strict`` at :data:`~dualarm.experiments.handling.STRICT_TOLERANCE` too (with
-        the friction grasp, "E4 friction", both also need the box held). The grasp section's
+        ``correct_strict`` at
+        :data:`~dualarm.experiments.randomised_handling.STRICT_TOLERANCE` too (with the
+        friction grasp, "E4 friction", both also need the box held). The grasp section's
         runs are experiment "Grasp" (variant: the arm), E5's friction cells "E5 friction".
         """
         rows = []
@@ -208,7 +209,7 @@ def run_paper_experiments(
         jobs: worker processes (default: the number of CPUs).
         seed: seeds the plants' mass factors and noise, and the E4 trial generator.
         progress: called as progress(stage, done, total), stage one of :data:`STAGES`; a
-            :class:`~dualarm.experiments.engine.WithFailures` is called as
+            :class:`~dualarm.trials.engine.WithFailures` is called as
             ``report(stage, done, total, failed)``.
         out_dir: the folder whose trial store keeps every run (``out_dir/trials``); a rerun
             into it runs only the unfinished ones. None: a temporary folder.

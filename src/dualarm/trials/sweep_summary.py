@@ -15,8 +15,8 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm._io import atomic_write
-from dualarm.experiments.spec import Sweep, short_repr
-from dualarm.experiments.store import as_cell
+from dualarm.trials.store import as_cell
+from dualarm.trials.sweep_spec import Sweep, short_repr
 
 __all__ = ["PLOT_METRICS", "SUMMARY_METRICS", "plot_sweep", "summarize"]
 
@@ -40,7 +40,7 @@ def summarize(results: pd.DataFrame, sweep: Sweep) -> pd.DataFrame:
     """Mean and std over seeds of :data:`SUMMARY_METRICS`, per controller x grid point.
 
     Args:
-        results: :func:`~dualarm.experiments.store.load_results` of the sweep.
+        results: :func:`~dualarm.trials.store.load_results` of the sweep.
         sweep: the sweep (its grid keys are the grouping columns).
 
     Returns:

@@ -28,9 +28,9 @@ from dualarm._io import atomic_write_bytes
 from dualarm.config.gains import GAINS_DIR, TUNED_SUFFIX
 from dualarm.errors import ConfigError
 from dualarm.experiments.paper import ExperimentOutput
-from dualarm.experiments.tuning import StudyResult, TuneSpec
 from dualarm.robot.loader import BUILTIN_ROBOTS
 from dualarm.scenario import load_scenario, read_tuned
+from dualarm.tuning.study import StudyResult, TuneSpec
 
 __all__ = [
     "default_tuned_file",
@@ -41,7 +41,7 @@ __all__ = [
 ]
 
 _HEADER = """\
-# Tuned controller gains, written by `dualarm tune` (dualarm.experiments.tuned_gains): the best
+# Tuned controller gains, written by `dualarm tune` (dualarm.tuning.tuned_file): the best
 # feasible trial of each study named in its [provenance.*] table. The gains loader merges the
 # [controllers.*] tables over the robot's hand-written gains file, key by key; a scenario's own
 # [controllers.NAME] keys override both. [variants.*] hold tuned variants of a controller (the
@@ -169,7 +169,7 @@ def write_best_gains(
     """Write the study's best feasible gains and their provenance into a tuned file.
 
     Args:
-        result: a finished study (:func:`dualarm.experiments.tuning.run_study`).
+        result: a finished study (:func:`dualarm.tuning.study.run_study`).
         path: the tuned file (default: the robot's, :func:`default_tuned_file`); other
             tables in it are kept.
         variant: write ``[variants."LABEL"]`` instead of ``[controllers.NAME]``.
