@@ -253,7 +253,7 @@ def test_e4_friction_reports_slips_and_drops():
     # the terminal's summary counts the trials as whole numbers
     from dualarm.report.brief import brief_tables
 
-    rep = Reproduction([out], {}, [], {})
+    rep = Reproduction([out], {}, {})
     rates, counts = brief_tables(rep)
     assert rates.title.endswith("trials: composite 3"), rates.title
     # the drops and slips are counts: an integer column, not rows of a float one ("1.00")

@@ -11,12 +11,13 @@ from rich.console import Console
 
 import dualarm.metrics as m
 from dualarm.cli.reproduce import print_reproduction
-from dualarm.experiments.ablation import ablation
+from dualarm.experiments.ablation import Ablation, ablation
+from dualarm.experiments.base import Settings
 from dualarm.experiments.grasp_section import experiment_grasp
 from dualarm.experiments.paper import NOMINAL, OURS, PAPER, SCENARIOS, VIBRATION
-from dualarm.experiments.randomised_handling import TrialOutcome, experiment_e4
+from dualarm.experiments.randomised_handling import TrialOutcome, experiment_e4, outcome_rows
 from dualarm.experiments.scorecard import measured_values, scorecard
-from dualarm.experiments.stress import BASELINE, StressOutcome, experiment_e5
+from dualarm.experiments.stress import BASELINE, StressOutcome, experiment_e5, stress_rows
 from dualarm.experiments.tracking import (
     _accel_figure,
     experiment_e1,
@@ -124,7 +125,13 @@ def reproduction():
     ]
     scores = scorecard(measured_values(runs, e4.summary, grasp.summary))
     config = {"quick": True, "seed": 0, "scenarios": list(SCENARIOS)}
-    return Reproduction(experiments, runs, outcomes, config, 12.3, {}, stress, scores)
+    results = {"Ablation": runs, "E4": outcomes, "E5": stress}
+    rows = [
+        *Ablation().rows(runs, Settings()),
+        *outcome_rows(outcomes, "E4"),
+        *stress_rows(stress, "E5", 0),
+    ]
+    return Reproduction(experiments, results, config, 12.3, {}, scores, rows)
 
 
 def _protocol_record():

@@ -212,7 +212,7 @@ def test_the_terminal_summary_fits_80_columns_one_row_per_variant(mid_carry):
         for label in E5_VARIANTS
         for cell in e5_cells(mid_carry)
     ]
-    rep = Reproduction([experiment_e5(outcomes)], {}, [], {})
+    rep = Reproduction([experiment_e5(outcomes)], {}, {})
     buffer = io.StringIO()
     print_reproduction(Console(file=buffer, width=80), rep)
     lines = buffer.getvalue().splitlines()

@@ -9,7 +9,7 @@ composite table, left/right coupling included.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -17,12 +17,28 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm.config.gains import tuned_variant_params
+from dualarm.errors import ConfigError
+from dualarm.experiments.base import Context, Experiment, Settings
+from dualarm.experiments.labels import (
+    COMPUTED_TORQUE,
+    FIXED_VARIANT,
+    NO_COUPLING,
+    NO_GOVERNOR,
+    PAPER_VARIANT,
+    PID,
+    SLOTINE_LI,
+    SMC_ALONE,
+)
 from dualarm.experiments.paper import OURS, SCENARIOS, ExperimentOutput
+from dualarm.experiments.scorecard import measured_values
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.sim.result import SimResult
-from dualarm.trials.engine import Trial
+from dualarm.trials.engine import Trial, TrialOptions, TrialRun, run_trials
 
 __all__ = [
+    "Ablation",
+    "BindingRuns",
+    "binding_runs",
     "ABLATION",
     "COMPOSITE_VARIANTS",
     "FIXED_VARIANT",
@@ -51,12 +67,8 @@ class Variant(NamedTuple):
     model: str = "nominal"
 
 
-PAPER_VARIANT = "composite, fuzzy model (paper)"
-"""The paper's method as written: the fuzzy model, adapted online, left/right coupling on."""
 RIGID_VARIANT = OURS
 """The composite on Pinocchio's rigid-body model of the robot (without the box), not adapted."""
-FIXED_VARIANT = "composite, fuzzy model fixed"
-"""The composite on the offline-fitted fuzzy model, not adapted online."""
 COMPOSITE_VARIANTS = (RIGID_VARIANT, PAPER_VARIANT, FIXED_VARIANT)
 """The three composites E1-E3 set side by side: the headline "ours" first (the method this
 project recommends, :data:`~dualarm.experiments.paper.OURS`), then the paper's as written."""
@@ -86,14 +98,12 @@ ABLATION: dict[str, Variant] = {
     PAPER_VARIANT: Variant("composite", PAPER_PARAMS, "fuzzy"),
     RIGID_VARIANT: Variant("composite", {}),
     FIXED_VARIANT: Variant("composite", {}, "fuzzy"),
-    "composite, fuzzy model (paper), no coupling": Variant(
-        "composite", {**PAPER_PARAMS, "sync_gain": 0.0}, "fuzzy"
-    ),
-    "composite, rigid-body model, no governor": Variant("composite", {"governor": "off"}),
-    "sliding mode alone": Variant("smc", {}),
-    "computed torque": Variant("computed_torque", {}),
-    "Slotine-Li": Variant("slotine_li", {}),
-    "PID": Variant("pid", {}),
+    NO_COUPLING: Variant("composite", {**PAPER_PARAMS, "sync_gain": 0.0}, "fuzzy"),
+    NO_GOVERNOR: Variant("composite", {"governor": "off"}),
+    SMC_ALONE: Variant("smc", {}),
+    COMPUTED_TORQUE: Variant("computed_torque", {}),
+    SLOTINE_LI: Variant("slotine_li", {}),
+    PID: Variant("pid", {}),
 }
 
 
@@ -187,3 +197,80 @@ def ablation_trials(
             trial = Trial.for_scenario(controller, seed, scn, overrides, name, model=model)
             out.append(((label, name), trial))
     return out
+
+
+BindingRuns = dict[tuple[str, str], SimResult]
+"""(variant label, scenario) -> the run's result: the runs of E1-E3 and the ablation."""
+
+WALL_CLOCK = ("control_compute_us_p50", "control_compute_us_p99")
+"""Metrics that are wall time, not results: left out of ``results.parquet``."""
+
+
+def binding_runs(
+    ctx: Context, keys: Sequence[tuple[str, str]] | None = None
+) -> tuple[BindingRuns, TrialRun]:
+    """The runs of :func:`ablation_trials` named by ``keys`` (all: None), with time series.
+
+    E1-E3 and the ablation ask for theirs; a run two of them share runs once (same trial id).
+
+    Raises:
+        ConfigError: a run has no result in the store (any failure ends the reproduction).
+    """
+    scenarios = {name: load_scenario(name) for name in SCENARIOS}
+    pairs = [
+        (key, trial)
+        for key, trial in ablation_trials(ctx.settings.seed, scenarios)
+        if keys is None or key in keys
+    ]
+    trials = [t for _, t in pairs]
+    ran = run_trials(
+        ctx.store, trials, scenarios, ctx.backend, TrialOptions(errors=()), ctx.progress
+    )
+    runs = {}
+    for key, trial in pairs:
+        rec = ctx.store.record(trial.trial_id)
+        if rec is None or rec.status != "ok":
+            raise ConfigError(
+                f"run {key[0]!r} on {key[1]} ({trial.trial_id}) has no result in "
+                f"{str(ctx.store.root)!r}: {rec.error_type if rec else 'unfinished'}; remove its "
+                "trial folder and run again"
+            )
+        runs[key] = SimResult.read(ctx.store.path(trial.trial_id))
+    return runs, ran
+
+
+class Ablation(Experiment):
+    """Every variant of :data:`ABLATION` on both binding scenarios (its rows are E1-E3's too)."""
+
+    name = "Ablation"
+    stage = "ablation runs"
+
+    def run(self, ctx: Context) -> tuple[BindingRuns, TrialRun]:
+        """Every variant on both scenarios."""
+        return binding_runs(ctx)
+
+    def outputs(self, results: BindingRuns, settings: Settings) -> list[ExperimentOutput]:
+        """The ablation's table and chart."""
+        return [ablation(results)]
+
+    def measured(self, results: BindingRuns, outputs: list[ExperimentOutput]) -> dict[str, Any]:
+        """Every run's metrics, ``{scenario: {variant: metrics}}``."""
+        return measured_values(results)
+
+    def rows(self, results: BindingRuns, settings: Settings) -> list[dict[str, Any]]:
+        """One row per run, experiment "E1-E3+ablation" (the wall-clock metrics left out)."""
+        rows = []
+        for (label, scenario), res in results.items():
+            metrics = {k: v for k, v in res.metrics.items() if k not in WALL_CLOCK}
+            rows.append(
+                {
+                    "experiment": "E1-E3+ablation",
+                    "variant": label,
+                    "scenario": scenario,
+                    "controller": res.controller,
+                    "seed": res.seed,
+                    "trial": -1,
+                    **metrics,
+                }
+            )
+        return rows

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from dualarm.errors import DualArmError
 from dualarm.experiments.ablation import ABLATION, RIGID_VARIANT, variant_params
+from dualarm.experiments.labels import PID
 from dualarm.experiments.paper import GRASP_REGULATED, GRASP_UNREGULATED, SCENARIOS
 from dualarm.run import simulate
 from dualarm.scenario import Scenario, load_scenario
@@ -132,7 +133,7 @@ baseline gets the layer ours gets, so the comparison is of the joint controllers
 GRASP_ARMS: dict[str, GraspArm] = {
     REGULATED: GraspArm(RIGID_VARIANT, True),
     UNREGULATED: GraspArm(RIGID_VARIANT, False),
-    PID_ARM: GraspArm("PID", True),
+    PID_ARM: GraspArm(PID, True),
 }
 """The grasp section's arms, label -> :class:`GraspArm`, in the order of its table."""
 

@@ -29,15 +29,19 @@ from matplotlib.figure import Figure
 from numpy.typing import NDArray
 
 from dualarm._format import num
-from dualarm.experiments.grasp import GRASP_ARMS, GraspOutcome
-from dualarm.experiments.paper import ExperimentOutput
+from dualarm.experiments.ablation import WALL_CLOCK
+from dualarm.experiments.base import Context, Experiment, Settings
+from dualarm.experiments.grasp import GRASP_ARMS, GraspOutcome, GraspRuns, run_grasp
+from dualarm.experiments.paper import GRASP_TARGETS, SCENARIOS, VIBRATION, ExperimentOutput
 from dualarm.experiments.randomised_handling import SLIP_TOLERANCE_MM
 from dualarm.sim.result import SimResult
 from dualarm.tasks.box import SIDES
 from dualarm.tasks.grasp_hold import DROP_SLIP_M, quat_rows_to_matrices
 from dualarm.tasks.handling_metrics import slip_series_mm
+from dualarm.trials.engine import TrialRun
 
 __all__ = [
+    "GraspSection",
     "EXCESS_WINDOW_S",
     "accel_ratio_series",
     "excess_windows",
@@ -461,3 +465,68 @@ def experiment_grasp(
     out.summary = grasp_summary(hold, motion, seed)
     out.notes.extend(_notes(hold, motion))
     return out
+
+
+class GraspSection(Experiment):
+    """E1-E3's binding runs with the friction grasp.
+
+    The composite with and without internal-force regulation, and PID. The quick run's
+    budget (a friction run costs 3-10 weld runs): the scorecard's scenario
+    (paper-fast-vibration) at the reproduction's seed; the full run: both binding scenarios
+    at two seeds.
+    """
+
+    name = "Grasp"
+    stage = "grasp trials"
+    targets = GRASP_TARGETS
+
+    @staticmethod
+    def seeds(settings: Settings) -> tuple[int, ...]:
+        """The seeds it runs."""
+        return (settings.seed,) if settings.quick else (settings.seed, settings.seed + 1)
+
+    @staticmethod
+    def scenarios(settings: Settings) -> tuple[str, ...]:
+        """The scenarios it runs."""
+        return (VIBRATION,) if settings.quick else SCENARIOS
+
+    def run(self, ctx: Context) -> tuple[GraspRuns, TrialRun]:
+        """Every arm on its scenarios and seeds, with the weld runs to compare with."""
+        s = ctx.settings
+        return run_grasp(
+            ctx.store, self.seeds(s), ctx.backend, ctx.progress, scenarios=self.scenarios(s)
+        )
+
+    def outputs(self, results: GraspRuns, settings: Settings) -> list[ExperimentOutput]:
+        """The section's tables and figures."""
+        return [experiment_grasp(results.outcomes, results.weld, settings.seed)]
+
+    def measured(self, results: GraspRuns, outputs: list[ExperimentOutput]) -> dict[str, Any]:
+        """Its summary, ``{"Grasp": {scenario: {arm: values}}}``."""
+        return {"Grasp": dict(outputs[0].summary)}
+
+    def rows(self, results: GraspRuns, settings: Settings) -> list[dict[str, Any]]:
+        """One row per arm, scenario and seed (experiment "Grasp", the variant: the arm)."""
+        rows = []
+        for g in results.outcomes:
+            arm, scenario, seed = g.key
+            row = {
+                "experiment": "Grasp",
+                "variant": arm,
+                "scenario": scenario,
+                "seed": seed,
+                "trial": -1,
+                "error": g.error,
+            }
+            if g.result is not None:
+                row["controller"] = g.result.controller
+                row.update({k: v for k, v in g.result.metrics.items() if k not in WALL_CLOCK})
+            rows.append(row)
+        return rows
+
+    def config(self, settings: Settings) -> dict[str, Any]:
+        """Its seeds and scenarios."""
+        return {
+            "grasp_seeds": list(self.seeds(settings)),
+            "grasp_scenarios": list(self.scenarios(settings)),
+        }

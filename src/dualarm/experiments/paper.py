@@ -19,11 +19,16 @@ from typing import Any, Literal
 import pandas as pd
 from matplotlib.figure import Figure
 
+from dualarm.experiments.labels import GRASP_REGULATED, GRASP_UNREGULATED, OURS
+
 __all__ = [
+    "E4_TARGETS",
     "GRASP_REGULATED",
+    "GRASP_TARGETS",
     "GRASP_UNREGULATED",
     "OURS",
     "PAPER",
+    "RUN_TARGETS",
     "SCENARIOS",
     "TARGETS",
     "ExperimentOutput",
@@ -64,20 +69,6 @@ segment (the 20 s ``paper-nominal`` task peaks at a few % of a_max). A run lasts
 """
 
 NOMINAL, VIBRATION = SCENARIOS
-
-OURS = "composite, rigid-body model"
-"""The label of the method this project recommends in E1-E3, the ablation and E5: the
-composite on the rigid-body model with the governor of the executed acceleration (the
-scorecard judges it; the paper's method as written runs beside it, see
-:mod:`dualarm.experiments.ablation`)."""
-
-GRASP_REGULATED = "composite, regulation"
-"""The label of the grasp section's headline arm: :data:`OURS` with the friction grasp and
-internal-force regulation (:mod:`dualarm.experiments.grasp`)."""
-
-GRASP_UNREGULATED = "composite, no regulation"
-"""The label of :data:`OURS` with the friction grasp and without the internal-force layer
-(the grasp section, E4 and E5 with the friction grasp)."""
 
 Op = Literal["<=", ">=", "=="]
 
@@ -148,9 +139,14 @@ def _grasp_targets() -> list[Target]:
     ]
 
 
-TARGETS: tuple[Target, ...] = (
-    *_run_targets(NOMINAL, 0.001, 0.005, "e2"),
-    *_run_targets(VIBRATION, 0.002, 0.01, "e3"),
+RUN_TARGETS: dict[str, tuple[Target, ...]] = {
+    NOMINAL: tuple(_run_targets(NOMINAL, 0.001, 0.005, "e2")),
+    VIBRATION: tuple(_run_targets(VIBRATION, 0.002, 0.01, "e3")),
+}
+"""The composite's targets on each binding scenario (E2's on the nominal one, E3's under
+vibration)."""
+
+E4_TARGETS: tuple[Target, ...] = (
     Target(
         "E4",
         "success 5 mm/1 deg [%]",
@@ -159,7 +155,17 @@ TARGETS: tuple[Target, ...] = (
         99.5,
         PAPER["table3"]["composite"][1],
     ),
-    *_grasp_targets(),
+)
+"""E4's target: the composite's share of trials placed within 5 mm and 1 deg."""
+
+GRASP_TARGETS: tuple[Target, ...] = tuple(_grasp_targets())
+"""The grasp section's targets: the regulated composite with the friction grasp."""
+
+TARGETS: tuple[Target, ...] = (
+    *RUN_TARGETS[NOMINAL],
+    *RUN_TARGETS[VIBRATION],
+    *E4_TARGETS,
+    *GRASP_TARGETS,
 )
 """The reproduction's targets, all for the composite method, seed 0.
 

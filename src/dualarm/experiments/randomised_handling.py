@@ -44,12 +44,15 @@ from matplotlib.ticker import NullFormatter
 
 from dualarm.config import SuccessSection
 from dualarm.errors import ConfigError, DualArmError
-from dualarm.experiments.paper import GRASP_UNREGULATED, PAPER, ExperimentOutput
+from dualarm.experiments.base import Context, Experiment, Settings
+from dualarm.experiments.paper import E4_TARGETS, GRASP_UNREGULATED, PAPER, ExperimentOutput
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.trials.store import TrialStore
 
 __all__ = [
+    "E4",
+    "E4Friction",
     "E4_CONTROLLERS",
     "E4_FRICTION_CONTROLLERS",
     "E4_VARIANTS",
@@ -668,3 +671,95 @@ def experiment_e4_friction(
     ]
     out.notes += _stop_notes(outcomes)
     return out
+
+
+def outcome_rows(outcomes: Sequence[TrialOutcome], experiment: str) -> list[dict[str, Any]]:
+    """One ``results.parquet`` row per trial outcome.
+
+    ``correct`` is at the scenario's ``[success]`` tolerance, ``correct_strict`` at
+    :data:`STRICT_TOLERANCE` too (with the friction grasp both also need the box held).
+    """
+    return [
+        {
+            "experiment": experiment,
+            "variant": o.controller,
+            "scenario": E4_SCENARIO,
+            "controller": o.controller,
+            "seed": -1,
+            "trial": o.trial,
+            "placed": o.placed,
+            "correct": o.correct,
+            "correct_strict": o.correct_strict,
+            "object_position_error_final_m": o.position_error_m,
+            "object_orientation_error_final_deg": o.orientation_error_deg,
+            "stop_reason": o.stop_reason,
+            "box_mass_kg": o.params["box_mass_kg"],
+            "vibration": o.params["vibration"],
+            "slip_max_mm": o.slip_mm,
+            "box_dropped": float(o.dropped),
+        }
+        for o in outcomes
+    ]
+
+
+class E4(Experiment):
+    """E4 (Table 3): the randomised handling trials with the weld, ours and PID."""
+
+    name = "E4"
+    stage = "E4 trials"
+    targets = E4_TARGETS
+
+    def run(self, ctx: Context) -> tuple[list[TrialOutcome], TrialRun]:
+        """``settings.trials`` trials per controller."""
+        s = ctx.settings
+        return run_e4(ctx.store, s.trials, s.seed, ctx.backend, ctx.progress)
+
+    def outputs(self, results: list[TrialOutcome], settings: Settings) -> list[ExperimentOutput]:
+        """Table 3, the error distributions."""
+        return [experiment_e4(results)]
+
+    def measured(
+        self, results: list[TrialOutcome], outputs: list[ExperimentOutput]
+    ) -> dict[str, Any]:
+        """Its summary, ``{"E4": {controller: rates}}``."""
+        return {"E4": dict(outputs[0].summary)}
+
+    def rows(self, results: list[TrialOutcome], settings: Settings) -> list[dict[str, Any]]:
+        """One row per trial."""
+        return outcome_rows(results, "E4")
+
+    def config(self, settings: Settings) -> dict[str, Any]:
+        """The number of trials and their timing."""
+        return {"trials": settings.trials, "e4_timing": E4_TIMING}
+
+
+class E4Friction(Experiment):
+    """E4 with the friction grasp: ours with and without regulation, and PID (full run)."""
+
+    name = "E4 friction"
+    stage = "E4 friction trials"
+
+    def included(self, settings: Settings) -> bool:
+        """Not in the quick run (its time budget has no room for it)."""
+        return not settings.quick
+
+    def run(self, ctx: Context) -> tuple[list[TrialOutcome], TrialRun]:
+        """The same trials as E4's, with the friction grasp."""
+        s = ctx.settings
+        return run_e4(
+            ctx.store,
+            s.trials,
+            s.seed,
+            ctx.backend,
+            ctx.progress,
+            E4_FRICTION_CONTROLLERS,
+            grasp="friction",
+        )
+
+    def outputs(self, results: list[TrialOutcome], settings: Settings) -> list[ExperimentOutput]:
+        """Its rates, slips and drops."""
+        return [experiment_e4_friction(results)]
+
+    def rows(self, results: list[TrialOutcome], settings: Settings) -> list[dict[str, Any]]:
+        """One row per trial, experiment "E4 friction"."""
+        return outcome_rows(results, "E4 friction")

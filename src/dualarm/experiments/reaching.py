@@ -21,12 +21,14 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from dualarm.errors import DualArmError
+from dualarm.experiments.base import Context, Experiment, Settings
 from dualarm.experiments.paper import SCENARIOS, ExperimentOutput
 from dualarm.scenario import Scenario, load_scenario
 from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_trials
 from dualarm.trials.store import TrialStore
 
 __all__ = [
+    "ReachingLaws",
     "REACHING_CONTROLLERS",
     "REACHING_GAINS",
     "REACHING_LAWS",
@@ -241,3 +243,27 @@ def _figure(summary: pd.DataFrame) -> Figure:
     fig.suptitle("Reaching laws on the binding scenarios")
     fig.tight_layout()
     return fig
+
+
+class ReachingLaws(Experiment):
+    """The reaching laws compared, seeds ``seed`` and ``seed + 1`` (full run, metrics only)."""
+
+    name = "Reaching laws"
+    stage = "reaching-law trials"
+
+    def included(self, settings: Settings) -> bool:
+        """Not in the quick run."""
+        return not settings.quick
+
+    def run(self, ctx: Context) -> tuple[pd.DataFrame, TrialRun]:
+        """Every law under sliding mode and the composite."""
+        seed = ctx.settings.seed
+        return run_reaching(ctx.store, (seed, seed + 1), ctx.backend, ctx.progress)
+
+    def outputs(self, results: pd.DataFrame, settings: Settings) -> list[ExperimentOutput]:
+        """The comparison's table and figure."""
+        return [reaching_comparison(results)]
+
+    def config(self, settings: Settings) -> dict[str, Any]:
+        """Its seeds."""
+        return {"reaching_seeds": [settings.seed, settings.seed + 1]}

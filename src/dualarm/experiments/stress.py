@@ -48,6 +48,8 @@ from dualarm.experiments.ablation import (
     RIGID_VARIANT,
     Variant,
 )
+from dualarm.experiments.base import Context, Experiment, Settings
+from dualarm.experiments.labels import COMPUTED_TORQUE, PID, SLOTINE_LI, SMC_ALONE
 from dualarm.experiments.paper import GRASP_UNREGULATED, ExperimentOutput
 from dualarm.planning.task_path import BoxPathTrajectory
 from dualarm.scenario import Scenario, load_scenario
@@ -56,6 +58,8 @@ from dualarm.trials.engine import Backend, Trial, TrialOptions, TrialRun, run_tr
 from dualarm.trials.store import TrialStore
 
 __all__ = [
+    "E5",
+    "E5Friction",
     "BASELINE",
     "CARRY_SEGMENT",
     "E5_FRICTION_VARIANTS",
@@ -81,10 +85,10 @@ E5_VARIANTS: dict[str, Variant] = {
         RIGID_VARIANT,
         PAPER_VARIANT,
         FIXED_VARIANT,
-        "PID",
-        "computed torque",
-        "sliding mode alone",
-        "Slotine-Li",
+        PID,
+        COMPUTED_TORQUE,
+        SMC_ALONE,
+        SLOTINE_LI,
     )
 }
 """The controller variants of E5, label -> :class:`~dualarm.experiments.ablation.Variant`: the
@@ -98,7 +102,7 @@ E5_FRICTION_VARIANTS: dict[str, Variant] = {
     GRASP_UNREGULATED: E5_VARIANTS[RIGID_VARIANT]._replace(
         params={**E5_VARIANTS[RIGID_VARIANT].params, "internal_force": False}
     ),
-    "PID": E5_VARIANTS["PID"],
+    PID: E5_VARIANTS[PID],
 }
 """The variants of the friction-grasp grid (full run only): ours with and without the
 internal-force layer, and PID with it (its default with a friction grasp); a friction run
@@ -480,3 +484,85 @@ def experiment_e5(outcomes: Sequence[StressOutcome], grasp: str = "weld") -> Exp
             values["failed"] = sum(not math.isfinite(o.peak_ratio) for o in mine)
     out.notes.extend(_notes(outcomes))
     return out
+
+
+def stress_rows(
+    outcomes: Sequence[StressOutcome], experiment: str, seed: int
+) -> list[dict[str, Any]]:
+    """One ``results.parquet`` row per variant and cell."""
+    return [
+        {
+            "experiment": experiment,
+            "variant": c.variant,
+            "scenario": E5_SCENARIO,
+            "controller": c.controller,
+            "seed": seed,
+            "trial": -1,
+            "cell": c.cell,
+            "completed": c.completed,
+            "accel_limit_violations": c.violations,
+            "accel_peak_ratio": c.peak_ratio,
+            "tracking_error_mean_rad": c.error_mean_rad,
+            "tracking_error_max_rad": c.error_max_rad,
+            "stop_reason": c.stop_reason,
+            "slip_max_mm": c.slip_mm,
+            "box_dropped": c.dropped,
+        }
+        for c in outcomes
+    ]
+
+
+class E5(Experiment):
+    """E5: the stress suite, every controller variant in every cell (the quick run's: fewer)."""
+
+    name = "E5"
+    stage = "E5 trials"
+
+    def run(self, ctx: Context) -> tuple[list[StressOutcome], TrialRun]:
+        """Every variant in every cell of the grid."""
+        s = ctx.settings
+        return run_e5(ctx.store, s.quick, s.seed, ctx.backend, ctx.progress)
+
+    def outputs(self, results: list[StressOutcome], settings: Settings) -> list[ExperimentOutput]:
+        """The heat maps and the table."""
+        return [experiment_e5(results)]
+
+    def rows(self, results: list[StressOutcome], settings: Settings) -> list[dict[str, Any]]:
+        """One row per variant and cell."""
+        return stress_rows(results, "E5", settings.seed)
+
+    def config(self, settings: Settings) -> dict[str, Any]:
+        """Which grid ran."""
+        return {"e5_grid": "quick" if settings.quick else "full"}
+
+
+class E5Friction(Experiment):
+    """E5 with the friction grasp (full run)."""
+
+    name = "E5 friction"
+    stage = "E5 friction trials"
+
+    def included(self, settings: Settings) -> bool:
+        """Not in the quick run."""
+        return not settings.quick
+
+    def run(self, ctx: Context) -> tuple[list[StressOutcome], TrialRun]:
+        """The full grid for :data:`E5_FRICTION_VARIANTS`."""
+        s = ctx.settings
+        return run_e5(
+            ctx.store,
+            False,
+            s.seed,
+            ctx.backend,
+            ctx.progress,
+            E5_FRICTION_VARIANTS,
+            grasp="friction",
+        )
+
+    def outputs(self, results: list[StressOutcome], settings: Settings) -> list[ExperimentOutput]:
+        """The friction grasp's heat maps and table."""
+        return [experiment_e5(results, grasp="friction")]
+
+    def rows(self, results: list[StressOutcome], settings: Settings) -> list[dict[str, Any]]:
+        """One row per variant and cell, experiment "E5 friction"."""
+        return stress_rows(results, "E5 friction", settings.seed)

@@ -20,7 +20,7 @@ of the three composites (``variants``: label -> result, the headline "ours" firs
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
@@ -30,10 +30,31 @@ from matplotlib.figure import Figure
 
 from dualarm._format import num
 from dualarm.errors import ConfigError
-from dualarm.experiments.paper import PAPER, TARGETS, ExperimentOutput
+from dualarm.experiments.ablation import COMPOSITE_VARIANTS, BindingRuns, binding_runs
+from dualarm.experiments.base import Context, Experiment, Settings
+from dualarm.experiments.labels import PID
+from dualarm.experiments.paper import (
+    NOMINAL,
+    PAPER,
+    RUN_TARGETS,
+    TARGETS,
+    VIBRATION,
+    ExperimentOutput,
+)
+from dualarm.experiments.scorecard import measured_values
 from dualarm.sim.result import SimResult
+from dualarm.trials.engine import TrialRun
 
-__all__ = ["experiment_e1", "experiment_e2", "experiment_e3", "over_a_max", "table2_times_s"]
+__all__ = [
+    "E1",
+    "E2",
+    "E3",
+    "experiment_e1",
+    "experiment_e2",
+    "experiment_e3",
+    "over_a_max",
+    "table2_times_s",
+]
 
 UPPER, LOWER = "joint_2_l", "joint_4_u"  # the paper's "upper" and "lower" joints of an arm
 
@@ -285,7 +306,7 @@ def experiment_e1(pid: SimResult, variants: Mapping[str, SimResult]) -> Experime
         "Fig. 4: lower-joint acceleration, nominal handling",
         judged=f"after: {label}",
     )
-    table = _accel_table({"PID": pid, **variants})
+    table = _accel_table({PID: pid, **variants})
     out.tables["E1 lower-joint accelerations (nominal)"] = table
     keys = ("accel_limit_violations", "lr_accel_mismatch_rms")
     out.summary = {
@@ -550,8 +571,8 @@ def experiment_e3(pid: SimResult, variants: Mapping[str, SimResult]) -> Experime
         f"lasts {num(float(ours.t[-1]))} s, so it is sampled at the same fractions of its "
         "duration (time_s = paper_time_s x duration / 20 s)."
     )
-    out.tables["E3 tracking error (vibration)"] = _tracking_table({**variants, "PID": pid}, "e3")
-    out.tables["E3 lower-joint accelerations (vibration)"] = _accel_table({"PID": pid, **variants})
+    out.tables["E3 tracking error (vibration)"] = _tracking_table({**variants, PID: pid}, "e3")
+    out.tables["E3 lower-joint accelerations (vibration)"] = _accel_table({PID: pid, **variants})
     m = ours.metrics
     out.summary = {
         **{k: m[k] for k in _TRACKING},
@@ -568,3 +589,65 @@ def experiment_e3(pid: SimResult, variants: Mapping[str, SimResult]) -> Experime
             f"{num(pid.metrics['accel_peak_ratio'])} a_max)."
         )
     return out
+
+
+class _OnBindingRuns(Experiment):
+    """An experiment on the binding runs of one scenario: PID (``with_pid``) and the composites."""
+
+    scenario: ClassVar[str]
+    with_pid: ClassVar[bool] = True
+
+    def _keys(self) -> list[tuple[str, str]]:
+        pid = [(PID, self.scenario)] if self.with_pid else []
+        return pid + [(v, self.scenario) for v in COMPOSITE_VARIANTS]
+
+    def run(self, ctx: Context) -> tuple[BindingRuns, TrialRun]:
+        """Its runs (shared with the others on the same scenario and the ablation)."""
+        return binding_runs(ctx, self._keys())
+
+    def composites(self, results: BindingRuns) -> dict[str, SimResult]:
+        """The composites' runs by variant, the judged one first."""
+        return {v: results[(v, self.scenario)] for v in COMPOSITE_VARIANTS}
+
+    def measured(self, results: BindingRuns, outputs: list[ExperimentOutput]) -> dict[str, Any]:
+        """Its runs' metrics, ``{scenario: {variant: metrics}}``."""
+        return measured_values(results)
+
+
+class E1(_OnBindingRuns):
+    """E1 (Fig. 4): the lower joints' executed accelerations, PID against the composites."""
+
+    name = "E1"
+    stage = "E1 runs"
+    scenario = NOMINAL
+
+    def outputs(self, results: BindingRuns, settings: Settings) -> list[ExperimentOutput]:
+        """Fig. 4 and its table."""
+        return [experiment_e1(results[(PID, NOMINAL)], self.composites(results))]
+
+
+class E2(_OnBindingRuns):
+    """E2 (Fig. 5): desired and actual trajectories, the tracking errors, nominal."""
+
+    name = "E2"
+    stage = "E2 runs"
+    scenario = NOMINAL
+    with_pid = False
+    targets = RUN_TARGETS[NOMINAL]
+
+    def outputs(self, results: BindingRuns, settings: Settings) -> list[ExperimentOutput]:
+        """Fig. 5 and the tracking table."""
+        return [experiment_e2(self.composites(results))]
+
+
+class E3(_OnBindingRuns):
+    """E3 (Fig. 6, Table 2): the same under the paper's base vibration."""
+
+    name = "E3"
+    stage = "E3 runs"
+    scenario = VIBRATION
+    targets = RUN_TARGETS[VIBRATION]
+
+    def outputs(self, results: BindingRuns, settings: Settings) -> list[ExperimentOutput]:
+        """Fig. 6, Table 2 and the tracking table."""
+        return [experiment_e3(results[(PID, VIBRATION)], self.composites(results))]

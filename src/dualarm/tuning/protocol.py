@@ -24,7 +24,15 @@ from typing import Any
 import pandas as pd
 
 from dualarm.config.gains import TUNED_SUFFIX
-from dualarm.experiments.ablation import ABLATION, FIXED_VARIANT, PAPER_VARIANT, RIGID_VARIANT
+from dualarm.experiments.ablation import ABLATION, RIGID_VARIANT
+from dualarm.experiments.labels import (
+    COMPUTED_TORQUE,
+    FIXED_VARIANT,
+    PAPER_VARIANT,
+    PID,
+    SLOTINE_LI,
+    SMC_ALONE,
+)
 from dualarm.experiments.paper import SCENARIOS
 from dualarm.tuning.record import (
     RECORD_COLUMNS,
@@ -62,14 +70,14 @@ PROTOCOL_VARIANTS = (
     RIGID_VARIANT,
     PAPER_VARIANT,
     FIXED_VARIANT,
-    "sliding mode alone",
-    "computed torque",
-    "Slotine-Li",
-    "PID",
+    SMC_ALONE,
+    COMPUTED_TORQUE,
+    SLOTINE_LI,
+    PID,
 )
 """The ablation's variants that are tuned: the three composites and the four baselines."""
 
-_DEFAULT_TABLE = {RIGID_VARIANT, "sliding mode alone", "computed torque", "Slotine-Li", "PID"}
+_DEFAULT_TABLE = {RIGID_VARIANT, SMC_ALONE, COMPUTED_TORQUE, SLOTINE_LI, PID}
 """Variants whose gains are their controller's own table (the others: a variant table)."""
 
 
