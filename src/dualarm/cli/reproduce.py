@@ -93,8 +93,11 @@ def print_reproduction(out: Console, rep: Reproduction, out_dir: str | Path | No
         print_frame(out, "", table.frame, header, _keys(table.frame))
     if out_dir is not None:
         folder = Path(out_dir)
-        out.print(f"Every table in full: {folder / 'tables'}/*.csv; with the figures and the "
-                  f"notes: {folder / 'report.html'}", highlight=False)  # fmt: skip
+        out.print(
+            f"Every table in full: {folder / 'tables'}/*.csv; with the figures and the "
+            f"notes: {folder / 'report.html'}",
+            highlight=False,
+        )
 
 
 def reproduce(

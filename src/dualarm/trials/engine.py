@@ -398,10 +398,14 @@ def run_trial(
     t0 = time.perf_counter()
     try:
         load_plugins(trial.plugins)
-        scn = Scenario.from_dict(scenario, source=trial.scenario or None,
-                                 overrides=trial.overrides)  # fmt: skip
-        result = simulate(scn, trial.controller, seed=trial.seed,
-                          stop_on_safety=trial.stop_on_safety, model=trial.model)  # fmt: skip
+        scn = Scenario.from_dict(scenario, source=trial.scenario or None, overrides=trial.overrides)
+        result = simulate(
+            scn,
+            trial.controller,
+            seed=trial.seed,
+            stop_on_safety=trial.stop_on_safety,
+            model=trial.model,
+        )
     except opts.errors as exc:  # a failure of the run is this trial's outcome
         record = TrialRecord(
             **common,
@@ -421,8 +425,9 @@ def run_trial(
             completed=bool(result.info.get("completed", True)),
             safety_stop=None if stop is None else str(stop["reason"]),
         )
-        won = store.commit(record, result, replace_error=opts.retry_failed,
-                           timeseries=opts.timeseries)  # fmt: skip
+        won = store.commit(
+            record, result, replace_error=opts.retry_failed, timeseries=opts.timeseries
+        )
     if not won:
         other = store.record(trial.trial_id)
         return other if other is not None else record
@@ -736,9 +741,13 @@ def _run_dask(jobs: Sequence[_Job], n_workers: int, address: str | None) -> Iter
             # one task per worker at a time (saturation 1.0; the default queues a second one,
             # which a worker's death would blame too): only the trial that ran is suspected
             with dask.config.set({"distributed.scheduler.worker-saturation": 1.0}):
-                cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1,
-                                       processes=True, dashboard_address=None,
-                                       scheduler_kwargs={"allowed_failures": 0})  # fmt: skip
+                cluster = LocalCluster(
+                    n_workers=n_workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    scheduler_kwargs={"allowed_failures": 0},
+                )
             client = Client(cluster)
         else:
             try:

@@ -321,8 +321,9 @@ class TrialStore:
                 _write_synced(tmp / METRICS_FILE, _metrics_json(result.metrics))
             _write_synced(tmp / TRIAL_FILE, record.to_json())
             _fsync_dir(tmp)
-            won = self._install(tmp, final, replace_error, adds_timeseries=result is not None
-                                and timeseries)  # fmt: skip
+            won = self._install(
+                tmp, final, replace_error, adds_timeseries=result is not None and timeseries
+            )
         except BaseException as exc:
             shutil.rmtree(tmp, ignore_errors=True)
             if isinstance(exc, OSError) and not isinstance(exc, OutputError):
@@ -441,15 +442,31 @@ def load_results(
         override_keys.update(dict.fromkeys(rec.overrides))
         metric_keys.update(dict.fromkeys(metrics))
         rows.append((rec, metrics))
-    columns = ["trial_id", "controller", "seed", *override_keys, "status", "error_type",
-               "error", "wall_time_s", *metric_keys]  # fmt: skip
+    columns = [
+        "trial_id",
+        "controller",
+        "seed",
+        *override_keys,
+        "status",
+        "error_type",
+        "error",
+        "wall_time_s",
+        *metric_keys,
+    ]
     data = []
     for rec, metrics in rows:
-        row: dict[str, Any] = {"trial_id": rec.trial_id, "controller": rec.controller,
-                               "seed": rec.seed}  # fmt: skip
+        row: dict[str, Any] = {
+            "trial_id": rec.trial_id,
+            "controller": rec.controller,
+            "seed": rec.seed,
+        }
         row.update({k: as_cell(rec.overrides.get(k)) for k in override_keys})
-        row.update(status=rec.status, error_type=rec.error_type, error=rec.error,
-                   wall_time_s=rec.wall_time_s)  # fmt: skip
+        row.update(
+            status=rec.status,
+            error_type=rec.error_type,
+            error=rec.error,
+            wall_time_s=rec.wall_time_s,
+        )
         row.update({k: metrics.get(k, math.nan) for k in metric_keys})
         data.append(row)
     return pd.DataFrame(data, columns=columns)

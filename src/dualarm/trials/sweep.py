@@ -115,8 +115,14 @@ def run_sweep(
         atomic_write_bytes(
             out / "sweep.json", (json.dumps(sweep.to_dict(), indent=2) + "\n").encode()
         )
-        ran = run_trials(store, trials, {sweep.scenario: sweep.base_scenario}, where,
-                         TrialOptions(retry_failed=retry_failed), progress)  # fmt: skip
+        ran = run_trials(
+            store,
+            trials,
+            {sweep.scenario: sweep.base_scenario},
+            where,
+            TrialOptions(retry_failed=retry_failed),
+            progress,
+        )
         results = load_results(out, [t.trial_id for t in trials])
         table = summarize(results, sweep)
         summary_csv = out / "summary.csv"
