@@ -1,4 +1,4 @@
-"""The examples of docs/architecture.md run: a new task and a new controller, in one file each."""
+"""The examples of docs/architecture.md run: a new task and a new controller, one file each."""
 
 import re
 from pathlib import Path
@@ -49,3 +49,18 @@ def test_the_documented_task_and_controller_run_in_the_loop(scenario):
     err = task.metrics(res)["final_joint_error_max_rad"]
     assert 0.0 < err < 0.02
     assert not res.tau_saturated.any()
+
+
+def test_the_documented_controller_registers_and_runs_by_name(scenario):
+    ctrl_cls = _example("# control/pd_gravity.py")["PDGravity"]
+    da.register_controller(ctrl_cls)  # the one registry line
+    try:
+        scn = scenario.with_overrides({"controllers.pd_gravity.kp": 2000.0})
+        assert scn.controller_params("pd_gravity") == {"kp": 2000.0}
+        res = da.simulate(scn, "pd_gravity", seed=0, controller_params={"kd": 200.0})
+        assert res.controller == "pd_gravity" and res.n_steps > 0
+        # PD with exact gravity, no integral: the plant's friction and mass factors leave about
+        # 1e-2 rad (9.4e-3 measured at seed 0); 3x that is far below an untracked path's error
+        assert 1e-4 < res.metrics["tracking_error_max_rad"] < 0.03
+    finally:
+        da.CONTROLLERS.pop("pd_gravity")  # leave the registry as the package has it
