@@ -87,13 +87,15 @@ def test_quick_reproduce_writes_everything(quick_run):
     assert metrics["E4"]["composite"]["n"] == 20
     card = metrics["scorecard"]
     assert len(card) == 17 and all(c["status"] in ("met", "missed") for c in card)
-    assert card[9]["path"] == [
+    # each experiment's targets in the registry's order: E2's, E3's, the grasp section's, E4's
+    assert card[8]["path"] == [
         "Grasp",
         "paper-fast-vibration",
         "composite, regulation",
         "box_dropped",
     ]
     assert card[0]["path"] == ["paper-fast-nominal", OURS, "tracking_error_mean_rad"]
+    assert card[16]["path"] == ["E4", "composite", "success_pct"]
     assert html.index("<h2>Scorecard:") < html.index("<h2>E1:")
     assert html.index("<h2>E3:") < html.index("<h2>Grasp:") < html.index("<h2>E4:")
     assert metrics["E5"][OURS]["cells"] == 6
@@ -101,7 +103,7 @@ def test_quick_reproduce_writes_everything(quick_run):
     # the terminal: no terminal here (CliRunner), so the stages' progress lines, then the
     # scorecard first, the paper's figure beside ours, in 80 columns
     progress, card = output.split("Scorecard:", 1)
-    assert progress.splitlines()[0] == "simulations: start, 18 trials"
+    assert progress.splitlines()[0] == "E1 runs: start, 4 trials"
     assert "E4 trials: end, 40/40 trials (0 failed)" in progress
     assert all(
         re.fullmatch(r"[\w -]+: (start, \d+ trials.*|(end, )?\d+/\d+ trials.*, \d+ s)", line)
@@ -125,13 +127,21 @@ def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
 @pytest.mark.slow
 def test_rerun_into_the_same_folder_resumes(quick_run):
     out, first_output = quick_run
-    assert "simulations: 18 run, 0 failed, 0 retried" in first_output
-    # the grasp section's weld counterparts are the ablation's runs of ours and PID: shared
-    assert "grasp trials: 3 run, 2 shared with simulations, 0 failed" in first_output
+    # E1 and E3 run PID and the three composites on their scenarios; E2 reads E1's
+    # composites, the ablation runs the rest of its 18
+    assert "E1 runs: 4 run, 0 failed, 0 retried" in first_output
+    assert "E2 runs: 0 run, 3 shared with E1 runs, 0 failed" in first_output
+    assert "ablation runs: 10 run, 8 shared with earlier stages (E1 runs 4, E3 runs 4)" in (
+        first_output
+    )
+    # the grasp section's weld counterparts are E3's runs of ours and PID: shared
+    assert "grasp trials: 3 run, 2 shared with E3 runs, 0 failed" in first_output
     assert "E4 trials: 40 run, 0 failed" in first_output
-    # E5's baseline cell of each of its 6 quick variants is the ablation's run on
+    # E5's baseline cell of each of its 6 quick variants is a binding run on
     # paper-fast-nominal (the same trial)
-    assert "E5 trials: 30 run, 6 shared with simulations, 0 failed" in first_output
+    assert "E5 trials: 30 run, 6 shared with earlier stages (E1 runs 3, ablation runs 3)" in (
+        first_output
+    )
     assert "(resumed)" not in first_output and "already finished" not in first_output
     trials = sorted((out / "trials").iterdir())
     assert len(trials) == 18 + 3 + 40 + 30
@@ -139,7 +149,8 @@ def test_rerun_into_the_same_folder_resumes(quick_run):
     tables = {name: (out / "tables" / f"{name}.csv").read_text() for name in TABLES}
     output = _reproduce(out).output
     # every trial finished in the first run: resumed, none shared (this run ran none)
-    assert "simulations: 0 run, 18 finished in an earlier run (resumed)" in output
+    assert "E1 runs: 0 run, 4 finished in an earlier run (resumed)" in output
+    assert "ablation runs: 0 run, 18 finished in an earlier run (resumed)" in output
     assert "grasp trials: 0 run, 5 finished in an earlier run (resumed)" in output
     assert "E4 trials: 0 run, 40 finished in an earlier run (resumed)" in output
     assert "E5 trials: 0 run, 36 finished in an earlier run (resumed)" in output
