@@ -5,13 +5,10 @@ import numpy as np
 import dualarm.metrics as m
 from dualarm.experiments.grasp import GRASP_ARMS, PID_ARM, GraspOutcome
 from dualarm.experiments.paper import SCENARIOS
-from dualarm.sim import SimResult
 from dualarm.tasks import handling_metrics
+from synthetic_run import A_MAX, DT_S, four_joint_result
 
-DT_S = 0.01
 STEPS = 200  # 2 s
-NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
-A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
 SETPOINT_N = 150.0
 GRASP_INFO = {
     "mode": "friction",
@@ -46,7 +43,6 @@ def friction_run(
     a = 0.2 * np.outer(np.ones(STEPS), A_MAX)
     for k in excess:
         a[k, 1] = 1.5 * A_MAX[1]
-    zeros = np.zeros_like(q)
     x_left = 1e-3 * np.cumsum(np.isin(np.arange(STEPS), slip_steps))
     ident = np.tile([1.0, 0.0, 0.0, 0.0], (STEPS, 1))
     pad_left = np.column_stack([x_left, np.full(STEPS, 0.2), np.zeros(STEPS), ident])
@@ -77,33 +73,14 @@ def friction_run(
         "tool_pos_right": ("x", "y", "z"),
         "pad_contacts": ("left", "right"),
     }
-    res = SimResult(
-        t=t,
-        q=q,
-        v=zeros,
-        a=a,
-        tau=zeros,
-        tau_saturated=np.zeros(q.shape, dtype=bool),
-        accel_limited=np.zeros(q.shape, dtype=bool),
-        q_ref=q_ref,
-        v_ref=zeros,
-        a_ref=zeros,
-        q_meas=q,
-        v_meas=zeros,
-        channels=channels,
-        channel_columns=columns,
-        compute_time_s=np.full(STEPS, 2e-5),
-        joint_names=NAMES,
-        groups={"left": (0, 1), "right": (2, 3)},
-        pairs=((0, 2), (1, 3)),
-        mirror=np.array([1.0, -1.0]),
-        a_max=A_MAX,
-        v_max=np.full(4, 2.0),
-        tau_max=np.full(4, 100.0),
+    res = four_joint_result(
+        q,
+        q_ref,
+        a,
         controller=controller,
         seed=seed,
-        control_dt_s=DT_S,
         scenario={"name": scenario, "safety": {"grip_force_limit_n": 200.0}},
+        channels={name: (columns[name], values) for name, values in channels.items()},
         info={
             "task": {"kind": "handling", "box_target": [0, 0, 0, 1, 0, 0, 0], "grasp": GRASP_INFO}
         },

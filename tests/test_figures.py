@@ -17,11 +17,8 @@ from dualarm.experiments.tracking import _accel_figure, _trajectory_figure, over
 from dualarm.planning import plan_synchronized
 from dualarm.report.figures import plot_trajectory
 from dualarm.robot import load_robot
-from dualarm.sim import SimResult
+from synthetic_run import A_MAX, DT_S, four_joint_result
 
-NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
-A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
-DT_S = 0.01
 STEPS = 970
 LOWER = (1, 3)  # the lower joints Fig. 4 and 6 show, left and right
 JUDGED = f"after: {OURS}"
@@ -40,34 +37,8 @@ def run(scale, spikes=(), seed=0):
     a = scale * np.outer(np.cos(3 * t), A_MAX)
     for joint, k, value in spikes:
         a[k, joint] = value
-    zeros = np.zeros_like(q)
-    return SimResult(
-        t=t,
-        q=q,
-        v=zeros,
-        a=a,
-        tau=zeros,
-        tau_saturated=np.zeros(q.shape, dtype=bool),
-        accel_limited=np.zeros(q.shape, dtype=bool),
-        q_ref=q_ref,
-        v_ref=zeros,
-        a_ref=zeros,
-        q_meas=q,
-        v_meas=zeros,
-        channels={},
-        channel_columns={},
-        compute_time_s=np.full(STEPS, 2e-5),
-        joint_names=NAMES,
-        groups={"left": (0, 1), "right": (2, 3)},
-        pairs=((0, 2), (1, 3)),
-        mirror=np.array([1.0, -1.0]),
-        a_max=A_MAX,
-        v_max=np.full(4, 2.0),
-        tau_max=np.full(4, 100.0),
-        controller="composite",
-        seed=seed,
-        control_dt_s=DT_S,
-        scenario={"name": VIBRATION},
+    return four_joint_result(
+        q, q_ref, a, controller="composite", seed=seed, scenario={"name": VIBRATION}
     )
 
 

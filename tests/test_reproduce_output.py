@@ -28,14 +28,11 @@ from dualarm.experiments.tracking import (
 )
 from dualarm.report.outputs import write_reproduction
 from dualarm.reproduce import Reproduction
-from dualarm.sim import SimResult
 from dualarm.tuning.protocol import PROTOCOL_VARIANTS
 from dualarm.tuning.record import RECORD_COLUMNS, tuning_output
 from grasp_fakes import outcomes_and_welds
+from synthetic_run import A_MAX, DT_S, four_joint_result
 
-NAMES = ("arm_left_joint_2_l", "arm_left_joint_4_u", "arm_right_joint_2_l", "arm_right_joint_4_u")
-A_MAX = np.array([3.0, 4.0, 3.0, 4.0])
-DT_S = 0.01
 STEPS = 970  # a 9.7 s run, as the binding ones
 # the task's own metrics the ablation table reads, at small values (3 significant digits)
 TASK_METRICS = {"internal_force_max_n": 12.3456, "object_position_error_final_m": 4.567e-5}
@@ -53,34 +50,8 @@ def synthetic_run(controller, scenario, seed=0, spikes=()):
     a = 0.5 * np.outer(np.cos(3 * t), A_MAX)
     for joint, k, value in spikes:
         a[k, joint] = value
-    zeros = np.zeros_like(q)
-    res = SimResult(
-        t=t,
-        q=q,
-        v=zeros,
-        a=a,
-        tau=zeros,
-        tau_saturated=np.zeros(q.shape, dtype=bool),
-        accel_limited=np.zeros(q.shape, dtype=bool),
-        q_ref=q_ref,
-        v_ref=zeros,
-        a_ref=zeros,
-        q_meas=q,
-        v_meas=zeros,
-        channels={},
-        channel_columns={},
-        compute_time_s=np.full(STEPS, 2e-5),
-        joint_names=NAMES,
-        groups={"left": (0, 1), "right": (2, 3)},
-        pairs=((0, 2), (1, 3)),
-        mirror=np.array([1.0, -1.0]),
-        a_max=A_MAX,
-        v_max=np.full(4, 2.0),
-        tau_max=np.full(4, 100.0),
-        controller=controller,
-        seed=seed,
-        control_dt_s=DT_S,
-        scenario={"name": scenario},
+    res = four_joint_result(
+        q, q_ref, a, controller=controller, seed=seed, scenario={"name": scenario}
     )
     return res.with_metrics({**m.compute_all(res), **TASK_METRICS})
 
