@@ -211,6 +211,12 @@ def plan_box_path(  # noqa: PLR0913 - the path, its limits, its timing, where th
             coordinates with the same path parameter as the box, so the arms hold the box's
             world path while the base moves under them. None: the carrier stays at the seed.
 
+    Accuracy: a least duration ("min", or None) is exact on the limits sampled at 2001 points of
+    each segment and on both sides of its switch at half-way: there the limiting joint sits on
+    ``accel_scale * a_max`` (or ``v_max``) to the rounding of a square root. Between those
+    samples the cubic spline can lift the peak a little higher, by at most 1e-4 of the limit
+    (the largest seen: 2.2e-5, a carry of E4's randomised trials).
+
     Raises:
         UnreachablePose: a pose along the path cannot be held.
         InfeasibleTrajectory: a given duration is shorter than the limits allow (the message
