@@ -181,7 +181,7 @@ def test_workers_that_die_while_starting_end_the_run_blaming_no_trial(tmp_path):
     sweep = sweep_file(tmp_path / "s.toml", ["pid"], plugins=())
     script = tmp_path / "unguarded.py"
     script.write_text(
-        "from dualarm.experiments import Sweep, run_sweep\n"
+        "from dualarm.trials import Sweep, run_sweep\n"
         f"run_sweep(Sweep.from_toml({str(sweep)!r}), {str(tmp_path / 'out')!r}, "
         "workers=1)\n"
     )

@@ -358,7 +358,7 @@ def test_resume_after_kill_loses_nothing_and_duplicates_nothing(tmp_path):
     out = tmp_path / "out"
     trials_dir = out / "trials"
     code = (
-        "from dualarm.experiments import Sweep, run_sweep; "
+        "from dualarm.trials import Sweep, run_sweep; "
         f"run_sweep(Sweep.from_toml({str(path)!r}), {str(out)!r}, workers=1)"
     )
     log = tmp_path / "stderr.txt"
