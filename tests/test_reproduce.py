@@ -2,6 +2,7 @@
 
 import json
 import re
+import shutil
 
 import pandas as pd
 import pytest
@@ -116,11 +117,20 @@ def test_quick_reproduce_writes_everything(quick_run):
 
 @pytest.mark.slow
 def test_two_quick_runs_give_identical_tables(quick_run, tmp_path):
+    # the second run, in another process, runs every other trial again (the rest resumed from
+    # a copy of the first run's store): the same trials give the same bytes, whichever ran
     first, _ = quick_run
-    _reproduce(tmp_path)
+    second = tmp_path / "second"
+    shutil.copytree(first / "trials", second / "trials")
+    trials = sorted(p for p in (second / "trials").iterdir() if p.is_dir())
+    for trial in trials[::2]:
+        shutil.rmtree(trial)
+    output = _reproduce(second).output
+    ran = sum(int(n) for n in re.findall(r"^[\w -]+: (\d+) run,", output, flags=re.M))
+    assert ran == len(trials[::2]) > 40
     for name in TABLES:
         a = (first / "tables" / f"{name}.csv").read_text()
-        b = (tmp_path / "tables" / f"{name}.csv").read_text()
+        b = (second / "tables" / f"{name}.csv").read_text()
         assert a == b, name
 
 
